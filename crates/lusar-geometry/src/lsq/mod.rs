@@ -1,0 +1,1 @@
+//! Sparse Levenberg-Marquardt least squares (work in progress on its own branch).

@@ -1,0 +1,2 @@
+//! The `lusar` command-line tool.
+fn main() {}
