@@ -13,10 +13,14 @@
 #![deny(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+pub mod average;
 pub mod error;
 pub mod lsq;
+pub mod registration;
 pub mod rotation;
+pub mod stats;
 pub mod transform;
+pub mod triangulation;
 pub mod view;
 
 pub use error::{GeometryError, Result};
