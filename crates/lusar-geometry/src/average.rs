@@ -27,12 +27,20 @@ pub const MAX_SPREAD_RAD: f64 = std::f64::consts::FRAC_PI_2;
 fn weights_or_ones(n: usize, weights: Option<&[f64]>) -> Result<Vec<f64>> {
     let w = match weights {
         Some(w) if w.len() != n => {
-            return Err(GeometryError::LengthMismatch { what: "samples and weights", left: n, right: w.len() });
+            return Err(GeometryError::LengthMismatch {
+                what: "samples and weights",
+                left: n,
+                right: w.len(),
+            });
         }
         Some(w) => w.to_vec(),
         None => vec![1.0; n],
     };
-    if let Some((i, x)) = w.iter().enumerate().find(|(_, x)| !x.is_finite() || **x < 0.0) {
+    if let Some((i, x)) = w
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !x.is_finite() || **x < 0.0)
+    {
         return Err(GeometryError::InvalidWeight(format!("weight {i} is {x}")));
     }
     if !(w.iter().sum::<f64>() > 0.0) {
@@ -42,15 +50,25 @@ fn weights_or_ones(n: usize, weights: Option<&[f64]>) -> Result<Vec<f64>> {
 }
 
 /// The chordal L2 mean of rotations (optionally weighted).
-pub fn chordal_mean(rotations: &[Rotation3<f64>], weights: Option<&[f64]>) -> Result<Rotation3<f64>> {
+pub fn chordal_mean(
+    rotations: &[Rotation3<f64>],
+    weights: Option<&[f64]>,
+) -> Result<Rotation3<f64>> {
     if rotations.is_empty() {
-        return Err(GeometryError::TooFew { what: "rotations", needed: 1, got: 0 });
+        return Err(GeometryError::TooFew {
+            what: "rotations",
+            needed: 1,
+            got: 0,
+        });
     }
     let w = weights_or_ones(rotations.len(), weights)?;
     let mut m = Matrix3::zeros();
     for (r, wi) in rotations.iter().zip(&w) {
         if r.matrix().iter().any(|x| !x.is_finite()) {
-            return Err(GeometryError::NonFinite { what: "rotations", index: 0 });
+            return Err(GeometryError::NonFinite {
+                what: "rotations",
+                index: 0,
+            });
         }
         m += r.matrix() * *wi;
     }
@@ -58,7 +76,10 @@ pub fn chordal_mean(rotations: &[Rotation3<f64>], weights: Option<&[f64]>) -> Re
 }
 
 /// The geodesic (Karcher) mean of rotations (optionally weighted).
-pub fn geodesic_mean(rotations: &[Rotation3<f64>], weights: Option<&[f64]>) -> Result<Rotation3<f64>> {
+pub fn geodesic_mean(
+    rotations: &[Rotation3<f64>],
+    weights: Option<&[f64]>,
+) -> Result<Rotation3<f64>> {
     let w = weights_or_ones(rotations.len(), weights)?;
     let wsum: f64 = w.iter().sum();
     let mut mean = chordal_mean(rotations, Some(&w))?;
@@ -66,7 +87,9 @@ pub fn geodesic_mean(rotations: &[Rotation3<f64>], weights: Option<&[f64]>) -> R
         let step = rotations
             .iter()
             .zip(&w)
-            .fold(Vector3::zeros(), |acc, (r, wi)| acc + vector_from_rotation(&(mean.inverse() * r)) * *wi)
+            .fold(Vector3::zeros(), |acc, (r, wi)| {
+                acc + vector_from_rotation(&(mean.inverse() * r)) * *wi
+            })
             / wsum;
         mean *= rotation_from_vector(&step);
         if step.norm() < GEODESIC_MEAN_TOLERANCE {
@@ -88,11 +111,19 @@ pub fn geodesic_mean(rotations: &[Rotation3<f64>], weights: Option<&[f64]>) -> R
 /// The mean of rigid transforms: geodesic mean of the rotations, arithmetic mean of the translations.
 pub fn mean_pose(poses: &[Isometry3<f64>], weights: Option<&[f64]>) -> Result<Isometry3<f64>> {
     let w = weights_or_ones(poses.len(), weights)?;
-    let rotations: Vec<Rotation3<f64>> = poses.iter().map(|p| p.rotation.to_rotation_matrix()).collect();
+    let rotations: Vec<Rotation3<f64>> = poses
+        .iter()
+        .map(|p| p.rotation.to_rotation_matrix())
+        .collect();
     let r = geodesic_mean(&rotations, Some(&w))?;
     let wsum: f64 = w.iter().sum();
-    let t = poses.iter().zip(&w).fold(Vector3::zeros(), |acc, (p, wi)| acc + p.translation.vector * *wi) / wsum;
-    Ok(Isometry3::from_parts(Translation3::from(t), UnitQuaternion::from_rotation_matrix(&r)))
+    let t = poses.iter().zip(&w).fold(Vector3::zeros(), |acc, (p, wi)| {
+        acc + p.translation.vector * *wi
+    }) / wsum;
+    Ok(Isometry3::from_parts(
+        Translation3::from(t),
+        UnitQuaternion::from_rotation_matrix(&r),
+    ))
 }
 
 #[cfg(test)]

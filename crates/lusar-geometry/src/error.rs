@@ -64,4 +64,3 @@ pub enum GeometryError {
 
 /// Shorthand for results of this crate.
 pub type Result<T> = std::result::Result<T, GeometryError>;
-

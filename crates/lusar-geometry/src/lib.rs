@@ -11,7 +11,10 @@
 //! - Pixels: (0, 0) is the centre of the top-left pixel; x right, y down.
 //! - No function panics on bad input: it returns a [`GeometryError`].
 #![deny(missing_docs)]
-#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
 
 pub mod average;
 pub mod error;

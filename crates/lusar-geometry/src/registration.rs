@@ -54,7 +54,9 @@ pub struct Registration {
 impl Registration {
     /// Maps a point of frame `b` into frame `a` with the fitted transform (including the scale).
     pub fn apply(&self, b: &Point3<f64>) -> Point3<f64> {
-        Point3::from(self.a_from_b.rotation * (b.coords * self.scale) + self.a_from_b.translation.vector)
+        Point3::from(
+            self.a_from_b.rotation * (b.coords * self.scale) + self.a_from_b.translation.vector,
+        )
     }
 }
 
@@ -76,14 +78,22 @@ pub fn register(
     kind: RegistrationKind,
 ) -> Result<Registration> {
     if a.len() != b.len() {
-        return Err(GeometryError::LengthMismatch { what: "registration point sets", left: b.len(), right: a.len() });
+        return Err(GeometryError::LengthMismatch {
+            what: "registration point sets",
+            left: b.len(),
+            right: a.len(),
+        });
     }
     let n = a.len();
     let ones;
     let w: &[f64] = match weights {
         Some(w) => {
             if w.len() != n {
-                return Err(GeometryError::LengthMismatch { what: "registration weights", left: w.len(), right: n });
+                return Err(GeometryError::LengthMismatch {
+                    what: "registration weights",
+                    left: w.len(),
+                    right: n,
+                });
             }
             w
         }
@@ -93,20 +103,39 @@ pub fn register(
         }
     };
     for (i, (pa, pb)) in a.iter().zip(b).enumerate() {
-        if !pa.coords.iter().chain(pb.coords.iter()).all(|x| x.is_finite()) {
-            return Err(GeometryError::NonFinite { what: "registration points", index: i });
+        if !pa
+            .coords
+            .iter()
+            .chain(pb.coords.iter())
+            .all(|x| x.is_finite())
+        {
+            return Err(GeometryError::NonFinite {
+                what: "registration points",
+                index: i,
+            });
         }
     }
-    if let Some((i, bad)) = w.iter().enumerate().find(|(_, x)| !x.is_finite() || **x < 0.0) {
+    if let Some((i, bad)) = w
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !x.is_finite() || **x < 0.0)
+    {
         return Err(GeometryError::InvalidWeight(format!("weight {i} is {bad}")));
     }
     let used = w.iter().filter(|x| **x > 0.0).count();
     if used < 3 {
-        return Err(GeometryError::TooFew { what: "points with positive weight", needed: 3, got: used });
+        return Err(GeometryError::TooFew {
+            what: "points with positive weight",
+            needed: 3,
+            got: used,
+        });
     }
     let wsum: f64 = w.iter().sum();
     let centroid = |p: &[Point3<f64>]| -> Vector3<f64> {
-        p.iter().zip(w).fold(Vector3::zeros(), |acc, (q, wi)| acc + q.coords * *wi) / wsum
+        p.iter()
+            .zip(w)
+            .fold(Vector3::zeros(), |acc, (q, wi)| acc + q.coords * *wi)
+            / wsum
     };
     let ca = centroid(a);
     let cb = centroid(b);
@@ -129,7 +158,11 @@ pub fn register(
     let svd = h.svd(true, true);
     let (u, v_t) = match (svd.u, svd.v_t) {
         (Some(u), Some(v_t)) => (u, v_t),
-        _ => return Err(GeometryError::Numerical("SVD of the cross-covariance failed".into())),
+        _ => {
+            return Err(GeometryError::Numerical(
+                "SVD of the cross-covariance failed".into(),
+            ));
+        }
     };
     let v = v_t.transpose();
     let d = (v * u.transpose()).determinant().signum();
@@ -140,7 +173,9 @@ pub fn register(
         RegistrationKind::Similarity => {
             let s = svd.singular_values.component_mul(&fix).sum() / var_b;
             if !(s > 0.0 && s.is_finite()) {
-                return Err(GeometryError::Degenerate(format!("similarity scale is {s}")));
+                return Err(GeometryError::Degenerate(format!(
+                    "similarity scale is {s}"
+                )));
             }
             s
         }
@@ -153,9 +188,17 @@ pub fn register(
         residuals: Vec::new(),
         fre: 0.0,
     };
-    let residuals: Vec<f64> = a.iter().zip(b).map(|(pa, pb)| (pa - out.apply(pb)).norm()).collect();
+    let residuals: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .map(|(pa, pb)| (pa - out.apply(pb)).norm())
+        .collect();
     let fre = (residuals.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
-    Ok(Registration { residuals, fre, ..out })
+    Ok(Registration {
+        residuals,
+        fre,
+        ..out
+    })
 }
 
 /// Rejects point sets that are coincident or collinear (see [`COLLINEARITY_TOLERANCE`]).
@@ -165,7 +208,9 @@ fn check_spread(what: &str, scatter: &Matrix3<f64>, wsum: f64) -> Result<()> {
     e.sort_by(|x, y| y.total_cmp(x));
     let spread0 = (e[0] / wsum).sqrt();
     if spread0 < COINCIDENCE_TOLERANCE_MM {
-        return Err(GeometryError::Degenerate(format!("{what} coincide (spread {spread0:.3e} mm)")));
+        return Err(GeometryError::Degenerate(format!(
+            "{what} coincide (spread {spread0:.3e} mm)"
+        )));
     }
     let ratio = (e[1] / e[0]).sqrt();
     if ratio < COLLINEARITY_TOLERANCE {
@@ -188,9 +233,16 @@ fn check_spread(what: &str, scatter: &Matrix3<f64>, wsum: f64) -> Result<()> {
 pub fn expected_tre(fiducials: &[Point3<f64>], target: &Point3<f64>, fle_rms: f64) -> Result<f64> {
     let n = fiducials.len();
     if n < 3 {
-        return Err(GeometryError::TooFew { what: "fiducials", needed: 3, got: n });
+        return Err(GeometryError::TooFew {
+            what: "fiducials",
+            needed: 3,
+            got: n,
+        });
     }
-    let c = fiducials.iter().fold(Vector3::zeros(), |acc, p| acc + p.coords) / n as f64;
+    let c = fiducials
+        .iter()
+        .fold(Vector3::zeros(), |acc, p| acc + p.coords)
+        / n as f64;
     let mut scatter = Matrix3::zeros();
     for p in fiducials {
         let d = p.coords - c;
@@ -230,10 +282,17 @@ mod tests {
     fn recovers_a_known_similarity() {
         let b = sample();
         let truth = Isometry3::new(Vector3::new(1.0, 2.0, 3.0), Vector3::new(0.3, -0.2, 2.9));
-        let a: Vec<_> = b.iter().map(|p| truth * Point3::from(p.coords * 2.5)).collect();
+        let a: Vec<_> = b
+            .iter()
+            .map(|p| truth * Point3::from(p.coords * 2.5))
+            .collect();
         let reg = register_similarity(&b, &a).unwrap();
         assert_relative_eq!(reg.scale, 2.5, epsilon = 1e-12);
-        assert_relative_eq!(reg.a_from_b.to_homogeneous(), truth.to_homogeneous(), epsilon = 1e-10);
+        assert_relative_eq!(
+            reg.a_from_b.to_homogeneous(),
+            truth.to_homogeneous(),
+            epsilon = 1e-10
+        );
         assert!(reg.fre < 1e-10);
     }
 
@@ -243,22 +302,47 @@ mod tests {
         let b = sample();
         let a: Vec<_> = b.iter().map(|p| Point3::new(p.x, p.y, -p.z)).collect();
         let reg = register_rigid(&b, &a).unwrap();
-        assert_relative_eq!(reg.a_from_b.rotation.to_rotation_matrix().matrix().determinant(), 1.0, epsilon = 1e-12);
+        assert_relative_eq!(
+            reg.a_from_b
+                .rotation
+                .to_rotation_matrix()
+                .matrix()
+                .determinant(),
+            1.0,
+            epsilon = 1e-12
+        );
         assert!(reg.fre > 1.0);
     }
 
     #[test]
     fn degenerate_inputs_are_errors() {
-        let line: Vec<_> = (0..5).map(|i| Point3::new(i as f64, 2.0 * i as f64, 0.0)).collect();
-        assert!(matches!(register_rigid(&line, &line), Err(GeometryError::Degenerate(_))));
+        let line: Vec<_> = (0..5)
+            .map(|i| Point3::new(i as f64, 2.0 * i as f64, 0.0))
+            .collect();
+        assert!(matches!(
+            register_rigid(&line, &line),
+            Err(GeometryError::Degenerate(_))
+        ));
         let same = vec![Point3::new(1.0, 1.0, 1.0); 4];
-        assert!(matches!(register_rigid(&same, &same), Err(GeometryError::Degenerate(_))));
+        assert!(matches!(
+            register_rigid(&same, &same),
+            Err(GeometryError::Degenerate(_))
+        ));
         let two = &sample()[..2];
-        assert!(matches!(register_rigid(two, two), Err(GeometryError::TooFew { .. })));
+        assert!(matches!(
+            register_rigid(two, two),
+            Err(GeometryError::TooFew { .. })
+        ));
         let mut nan = sample();
         nan[2].y = f64::NAN;
-        assert!(matches!(register_rigid(&nan, &sample()), Err(GeometryError::NonFinite { index: 2, .. })));
-        assert!(matches!(register_rigid(&sample(), &sample()[..3]), Err(GeometryError::LengthMismatch { .. })));
+        assert!(matches!(
+            register_rigid(&nan, &sample()),
+            Err(GeometryError::NonFinite { index: 2, .. })
+        ));
+        assert!(matches!(
+            register_rigid(&sample(), &sample()[..3]),
+            Err(GeometryError::LengthMismatch { .. })
+        ));
         let w = [1.0, -1.0, 1.0, 1.0];
         assert!(matches!(
             register(&sample(), &sample(), Some(&w), RegistrationKind::Rigid),
@@ -281,7 +365,11 @@ mod tests {
         b2.push(Point3::new(0.0, 0.0, 0.0));
         let w = [1.0, 1.0, 1.0, 1.0, 0.0];
         let reg = register(&b2, &a, Some(&w), RegistrationKind::Rigid).unwrap();
-        assert_relative_eq!(reg.a_from_b.to_homogeneous(), truth.to_homogeneous(), epsilon = 1e-10);
+        assert_relative_eq!(
+            reg.a_from_b.to_homogeneous(),
+            truth.to_homogeneous(),
+            epsilon = 1e-10
+        );
         assert!(reg.residuals[4] > 900.0);
     }
 }

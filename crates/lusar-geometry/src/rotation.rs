@@ -65,7 +65,11 @@ pub fn vector_from_rotation(r: &Rotation3<f64>) -> Vector3<f64> {
     let m = r.matrix();
     let cos_theta = ((m.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
     // 2 sin θ · axis = vee(R - Rᵀ)
-    let v = Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]);
+    let v = Vector3::new(
+        m[(2, 1)] - m[(1, 2)],
+        m[(0, 2)] - m[(2, 0)],
+        m[(1, 0)] - m[(0, 1)],
+    );
     let sin_theta = 0.5 * v.norm();
     let theta = sin_theta.atan2(cos_theta);
     if theta < SMALL_ANGLE {
@@ -103,7 +107,10 @@ pub fn left_jacobian(w: &Vector3<f64>) -> Matrix3<f64> {
     let (b, c) = if theta < SMALL_ANGLE {
         (0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
     } else {
-        ((1.0 - theta.cos()) / theta2, (theta - theta.sin()) / (theta2 * theta))
+        (
+            (1.0 - theta.cos()) / theta2,
+            (theta - theta.sin()) / (theta2 * theta),
+        )
     };
     let k = skew(w);
     Matrix3::identity() + k * b + k * k * c
@@ -119,7 +126,10 @@ pub fn rotate_with_jacobian(w: &Vector3<f64>, p: &Vector3<f64>) -> (Vector3<f64>
 /// [`ROTATION_TOLERANCE`], and returns the nearest exact rotation (by SVD). Reflections are rejected.
 pub fn rotation_from_matrix_checked(m: &Matrix3<f64>) -> Result<Rotation3<f64>> {
     if m.iter().any(|x| !x.is_finite()) {
-        return Err(GeometryError::NonFinite { what: "rotation matrix", index: 0 });
+        return Err(GeometryError::NonFinite {
+            what: "rotation matrix",
+            index: 0,
+        });
     }
     let orth = (m.transpose() * m - Matrix3::identity()).amax();
     let det = m.determinant();
@@ -238,7 +248,11 @@ mod tests {
     #[test]
     fn jacobian_matches_finite_differences() {
         let p = Vector3::new(0.4, -1.3, 2.2);
-        for w in [Vector3::new(0.3, -1.2, 0.7), Vector3::new(1e-6, 2e-6, -1e-6), Vector3::zeros()] {
+        for w in [
+            Vector3::new(0.3, -1.2, 0.7),
+            Vector3::new(1e-6, 2e-6, -1e-6),
+            Vector3::zeros(),
+        ] {
             let (_, j) = rotate_with_jacobian(&w, &p);
             let h = 1e-6;
             for c in 0..3 {
@@ -254,7 +268,14 @@ mod tests {
 
     #[test]
     fn euler_round_trip_every_order() {
-        for order in [EulerOrder::Xyz, EulerOrder::Xzy, EulerOrder::Yxz, EulerOrder::Yzx, EulerOrder::Zxy, EulerOrder::Zyx] {
+        for order in [
+            EulerOrder::Xyz,
+            EulerOrder::Xzy,
+            EulerOrder::Yxz,
+            EulerOrder::Yzx,
+            EulerOrder::Zxy,
+            EulerOrder::Zyx,
+        ] {
             let angles = [0.4, -0.3, 1.1];
             let r = rotation_from_euler(order, angles);
             let back = euler_from_rotation(order, &r);
@@ -271,7 +292,10 @@ mod tests {
     #[test]
     fn reflections_are_not_rotations() {
         let m = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
-        assert!(matches!(rotation_from_matrix_checked(&m), Err(GeometryError::NotARotation(_))));
+        assert!(matches!(
+            rotation_from_matrix_checked(&m),
+            Err(GeometryError::NotARotation(_))
+        ));
         let ok = rotation_from_matrix_checked(Rotation3::new(Vector3::new(0.1, 0.2, 0.3)).matrix());
         assert!(ok.is_ok());
     }

@@ -35,7 +35,11 @@ impl std::fmt::Display for MeanSd {
 
 fn check_values(what: &'static str, values: &[f64]) -> Result<()> {
     if values.is_empty() {
-        return Err(GeometryError::TooFew { what, needed: 1, got: 0 });
+        return Err(GeometryError::TooFew {
+            what,
+            needed: 1,
+            got: 0,
+        });
     }
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
         return Err(GeometryError::NonFinite { what, index: i });
@@ -45,9 +49,16 @@ fn check_values(what: &'static str, values: &[f64]) -> Result<()> {
 
 fn check_points(what: &'static str, points: &[Point3<f64>]) -> Result<()> {
     if points.is_empty() {
-        return Err(GeometryError::TooFew { what, needed: 1, got: 0 });
+        return Err(GeometryError::TooFew {
+            what,
+            needed: 1,
+            got: 0,
+        });
     }
-    if let Some(i) = points.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
+    if let Some(i) = points
+        .iter()
+        .position(|p| !p.coords.iter().all(|v| v.is_finite()))
+    {
         return Err(GeometryError::NonFinite { what, index: i });
     }
     Ok(())
@@ -80,14 +91,19 @@ pub fn rms(values: &[f64]) -> Result<f64> {
 /// The centroid (mean) of points.
 pub fn centroid(points: &[Point3<f64>]) -> Result<Point3<f64>> {
     check_points("points", points)?;
-    let sum = points.iter().fold(Vector3::zeros(), |acc, p| acc + p.coords);
+    let sum = points
+        .iter()
+        .fold(Vector3::zeros(), |acc, p| acc + p.coords);
     Ok(Point3::from(sum / points.len() as f64))
 }
 
 /// The paper's accuracy: distance (mm) of the mean estimate from the true point.
 pub fn accuracy(estimates: &[Point3<f64>], truth: &Point3<f64>) -> Result<f64> {
     if !truth.coords.iter().all(|v| v.is_finite()) {
-        return Err(GeometryError::NonFinite { what: "true point", index: 0 });
+        return Err(GeometryError::NonFinite {
+            what: "true point",
+            index: 0,
+        });
     }
     Ok((centroid(estimates)? - truth).norm())
 }
@@ -102,7 +118,9 @@ pub fn precision(estimates: &[Point3<f64>]) -> Result<f64> {
 pub fn quantile(values: &[f64], q: f64) -> Result<f64> {
     check_values("values", values)?;
     if !(0.0..=1.0).contains(&q) {
-        return Err(GeometryError::InvalidArgument(format!("quantile must be in [0, 1], got {q}")));
+        return Err(GeometryError::InvalidArgument(format!(
+            "quantile must be in [0, 1], got {q}"
+        )));
     }
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
@@ -128,7 +146,9 @@ pub fn mad(values: &[f64]) -> Result<f64> {
 /// If the robust σ is zero (more than half the values identical) only values different from the median are flagged.
 pub fn k_sigma_outliers(values: &[f64], k: f64) -> Result<Vec<bool>> {
     if !(k.is_finite() && k > 0.0) {
-        return Err(GeometryError::InvalidArgument(format!("k must be positive, got {k}")));
+        return Err(GeometryError::InvalidArgument(format!(
+            "k must be positive, got {k}"
+        )));
     }
     let m = median(values)?;
     let s = mad(values)?;
@@ -146,7 +166,12 @@ mod tests {
         let est = [Point3::new(1.0, 0.0, 0.0), Point3::new(3.0, 0.0, 0.0)];
         assert_relative_eq!(accuracy(&est, &truth).unwrap(), 2.0);
         assert_relative_eq!(precision(&est).unwrap(), 1.0);
-        let est = [Point3::new(1.0, 1.0, 0.0), Point3::new(-1.0, -1.0, 0.0), Point3::new(1.0, -1.0, 0.0), Point3::new(-1.0, 1.0, 0.0)];
+        let est = [
+            Point3::new(1.0, 1.0, 0.0),
+            Point3::new(-1.0, -1.0, 0.0),
+            Point3::new(1.0, -1.0, 0.0),
+            Point3::new(-1.0, 1.0, 0.0),
+        ];
         assert_relative_eq!(accuracy(&est, &truth).unwrap(), 0.0);
         assert_relative_eq!(precision(&est).unwrap(), 2f64.sqrt());
     }

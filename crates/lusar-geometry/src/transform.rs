@@ -11,10 +11,14 @@
 //! Files store a transform as a row-major 4x4 homogeneous matrix ([`to_row_major`], [`from_row_major`]); nalgebra's
 //! own serialisation is column-major and is never used for files.
 
-use nalgebra::{Isometry3, Matrix3, Matrix3x6, Matrix4, Point3, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{
+    Isometry3, Matrix3, Matrix3x6, Matrix4, Point3, Translation3, UnitQuaternion, Vector3, Vector6,
+};
 
 use crate::error::{GeometryError, Result};
-use crate::rotation::{rotate_with_jacobian, rotation_from_matrix_checked, rotation_from_vector, vector_from_rotation};
+use crate::rotation::{
+    rotate_with_jacobian, rotation_from_matrix_checked, rotation_from_vector, vector_from_rotation,
+};
 
 /// Tolerance on the bottom row `[0 0 0 1]` of a homogeneous matrix read from outside.
 const HOMOGENEOUS_ROW_TOLERANCE: f64 = 1e-9;
@@ -37,7 +41,9 @@ pub fn params_from_isometry(iso: &Isometry3<f64>) -> Vector6<f64> {
 
 /// The transform of an OpenCV-style `(rvec, tvec)` pair.
 pub fn isometry_from_rvec_tvec(rvec: &Vector3<f64>, tvec: &Vector3<f64>) -> Isometry3<f64> {
-    isometry_from_params(&Vector6::new(rvec.x, rvec.y, rvec.z, tvec.x, tvec.y, tvec.z))
+    isometry_from_params(&Vector6::new(
+        rvec.x, rvec.y, rvec.z, tvec.x, tvec.y, tvec.z,
+    ))
 }
 
 /// The transform of a rotation matrix and translation, checking that `r` is a rotation
@@ -45,9 +51,15 @@ pub fn isometry_from_rvec_tvec(rvec: &Vector3<f64>, tvec: &Vector3<f64>) -> Isom
 pub fn isometry_from_rt(r: &Matrix3<f64>, t: &Vector3<f64>) -> Result<Isometry3<f64>> {
     let rot = rotation_from_matrix_checked(r)?;
     if t.iter().any(|x| !x.is_finite()) {
-        return Err(GeometryError::NonFinite { what: "translation", index: 0 });
+        return Err(GeometryError::NonFinite {
+            what: "translation",
+            index: 0,
+        });
     }
-    Ok(Isometry3::from_parts(Translation3::from(*t), UnitQuaternion::from_rotation_matrix(&rot)))
+    Ok(Isometry3::from_parts(
+        Translation3::from(*t),
+        UnitQuaternion::from_rotation_matrix(&rot),
+    ))
 }
 
 /// `a_from_b * p` and its Jacobians with respect to the pose parameters `[rvec, tvec]` (3x6) and the point (3x3).
@@ -60,7 +72,9 @@ pub fn transform_point_with_jacobians(
     let q = rp + Vector3::new(params[3], params[4], params[5]);
     let mut j_pose = Matrix3x6::zeros();
     j_pose.fixed_view_mut::<3, 3>(0, 0).copy_from(&j_w);
-    j_pose.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
+    j_pose
+        .fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&Matrix3::identity());
     (Point3::from(q), j_pose, *rotation_from_vector(&w).matrix())
 }
 
@@ -81,7 +95,10 @@ pub fn to_row_major(iso: &Isometry3<f64>) -> [[f64; 4]; 4] {
 pub fn from_row_major(rows: &[[f64; 4]; 4]) -> Result<Isometry3<f64>> {
     let m = Matrix4::from_fn(|r, c| rows[r][c]);
     if m.iter().any(|x| !x.is_finite()) {
-        return Err(GeometryError::NonFinite { what: "homogeneous matrix", index: 0 });
+        return Err(GeometryError::NonFinite {
+            what: "homogeneous matrix",
+            index: 0,
+        });
     }
     let bottom = [m[(3, 0)], m[(3, 1)], m[(3, 2)], m[(3, 3)] - 1.0];
     if bottom.iter().any(|x| x.abs() > HOMOGENEOUS_ROW_TOLERANCE) {
@@ -102,7 +119,10 @@ pub fn from_row_major(rows: &[[f64; 4]; 4]) -> Result<Isometry3<f64>> {
 /// the size of `a⁻¹ b`.
 pub fn difference(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
     let d = a.inverse() * b;
-    (d.rotation.angle(), (a.translation.vector - b.translation.vector).norm())
+    (
+        d.rotation.angle(),
+        (a.translation.vector - b.translation.vector).norm(),
+    )
 }
 
 #[cfg(test)]
@@ -151,6 +171,10 @@ mod tests {
             assert_relative_eq!(jp.column(c).into_owned(), d, epsilon = 1e-7);
         }
         let iso = isometry_from_params(&params);
-        assert_relative_eq!(jx, *iso.rotation.to_rotation_matrix().matrix(), epsilon = 1e-12);
+        assert_relative_eq!(
+            jx,
+            *iso.rotation.to_rotation_matrix().matrix(),
+            epsilon = 1e-12
+        );
     }
 }

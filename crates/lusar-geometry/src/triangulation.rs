@@ -79,25 +79,40 @@ pub fn triangulate(
     pixel_sigma: f64,
 ) -> Result<Triangulated> {
     if views.len() != pixels.len() {
-        return Err(GeometryError::LengthMismatch { what: "views and pixels", left: views.len(), right: pixels.len() });
+        return Err(GeometryError::LengthMismatch {
+            what: "views and pixels",
+            left: views.len(),
+            right: pixels.len(),
+        });
     }
     if views.len() < 2 {
-        return Err(GeometryError::TooFew { what: "views", needed: 2, got: views.len() });
+        return Err(GeometryError::TooFew {
+            what: "views",
+            needed: 2,
+            got: views.len(),
+        });
     }
     for (i, p) in pixels.iter().enumerate() {
         if !(p.x.is_finite() && p.y.is_finite()) {
-            return Err(GeometryError::NonFinite { what: "pixels", index: i });
+            return Err(GeometryError::NonFinite {
+                what: "pixels",
+                index: i,
+            });
         }
     }
     if !(pixel_sigma.is_finite() && pixel_sigma >= 0.0) {
-        return Err(GeometryError::InvalidArgument(format!("pixel sigma must be finite and >= 0, got {pixel_sigma}")));
+        return Err(GeometryError::InvalidArgument(format!(
+            "pixel sigma must be finite and >= 0, got {pixel_sigma}"
+        )));
     }
     let point = estimate(views, pixels, method)?;
     let (reprojection_px, jtj) = reprojection(views, pixels, &point)?;
     let covariance = match method {
         Method::Refined => {
             let inv = jtj.try_inverse().ok_or_else(|| {
-                GeometryError::Degenerate("reprojection Jacobian is rank deficient (parallel rays)".into())
+                GeometryError::Degenerate(
+                    "reprojection Jacobian is rank deficient (parallel rays)".into(),
+                )
             })?;
             inv * (pixel_sigma * pixel_sigma)
         }
@@ -107,7 +122,11 @@ pub fn triangulate(
             Matrix3::from_fn(|r, c| ggt[(r, c)]) * (pixel_sigma * pixel_sigma)
         }
     };
-    Ok(Triangulated { point, covariance, reprojection_px })
+    Ok(Triangulated {
+        point,
+        covariance,
+        reprojection_px,
+    })
 }
 
 fn estimate(views: &[&dyn View], pixels: &[Point2<f64>], method: Method) -> Result<Point3<f64>> {
@@ -135,7 +154,10 @@ fn normalise_all(views: &[&dyn View], pixels: &[Point2<f64>]) -> Result<Vec<Poin
         .enumerate()
         .map(|(i, (v, p))| {
             v.normalize(p).ok_or_else(|| {
-                GeometryError::Numerical(format!("pixel ({:.3}, {:.3}) of view {i} could not be undistorted", p.x, p.y))
+                GeometryError::Numerical(format!(
+                    "pixel ({:.3}, {:.3}) of view {i} could not be undistorted",
+                    p.x, p.y
+                ))
             })
         })
         .collect()
@@ -145,7 +167,11 @@ fn linear(views: &[&dyn View], normalised: &[Point2<f64>]) -> Result<Point3<f64>
     let n = views.len();
     let mut a = DMatrix::<f64>::zeros(2 * n, 4);
     for (i, (v, x)) in views.iter().zip(normalised).enumerate() {
-        let p: Matrix3x4<f64> = v.camera_from_world().to_homogeneous().fixed_view::<3, 4>(0, 0).into_owned();
+        let p: Matrix3x4<f64> = v
+            .camera_from_world()
+            .to_homogeneous()
+            .fixed_view::<3, 4>(0, 0)
+            .into_owned();
         for c in 0..4 {
             a[(2 * i, c)] = x.x * p[(2, c)] - p[(0, c)];
             a[(2 * i + 1, c)] = x.y * p[(2, c)] - p[(1, c)];
@@ -158,11 +184,15 @@ fn linear(views: &[&dyn View], normalised: &[Point2<f64>]) -> Result<Point3<f64>
     order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
     let (smallest, second, largest) = (order[0], order[1], order[3]);
     if eig.eigenvalues[second] <= PARALLEL_RAY_TOLERANCE * eig.eigenvalues[largest].abs() {
-        return Err(GeometryError::Degenerate("DLT null space is not one-dimensional (parallel rays)".into()));
+        return Err(GeometryError::Degenerate(
+            "DLT null space is not one-dimensional (parallel rays)".into(),
+        ));
     }
     let x = eig.eigenvectors.column(smallest);
     if x[3].abs() <= f64::EPSILON * x.norm() {
-        return Err(GeometryError::Degenerate("point at infinity (parallel rays)".into()));
+        return Err(GeometryError::Degenerate(
+            "point at infinity (parallel rays)".into(),
+        ));
     }
     Ok(Point3::new(x[0] / x[3], x[1] / x[3], x[2] / x[3]))
 }
@@ -181,23 +211,30 @@ fn midpoint(views: &[&dyn View], normalised: &[Point2<f64>]) -> Result<Point3<f6
     let eig = a.symmetric_eigenvalues();
     let (lo, hi) = (eig.min(), eig.max());
     if lo <= PARALLEL_RAY_TOLERANCE * hi {
-        return Err(GeometryError::Degenerate("rays are parallel: depth is not determined".into()));
+        return Err(GeometryError::Degenerate(
+            "rays are parallel: depth is not determined".into(),
+        ));
     }
-    let x = a
-        .try_inverse()
-        .ok_or_else(|| GeometryError::Degenerate("rays are parallel: depth is not determined".into()))?
-        * b;
+    let x = a.try_inverse().ok_or_else(|| {
+        GeometryError::Degenerate("rays are parallel: depth is not determined".into())
+    })? * b;
     Ok(Point3::from(x))
 }
 
 /// Reprojection errors (pixels) per view and the 3x3 Gauss-Newton matrix `Jᵀ J`.
-fn reprojection(views: &[&dyn View], pixels: &[Point2<f64>], x: &Point3<f64>) -> Result<(Vec<f64>, Matrix3<f64>)> {
+fn reprojection(
+    views: &[&dyn View],
+    pixels: &[Point2<f64>],
+    x: &Point3<f64>,
+) -> Result<(Vec<f64>, Matrix3<f64>)> {
     let mut errors = Vec::with_capacity(views.len());
     let mut jtj = Matrix3::zeros();
     for (i, (v, px)) in views.iter().zip(pixels).enumerate() {
         let iso = v.camera_from_world();
         let pc = iso * x;
-        let (proj, j) = v.project(&pc).ok_or(GeometryError::BehindCamera { view: i })?;
+        let (proj, j) = v
+            .project(&pc)
+            .ok_or(GeometryError::BehindCamera { view: i })?;
         let jw = j * iso.rotation.to_rotation_matrix().matrix();
         jtj += jw.transpose() * jw;
         errors.push((proj - px).norm());
@@ -222,7 +259,9 @@ fn refine(views: &[&dyn View], pixels: &[Point2<f64>], start: Point3<f64>) -> Re
         let mut jtr = Vector3::zeros();
         for (i, (v, px)) in views.iter().zip(pixels).enumerate() {
             let iso = v.camera_from_world();
-            let (proj, j) = v.project(&(iso * x)).ok_or(GeometryError::BehindCamera { view: i })?;
+            let (proj, j) = v
+                .project(&(iso * x))
+                .ok_or(GeometryError::BehindCamera { view: i })?;
             let jw = j * iso.rotation.to_rotation_matrix().matrix();
             let r = proj - px;
             jtj += jw.transpose() * jw;
@@ -261,7 +300,11 @@ fn refine(views: &[&dyn View], pixels: &[Point2<f64>], start: Point3<f64>) -> Re
 }
 
 /// `∂X̂ / ∂pixels` (3 x 2N) of the estimator `method`, by central differences.
-fn estimator_jacobian(views: &[&dyn View], pixels: &[Point2<f64>], method: Method) -> Result<DMatrix<f64>> {
+fn estimator_jacobian(
+    views: &[&dyn View],
+    pixels: &[Point2<f64>],
+    method: Method,
+) -> Result<DMatrix<f64>> {
     let n = pixels.len();
     let mut g = DMatrix::zeros(3, 2 * n);
     let mut moved = pixels.to_vec();
@@ -286,9 +329,18 @@ mod tests {
     use nalgebra::Isometry3;
 
     fn rig() -> (PinholeView, PinholeView) {
-        let left = PinholeView { fx: 800.0, fy: 800.0, cx: 360.0, cy: 243.0, camera_from_world: Isometry3::identity() };
+        let left = PinholeView {
+            fx: 800.0,
+            fy: 800.0,
+            cx: 360.0,
+            cy: 243.0,
+            camera_from_world: Isometry3::identity(),
+        };
         let right = PinholeView {
-            camera_from_world: Isometry3::new(Vector3::new(-5.0, 0.0, 0.0), Vector3::new(0.0, 0.01, 0.0)),
+            camera_from_world: Isometry3::new(
+                Vector3::new(-5.0, 0.0, 0.0),
+                Vector3::new(0.0, 0.01, 0.0),
+            ),
             ..left.clone()
         };
         (left, right)
@@ -299,10 +351,17 @@ mod tests {
         let (l, r) = rig();
         let x = Point3::new(3.0, -4.0, 100.0);
         let views: [&dyn View; 2] = [&l, &r];
-        let pixels: Vec<_> = views.iter().map(|v| v.project(&(v.camera_from_world() * x)).unwrap().0).collect();
+        let pixels: Vec<_> = views
+            .iter()
+            .map(|v| v.project(&(v.camera_from_world() * x)).unwrap().0)
+            .collect();
         for m in [Method::Linear, Method::Midpoint, Method::Refined] {
             let t = triangulate(&views, &pixels, m, 0.5).unwrap();
-            assert!((t.point - x).norm() < 1e-9, "{m:?}: {}", (t.point - x).norm());
+            assert!(
+                (t.point - x).norm() < 1e-9,
+                "{m:?}: {}",
+                (t.point - x).norm()
+            );
             assert!(t.reprojection_rms() < 1e-9);
             // the narrow baseline makes depth the worst-determined direction
             assert!(t.covariance[(2, 2)] > 100.0 * t.covariance[(0, 0)]);
@@ -314,7 +373,10 @@ mod tests {
         let (l, r) = rig();
         let views: [&dyn View; 2] = [&l, &r];
         let px = [Point2::new(360.0, 243.0), Point2::new(f64::NAN, 243.0)];
-        assert!(matches!(triangulate(&views, &px, Method::Linear, 1.0), Err(GeometryError::NonFinite { index: 1, .. })));
+        assert!(matches!(
+            triangulate(&views, &px, Method::Linear, 1.0),
+            Err(GeometryError::NonFinite { index: 1, .. })
+        ));
         let one: [&dyn View; 1] = [&l];
         assert!(matches!(
             triangulate(&one, &px[..1], Method::Linear, 1.0),
@@ -324,7 +386,13 @@ mod tests {
         let same: [&dyn View; 2] = [&l, &l];
         let px = [Point2::new(300.0, 200.0), Point2::new(300.0, 200.0)];
         for m in [Method::Linear, Method::Midpoint, Method::Refined] {
-            assert!(matches!(triangulate(&same, &px, m, 1.0), Err(GeometryError::Degenerate(_))), "{m:?}");
+            assert!(
+                matches!(
+                    triangulate(&same, &px, m, 1.0),
+                    Err(GeometryError::Degenerate(_))
+                ),
+                "{m:?}"
+            );
         }
         // a point behind the cameras: rays diverge forward
         let px = [Point2::new(300.0, 243.0), Point2::new(420.0, 243.0)];

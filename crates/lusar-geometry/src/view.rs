@@ -63,6 +63,9 @@ impl View for PinholeView {
         if self.fx == 0.0 || self.fy == 0.0 {
             return None;
         }
-        Some(Point2::new((pixel.x - self.cx) / self.fx, (pixel.y - self.cy) / self.fy))
+        Some(Point2::new(
+            (pixel.x - self.cx) / self.fx,
+            (pixel.y - self.cy) / self.fy,
+        ))
     }
 }

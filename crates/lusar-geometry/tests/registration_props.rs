@@ -1,6 +1,8 @@
 //! Property and Monte-Carlo tests of corresponding-point registration.
 
-use lusar_geometry::registration::{expected_tre, register, register_rigid, register_similarity, RegistrationKind};
+use lusar_geometry::registration::{
+    RegistrationKind, expected_tre, register, register_rigid, register_similarity,
+};
 use lusar_geometry::rotation::rotation_from_vector;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
@@ -10,7 +12,10 @@ use rand_distr::{Distribution, Normal};
 
 fn isometry(w: [f64; 3], t: [f64; 3]) -> Isometry3<f64> {
     let r = rotation_from_vector(&Vector3::from(w));
-    Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), UnitQuaternion::from_rotation_matrix(&r))
+    Isometry3::from_parts(
+        Translation3::new(t[0], t[1], t[2]),
+        UnitQuaternion::from_rotation_matrix(&r),
+    )
 }
 
 fn points_strategy() -> impl Strategy<Value = Vec<[f64; 3]>> {
@@ -20,7 +25,9 @@ fn points_strategy() -> impl Strategy<Value = Vec<[f64; 3]>> {
 /// Spread ratio of the second to first principal axis; the generator may make nearly collinear sets.
 fn well_spread(points: &[Point3<f64>]) -> bool {
     let c = points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / points.len() as f64;
-    let s = points.iter().fold(nalgebra::Matrix3::zeros(), |a, p| a + (p.coords - c) * (p.coords - c).transpose());
+    let s = points.iter().fold(nalgebra::Matrix3::zeros(), |a, p| {
+        a + (p.coords - c) * (p.coords - c).transpose()
+    });
     let mut e: Vec<f64> = s.symmetric_eigenvalues().iter().copied().collect();
     e.sort_by(|a, b| b.total_cmp(a));
     (e[1] / e[0]).sqrt() > 1e-2
