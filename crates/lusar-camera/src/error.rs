@@ -1,0 +1,122 @@
+//! The error type of `lusar-camera`: one enum for the whole crate.
+//!
+//! The variants used on the projection hot path ([`CameraError::BehindCamera`],
+//! [`CameraError::OutsideValidRegion`], [`CameraError::NonFiniteInput`]) carry only numbers, so returning them does not
+//! allocate. File errors name the file and the key (and the line where the parser knows it).
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+/// Everything that can go wrong in `lusar-camera`.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum CameraError {
+    /// A camera parameter is invalid (non-finite, or a focal length that is not positive).
+    #[error("invalid camera parameter {name} = {value}: {reason}")]
+    InvalidParameter {
+        /// The parameter's name (`"fx"`, `"k1"`, ...).
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What is required of it.
+        reason: &'static str,
+    },
+    /// The image size is zero in at least one dimension.
+    #[error("invalid image size {width}x{height}: both must be positive")]
+    InvalidImageSize {
+        /// Image width in pixels.
+        width: u32,
+        /// Image height in pixels.
+        height: u32,
+    },
+    /// A point to project lies on or behind the camera plane (`z <= 0`).
+    #[error("point ({x}, {y}, {z}) is on or behind the camera plane (z <= 0)")]
+    BehindCamera {
+        /// x coordinate (mm, camera frame).
+        x: f64,
+        /// y coordinate (mm, camera frame).
+        y: f64,
+        /// z coordinate (mm, camera frame).
+        z: f64,
+    },
+    /// A point projects beyond the radius where the radial distortion folds back (see
+    /// [`crate::CameraModel::radial_limit_sq`]); the model does not describe a real image there.
+    #[error("normalised radius² {r2} is beyond the distortion model's valid region (r² < {limit_r2})")]
+    OutsideValidRegion {
+        /// The point's squared normalised radius `(x/z)² + (y/z)²`.
+        r2: f64,
+        /// The squared radius where `d(r·radial(r²))/dr` first reaches zero.
+        limit_r2: f64,
+    },
+    /// A NaN or infinite value in an input (point, pixel, matrix).
+    #[error("non-finite value in {what}")]
+    NonFiniteInput {
+        /// Which input held it.
+        what: &'static str,
+    },
+    /// The iterative undistortion did not reach its tolerance: the pixel lies outside the region where the distortion
+    /// is invertible, or the model is too strong there.
+    #[error(
+        "undistortion of pixel ({}, {}) did not converge after {iterations} iterations (residual {residual_px:.3e} px)",
+        pixel[0],
+        pixel[1]
+    )]
+    UndistortNotConverged {
+        /// The distorted pixel `[u, v]`.
+        pixel: [f64; 2],
+        /// Newton iterations performed.
+        iterations: usize,
+        /// Remaining re-distortion error in pixels at the best iterate.
+        residual_px: f64,
+    },
+    /// A matrix argument is singular, non-finite or not of the required form.
+    #[error("invalid matrix {what}: {reason}")]
+    InvalidMatrix {
+        /// Which matrix.
+        what: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The stereo configuration is degenerate (zero baseline, ...).
+    #[error("degenerate stereo rig: {0}")]
+    DegenerateRig(String),
+    /// A file could not be read.
+    #[error("cannot read {path}: {message}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's message.
+        message: String,
+    },
+    /// A file is not valid YAML (or not the expected structure); the message holds the parser's line and column.
+    #[error("{path}: YAML error: {message}")]
+    Yaml {
+        /// The file (or the source name given for a string).
+        path: PathBuf,
+        /// The parser's message.
+        message: String,
+    },
+    /// A required key is missing from a calibration file.
+    #[error("{path}: missing key {key}")]
+    MissingKey {
+        /// The file.
+        path: PathBuf,
+        /// The key (or the list of accepted alternatives).
+        key: String,
+    },
+    /// A key is present but its value is unusable.
+    #[error("{path}:{line}: bad value for key {key}: {reason}")]
+    BadKey {
+        /// The file.
+        path: PathBuf,
+        /// The key.
+        key: String,
+        /// 1-based line of the value (0 if unknown).
+        line: u64,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T> = std::result::Result<T, CameraError>;
