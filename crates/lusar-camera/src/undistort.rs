@@ -27,8 +27,8 @@ use nalgebra::{Matrix2, Matrix3, Point2, Point3, Rotation3, Vector2, Vector3};
 use crate::error::{CameraError, Result};
 use crate::intrinsics::CameraModel;
 
-/// Re-distortion residual (pixels) at which undistortion stops. Newton converges quadratically, so the iterate that
-/// first passes this is typically at 1e-13 px, the rounding level of pixel coordinates of a few hundred.
+/// Re-distortion residual (pixels) at which undistortion stops iterating; one final Newton step (kept only if it does
+/// not increase the residual) then takes the result to the rounding level of pixel coordinates, ~1e-13 px.
 pub const UNDISTORT_TOLERANCE_PX: f64 = 1e-10;
 
 /// Newton iterations before undistortion gives up. Inside the invertible region 3-6 suffice even for k1 = -0.3 at the
@@ -79,6 +79,19 @@ impl CameraModel {
         x.norm_squared() < self.radial_limit_sq() && j.determinant() > 0.0
     }
 
+    /// One more full Newton step from a converged iterate, kept if it does not increase the residual: quadratic
+    /// convergence takes a residual just under the tolerance down to the rounding level (~1e-13 px) for the price of
+    /// one distortion evaluation.
+    fn polish(&self, x: Vector2<f64>, d: Vector2<f64>, j: &Matrix2<f64>, res: f64, t: &Vector2<f64>) -> Vector2<f64> {
+        let Some(j_inv) = j.try_inverse() else {
+            return x;
+        };
+        let candidate = x - j_inv * (d - t);
+        let (dc, jc) = self.distortion().distort_with_point_jacobian(&candidate);
+        let rc = (self.pixel_scale() * (dc - t)).norm();
+        if rc <= res && self.invertible_at(&candidate, &jc) { candidate } else { x }
+    }
+
     /// The undistorted normalised coordinates `(X/Z, Y/Z)` of a distorted pixel (see the module documentation).
     pub fn undistort(&self, pixel: &Point2<f64>) -> Result<Point2<f64>> {
         if !(pixel.x.is_finite() && pixel.y.is_finite()) {
@@ -109,7 +122,7 @@ impl CameraModel {
         }
         for iteration in 0..UNDISTORT_MAX_ITERATIONS {
             if res <= UNDISTORT_TOLERANCE_PX {
-                return Ok(Point2::from(x));
+                return Ok(Point2::from(self.polish(x, d, &j, res, &t)));
             }
             let Some(j_inv) = j.try_inverse() else {
                 return Err(not_converged(iteration, res));
@@ -133,7 +146,7 @@ impl CameraModel {
             }
         }
         if res <= UNDISTORT_TOLERANCE_PX {
-            return Ok(Point2::from(x));
+            return Ok(Point2::from(self.polish(x, d, &j, res, &t)));
         }
         Err(not_converged(UNDISTORT_MAX_ITERATIONS, res))
     }

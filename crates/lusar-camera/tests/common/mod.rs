@@ -1,0 +1,51 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use lusar_camera::{CameraModel, Distortion};
+
+/// The real-data folder: `LUSAR_DATA`, or `shared/data` beside the workspace root.
+pub fn data_dir() -> PathBuf {
+    match std::env::var_os("LUSAR_DATA") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")),
+    }
+}
+
+/// The strong-distortion camera of the undistortion requirement: 640x480, fx = 500, k1 = -0.3 with realistic k2, p1,
+/// p2, k3 (the image corner sits at undistorted r ≈ 1.05, well inside the fold at r² ≈ 2.1).
+pub fn strong_camera() -> CameraModel {
+    CameraModel::new(
+        640,
+        480,
+        500.0,
+        502.0,
+        322.0,
+        238.0,
+        0.0,
+        Distortion { k1: -0.3, k2: 0.1, p1: 1e-3, p2: -5e-4, k3: -0.02 },
+    )
+    .unwrap()
+}
+
+/// Parses "x y" rows.
+pub fn read_points(path: &std::path::Path) -> Vec<nalgebra::Point2<f64>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|s| s.parse().unwrap()).collect();
+            assert_eq!(v.len(), 2, "{}: bad row {l}", path.display());
+            nalgebra::Point2::new(v[0], v[1])
+        })
+        .collect()
+}
+
+/// The median of a list (sorted copy).
+pub fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+}
