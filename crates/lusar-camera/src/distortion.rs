@@ -64,11 +64,23 @@ pub struct DistortionJacobians {
 
 impl Distortion {
     /// No distortion.
-    pub const NONE: Distortion = Distortion { k1: 0.0, k2: 0.0, p1: 0.0, p2: 0.0, k3: 0.0 };
+    pub const NONE: Distortion = Distortion {
+        k1: 0.0,
+        k2: 0.0,
+        p1: 0.0,
+        p2: 0.0,
+        k3: 0.0,
+    };
 
     /// The coefficients from an array in OpenCV order `[k1, k2, p1, p2, k3]`.
     pub fn from_array(c: [f64; 5]) -> Self {
-        Distortion { k1: c[0], k2: c[1], p1: c[2], p2: c[3], k3: c[4] }
+        Distortion {
+            k1: c[0],
+            k2: c[1],
+            p1: c[2],
+            p2: c[3],
+            k3: c[4],
+        }
     }
 
     /// The coefficients as an array in OpenCV order `[k1, k2, p1, p2, k3]`.
@@ -136,7 +148,11 @@ impl Distortion {
             x * r2, x * r4, xy2,                 r2 + 2.0 * x * x, x * r6,
             y * r2, y * r4, r2 + 2.0 * y * y,    xy2,              y * r6,
         );
-        DistortionJacobians { distorted, d_point, d_coefficients }
+        DistortionJacobians {
+            distorted,
+            d_point,
+            d_coefficients,
+        }
     }
 
     /// The derivative of the radial mapping `r ↦ r · radial(r²)` as a function of `s = r²`:
@@ -218,15 +234,31 @@ mod tests {
     #[test]
     fn pure_k1_limit_is_one_over_three_k1() {
         // g(s) = 1 + 3 k1 s = 0  at s = -1 / (3 k1)
-        let d = Distortion { k1: -0.3, ..Distortion::NONE };
+        let d = Distortion {
+            k1: -0.3,
+            ..Distortion::NONE
+        };
         assert_relative_eq!(d.radial_limit_sq(), 1.0 / 0.9, max_relative = 1e-15);
         assert!(Distortion::NONE.radial_limit_sq().is_infinite());
-        assert!(Distortion { k1: 0.2, ..Distortion::NONE }.radial_limit_sq().is_infinite());
+        assert!(
+            Distortion {
+                k1: 0.2,
+                ..Distortion::NONE
+            }
+            .radial_limit_sq()
+            .is_infinite()
+        );
     }
 
     #[test]
     fn limit_is_first_root_of_slope() {
-        let d = Distortion { k1: -0.29749, k2: 0.14968, p1: 0.0, p2: 0.0, k3: -0.066315 };
+        let d = Distortion {
+            k1: -0.29749,
+            k2: 0.14968,
+            p1: 0.0,
+            p2: 0.0,
+            k3: -0.066315,
+        };
         let s = d.radial_limit_sq();
         assert!(s.is_finite());
         assert!(d.radial_mapping_slope(s * (1.0 - 1e-9)) > 0.0);
@@ -241,7 +273,13 @@ mod tests {
     fn double_root_touching_zero_is_found() {
         // g(s) = (1 - s)² (1 + s) = 1 - s - s² + s³  ⇒  k1 = -1/3, k2 = -1/5, k3 = 1/7: g touches zero at s = 1
         // without changing sign there... and never goes negative for s > 0, so the mapping never folds.
-        let d = Distortion { k1: -1.0 / 3.0, k2: -1.0 / 5.0, p1: 0.0, p2: 0.0, k3: 1.0 / 7.0 };
+        let d = Distortion {
+            k1: -1.0 / 3.0,
+            k2: -1.0 / 5.0,
+            p1: 0.0,
+            p2: 0.0,
+            k3: 1.0 / 7.0,
+        };
         let s = d.radial_limit_sq();
         // the slope reaches (numerically) zero at s = 1: either no fold or a fold reported at s = 1
         assert!(s.is_infinite() || (s - 1.0).abs() < 1e-6, "s = {s}");

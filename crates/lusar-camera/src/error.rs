@@ -41,7 +41,9 @@ pub enum CameraError {
     },
     /// A point projects beyond the radius where the radial distortion folds back (see
     /// [`crate::CameraModel::radial_limit_sq`]); the model does not describe a real image there.
-    #[error("normalised radius² {r2} is beyond the distortion model's valid region (r² < {limit_r2})")]
+    #[error(
+        "normalised radius² {r2} is beyond the distortion model's valid region (r² < {limit_r2})"
+    )]
     OutsideValidRegion {
         /// The point's squared normalised radius `(x/z)² + (y/z)²`.
         r2: f64,
@@ -111,7 +113,8 @@ pub enum CameraError {
         path: PathBuf,
         /// The key.
         key: String,
-        /// 1-based line of the value (0 if unknown).
+        /// 1-based line of the value (for an `!!opencv-matrix`, the line where its mapping starts, just after the
+        /// key; 0 if unknown).
         line: u64,
         /// What is wrong.
         reason: String,

@@ -36,7 +36,8 @@ pub const NUM_INTRINSICS: usize = 10;
 pub type IntrinsicParams = SVector<f64, NUM_INTRINSICS>;
 
 /// Names of the intrinsic parameters, in vector order (for error messages and reports).
-pub const INTRINSIC_NAMES: [&str; NUM_INTRINSICS] = ["fx", "fy", "cx", "cy", "skew", "k1", "k2", "p1", "p2", "k3"];
+pub const INTRINSIC_NAMES: [&str; NUM_INTRINSICS] =
+    ["fx", "fy", "cx", "cy", "skew", "k1", "k2", "p1", "p2", "k3"];
 
 /// A camera: image size, pinhole intrinsics (with skew) and 5-term Brown-Conrady distortion.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,12 +74,20 @@ impl CameraModel {
         let values = [fx, fy, cx, cy, skew, d[0], d[1], d[2], d[3], d[4]];
         for (name, value) in INTRINSIC_NAMES.iter().zip(values) {
             if !value.is_finite() {
-                return Err(CameraError::InvalidParameter { name, value, reason: "must be finite" });
+                return Err(CameraError::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be finite",
+                });
             }
         }
         for (name, value) in [("fx", fx), ("fy", fy)] {
             if value <= 0.0 {
-                return Err(CameraError::InvalidParameter { name, value, reason: "focal length must be positive" });
+                return Err(CameraError::InvalidParameter {
+                    name,
+                    value,
+                    reason: "focal length must be positive",
+                });
             }
         }
         Ok(CameraModel {
@@ -110,7 +119,13 @@ impl CameraModel {
             p[2],
             p[3],
             p[4],
-            Distortion { k1: p[5], k2: p[6], p1: p[7], p2: p[8], k3: p[9] },
+            Distortion {
+                k1: p[5],
+                k2: p[6],
+                p1: p[7],
+                p2: p[8],
+                k3: p[9],
+            },
         )
     }
 
@@ -118,7 +133,12 @@ impl CameraModel {
     ///
     /// `K` must have the form `[[fx, s, cx], [0, fy, cy], [0, 0, 1]]` exactly in its last row and below-diagonal
     /// elements (files write these as exact zeros and one).
-    pub fn from_k(width: u32, height: u32, k: &Matrix3<f64>, distortion: Distortion) -> Result<Self> {
+    pub fn from_k(
+        width: u32,
+        height: u32,
+        k: &Matrix3<f64>,
+        distortion: Distortion,
+    ) -> Result<Self> {
         if k[(1, 0)] != 0.0 || k[(2, 0)] != 0.0 || k[(2, 1)] != 0.0 || k[(2, 2)] != 1.0 {
             return Err(CameraError::InvalidMatrix {
                 what: "camera matrix K",
@@ -133,7 +153,16 @@ impl CameraModel {
                 ),
             });
         }
-        Self::new(width, height, k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)], k[(0, 1)], distortion)
+        Self::new(
+            width,
+            height,
+            k[(0, 0)],
+            k[(1, 1)],
+            k[(0, 2)],
+            k[(1, 2)],
+            k[(0, 1)],
+            distortion,
+        )
     }
 
     /// The parameter vector `[fx, fy, cx, cy, skew, k1, k2, p1, p2, k3]`.
@@ -146,7 +175,9 @@ impl CameraModel {
 
     /// The camera matrix `K = [[fx, skew, cx], [0, fy, cy], [0, 0, 1]]`.
     pub fn k_matrix(&self) -> Matrix3<f64> {
-        Matrix3::new(self.fx, self.skew, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0)
+        Matrix3::new(
+            self.fx, self.skew, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0,
+        )
     }
 
     /// `K⁻¹` in closed form (K is upper triangular with positive diagonal, so it always exists).
@@ -167,7 +198,11 @@ impl CameraModel {
 
     /// The same camera without distortion (the pinhole camera of its undistorted image).
     pub fn without_distortion(&self) -> CameraModel {
-        CameraModel { distortion: Distortion::NONE, radial_limit_sq: f64::INFINITY, ..self.clone() }
+        CameraModel {
+            distortion: Distortion::NONE,
+            radial_limit_sq: f64::INFINITY,
+            ..self.clone()
+        }
     }
 
     /// Image width in pixels.
@@ -215,7 +250,10 @@ impl CameraModel {
     /// Whether a pixel lies inside the image, whose pixels' centres run from `0` to `width - 1` (so the image area is
     /// `[-0.5, width - 0.5] x [-0.5, height - 0.5]`).
     pub fn contains_pixel(&self, u: f64, v: f64) -> bool {
-        u >= -0.5 && v >= -0.5 && u <= f64::from(self.width) - 0.5 && v <= f64::from(self.height) - 0.5
+        u >= -0.5
+            && v >= -0.5
+            && u <= f64::from(self.width) - 0.5
+            && v <= f64::from(self.height) - 0.5
     }
 }
 
@@ -225,8 +263,17 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn example() -> CameraModel {
-        CameraModel::new(640, 480, 532.8, 532.9, 342.5, 233.9, 0.7, Distortion::from_array([-0.28, 0.03, 1e-3, -1e-4, 0.15]))
-            .unwrap()
+        CameraModel::new(
+            640,
+            480,
+            532.8,
+            532.9,
+            342.5,
+            233.9,
+            0.7,
+            Distortion::from_array([-0.28, 0.03, 1e-3, -1e-4, 0.15]),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -240,7 +287,10 @@ mod tests {
         let k = c.k_matrix();
         assert_eq!(k[(0, 1)], 0.7);
         assert_relative_eq!(k * c.k_inverse(), Matrix3::identity(), epsilon = 1e-15);
-        assert_eq!(CameraModel::from_k(640, 480, &k, *c.distortion()).unwrap(), c);
+        assert_eq!(
+            CameraModel::from_k(640, 480, &k, *c.distortion()).unwrap(),
+            c
+        );
         assert_relative_eq!(c.alpha_c(), 0.7 / 532.8);
     }
 
@@ -270,7 +320,10 @@ mod tests {
         ));
         assert!(matches!(
             CameraModel::pinhole(0, 480, 500.0, 500.0, 320.0, 240.0),
-            Err(CameraError::InvalidImageSize { width: 0, height: 480 })
+            Err(CameraError::InvalidImageSize {
+                width: 0,
+                height: 480
+            })
         ));
         assert!(matches!(
             CameraModel::pinhole(640, 0, 500.0, 500.0, 320.0, 240.0),
@@ -278,6 +331,9 @@ mod tests {
         ));
         let mut k = example().k_matrix();
         k[(2, 2)] = 2.0;
-        assert!(matches!(CameraModel::from_k(640, 480, &k, d), Err(CameraError::InvalidMatrix { .. })));
+        assert!(matches!(
+            CameraModel::from_k(640, 480, &k, d),
+            Err(CameraError::InvalidMatrix { .. })
+        ));
     }
 }

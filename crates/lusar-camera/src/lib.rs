@@ -33,7 +33,10 @@
 //! [`intrinsics`] (the model and its parameters), [`distortion`], [`projection`] (with Jacobians), [`undistort`]
 //! (Newton inversion and maps), [`posed`] (the `View` for triangulation), [`stereo`], [`rectify`], [`opencv_yaml`].
 #![deny(missing_docs)]
-#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
 
 pub mod distortion;
 pub mod error;

@@ -48,8 +48,11 @@ use crate::stereo::StereoRig;
 const OPENCV_YAML_HEADER: &str = "%YAML:1.0";
 
 /// Distortion lengths OpenCV can write, with the name of the model each means.
-const OPENCV_DISTORTION_MODELS: [(usize, &str); 3] =
-    [(8, "rational model"), (12, "thin-prism model"), (14, "tilted model")];
+const OPENCV_DISTORTION_MODELS: [(usize, &str); 3] = [
+    (8, "rational model"),
+    (12, "thin-prism model"),
+    (14, "tilted model"),
+];
 
 /// An `!!opencv-matrix` node as written.
 #[derive(Debug, Deserialize)]
@@ -125,7 +128,10 @@ struct Matrix<'a> {
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| CameraError::Io { path: path.to_path_buf(), message: e.to_string() })
+    std::fs::read_to_string(path).map_err(|e| CameraError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
 }
 
 fn parse(text: &str, source: &Path) -> Result<Parsed> {
@@ -134,24 +140,42 @@ fn parse(text: &str, source: &Path) -> Result<Parsed> {
         Some(rest) => rest,
         None => text,
     };
-    let raw: RawFile = serde_saphyr::from_str(body)
-        .map_err(|e| CameraError::Yaml { path: source.to_path_buf(), message: e.to_string() })?;
-    Ok(Parsed { path: source.to_path_buf(), raw })
+    let raw: RawFile = serde_saphyr::from_str(body).map_err(|e| CameraError::Yaml {
+        path: source.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    Ok(Parsed {
+        path: source.to_path_buf(),
+        raw,
+    })
 }
 
 impl Parsed {
     fn bad(&self, key: &str, line: u64, reason: impl Into<String>) -> CameraError {
-        CameraError::BadKey { path: self.path.clone(), key: key.to_string(), line, reason: reason.into() }
+        CameraError::BadKey {
+            path: self.path.clone(),
+            key: key.to_string(),
+            line,
+            reason: reason.into(),
+        }
     }
 
     fn missing(&self, keys: &[&str]) -> CameraError {
-        CameraError::MissingKey { path: self.path.clone(), key: keys.join(" or ") }
+        CameraError::MissingKey {
+            path: self.path.clone(),
+            key: keys.join(" or "),
+        }
     }
 
     /// The one present matrix among alternative keys (checked: `dt`, `rows x cols == data.len()`, finite).
-    fn matrix<'a>(&self, candidates: &[(&'static str, &'a Node<RawMatrix>)]) -> Result<Option<Matrix<'a>>> {
-        let present: Vec<(&'static str, &'a Spanned<RawMatrix>)> =
-            candidates.iter().filter_map(|(k, n)| n.as_ref().map(|n| (*k, n))).collect();
+    fn matrix<'a>(
+        &self,
+        candidates: &[(&'static str, &'a Node<RawMatrix>)],
+    ) -> Result<Option<Matrix<'a>>> {
+        let present: Vec<(&'static str, &'a Spanned<RawMatrix>)> = candidates
+            .iter()
+            .filter_map(|(k, n)| n.as_ref().map(|n| (*k, n)))
+            .collect();
         let (key, node) = match present.as_slice() {
             [] => return Ok(None),
             [one] => *one,
@@ -166,35 +190,62 @@ impl Parsed {
         let line = node.referenced.line();
         let m = &node.value;
         if m.dt != "d" && m.dt != "f" {
-            return Err(self.bad(key, line, format!("unsupported dt '{}' (expected d or f)", m.dt)));
+            return Err(self.bad(
+                key,
+                line,
+                format!("unsupported dt '{}' (expected d or f)", m.dt),
+            ));
         }
         if m.rows.checked_mul(m.cols) != Some(m.data.len()) {
             return Err(self.bad(
                 key,
                 line,
-                format!("rows x cols = {} x {} does not match data length {}", m.rows, m.cols, m.data.len()),
+                format!(
+                    "rows x cols = {} x {} does not match data length {}",
+                    m.rows,
+                    m.cols,
+                    m.data.len()
+                ),
             ));
         }
         if let Some(i) = m.data.iter().position(|x| !x.is_finite()) {
             return Err(self.bad(key, line, format!("non-finite element at index {i}")));
         }
-        Ok(Some(Matrix { key, line, rows: m.rows, cols: m.cols, data: &m.data }))
+        Ok(Some(Matrix {
+            key,
+            line,
+            rows: m.rows,
+            cols: m.cols,
+            data: &m.data,
+        }))
     }
 
-    fn required<'a>(&self, candidates: &[(&'static str, &'a Node<RawMatrix>)]) -> Result<Matrix<'a>> {
-        self.matrix(candidates)?.ok_or_else(|| self.missing(&candidates.iter().map(|c| c.0).collect::<Vec<_>>()))
+    fn required<'a>(
+        &self,
+        candidates: &[(&'static str, &'a Node<RawMatrix>)],
+    ) -> Result<Matrix<'a>> {
+        self.matrix(candidates)?
+            .ok_or_else(|| self.missing(&candidates.iter().map(|c| c.0).collect::<Vec<_>>()))
     }
 
     fn mat3(&self, m: &Matrix<'_>) -> Result<Matrix3<f64>> {
         if m.rows != 3 || m.cols != 3 {
-            return Err(self.bad(m.key, m.line, format!("expected a 3x3 matrix, got {}x{}", m.rows, m.cols)));
+            return Err(self.bad(
+                m.key,
+                m.line,
+                format!("expected a 3x3 matrix, got {}x{}", m.rows, m.cols),
+            ));
         }
         Ok(Matrix3::from_row_slice(m.data))
     }
 
     fn vector(&self, m: &Matrix<'_>) -> Result<()> {
         if m.rows != 1 && m.cols != 1 {
-            return Err(self.bad(m.key, m.line, format!("expected a row or column vector, got {}x{}", m.rows, m.cols)));
+            return Err(self.bad(
+                m.key,
+                m.line,
+                format!("expected a row or column vector, got {}x{}", m.rows, m.cols),
+            ));
         }
         Ok(())
     }
@@ -228,9 +279,18 @@ impl Parsed {
             u32::try_from(n.value)
                 .ok()
                 .filter(|v| *v > 0)
-                .ok_or_else(|| self.bad(key, n.referenced.line(), format!("{} is not a positive pixel count", n.value)))
+                .ok_or_else(|| {
+                    self.bad(
+                        key,
+                        n.referenced.line(),
+                        format!("{} is not a positive pixel count", n.value),
+                    )
+                })
         };
-        Ok((get("image_width", &self.raw.image_width)?, get("image_height", &self.raw.image_height)?))
+        Ok((
+            get("image_width", &self.raw.image_width)?,
+            get("image_height", &self.raw.image_height)?,
+        ))
     }
 
     fn camera(
@@ -243,7 +303,8 @@ impl Parsed {
         let k = self.mat3(&km)?;
         let dm = self.required(d_keys)?;
         let d = self.distortion(&dm)?;
-        CameraModel::from_k(size.0, size.1, &k, d).map_err(|e| self.bad(km.key, km.line, e.to_string()))
+        CameraModel::from_k(size.0, size.1, &k, d)
+            .map_err(|e| self.bad(km.key, km.line, e.to_string()))
     }
 }
 
@@ -261,7 +322,11 @@ impl CameraModel {
         let raw = &p.raw;
         p.camera(
             p.size()?,
-            &[("camera_matrix", &raw.camera_matrix), ("cameraMatrix", &raw.camera_matrix_camel), ("K", &raw.k)],
+            &[
+                ("camera_matrix", &raw.camera_matrix),
+                ("cameraMatrix", &raw.camera_matrix_camel),
+                ("K", &raw.k),
+            ],
             &[
                 ("distortion_coefficients", &raw.distortion_coefficients),
                 ("dist_coeffs", &raw.dist_coeffs),
@@ -293,7 +358,11 @@ impl StereoRig {
                 ("cameraMatrix1", &raw.camera_matrix1),
                 ("K1", &raw.k1),
             ],
-            &[("D1", &raw.d1), ("left_dist_coeffs", &raw.left_dist_coeffs), ("distCoeffs1", &raw.dist_coeffs1)],
+            &[
+                ("D1", &raw.d1),
+                ("left_dist_coeffs", &raw.left_dist_coeffs),
+                ("distCoeffs1", &raw.dist_coeffs1),
+            ],
         )?;
         let right = p.camera(
             size,
@@ -303,17 +372,27 @@ impl StereoRig {
                 ("cameraMatrix2", &raw.camera_matrix2),
                 ("K2", &raw.k2),
             ],
-            &[("D2", &raw.d2), ("right_dist_coeffs", &raw.right_dist_coeffs), ("distCoeffs2", &raw.dist_coeffs2)],
+            &[
+                ("D2", &raw.d2),
+                ("right_dist_coeffs", &raw.right_dist_coeffs),
+                ("distCoeffs2", &raw.dist_coeffs2),
+            ],
         )?;
         let rm = p.required(&[("R", &raw.r)])?;
         let r = p.mat3(&rm)?;
         let tm = p.required(&[("T", &raw.t)])?;
         p.vector(&tm)?;
         if tm.data.len() != 3 {
-            return Err(p.bad(tm.key, tm.line, format!("expected 3 elements, got {}", tm.data.len())));
+            return Err(p.bad(
+                tm.key,
+                tm.line,
+                format!("expected 3 elements, got {}", tm.data.len()),
+            ));
         }
         let t = Vector3::from_column_slice(tm.data);
-        let right_from_left = isometry_from_rt(&r, &t).map_err(|e| p.bad(rm.key, rm.line, e.to_string()))?;
-        StereoRig::new(left, right, right_from_left).map_err(|e| p.bad(tm.key, tm.line, e.to_string()))
+        let right_from_left =
+            isometry_from_rt(&r, &t).map_err(|e| p.bad(rm.key, rm.line, e.to_string()))?;
+        StereoRig::new(left, right, right_from_left)
+            .map_err(|e| p.bad(tm.key, tm.line, e.to_string()))
     }
 }

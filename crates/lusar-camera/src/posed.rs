@@ -24,7 +24,10 @@ pub struct PosedCamera {
 impl PosedCamera {
     /// A camera at `camera_from_world`.
     pub fn new(model: CameraModel, camera_from_world: Isometry3<f64>) -> Self {
-        PosedCamera { model, camera_from_world }
+        PosedCamera {
+            model,
+            camera_from_world,
+        }
     }
 
     /// The pixel of a point given in world coordinates.
@@ -56,8 +59,17 @@ mod tests {
 
     #[test]
     fn view_round_trip() {
-        let model = CameraModel::new(640, 480, 600.0, 610.0, 330.0, 250.0, 0.5, Distortion::from_array([-0.25, 0.1, 1e-3, -2e-3, 0.0]))
-            .unwrap();
+        let model = CameraModel::new(
+            640,
+            480,
+            600.0,
+            610.0,
+            330.0,
+            250.0,
+            0.5,
+            Distortion::from_array([-0.25, 0.1, 1e-3, -2e-3, 0.0]),
+        )
+        .unwrap();
         let pose = Isometry3::from_parts(
             Translation3::new(5.0, -3.0, 10.0),
             UnitQuaternion::from_scaled_axis(Vector3::new(0.1, -0.2, 0.05)),
@@ -68,7 +80,11 @@ mod tests {
         let (px, _) = View::project(&cam, &p_cam).unwrap();
         assert_relative_eq!(px, cam.project_world(&p_world).unwrap(), epsilon = 1e-12);
         let n = cam.normalize(&px).unwrap();
-        assert_relative_eq!(n, Point2::new(p_cam.x / p_cam.z, p_cam.y / p_cam.z), epsilon = 1e-12);
+        assert_relative_eq!(
+            n,
+            Point2::new(p_cam.x / p_cam.z, p_cam.y / p_cam.z),
+            epsilon = 1e-12
+        );
         assert!(View::project(&cam, &Point3::new(0.0, 0.0, -1.0)).is_none());
     }
 }

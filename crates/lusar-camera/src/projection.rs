@@ -62,15 +62,24 @@ impl CameraModel {
     #[inline]
     fn normalised_checked(&self, p: &Point3<f64>) -> Result<Vector2<f64>> {
         if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
-            return Err(CameraError::NonFiniteInput { what: "point to project" });
+            return Err(CameraError::NonFiniteInput {
+                what: "point to project",
+            });
         }
         if p.z <= 0.0 {
-            return Err(CameraError::BehindCamera { x: p.x, y: p.y, z: p.z });
+            return Err(CameraError::BehindCamera {
+                x: p.x,
+                y: p.y,
+                z: p.z,
+            });
         }
         let n = Vector2::new(p.x / p.z, p.y / p.z);
         let r2 = n.norm_squared();
         if r2 >= self.radial_limit_sq() {
-            return Err(CameraError::OutsideValidRegion { r2, limit_r2: self.radial_limit_sq() });
+            return Err(CameraError::OutsideValidRegion {
+                r2,
+                limit_r2: self.radial_limit_sq(),
+            });
         }
         Ok(n)
     }
@@ -84,7 +93,10 @@ impl CameraModel {
     /// The pixel of distorted normalised coordinates.
     #[inline]
     pub fn pixel_from_distorted(&self, d: &Vector2<f64>) -> Point2<f64> {
-        Point2::new(self.fx() * d.x + self.skew() * d.y + self.cx(), self.fy() * d.y + self.cy())
+        Point2::new(
+            self.fx() * d.x + self.skew() * d.y + self.cx(),
+            self.fy() * d.y + self.cy(),
+        )
     }
 
     /// The distorted normalised coordinates of a pixel (`A⁻¹ (pixel - c)`).
@@ -112,12 +124,18 @@ impl CameraModel {
     /// The pixel of a camera-frame point and `∂pixel / ∂p_camera` (2x3); cheaper than
     /// [`CameraModel::project_with_jacobians`] when the intrinsics are fixed.
     #[inline]
-    pub fn project_with_point_jacobian(&self, p_camera: &Point3<f64>) -> Result<(Point2<f64>, Matrix2x3<f64>)> {
+    pub fn project_with_point_jacobian(
+        &self,
+        p_camera: &Point3<f64>,
+    ) -> Result<(Point2<f64>, Matrix2x3<f64>)> {
         let n = self.normalised_checked(p_camera)?;
         let (distorted, d_dist) = self.distortion().distort_with_point_jacobian(&n);
         let iz = 1.0 / p_camera.z;
         let d_norm = Matrix2x3::new(iz, 0.0, -n.x * iz, 0.0, iz, -n.y * iz);
-        Ok((self.pixel_from_distorted(&distorted), self.pixel_scale() * d_dist * d_norm))
+        Ok((
+            self.pixel_from_distorted(&distorted),
+            self.pixel_scale() * d_dist * d_norm,
+        ))
     }
 
     /// The pixel of a camera-frame point with its Jacobians with respect to the point and the ten intrinsics.
@@ -136,7 +154,9 @@ impl CameraModel {
         d_intrinsics[(0, 2)] = 1.0;
         d_intrinsics[(1, 3)] = 1.0;
         d_intrinsics[(0, 4)] = yd;
-        d_intrinsics.fixed_view_mut::<2, 5>(0, 5).copy_from(&(a * dj.d_coefficients));
+        d_intrinsics
+            .fixed_view_mut::<2, 5>(0, 5)
+            .copy_from(&(a * dj.d_coefficients));
         Ok(CameraProjection {
             pixel: self.pixel_from_distorted(&dj.distorted),
             d_point: a * dj.d_point * d_norm,
@@ -152,7 +172,8 @@ impl CameraModel {
         camera_from_world: &Vector6<f64>,
         p_world: &Point3<f64>,
     ) -> Result<WorldProjection> {
-        let (p_camera, d_cam_d_pose, d_cam_d_world) = transform_point_with_jacobians(camera_from_world, p_world);
+        let (p_camera, d_cam_d_pose, d_cam_d_world) =
+            transform_point_with_jacobians(camera_from_world, p_world);
         let cp = self.project_with_jacobians(&p_camera)?;
         Ok(WorldProjection {
             pixel: cp.pixel,
@@ -174,11 +195,32 @@ mod tests {
         let c = CameraModel::pinhole(640, 480, 500.0, 510.0, 320.0, 240.0).unwrap();
         let px = c.project(&Point3::new(10.0, -20.0, 100.0)).unwrap();
         assert_relative_eq!(px, Point2::new(370.0, 138.0), epsilon = 1e-12);
-        assert!(matches!(c.project(&Point3::new(1.0, 1.0, 0.0)), Err(CameraError::BehindCamera { .. })));
-        assert!(matches!(c.project(&Point3::new(1.0, 1.0, -5.0)), Err(CameraError::BehindCamera { .. })));
-        assert!(matches!(c.project(&Point3::new(f64::NAN, 1.0, 5.0)), Err(CameraError::NonFiniteInput { .. })));
-        let strong = CameraModel::new(640, 480, 500.0, 500.0, 320.0, 240.0, 0.0, Distortion { k1: -0.3, ..Distortion::NONE })
-            .unwrap();
+        assert!(matches!(
+            c.project(&Point3::new(1.0, 1.0, 0.0)),
+            Err(CameraError::BehindCamera { .. })
+        ));
+        assert!(matches!(
+            c.project(&Point3::new(1.0, 1.0, -5.0)),
+            Err(CameraError::BehindCamera { .. })
+        ));
+        assert!(matches!(
+            c.project(&Point3::new(f64::NAN, 1.0, 5.0)),
+            Err(CameraError::NonFiniteInput { .. })
+        ));
+        let strong = CameraModel::new(
+            640,
+            480,
+            500.0,
+            500.0,
+            320.0,
+            240.0,
+            0.0,
+            Distortion {
+                k1: -0.3,
+                ..Distortion::NONE
+            },
+        )
+        .unwrap();
         // r² = 1.21 > 1/0.9: beyond the fold
         assert!(matches!(
             strong.project(&Point3::new(1.1, 0.0, 1.0)),
@@ -189,9 +231,14 @@ mod tests {
 
     #[test]
     fn skew_enters_u_only() {
-        let c = CameraModel::new(640, 480, 500.0, 500.0, 320.0, 240.0, 2.0, Distortion::NONE).unwrap();
+        let c =
+            CameraModel::new(640, 480, 500.0, 500.0, 320.0, 240.0, 2.0, Distortion::NONE).unwrap();
         let px = c.project(&Point3::new(0.0, 10.0, 100.0)).unwrap();
-        assert_relative_eq!(px, Point2::new(320.0 + 2.0 * 0.1, 240.0 + 50.0), epsilon = 1e-12);
+        assert_relative_eq!(
+            px,
+            Point2::new(320.0 + 2.0 * 0.1, 240.0 + 50.0),
+            epsilon = 1e-12
+        );
         let back = c.distorted_from_pixel(&px);
         assert_relative_eq!(back, Vector2::new(0.0, 0.1), epsilon = 1e-15);
     }

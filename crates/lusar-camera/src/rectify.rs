@@ -105,14 +105,34 @@ struct Rect {
 }
 
 /// The inner and outer rectangles of a camera's image in the rectified normalised plane (see the module docs).
-fn image_rectangles(camera: &CameraModel, rectified_from_camera: &Rotation3<f64>) -> Result<(Rect, Rect)> {
-    let (w, h) = (f64::from(camera.width() - 1), f64::from(camera.height() - 1));
-    let mut inner = Rect { x0: f64::NEG_INFINITY, y0: f64::NEG_INFINITY, x1: f64::INFINITY, y1: f64::INFINITY };
-    let mut outer = Rect { x0: f64::INFINITY, y0: f64::INFINITY, x1: f64::NEG_INFINITY, y1: f64::NEG_INFINITY };
+fn image_rectangles(
+    camera: &CameraModel,
+    rectified_from_camera: &Rotation3<f64>,
+) -> Result<(Rect, Rect)> {
+    let (w, h) = (
+        f64::from(camera.width() - 1),
+        f64::from(camera.height() - 1),
+    );
+    let mut inner = Rect {
+        x0: f64::NEG_INFINITY,
+        y0: f64::NEG_INFINITY,
+        x1: f64::INFINITY,
+        y1: f64::INFINITY,
+    };
+    let mut outer = Rect {
+        x0: f64::INFINITY,
+        y0: f64::INFINITY,
+        x1: f64::NEG_INFINITY,
+        y1: f64::NEG_INFINITY,
+    };
     let rectified = |u: f64, v: f64| -> Result<Point2<f64>> {
         let ray = rectified_from_camera * camera.undistort_ray(&Point2::new(u, v))?;
         if ray.z <= 0.0 {
-            return Err(CameraError::BehindCamera { x: ray.x, y: ray.y, z: ray.z });
+            return Err(CameraError::BehindCamera {
+                x: ray.x,
+                y: ray.y,
+                z: ray.z,
+            });
         }
         Ok(Point2::new(ray.x / ray.z, ray.y / ray.z))
     };
@@ -176,7 +196,10 @@ impl StereoRig {
         let (inner_l, outer_l) = image_rectangles(&self.left, &rectified_from_left)?;
         let (inner_r, outer_r) = image_rectangles(&self.right, &rectified_from_right)?;
         let (width, height) = (self.left.width(), self.left.height());
-        let (span_u, span_v) = (f64::from(width - 1).max(1.0), f64::from(height - 1).max(1.0));
+        let (span_u, span_v) = (
+            f64::from(width - 1).max(1.0),
+            f64::from(height - 1).max(1.0),
+        );
         let (rect, f) = match scaling {
             RectifyScaling::ValidOnly => {
                 let r = Rect {
@@ -203,7 +226,9 @@ impl StereoRig {
             }
         };
         if !(f.is_finite() && f > 0.0) {
-            return Err(CameraError::DegenerateRig(format!("rectified focal length {f} is not usable")));
+            return Err(CameraError::DegenerateRig(format!(
+                "rectified focal length {f} is not usable"
+            )));
         }
         let cx = 0.5 * span_u - f * 0.5 * (rect.x0 + rect.x1);
         let cy = 0.5 * span_v - f * 0.5 * (rect.y0 + rect.y1);

@@ -42,16 +42,26 @@ fn point_line_distance(q: &Vector3<f64>, l: &Vector3<f64>) -> f64 {
 
 impl StereoRig {
     /// A rig, checked: `right_from_left` finite with a non-zero baseline.
-    pub fn new(left: CameraModel, right: CameraModel, right_from_left: Isometry3<f64>) -> Result<Self> {
+    pub fn new(
+        left: CameraModel,
+        right: CameraModel,
+        right_from_left: Isometry3<f64>,
+    ) -> Result<Self> {
         let t = right_from_left.translation.vector;
         let q = right_from_left.rotation.coords;
         if t.iter().chain(q.iter()).any(|x| !x.is_finite()) {
-            return Err(CameraError::NonFiniteInput { what: "right_from_left" });
+            return Err(CameraError::NonFiniteInput {
+                what: "right_from_left",
+            });
         }
         if t.norm() == 0.0 {
             return Err(CameraError::DegenerateRig("zero baseline (T = 0)".into()));
         }
-        Ok(StereoRig { left, right, right_from_left })
+        Ok(StereoRig {
+            left,
+            right,
+            right_from_left,
+        })
     }
 
     /// The baseline length `|T|` (the distance between the optical centres, in the units of `T`).
@@ -72,11 +82,17 @@ impl StereoRig {
     }
 
     /// The symmetric epipolar distance (pixels) of a pair of distorted pixels; see the module documentation.
-    pub fn epipolar_distance(&self, left_pixel: &Point2<f64>, right_pixel: &Point2<f64>) -> Result<f64> {
+    pub fn epipolar_distance(
+        &self,
+        left_pixel: &Point2<f64>,
+        right_pixel: &Point2<f64>,
+    ) -> Result<f64> {
         let ql = self.left.k_matrix() * self.left.undistort_ray(left_pixel)?;
         let qr = self.right.k_matrix() * self.right.undistort_ray(right_pixel)?;
         let f = self.fundamental();
-        Ok(0.5 * (point_line_distance(&qr, &(f * ql)) + point_line_distance(&ql, &(f.transpose() * qr))))
+        Ok(0.5
+            * (point_line_distance(&qr, &(f * ql))
+                + point_line_distance(&ql, &(f.transpose() * qr))))
     }
 
     /// The left view (at the identity) for triangulation in left-camera coordinates.
@@ -98,10 +114,28 @@ mod tests {
     use nalgebra::{Point3, Translation3, UnitQuaternion};
 
     fn rig() -> StereoRig {
-        let left = CameraModel::new(640, 480, 530.0, 531.0, 330.0, 240.0, 0.0, Distortion::from_array([-0.28, 0.03, 1e-3, 0.0, 0.15]))
-            .unwrap();
-        let right = CameraModel::new(640, 480, 537.0, 536.0, 328.0, 249.0, 0.0, Distortion::from_array([-0.3, 0.15, 0.0, 3e-4, -0.07]))
-            .unwrap();
+        let left = CameraModel::new(
+            640,
+            480,
+            530.0,
+            531.0,
+            330.0,
+            240.0,
+            0.0,
+            Distortion::from_array([-0.28, 0.03, 1e-3, 0.0, 0.15]),
+        )
+        .unwrap();
+        let right = CameraModel::new(
+            640,
+            480,
+            537.0,
+            536.0,
+            328.0,
+            249.0,
+            0.0,
+            Distortion::from_array([-0.3, 0.15, 0.0, 3e-4, -0.07]),
+        )
+        .unwrap();
         let right_from_left = Isometry3::from_parts(
             Translation3::new(-100.0, 1.0, 0.5),
             UnitQuaternion::from_scaled_axis(Vector3::new(0.005, 0.004, -0.003)),
@@ -113,22 +147,35 @@ mod tests {
     fn corresponding_points_satisfy_epipolar_constraint() {
         let rig = rig();
         let e = rig.essential();
-        for p in [Point3::new(10.0, 20.0, 400.0), Point3::new(-80.0, 50.0, 600.0), Point3::new(30.0, -60.0, 250.0)] {
+        for p in [
+            Point3::new(10.0, 20.0, 400.0),
+            Point3::new(-80.0, 50.0, 600.0),
+            Point3::new(30.0, -60.0, 250.0),
+        ] {
             let pr = rig.right_from_left * p;
             let xl = p.coords / p.z;
             let xr = pr.coords / pr.z;
             assert!((xr.dot(&(e * xl))).abs() < 1e-12);
             let d = rig
-                .epipolar_distance(&rig.left.project(&p).unwrap(), &rig.right.project(&pr).unwrap())
+                .epipolar_distance(
+                    &rig.left.project(&p).unwrap(),
+                    &rig.right.project(&pr).unwrap(),
+                )
                 .unwrap();
             assert!(d < 1e-9, "d = {d}");
             // moving the right pixel 1 px perpendicular to a (nearly horizontal) epipolar line gives ~1/2 px
             let mut off = rig.right.project(&pr).unwrap();
             off.y += 1.0;
-            let d1 = rig.epipolar_distance(&rig.left.project(&p).unwrap(), &off).unwrap();
+            let d1 = rig
+                .epipolar_distance(&rig.left.project(&p).unwrap(), &off)
+                .unwrap();
             assert!(d1 > 0.3 && d1 < 1.5, "d1 = {d1}");
         }
-        assert_relative_eq!(rig.baseline(), (100.0f64 * 100.0 + 1.0 + 0.25).sqrt(), epsilon = 1e-12);
+        assert_relative_eq!(
+            rig.baseline(),
+            (100.0f64 * 100.0 + 1.0 + 0.25).sqrt(),
+            epsilon = 1e-12
+        );
     }
 
     #[test]

@@ -57,19 +57,31 @@ impl PixelMap {
         if u >= self.width || v >= self.height {
             return None;
         }
-        let e = *self.data.get(v as usize * self.width as usize + u as usize)?;
-        if e[0].is_nan() || e[1].is_nan() { None } else { Some(e) }
+        let e = *self
+            .data
+            .get(v as usize * self.width as usize + u as usize)?;
+        if e[0].is_nan() || e[1].is_nan() {
+            None
+        } else {
+            Some(e)
+        }
     }
 }
 
 /// Checks that a matrix is a finite, invertible pinhole camera matrix and returns its inverse.
 fn checked_inverse(what: &'static str, k: &Matrix3<f64>) -> Result<Matrix3<f64>> {
     if k.iter().any(|x| !x.is_finite()) {
-        return Err(CameraError::InvalidMatrix { what, reason: "non-finite element".into() });
+        return Err(CameraError::InvalidMatrix {
+            what,
+            reason: "non-finite element".into(),
+        });
     }
     k.try_inverse()
         .filter(|inv| inv.iter().all(|x| x.is_finite()))
-        .ok_or_else(|| CameraError::InvalidMatrix { what, reason: "singular".into() })
+        .ok_or_else(|| CameraError::InvalidMatrix {
+            what,
+            reason: "singular".into(),
+        })
 }
 
 impl CameraModel {
@@ -82,20 +94,33 @@ impl CameraModel {
     /// One more full Newton step from a converged iterate, kept if it does not increase the residual: quadratic
     /// convergence takes a residual just under the tolerance down to the rounding level (~1e-13 px) for the price of
     /// one distortion evaluation.
-    fn polish(&self, x: Vector2<f64>, d: Vector2<f64>, j: &Matrix2<f64>, res: f64, t: &Vector2<f64>) -> Vector2<f64> {
+    fn polish(
+        &self,
+        x: Vector2<f64>,
+        d: Vector2<f64>,
+        j: &Matrix2<f64>,
+        res: f64,
+        t: &Vector2<f64>,
+    ) -> Vector2<f64> {
         let Some(j_inv) = j.try_inverse() else {
             return x;
         };
         let candidate = x - j_inv * (d - t);
         let (dc, jc) = self.distortion().distort_with_point_jacobian(&candidate);
         let rc = (self.pixel_scale() * (dc - t)).norm();
-        if rc <= res && self.invertible_at(&candidate, &jc) { candidate } else { x }
+        if rc <= res && self.invertible_at(&candidate, &jc) {
+            candidate
+        } else {
+            x
+        }
     }
 
     /// The undistorted normalised coordinates `(X/Z, Y/Z)` of a distorted pixel (see the module documentation).
     pub fn undistort(&self, pixel: &Point2<f64>) -> Result<Point2<f64>> {
         if !(pixel.x.is_finite() && pixel.y.is_finite()) {
-            return Err(CameraError::NonFiniteInput { what: "pixel to undistort" });
+            return Err(CameraError::NonFiniteInput {
+                what: "pixel to undistort",
+            });
         }
         let t = self.distorted_from_pixel(pixel);
         let dist = *self.distortion();
@@ -112,11 +137,12 @@ impl CameraModel {
             (d, j) = dist.distort_with_point_jacobian(&x);
         }
         let mut res = (a * (d - t)).norm();
-        let not_converged = |iterations: usize, residual_px: f64| CameraError::UndistortNotConverged {
-            pixel: [pixel.x, pixel.y],
-            iterations,
-            residual_px,
-        };
+        let not_converged =
+            |iterations: usize, residual_px: f64| CameraError::UndistortNotConverged {
+                pixel: [pixel.x, pixel.y],
+                iterations,
+                residual_px,
+            };
         if !self.invertible_at(&x, &j) {
             return Err(not_converged(0, res));
         }
@@ -159,7 +185,11 @@ impl CameraModel {
 
     /// Undistorts pixels into the pixels of a pinhole camera `new_k` (OpenCV's `undistortPoints` with `R = I` and
     /// `P = new_k`). Fails on the first pixel that cannot be undistorted (the error holds that pixel).
-    pub fn undistort_pixels(&self, pixels: &[Point2<f64>], new_k: &Matrix3<f64>) -> Result<Vec<Point2<f64>>> {
+    pub fn undistort_pixels(
+        &self,
+        pixels: &[Point2<f64>],
+        new_k: &Matrix3<f64>,
+    ) -> Result<Vec<Point2<f64>>> {
         self.undistort_rectify_pixels(pixels, &Rotation3::identity(), new_k)
     }
 
@@ -173,14 +203,21 @@ impl CameraModel {
         new_k: &Matrix3<f64>,
     ) -> Result<Vec<Point2<f64>>> {
         if new_k.iter().any(|x| !x.is_finite()) {
-            return Err(CameraError::InvalidMatrix { what: "new camera matrix", reason: "non-finite element".into() });
+            return Err(CameraError::InvalidMatrix {
+                what: "new camera matrix",
+                reason: "non-finite element".into(),
+            });
         }
         pixels
             .iter()
             .map(|px| {
                 let ray = new_from_camera * self.undistort_ray(px)?;
                 if ray.z <= 0.0 {
-                    return Err(CameraError::BehindCamera { x: ray.x, y: ray.y, z: ray.z });
+                    return Err(CameraError::BehindCamera {
+                        x: ray.x,
+                        y: ray.y,
+                        z: ray.z,
+                    });
                 }
                 let h = new_k * (ray / ray.z);
                 Ok(Point2::new(h.x / h.z, h.y / h.z))
@@ -190,7 +227,12 @@ impl CameraModel {
 
     /// The undistortion map for a new pinhole image of size `width x height` with camera matrix `new_k` (OpenCV's
     /// `initUndistortRectifyMap` with `R = I`); see the module documentation.
-    pub fn undistort_image_map(&self, new_k: &Matrix3<f64>, width: u32, height: u32) -> Result<PixelMap> {
+    pub fn undistort_image_map(
+        &self,
+        new_k: &Matrix3<f64>,
+        width: u32,
+        height: u32,
+    ) -> Result<PixelMap> {
         self.undistort_rectify_map(&Rotation3::identity(), new_k, width, height)
     }
 
@@ -220,7 +262,11 @@ impl CameraModel {
                 data.push(entry);
             }
         }
-        Ok(PixelMap { width, height, data })
+        Ok(PixelMap {
+            width,
+            height,
+            data,
+        })
     }
 }
 
@@ -231,7 +277,20 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn strong() -> CameraModel {
-        CameraModel::new(640, 480, 500.0, 500.0, 320.0, 240.0, 0.0, Distortion { k1: -0.3, ..Distortion::NONE }).unwrap()
+        CameraModel::new(
+            640,
+            480,
+            500.0,
+            500.0,
+            320.0,
+            240.0,
+            0.0,
+            Distortion {
+                k1: -0.3,
+                ..Distortion::NONE
+            },
+        )
+        .unwrap()
     }
 
     #[test]
@@ -249,7 +308,9 @@ mod tests {
         // centre, so the image corner (400 px away) has no undistorted point.
         let c = strong();
         match c.undistort(&Point2::new(0.0, 0.0)) {
-            Err(CameraError::UndistortNotConverged { pixel, residual_px, .. }) => {
+            Err(CameraError::UndistortNotConverged {
+                pixel, residual_px, ..
+            }) => {
                 assert_eq!(pixel, [0.0, 0.0]);
                 assert!(residual_px > 1.0, "residual {residual_px}");
             }

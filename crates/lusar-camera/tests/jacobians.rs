@@ -36,8 +36,17 @@ fn camera_strategy() -> impl Strategy<Value = CameraModel> {
         -0.05..0.2f64,
     )
         .prop_map(|(fx, aspect, dcx, dcy, skew, k1, k2, p1, p2, k3)| {
-            CameraModel::new(640, 480, fx, fx * aspect, 319.5 + dcx, 239.5 + dcy, skew, Distortion { k1, k2, p1, p2, k3 })
-                .unwrap()
+            CameraModel::new(
+                640,
+                480,
+                fx,
+                fx * aspect,
+                319.5 + dcx,
+                239.5 + dcy,
+                skew,
+                Distortion { k1, k2, p1, p2, k3 },
+            )
+            .unwrap()
         })
 }
 
@@ -60,7 +69,13 @@ fn step(value: f64) -> f64 {
 }
 
 /// Checks an analytic Jacobian (2 x n) against central differences of `f` (which maps parameters to a pixel).
-fn check_columns(name: &str, analytic: &DMatrix<f64>, x0: &[f64], steps: &[f64], f: impl Fn(&[f64]) -> Point2<f64>) {
+fn check_columns(
+    name: &str,
+    analytic: &DMatrix<f64>,
+    x0: &[f64],
+    steps: &[f64],
+    f: impl Fn(&[f64]) -> Point2<f64>,
+) {
     for c in 0..x0.len() {
         let h = steps[c];
         let mut plus = x0.to_vec();
@@ -179,7 +194,11 @@ fn jacobian_at_k1_minus_0_3_image_corner() {
     assert!((proj.pixel - Point2::new(639.0, 479.0)).norm() < ROUND_TRIP_PX);
     let x0 = [p.x, p.y, p.z];
     let steps: Vec<f64> = x0.iter().map(|v| step(*v)).collect();
-    check_columns("d_point corner", &as_dmatrix(&proj.d_point), &x0, &steps, |q| {
-        camera.project(&Point3::new(q[0], q[1], q[2])).unwrap()
-    });
+    check_columns(
+        "d_point corner",
+        &as_dmatrix(&proj.d_point),
+        &x0,
+        &steps,
+        |q| camera.project(&Point3::new(q[0], q[1], q[2])).unwrap(),
+    );
 }

@@ -24,7 +24,13 @@ pub fn strong_camera() -> CameraModel {
         322.0,
         238.0,
         0.0,
-        Distortion { k1: -0.3, k2: 0.1, p1: 1e-3, p2: -5e-4, k3: -0.02 },
+        Distortion {
+            k1: -0.3,
+            k2: 0.1,
+            p1: 1e-3,
+            p2: -5e-4,
+            k3: -0.02,
+        },
     )
     .unwrap()
 }
@@ -47,5 +53,9 @@ pub fn median(values: &[f64]) -> f64 {
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
 }
