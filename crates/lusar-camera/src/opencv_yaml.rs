@@ -15,8 +15,10 @@
 //!    data: [ 532.8, 0., 342.5, 0., 532.9, 233.9, 0., 0., 1. ]
 //! ```
 //!
-//! `data` is row-major. The header line is replaced by an empty line (so that line numbers stay right, and files
-//! without `---` parse too) and the rest is read by `serde-saphyr`, which accepts the tag as is.
+//! `data` is row-major. `serde-saphyr` 2.2 reads such files as is, tags included, when `---` follows the header, but
+//! fails on the header without it (`did not find expected <document start>`, measured), and OpenCV versions differ in
+//! writing `---`. So the header text is removed (its line break kept, so that line numbers stay those of the file)
+//! and the rest is parsed as plain YAML.
 //!
 //! # Keys
 //! | what | accepted keys (first found wins; two present is an error) |
@@ -135,11 +137,8 @@ fn read_text(path: &Path) -> Result<String> {
 }
 
 fn parse(text: &str, source: &Path) -> Result<Parsed> {
-    let body = match text.strip_prefix(OPENCV_YAML_HEADER) {
-        // Keep the line break so that the parser's line numbers match the file's.
-        Some(rest) => rest,
-        None => text,
-    };
+    // Keep the header's line break so that the parser's line numbers match the file's.
+    let body = text.strip_prefix(OPENCV_YAML_HEADER).unwrap_or(text);
     let raw: RawFile = serde_saphyr::from_str(body).map_err(|e| CameraError::Yaml {
         path: source.to_path_buf(),
         message: e.to_string(),

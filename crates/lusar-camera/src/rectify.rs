@@ -167,6 +167,10 @@ fn image_rectangles(
 
 impl StereoRig {
     /// Rectifies the rig by Bouguet's method; see the module documentation.
+    ///
+    /// Fails with the undistortion error if a border pixel of either image cannot be undistorted (the distortion is
+    /// not invertible there), and with [`CameraError::DegenerateRig`] for a vertical rig or when the two rectified
+    /// images share no valid region.
     pub fn rectify(&self, scaling: RectifyScaling) -> Result<Rectification> {
         let r = self.right_from_left.rotation.to_rotation_matrix();
         let t_lr = self.right_from_left.translation.vector;
