@@ -69,12 +69,16 @@ pub fn report_clap(err: clap::Error) -> ExitCode {
             }
         }
         _ => {
+            // clap's message runs until the first blank line (then comes the usage): fold it onto one line.
             let rendered = err.render().to_string();
-            let first = rendered
+            let message: Vec<&str> = rendered
                 .lines()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("invalid usage");
-            let first = first.trim_start_matches("error: ");
+                .map(str::trim)
+                .skip_while(|l| l.is_empty())
+                .take_while(|l| !l.is_empty())
+                .collect();
+            let joined = message.join(" ");
+            let first = joined.trim_start_matches("error: ");
             eprintln!("lusar: error: {first} (see 'lusar --help')");
             ExitCode::from(EXIT_BAD_INPUT)
         }

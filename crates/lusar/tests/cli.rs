@@ -74,12 +74,13 @@ fn register_recovers_a_transform_and_writes_atomically() {
     std::fs::write(d.join("b.txt"), b).unwrap();
     std::fs::write(d.join("a.csv"), a).unwrap();
     let out = d.join("reg.json");
+    let (bp, ap) = (d.join("b.txt"), d.join("a.csv"));
     let args = [
         "register",
         "--from",
-        d.join("b.txt").to_str().unwrap(),
+        bp.to_str().unwrap(),
         "--to",
-        d.join("a.csv").to_str().unwrap(),
+        ap.to_str().unwrap(),
     ];
     let mut with_out: Vec<&str> = args.to_vec();
     with_out.extend(["-o", out.to_str().unwrap(), "--json"]);
@@ -135,4 +136,102 @@ fn register_bad_input_names_file_and_line() {
         b.to_str().unwrap(),
     ]);
     assert_one_line_error(&o, 2, "collinear");
+}
+
+#[test]
+fn triangulate_real_opencv_stereo_sample() {
+    let Some(data) = data_dir() else {
+        println!("SKIP: triangulate on opencv-stereo (set LUSAR_DATA)");
+        return;
+    };
+    let reference = data.join("opencv-stereo/opencv-4.10-reference");
+    let rig = reference.join("results_opencv-4.10.0.yml");
+    let mut args = vec![
+        "triangulate".to_string(),
+        "--rig".into(),
+        rig.display().to_string(),
+        "--json".into(),
+    ];
+    let names: Vec<String> = [
+        "01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.push("--left".into());
+    args.extend(names.iter().map(|n| {
+        reference
+            .join(format!("corners_left/left{n}.txt"))
+            .display()
+            .to_string()
+    }));
+    args.push("--right".into());
+    args.extend(names.iter().map(|n| {
+        reference
+            .join(format!("corners_right/right{n}.txt"))
+            .display()
+            .to_string()
+    }));
+    args.extend(["--board".into(), "9x6".into()]);
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = lusar(&refs);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let spacing = v["neighbour_spacing"].as_array().unwrap();
+    let (mean, sd) = (spacing[0].as_f64().unwrap(), spacing[1].as_f64().unwrap());
+    println!("neighbour spacing {mean:.5} ± {sd:.5} squares");
+    // One square, to the accuracy of OpenCV's calibration (stereo RMS 0.2175 px).
+    assert!((mean - 1.0).abs() < 0.01, "mean spacing {mean}");
+    assert!(sd < 0.02, "spacing sd {sd}");
+    assert!(v["median_reprojection_px"].as_f64().unwrap() < 0.3);
+    assert_eq!(v["frames"].as_array().unwrap().len(), 13);
+
+    // left and right files that do not pair up
+    let o = lusar(&[
+        "triangulate",
+        "--rig",
+        rig.to_str().unwrap(),
+        "--left",
+        reference.join("corners_left/left01.txt").to_str().unwrap(),
+        "--right",
+        reference
+            .join("corners_right/right01.txt")
+            .to_str()
+            .unwrap(),
+        reference
+            .join("corners_right/right02.txt")
+            .to_str()
+            .unwrap(),
+    ]);
+    assert_one_line_error(&o, 2, "pair up");
+    // a board size that does not match the files
+    let o = lusar(&[
+        "triangulate",
+        "--rig",
+        rig.to_str().unwrap(),
+        "--left",
+        reference.join("corners_left/left01.txt").to_str().unwrap(),
+        "--right",
+        reference
+            .join("corners_right/right01.txt")
+            .to_str()
+            .unwrap(),
+        "--board",
+        "7x5",
+    ]);
+    assert_one_line_error(&o, 2, "7x5");
+    // a rig file that is not a rig
+    let o = lusar(&[
+        "triangulate",
+        "--rig",
+        reference.join("corners_left/left01.txt").to_str().unwrap(),
+        "--left",
+        reference.join("corners_left/left01.txt").to_str().unwrap(),
+        "--right",
+        reference
+            .join("corners_right/right01.txt")
+            .to_str()
+            .unwrap(),
+    ]);
+    assert_one_line_error(&o, 2, "left01.txt");
 }

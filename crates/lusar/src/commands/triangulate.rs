@@ -108,7 +108,7 @@ pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
         .transpose()
         .bad_input()?;
     let rig = StereoRig::from_opencv_yaml(&args.rig).bad_input()?;
-    let (left_view, right_view) = rig.views();
+    let (left_view, right_view) = (rig.left_view(), rig.right_view());
     let views: [&dyn View; 2] = [&left_view, &right_view];
     let method = match args.method {
         MethodArg::Linear => Method::Linear,
@@ -130,15 +130,15 @@ pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
                 r.len()
             )));
         }
-        if let Some((c, rows)) = board {
-            if l.len() != c * rows {
-                return Err(Failure::BadInput(anyhow::anyhow!(
-                    "{}: {} points, but a {c}x{rows} board has {}",
-                    lp.display(),
-                    l.len(),
-                    c * rows
-                )));
-            }
+        if let Some((c, rows)) = board
+            && l.len() != c * rows
+        {
+            return Err(Failure::BadInput(anyhow::anyhow!(
+                "{}: {} points, but a {c}x{rows} board has {}",
+                lp.display(),
+                l.len(),
+                c * rows
+            )));
         }
         let mut pts = Vec::with_capacity(l.len());
         let mut out = Vec::with_capacity(l.len());
@@ -163,13 +163,10 @@ pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
         let errs: Vec<f64> = out.iter().flat_map(|p| p.reprojection_px).collect();
         let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
         all_rms.push(rms);
-        let spacing = board.map(|(c, rows)| {
+        let spacing = board.and_then(|(c, rows)| {
             let d = neighbour_distances(&pts, c, rows);
             all_spacing.extend_from_slice(&d);
-            let m = mean_sd(&d)
-                .map(|m| [m.mean, m.sd])
-                .unwrap_or([f64::NAN, f64::NAN]);
-            m
+            mean_sd(&d).ok().map(|m| [m.mean, m.sd])
         });
         frames.push(FrameOut {
             left: lp.display().to_string(),
@@ -187,7 +184,7 @@ pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
             Method::Refined => "refined",
         },
         pixel_sigma_px: args.sigma,
-        baseline: rig.right_from_left.translation.vector.norm(),
+        baseline: rig.baseline(),
         median_reprojection_px: median(&all_rms).job_failed()?,
         neighbour_spacing: if all_spacing.is_empty() {
             None
