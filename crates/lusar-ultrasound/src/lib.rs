@@ -1,0 +1,38 @@
+//! # lusar-ultrasound
+//!
+//! Ultrasound side of lusar: PLUS file formats now; wire-echo segmentation, N-wire geometry and the ultrasound
+//! calibration solver later.
+//!
+//! - [`sequence`]: PLUS tracked sequence files (MetaImage `.mha`/`.mhd`, NRRD `.nrrd`/`.nhdr`), read and written.
+//! - [`config`]: PLUS device-set XML (`PlusConfiguration`): the N-wire phantom definition, the segmentation
+//!   parameters and the coordinate definitions.
+//! - [`plus_results`]: PLUS's calibration results and segmentation baselines, to compare against.
+//! - [`homogeneous`]: the row-major 4x4 matrices PLUS stores; [`naming`]: PLUS `AToB` ↔ lusar `b_from_a`.
+//!
+//! ## Conventions
+//! - Transforms are named `a_from_b` in lusar; PLUS's `AToB` is lusar's `b_from_a`
+//!   (`ProbeToTracker` = `tracker_from_probe`). The data keeps PLUS's names; names are converted only at this
+//!   boundary ([`naming`]). A matrix from a file is a [`homogeneous::HomogeneousMatrix`] (it may carry scale, as
+//!   `ImageToProbe` does); rigid transforms are converted with a check.
+//! - Units: millimetres inside; angles in degrees only where a PLUS file has them, with `_deg` in the name.
+//! - Pixels: `(x, y)` = (column, row) from the top-left pixel of the image as stored; (0, 0) is the centre of that
+//!   pixel.
+//! - No function panics on any input: errors are [`UltrasoundError`], naming the file, the line and the frame.
+#![deny(missing_docs)]
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
+pub mod error;
+pub mod homogeneous;
+pub mod naming;
+pub mod sequence;
+
+pub use error::{Location, Result, UltrasoundError};
+pub use homogeneous::HomogeneousMatrix;
+pub use sequence::{
+    Frame, FrameFields, FrameTransform, ImageStatus, PixelType, ReadOptions, Sequence,
+    SequenceFormat, SequenceHeader, SequenceReader, TransformStatus, WriteOptions, read_sequence,
+    read_sequence_bytes, read_sequence_with, write_sequence,
+};
