@@ -24,11 +24,13 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+pub mod config;
 pub mod error;
 pub mod homogeneous;
 pub mod naming;
 pub mod sequence;
 
+pub use config::{DeviceSet, read_device_set};
 pub use error::{Location, Result, UltrasoundError};
 pub use homogeneous::HomogeneousMatrix;
 pub use sequence::{
