@@ -28,6 +28,7 @@ pub mod config;
 pub mod error;
 pub mod homogeneous;
 pub mod naming;
+pub mod plus_results;
 pub mod sequence;
 
 pub use config::{DeviceSet, read_device_set};
