@@ -82,7 +82,9 @@ pub enum UltrasoundError {
         what: String,
     },
     /// The header declares more pixel data than the reader accepts.
-    #[error("{at}: the header declares {bytes} bytes of pixel data, more than the limit of {limit} bytes")]
+    #[error(
+        "{at}: the header declares {bytes} bytes of pixel data, more than the limit of {limit} bytes"
+    )]
     TooLarge {
         /// The file.
         at: Location,
@@ -104,7 +106,9 @@ pub enum UltrasoundError {
         available: u64,
     },
     /// The pixel data does not have the size the header's dimensions give.
-    #[error("{at}: pixel data disagrees with the header (DimSize/sizes give {expected} bytes): {found}")]
+    #[error(
+        "{at}: pixel data disagrees with the header (DimSize/sizes give {expected} bytes): {found}"
+    )]
     DataSizeMismatch {
         /// The file.
         at: Location,

@@ -172,11 +172,23 @@ mod tests {
 
     #[test]
     fn parse_rejects_bad_counts_and_values() {
-        assert!(HomogeneousMatrix::parse("1 0 0").unwrap_err().contains("16"));
+        assert!(
+            HomogeneousMatrix::parse("1 0 0")
+                .unwrap_err()
+                .contains("16")
+        );
         let seventeen = "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 5";
-        assert!(HomogeneousMatrix::parse(seventeen).unwrap_err().contains("17"));
+        assert!(
+            HomogeneousMatrix::parse(seventeen)
+                .unwrap_err()
+                .contains("17")
+        );
         let nan = "1 0 0 0 0 1 0 0 0 0 1 0 0 0 nan 1";
-        assert!(HomogeneousMatrix::parse(nan).unwrap_err().contains("not finite"));
+        assert!(
+            HomogeneousMatrix::parse(nan)
+                .unwrap_err()
+                .contains("not finite")
+        );
         let word = "1 0 0 0 0 1 0 0 0 0 1 x 0 0 0 1";
         assert!(HomogeneousMatrix::parse(word).unwrap_err().contains("`x`"));
     }
@@ -191,7 +203,10 @@ mod tests {
                 [0.0, 0.0, 0.0, 1.0],
             ],
         };
-        assert!(matches!(m.to_isometry(), Err(GeometryError::NotARotation(_))));
+        assert!(matches!(
+            m.to_isometry(),
+            Err(GeometryError::NotARotation(_))
+        ));
         let mut bad_bottom = HomogeneousMatrix::IDENTITY;
         bad_bottom.rows[3][0] = 0.5;
         assert!(bad_bottom.to_isometry().is_err());

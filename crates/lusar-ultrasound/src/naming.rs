@@ -100,11 +100,18 @@ mod tests {
             ("ProbeToTracker", "tracker_from_probe"),
             ("PhantomToReference", "reference_from_phantom"),
             ("ImageToProbe", "probe_from_image"),
-            ("ImageToTransducerOriginPixel", "transducer_origin_pixel_from_image"),
+            (
+                "ImageToTransducerOriginPixel",
+                "transducer_origin_pixel_from_image",
+            ),
             ("StylusTipToStylus", "stylus_from_stylus_tip"),
         ] {
             assert_eq!(lusar_name_from_plus(plus).as_deref(), Some(lusar), "{plus}");
-            assert_eq!(plus_name_from_lusar(lusar).as_deref(), Some(plus), "{lusar}");
+            assert_eq!(
+                plus_name_from_lusar(lusar).as_deref(),
+                Some(plus),
+                "{lusar}"
+            );
         }
         assert_eq!(
             lusar_name_from_plus("ProbeToTrackerTransform").as_deref(),

@@ -65,20 +65,33 @@ pub fn read_calibration_result(path: impl AsRef<Path>) -> Result<CalibrationResu
     let root = doc.root_element();
     let transform = Xml::child(root, "CalibrationResults")
         .and_then(|r| {
-            Xml::children(r, "Transform")
-                .find(|t| t.attribute("From") == Some("Image") && t.attribute("To") == Some("Probe"))
+            Xml::children(r, "Transform").find(|t| {
+                t.attribute("From") == Some("Image") && t.attribute("To") == Some("Probe")
+            })
         })
-        .ok_or_else(|| x.error(root, "no CalibrationResults/Transform From=\"Image\" To=\"Probe\"".to_string()))?;
+        .ok_or_else(|| {
+            x.error(
+                root,
+                "no CalibrationResults/Transform From=\"Image\" To=\"Probe\"".to_string(),
+            )
+        })?;
     let probe_from_image = x.matrix(transform, "Matrix")?;
-    let stats = Xml::child(root, "ErrorReport").and_then(|e| Xml::child(e, "ReprojectionError3DStatistics"));
+    let stats = Xml::child(root, "ErrorReport")
+        .and_then(|e| Xml::child(e, "ReprojectionError3DStatistics"));
     let pair = |mean: &str, sd: &str| -> Result<Option<(f64, f64)>> {
         let Some(s) = stats else { return Ok(None) };
         Ok(x.number(s, mean)?.zip(x.number(s, sd)?))
     };
     let frames = |section: &str| -> Result<Vec<ResultFrame>> {
-        let Some(report) = Xml::child(root, "ErrorReport") else { return Ok(Vec::new()) };
-        let Some(data) = Xml::child(report, section) else { return Ok(Vec::new()) };
-        Xml::children(data, "Frame").map(|f| read_frame(&x, f)).collect()
+        let Some(report) = Xml::child(root, "ErrorReport") else {
+            return Ok(Vec::new());
+        };
+        let Some(data) = Xml::child(report, section) else {
+            return Ok(Vec::new());
+        };
+        Xml::children(data, "Frame")
+            .map(|f| read_frame(&x, f))
+            .collect()
     };
     Ok(CalibrationResult {
         probe_from_image,
@@ -154,12 +167,14 @@ pub fn read_segmentation_baseline(path: impl AsRef<Path>) -> Result<Vec<Segmenta
     let x = Xml { doc: &doc, path };
     let mut cases = Vec::new();
     for case in Xml::children(doc.root_element(), "TestCase") {
-        let input = Xml::child(case, "Input").ok_or_else(|| x.error(case, "<TestCase> has no <Input>".to_string()))?;
-        let output =
-            Xml::child(case, "Output").ok_or_else(|| x.error(case, "<TestCase> has no <Output>".to_string()))?;
+        let input = Xml::child(case, "Input")
+            .ok_or_else(|| x.error(case, "<TestCase> has no <Input>".to_string()))?;
+        let output = Xml::child(case, "Output")
+            .ok_or_else(|| x.error(case, "<TestCase> has no <Output>".to_string()))?;
         let frame_index = x
             .integer(input, "ImageSeqFrameIndex")?
-            .ok_or_else(|| x.error(input, "<Input> has no ImageSeqFrameIndex".to_string()))? as usize;
+            .ok_or_else(|| x.error(input, "<Input> has no ImageSeqFrameIndex".to_string()))?
+            as usize;
         let success = x.integer(output, "SegmentationSuccess")? == Some(1);
         let points_px = match output.attribute("SegmentationPoints") {
             Some(text) => {
@@ -167,8 +182,13 @@ pub fn read_segmentation_baseline(path: impl AsRef<Path>) -> Result<Vec<Segmenta
                     .split_whitespace()
                     .map(|t| t.parse::<f64>().ok().filter(|v| v.is_finite()))
                     .collect::<Option<_>>()
-                    .filter(|v: &Vec<f64>| v.len() % 2 == 0)
-                    .ok_or_else(|| x.error(output, "SegmentationPoints is not pairs of numbers".to_string()))?;
+                    .filter(|v: &Vec<f64>| v.len().is_multiple_of(2))
+                    .ok_or_else(|| {
+                        x.error(
+                            output,
+                            "SegmentationPoints is not pairs of numbers".to_string(),
+                        )
+                    })?;
                 v.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
             }
             None => Vec::new(),
@@ -184,7 +204,8 @@ pub fn read_segmentation_baseline(path: impl AsRef<Path>) -> Result<Vec<Segmenta
                     intensity: x
                         .number(p, "Intensity")?
                         .ok_or_else(|| x.error(p, "<Point> has no Intensity".to_string()))?,
-                    position_px: pos.ok_or_else(|| x.error(p, "<Point> has no Position".to_string()))?,
+                    position_px: pos
+                        .ok_or_else(|| x.error(p, "<Point> has no Position".to_string()))?,
                 });
             }
         }

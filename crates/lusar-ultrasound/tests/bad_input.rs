@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use lusar_ultrasound::sequence::{FrameFields, PixelType};
 use lusar_ultrasound::{
-    ReadOptions, Sequence, SequenceFormat, UltrasoundError, WriteOptions, read_sequence, read_sequence_bytes,
-    write_sequence,
+    ReadOptions, Sequence, SequenceFormat, UltrasoundError, WriteOptions, read_sequence,
+    read_sequence_bytes, write_sequence,
 };
 use proptest::prelude::*;
 
@@ -17,7 +17,10 @@ fn small_sequence(frames: usize) -> Sequence {
     let mut seq = Sequence::new(8, 6, PixelType::U8);
     for i in 0..frames {
         let image: Vec<u8> = (0..48).map(|p| (p * 7 + i * 13) as u8).collect();
-        let mut fields = FrameFields { timestamp: Some(1.5 + i as f64), ..FrameFields::default() };
+        let mut fields = FrameFields {
+            timestamp: Some(1.5 + i as f64),
+            ..FrameFields::default()
+        };
         fields.image_status = Some(lusar_ultrasound::ImageStatus::Ok);
         fields.transforms.insert(
             "ProbeToTracker".into(),
@@ -35,11 +38,26 @@ fn small_sequence(frames: usize) -> Sequence {
 fn mha_parts(seq: &Sequence, compress: bool) -> (String, Vec<u8>) {
     let dir = common::scratch(&format!("parts-{compress}-{}", seq.frame_count()));
     let p = dir.join("s.mha");
-    write_sequence(&p, seq, &WriteOptions { compress, overwrite: false }).unwrap();
+    write_sequence(
+        &p,
+        seq,
+        &WriteOptions {
+            compress,
+            overwrite: false,
+        },
+    )
+    .unwrap();
     let bytes = std::fs::read(&p).unwrap();
     let marker = b"ElementDataFile = LOCAL\n";
-    let at = bytes.windows(marker.len()).position(|w| w == marker).unwrap() + marker.len();
-    (String::from_utf8(bytes[..at].to_vec()).unwrap(), bytes[at..].to_vec())
+    let at = bytes
+        .windows(marker.len())
+        .position(|w| w == marker)
+        .unwrap()
+        + marker.len();
+    (
+        String::from_utf8(bytes[..at].to_vec()).unwrap(),
+        bytes[at..].to_vec(),
+    )
 }
 
 fn write_file(tag: &str, name: &str, header: &str, data: &[u8]) -> PathBuf {
@@ -52,7 +70,10 @@ fn write_file(tag: &str, name: &str, header: &str, data: &[u8]) -> PathBuf {
 
 fn assert_names_file(err: &UltrasoundError, path: &Path) {
     let msg = err.to_string();
-    assert!(msg.contains(&path.display().to_string()), "message does not name the file: {msg}");
+    assert!(
+        msg.contains(&path.display().to_string()),
+        "message does not name the file: {msg}"
+    );
 }
 
 // ---- Truncation and corruption ----
@@ -71,7 +92,17 @@ fn truncated_raw_file() {
     let (header, data) = mha_parts(&small_sequence(3), false);
     let p = write_file("trunc-raw", "t.mha", &header, &data[..data.len() - 1]);
     let err = read_sequence(&p).unwrap_err();
-    assert!(matches!(err, UltrasoundError::Truncated { expected: 144, available: 143, .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            UltrasoundError::Truncated {
+                expected: 144,
+                available: 143,
+                ..
+            }
+        ),
+        "{err}"
+    );
 }
 
 #[test]
@@ -80,7 +111,10 @@ fn truncated_header() {
     let p = write_file("trunc-h", "t.mha", &header[..header.len() / 2], b"");
     let err = read_sequence(&p).unwrap_err();
     assert!(
-        matches!(err, UltrasoundError::MissingField { .. } | UltrasoundError::Header { .. }),
+        matches!(
+            err,
+            UltrasoundError::MissingField { .. } | UltrasoundError::Header { .. }
+        ),
         "{err}"
     );
     assert_names_file(&err, &p);
@@ -97,7 +131,10 @@ fn corrupted_zlib_stream() {
     let p = write_file("corrupt", "c.mha", &header, &data);
     let err = read_sequence(&p).unwrap_err();
     assert!(
-        matches!(err, UltrasoundError::Corrupt { .. } | UltrasoundError::DataSizeMismatch { .. }),
+        matches!(
+            err,
+            UltrasoundError::Corrupt { .. } | UltrasoundError::DataSizeMismatch { .. }
+        ),
         "{err}"
     );
     assert_names_file(&err, &p);
@@ -127,7 +164,10 @@ fn dimsize_disagreeing_with_the_data() {
             let p = write_file(&format!("dims-{tag}-{compress}"), "d.mha", &h, &data);
             let err = read_sequence_with_same_fields_off(&p);
             assert!(
-                matches!(err, UltrasoundError::DataSizeMismatch { .. } | UltrasoundError::Truncated { .. }),
+                matches!(
+                    err,
+                    UltrasoundError::DataSizeMismatch { .. } | UltrasoundError::Truncated { .. }
+                ),
                 "{claimed} compress={compress}: {err}"
             );
             assert_names_file(&err, &p);
@@ -136,7 +176,10 @@ fn dimsize_disagreeing_with_the_data() {
 }
 
 fn read_sequence_with_same_fields_off(p: &Path) -> UltrasoundError {
-    let opts = ReadOptions { require_same_fields: false, ..ReadOptions::default() };
+    let opts = ReadOptions {
+        require_same_fields: false,
+        ..ReadOptions::default()
+    };
     lusar_ultrasound::read_sequence_with(p, &opts).unwrap_err()
 }
 
@@ -154,9 +197,22 @@ fn frame_fields_beyond_dimsize() {
 fn read_limit_is_honoured() {
     let (header, data) = mha_parts(&small_sequence(3), true);
     let p = write_file("limit", "l.mha", &header, &data);
-    let opts = ReadOptions { max_pixel_bytes: 100, ..ReadOptions::default() };
+    let opts = ReadOptions {
+        max_pixel_bytes: 100,
+        ..ReadOptions::default()
+    };
     let err = lusar_ultrasound::read_sequence_with(&p, &opts).unwrap_err();
-    assert!(matches!(err, UltrasoundError::TooLarge { bytes: 144, limit: 100, .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            UltrasoundError::TooLarge {
+                bytes: 144,
+                limit: 100,
+                ..
+            }
+        ),
+        "{err}"
+    );
 }
 
 // ---- Malformed fields ----
@@ -189,27 +245,47 @@ fn missing_transform_status_in_one_frame() {
 #[test]
 fn missing_timestamp_in_one_frame() {
     let (header, data) = mha_parts(&small_sequence(4), true);
-    let h: String =
-        header.lines().filter(|l| !l.starts_with("Seq_Frame0003_Timestamp")).map(|l| format!("{l}\n")).collect();
+    let h: String = header
+        .lines()
+        .filter(|l| !l.starts_with("Seq_Frame0003_Timestamp"))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let p = write_file("no-ts", "m.mha", &h, &data);
     let err = read_sequence(&p).unwrap_err();
-    assert!(matches!(err, UltrasoundError::MissingFrameField { frame: 3, .. }), "{err}");
+    assert!(
+        matches!(err, UltrasoundError::MissingFrameField { frame: 3, .. }),
+        "{err}"
+    );
 }
 
 #[test]
 fn nan_and_short_transforms() {
     let (header, data) = mha_parts(&small_sequence(3), true);
     let key = "Seq_Frame0001_ProbeToTrackerTransform =";
-    for (bad, needle) in [("1 0 0 0 0 1 0 0 0 0 1 0 0 0 nan 1", "not finite"), ("1 0 0 0 0 1 0 0 0 0 1 0 0 0 1", "16 numbers")] {
+    for (bad, needle) in [
+        ("1 0 0 0 0 1 0 0 0 0 1 0 0 0 nan 1", "not finite"),
+        ("1 0 0 0 0 1 0 0 0 0 1 0 0 0 1", "16 numbers"),
+    ] {
         let h: String = header
             .lines()
-            .map(|l| if l.starts_with(key) { format!("{key} {bad}\n") } else { format!("{l}\n") })
+            .map(|l| {
+                if l.starts_with(key) {
+                    format!("{key} {bad}\n")
+                } else {
+                    format!("{l}\n")
+                }
+            })
             .collect();
         let p = write_file("nan", "n.mha", &h, &data);
         let err = read_sequence(&p).unwrap_err();
         let line = line_of(&h, key);
         match &err {
-            UltrasoundError::FrameField { at, frame, field, message } => {
+            UltrasoundError::FrameField {
+                at,
+                frame,
+                field,
+                message,
+            } => {
                 assert_eq!(*frame, 1);
                 assert_eq!(field, "ProbeToTrackerTransform");
                 assert_eq!(at.line, Some(line));
@@ -218,7 +294,10 @@ fn nan_and_short_transforms() {
             other => panic!("wrong error {other}"),
         }
         let msg = err.to_string();
-        assert!(msg.contains(&format!("n.mha:{line}")) && msg.contains("frame 1"), "{msg}");
+        assert!(
+            msg.contains(&format!("n.mha:{line}")) && msg.contains("frame 1"),
+            "{msg}"
+        );
     }
 }
 
@@ -226,11 +305,31 @@ fn nan_and_short_transforms() {
 fn malformed_header_lines() {
     let (header, data) = mha_parts(&small_sequence(2), true);
     for (from, to, want_line_of) in [
-        ("NDims = 3\n", "NDims = 3\nthis line has no equals sign\n", "this line"),
-        ("ElementType = MET_UCHAR", "ElementType = MET_FLOAT", "MET_FLOAT"),
-        ("Seq_Frame0001_Timestamp = 2.5", "Seq_Frame0001_Timestamp = soon", "soon"),
-        ("Seq_Frame0001_ImageStatus = OK", "Seq_Frame0001_ImageStatus = MAYBE", "MAYBE"),
-        ("Seq_Frame0001_Timestamp", "Seq_FrameX1_Timestamp", "Seq_FrameX1"),
+        (
+            "NDims = 3\n",
+            "NDims = 3\nthis line has no equals sign\n",
+            "this line",
+        ),
+        (
+            "ElementType = MET_UCHAR",
+            "ElementType = MET_FLOAT",
+            "MET_FLOAT",
+        ),
+        (
+            "Seq_Frame0001_Timestamp = 2.5",
+            "Seq_Frame0001_Timestamp = soon",
+            "soon",
+        ),
+        (
+            "Seq_Frame0001_ImageStatus = OK",
+            "Seq_Frame0001_ImageStatus = MAYBE",
+            "MAYBE",
+        ),
+        (
+            "Seq_Frame0001_Timestamp",
+            "Seq_FrameX1_Timestamp",
+            "Seq_FrameX1",
+        ),
         ("DimSize = 8 6 2", "DimSize = 8 six 2", "six"),
         ("NDims = 3", "NDims = 3\nNDims = 3", "NDims = 3\nNDims"),
     ] {
@@ -250,28 +349,53 @@ fn nrrd_specific_errors() {
     let seq = small_sequence(2);
     let dir = common::scratch("nrrd-bad");
     let p = dir.join("s.nrrd");
-    write_sequence(&p, &seq, &WriteOptions { compress: false, overwrite: false }).unwrap();
+    write_sequence(
+        &p,
+        &seq,
+        &WriteOptions {
+            compress: false,
+            overwrite: false,
+        },
+    )
+    .unwrap();
     let bytes = std::fs::read(&p).unwrap();
     let opts = ReadOptions::default();
     let read = |b: &[u8]| read_sequence_bytes(b, SequenceFormat::Nrrd, &opts);
     // Not NRRD.
     let err = read(b"MRRD0004\n").unwrap_err();
-    assert!(matches!(err, UltrasoundError::Header { .. }) && err.to_string().contains("<memory>:1"), "{err}");
+    assert!(
+        matches!(err, UltrasoundError::Header { .. }) && err.to_string().contains("<memory>:1"),
+        "{err}"
+    );
     // Unknown encoding, pixel type.
     let end = bytes.windows(2).position(|w| w == b"\n\n").unwrap();
-    let (head, data) = (String::from_utf8(bytes[..end + 2].to_vec()).unwrap(), &bytes[end + 2..]);
+    let (head, data) = (
+        String::from_utf8(bytes[..end + 2].to_vec()).unwrap(),
+        &bytes[end + 2..],
+    );
     let with = |from: &str, to: &str| [head.replace(from, to).as_bytes(), data].concat();
     let err = read(&with("encoding: raw", "encoding: bzip2")).unwrap_err();
     assert!(matches!(err, UltrasoundError::Unsupported { .. }), "{err}");
     let err = read(&with("type: uint8", "type: float")).unwrap_err();
     assert!(matches!(err, UltrasoundError::Unsupported { .. }), "{err}");
     // A 3-D volume.
-    let err = read(&with("kinds: domain domain list", "kinds: domain domain domain")).unwrap_err();
+    let err = read(&with(
+        "kinds: domain domain list",
+        "kinds: domain domain domain",
+    ))
+    .unwrap_err();
     assert!(matches!(err, UltrasoundError::Unsupported { .. }), "{err}");
     // Sizes disagreeing with the data.
-    let lenient = ReadOptions { require_same_fields: false, ..ReadOptions::default() };
-    let err = read_sequence_bytes(&with("sizes: 8 6 2", "sizes: 8 6 3"), SequenceFormat::Nrrd, &lenient)
-        .unwrap_err();
+    let lenient = ReadOptions {
+        require_same_fields: false,
+        ..ReadOptions::default()
+    };
+    let err = read_sequence_bytes(
+        &with("sizes: 8 6 2", "sizes: 8 6 3"),
+        SequenceFormat::Nrrd,
+        &lenient,
+    )
+    .unwrap_err();
     assert!(matches!(err, UltrasoundError::Truncated { .. }), "{err}");
     // Header without the blank line.
     let err = read(&bytes[..end + 1]).unwrap_err();
@@ -291,7 +415,15 @@ fn valid_files() -> Vec<(Vec<u8>, SequenceFormat)> {
         ("d.nrrd", false, SequenceFormat::Nrrd),
     ] {
         let p = dir.join(name);
-        write_sequence(&p, &seq, &WriteOptions { compress, overwrite: false }).unwrap();
+        write_sequence(
+            &p,
+            &seq,
+            &WriteOptions {
+                compress,
+                overwrite: false,
+            },
+        )
+        .unwrap();
         out.push((std::fs::read(&p).unwrap(), format));
     }
     out

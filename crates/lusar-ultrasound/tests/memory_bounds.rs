@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 use flate2::Compression;
 use flate2::write::ZlibEncoder;
 use lusar_ultrasound::sequence::{FrameFields, PixelType};
-use lusar_ultrasound::{ReadOptions, Sequence, UltrasoundError, WriteOptions, read_sequence_with, write_sequence};
+use lusar_ultrasound::{
+    ReadOptions, Sequence, UltrasoundError, WriteOptions, read_sequence_with, write_sequence,
+};
 
 /// Peak resident set (bytes) since the last reset, or `None` off Linux.
 fn peak_rss() -> Option<u64> {
@@ -40,8 +42,15 @@ fn one_frame_mha(dir: &Path) -> (String, Vec<u8>) {
     write_sequence(&p, &seq, &WriteOptions::default()).unwrap();
     let bytes = std::fs::read(&p).unwrap();
     let marker = b"ElementDataFile = LOCAL\n";
-    let at = bytes.windows(marker.len()).position(|w| w == marker).unwrap() + marker.len();
-    (String::from_utf8(bytes[..at].to_vec()).unwrap(), bytes[at..].to_vec())
+    let at = bytes
+        .windows(marker.len())
+        .position(|w| w == marker)
+        .unwrap()
+        + marker.len();
+    (
+        String::from_utf8(bytes[..at].to_vec()).unwrap(),
+        bytes[at..].to_vec(),
+    )
 }
 
 fn write(dir: &Path, name: &str, header: &str, data: &[u8]) -> PathBuf {
@@ -74,14 +83,26 @@ fn decompression_bombs_are_refused_with_bounded_memory() {
     let h = header.replace("DimSize = 8 6 1", "DimSize = 10000 10000 10");
     let p = write(&dir, "big.mha", &h, &data);
     let err = read_sequence_with(&p, &opts).unwrap_err();
-    assert!(matches!(err, UltrasoundError::DataSizeMismatch { .. }), "{err}");
+    assert!(
+        matches!(err, UltrasoundError::DataSizeMismatch { .. }),
+        "{err}"
+    );
     assert!(err.to_string().contains("expand to at most"), "{err}");
 
     // Dimensions whose product overflows u64.
     let h = header.replace("DimSize = 8 6 1", "DimSize = 18446744073709551615 2 1");
     let p = write(&dir, "overflow.mha", &h, &data);
     let err = read_sequence_with(&p, &opts).unwrap_err();
-    assert!(matches!(err, UltrasoundError::TooLarge { bytes: u64::MAX, .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            UltrasoundError::TooLarge {
+                bytes: u64::MAX,
+                ..
+            }
+        ),
+        "{err}"
+    );
 
     // A zlib stream of 256 MiB of zeros (~250 KiB compressed) under a header declaring one 8x6 frame:
     // decompression stops one byte past the 48 declared bytes.
@@ -104,8 +125,14 @@ fn decompression_bombs_are_refused_with_bounded_memory() {
     let p = write(&dir, "expand.mha", &h, &bomb);
     let (res, growth) = rss_growth(|| read_sequence_with(&p, &opts));
     let err = res.unwrap_err();
-    assert!(matches!(err, UltrasoundError::DataSizeMismatch { .. }), "{err}");
+    assert!(
+        matches!(err, UltrasoundError::DataSizeMismatch { .. }),
+        "{err}"
+    );
     assert!(err.to_string().contains("expands to more"), "{err}");
     println!("256 MiB zlib bomb: peak RSS grew {growth:?} bytes");
-    assert!(growth.is_none_or(|g| g < 16 * MIB), "peak RSS grew {growth:?}");
+    assert!(
+        growth.is_none_or(|g| g < 16 * MIB),
+        "peak RSS grew {growth:?}"
+    );
 }

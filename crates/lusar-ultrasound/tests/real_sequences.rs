@@ -17,7 +17,9 @@ fn rows(v: &[f64]) -> [[f64; 4]; 4] {
 }
 
 fn check_fcal(rel: &str, frames: usize) {
-    let Some(path) = common::data_file(rel) else { return };
+    let Some(path) = common::data_file(rel) else {
+        return;
+    };
     let text = std::fs::read(&path).unwrap();
     let t0 = Instant::now();
     let seq = read_sequence(&path).unwrap();
@@ -27,12 +29,26 @@ fn check_fcal(rel: &str, frames: usize) {
     assert_eq!(seq.pixel_type(), PixelType::U8);
     assert_eq!(seq.header().image_orientation.as_deref(), Some("MFA"));
     assert_eq!(seq.header().spacing_mm, [1.0, 1.0]);
-    assert_eq!(seq.header().fields.get("AnatomicalOrientation").map(String::as_str), Some("RAI"));
+    assert_eq!(
+        seq.header()
+            .fields
+            .get("AnatomicalOrientation")
+            .map(String::as_str),
+        Some("RAI")
+    );
     assert_eq!(seq.pixels().len(), 820 * 616 * frames);
 
     let last = frames - 1;
-    for (frame, name) in [(0, "ProbeToTracker"), (0, "ReferenceToTracker"), (last, "ProbeToTracker"), (last, "StylusToTracker")] {
-        let expected = rows(&common::header_numbers(&text, &format!("Seq_Frame{frame:04}_{name}Transform")));
+    for (frame, name) in [
+        (0, "ProbeToTracker"),
+        (0, "ReferenceToTracker"),
+        (last, "ProbeToTracker"),
+        (last, "StylusToTracker"),
+    ] {
+        let expected = rows(&common::header_numbers(
+            &text,
+            &format!("Seq_Frame{frame:04}_{name}Transform"),
+        ));
         let got = seq.frame(frame).unwrap().transform(name).unwrap();
         assert_eq!(got.matrix.rows, expected, "frame {frame} {name}");
         assert_eq!(got.status, TransformStatus::Ok);
@@ -44,7 +60,11 @@ fn check_fcal(rel: &str, frames: usize) {
     let mut nonzero = 0usize;
     for f in seq.frames() {
         let t = f.fields.timestamp.unwrap();
-        assert!(t > previous, "frame {}: timestamp {t} after {previous}", f.index);
+        assert!(
+            t > previous,
+            "frame {}: timestamp {t} after {previous}",
+            f.index
+        );
         previous = t;
         assert_eq!(f.fields.image_status, Some(ImageStatus::Ok));
         assert_eq!(f.fields.transforms.len(), 3);
@@ -59,10 +79,16 @@ fn check_fcal(rel: &str, frames: usize) {
     }
     let fraction = nonzero as f64 / seq.pixels().len() as f64;
     println!("{rel}: {:.2} % non-zero pixels", fraction * 100.0);
-    assert!((0.005..0.03).contains(&fraction), "non-zero fraction {fraction}");
+    assert!(
+        (0.005..0.03).contains(&fraction),
+        "non-zero fraction {fraction}"
+    );
     // The lusar name reaches the same transform.
     let f0 = seq.frame(0).unwrap();
-    assert_eq!(f0.transform_by_lusar_name("tracker_from_probe"), f0.transform("ProbeToTracker"));
+    assert_eq!(
+        f0.transform_by_lusar_name("tracker_from_probe"),
+        f0.transform("ProbeToTracker")
+    );
 }
 
 #[test]
@@ -77,7 +103,9 @@ fn fcal_validation_sequence() {
 
 #[test]
 fn streaming_reader_gives_the_same_frames() {
-    let Some(path) = common::data_file("plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha") else { return };
+    let Some(path) = common::data_file("plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha") else {
+        return;
+    };
     let whole = read_sequence(&path).unwrap();
     let mut reader = SequenceReader::open(&path, &ReadOptions::default()).unwrap();
     assert_eq!(reader.header(), whole.header());
@@ -93,7 +121,9 @@ fn streaming_reader_gives_the_same_frames() {
 
 #[test]
 fn vlcus_segmentation_sequence() {
-    let Some(path) = common::data_file("plus-segmentation/SegmentationTest_VLCUS_RandomStepperMotionData2.igs.mha") else {
+    let Some(path) = common::data_file(
+        "plus-segmentation/SegmentationTest_VLCUS_RandomStepperMotionData2.igs.mha",
+    ) else {
         return;
     };
     let text = std::fs::read(&path).unwrap();
@@ -102,10 +132,16 @@ fn vlcus_segmentation_sequence() {
     assert_eq!((seq.width(), seq.height()), (640, 480));
     assert_eq!(seq.header().image_orientation.as_deref(), Some("MFA"));
     assert_eq!(
-        seq.header().fields.get("DefaultFrameTransformName").map(String::as_str),
+        seq.header()
+            .fields
+            .get("DefaultFrameTransformName")
+            .map(String::as_str),
         Some("ToolToTrackerTransform")
     );
-    let expected = rows(&common::header_numbers(&text, "Seq_Frame0200_ToolToTrackerTransform"));
+    let expected = rows(&common::header_numbers(
+        &text,
+        "Seq_Frame0200_ToolToTrackerTransform",
+    ));
     let last = seq.frame(200).unwrap();
     let t = last.transform("ToolToTracker").unwrap();
     assert_eq!(t.matrix.rows, expected);
@@ -114,8 +150,14 @@ fn vlcus_segmentation_sequence() {
     assert_eq!(last.fields.timestamp, None);
     assert_eq!(last.fields.image_status, None);
     let err = last.rigid_transform("ToolToTracker").unwrap_err();
-    assert!(matches!(err, UltrasoundError::Transform { frame: 200, .. }), "{err}");
-    assert!(err.to_string().contains("VLCUS") && err.to_string().contains("frame 200"), "{err}");
+    assert!(
+        matches!(err, UltrasoundError::Transform { frame: 200, .. }),
+        "{err}"
+    );
+    assert!(
+        err.to_string().contains("VLCUS") && err.to_string().contains("frame 200"),
+        "{err}"
+    );
     // Full B-mode frames: most pixels are non-zero.
     let nonzero = seq.pixels().iter().filter(|&&p| p != 0).count();
     assert!(nonzero as f64 > 0.5 * seq.pixels().len() as f64);
@@ -123,21 +165,35 @@ fn vlcus_segmentation_sequence() {
 
 #[test]
 fn bk_trimmed_segmentation_sequence() {
-    let Some(path) =
-        common::data_file("plus-segmentation/SegmentationTest_BKMedical_RandomStepperMotionData2_Trimmed.igs.mha")
-    else {
+    let Some(path) = common::data_file(
+        "plus-segmentation/SegmentationTest_BKMedical_RandomStepperMotionData2_Trimmed.igs.mha",
+    ) else {
         return;
     };
     let seq = read_sequence(&path).unwrap();
     // `DimSize = 640 480                      6`: PLUS's padding inside the value.
     assert_eq!(seq.frame_count(), 6);
     assert_eq!((seq.width(), seq.height()), (640, 480));
-    assert_eq!(seq.header().fields.get("UltrasoundImageType").map(String::as_str), Some("BRIGHTNESS"));
+    assert_eq!(
+        seq.header()
+            .fields
+            .get("UltrasoundImageType")
+            .map(String::as_str),
+        Some("BRIGHTNESS")
+    );
     for f in seq.frames() {
         assert_eq!(f.fields.image_status, Some(ImageStatus::Ok));
-        assert_eq!(f.transform("ToolToTracker").unwrap().status, TransformStatus::Unrecorded);
+        assert_eq!(
+            f.transform("ToolToTracker").unwrap().status,
+            TransformStatus::Unrecorded
+        );
     }
-    let m = seq.frame(5).unwrap().transform("ToolToTracker").unwrap().matrix;
+    let m = seq
+        .frame(5)
+        .unwrap()
+        .transform("ToolToTracker")
+        .unwrap()
+        .matrix;
     assert_eq!(m.rows[0][3], 2.87723);
     assert_eq!(m.rows[2][3], -90.1558);
 }

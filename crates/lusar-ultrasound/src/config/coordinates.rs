@@ -53,7 +53,9 @@ pub struct CoordinateDefinitions {
 impl CoordinateDefinitions {
     /// The transform `From=from To=to`.
     pub fn get(&self, from: &str, to: &str) -> Option<&CoordinateTransform> {
-        self.transforms.iter().find(|t| t.from == from && t.to == to)
+        self.transforms
+            .iter()
+            .find(|t| t.from == from && t.to == to)
     }
 
     /// The transform lusar calls `lusar_name` (`"reference_from_phantom"` finds `From="Phantom" To="Reference"`).
@@ -65,10 +67,12 @@ impl CoordinateDefinitions {
     /// The rigid transform lusar calls `lusar_name`, e.g. `rigid("reference_from_phantom")`; an error when it is
     /// absent or not rigid. `source` names the file in the error.
     pub fn rigid(&self, lusar_name: &str, source: &std::path::Path) -> Result<Isometry3<f64>> {
-        let t = self.by_lusar_name(lusar_name).ok_or_else(|| UltrasoundError::Config {
-            at: Location::file(source),
-            message: format!("no CoordinateDefinitions transform {lusar_name}"),
-        })?;
+        let t = self
+            .by_lusar_name(lusar_name)
+            .ok_or_else(|| UltrasoundError::Config {
+                at: Location::file(source),
+                message: format!("no CoordinateDefinitions transform {lusar_name}"),
+            })?;
         t.matrix.to_isometry().map_err(|e| UltrasoundError::Config {
             at: Location::line(source, t.line),
             message: format!("transform {}: not rigid: {e}", t.plus_name()),
@@ -77,7 +81,10 @@ impl CoordinateDefinitions {
 }
 
 /// Reads a `CoordinateDefinitions` element. A repeated `From`/`To` pair is an error.
-pub(crate) fn parse_coordinates(xml: &Xml<'_, '_>, node: Node<'_, '_>) -> Result<CoordinateDefinitions> {
+pub(crate) fn parse_coordinates(
+    xml: &Xml<'_, '_>,
+    node: Node<'_, '_>,
+) -> Result<CoordinateDefinitions> {
     let mut defs = CoordinateDefinitions::default();
     for t in Xml::children(node, "Transform") {
         let from = xml.required(t, "From")?.trim().to_string();
@@ -88,7 +95,10 @@ pub(crate) fn parse_coordinates(xml: &Xml<'_, '_>, node: Node<'_, '_>) -> Result
         if let Some(first) = defs.get(&from, &to) {
             return Err(xml.error(
                 t,
-                format!("transform {from}To{to} is defined twice (first on line {})", first.line),
+                format!(
+                    "transform {from}To{to} is defined twice (first on line {})",
+                    first.line
+                ),
             ));
         }
         defs.transforms.push(CoordinateTransform {

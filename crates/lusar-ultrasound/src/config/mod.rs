@@ -12,7 +12,9 @@ pub mod xml;
 use std::path::{Path, PathBuf};
 
 pub use coordinates::{CoordinateDefinitions, CoordinateTransform};
-pub use phantom::{Landmark, NWirePattern, PhantomDefinition, PhantomDescription, Wire, check_n_wire};
+pub use phantom::{
+    Landmark, NWirePattern, PhantomDefinition, PhantomDescription, Wire, check_n_wire,
+};
 pub use segmentation::SegmentationParameters;
 
 use crate::error::{Location, Result, UltrasoundError};
@@ -45,12 +47,18 @@ pub fn read_device_set(path: impl AsRef<Path>) -> Result<DeviceSet> {
 /// Parses device-set XML text; `source` names it in errors.
 pub fn parse_device_set(text: &str, source: &Path) -> Result<DeviceSet> {
     let doc = xml::parse(text, source)?;
-    let x = Xml { doc: &doc, path: source };
+    let x = Xml {
+        doc: &doc,
+        path: source,
+    };
     let root = doc.root_element();
     if root.tag_name().name() != "PlusConfiguration" {
         return Err(UltrasoundError::Config {
             at: Location::line(source, x.line(root)),
-            message: format!("root element is <{}>, not <PlusConfiguration>", root.tag_name().name()),
+            message: format!(
+                "root element is <{}>, not <PlusConfiguration>",
+                root.tag_name().name()
+            ),
         });
     }
     let name = Xml::child(root, "DataCollection")

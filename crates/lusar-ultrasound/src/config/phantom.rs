@@ -128,7 +128,10 @@ impl PhantomDefinition {
 /// The error says which rule failed, with the measured value.
 pub fn check_n_wire(wires: &[Wire]) -> std::result::Result<(), String> {
     let [w1, w2, w3] = wires else {
-        return Err(format!("an N-wire pattern has 3 wires, this one has {}", wires.len()));
+        return Err(format!(
+            "an N-wire pattern has 3 wires, this one has {}",
+            wires.len()
+        ));
     };
     for w in [w1, w2, w3] {
         let len = w.direction().norm();

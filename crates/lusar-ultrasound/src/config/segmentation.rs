@@ -73,7 +73,10 @@ pub struct SegmentationParameters {
 }
 
 /// Reads a `Segmentation` element.
-pub(crate) fn parse_segmentation(xml: &Xml<'_, '_>, node: Node<'_, '_>) -> Result<SegmentationParameters> {
+pub(crate) fn parse_segmentation(
+    xml: &Xml<'_, '_>,
+    node: Node<'_, '_>,
+) -> Result<SegmentationParameters> {
     let n = |k: &str| xml.number(node, k);
     Ok(SegmentationParameters {
         approximate_spacing_mm_per_pixel: n("ApproximateSpacingMmPerPixel")?,

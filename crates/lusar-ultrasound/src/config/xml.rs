@@ -14,7 +14,9 @@ pub const MAX_XML_BYTES: u64 = 64 * 1024 * 1024;
 
 /// Reads a text file of at most [`MAX_XML_BYTES`].
 pub(crate) fn read_text(path: &Path) -> Result<String> {
-    let len = std::fs::metadata(path).map_err(|e| io_error(path, e))?.len();
+    let len = std::fs::metadata(path)
+        .map_err(|e| io_error(path, e))?
+        .len();
     if len > MAX_XML_BYTES {
         return Err(UltrasoundError::Config {
             at: Location::file(path),
@@ -93,7 +95,11 @@ impl<'a, 'input> Xml<'a, 'input> {
     }
 
     /// An optional list of exactly `N` finite numbers.
-    pub fn numbers<const N: usize>(&self, node: Node<'_, '_>, name: &str) -> Result<Option<[f64; N]>> {
+    pub fn numbers<const N: usize>(
+        &self,
+        node: Node<'_, '_>,
+        name: &str,
+    ) -> Result<Option<[f64; N]>> {
         let Some(text) = node.attribute(name) else {
             return Ok(None);
         };
@@ -111,10 +117,12 @@ impl<'a, 'input> Xml<'a, 'input> {
         let Some(text) = node.attribute(name) else {
             return Ok(None);
         };
-        text.trim()
-            .parse::<u32>()
-            .map(Some)
-            .map_err(|_| self.error(node, format!("{name}=\"{text}\" is not a non-negative integer")))
+        text.trim().parse::<u32>().map(Some).map_err(|_| {
+            self.error(
+                node,
+                format!("{name}=\"{text}\" is not a non-negative integer"),
+            )
+        })
     }
 
     /// An optional list of exactly two non-negative integers (a pixel position or size).
@@ -122,7 +130,12 @@ impl<'a, 'input> Xml<'a, 'input> {
         let Some(text) = node.attribute(name) else {
             return Ok(None);
         };
-        let bad = || self.error(node, format!("{name}=\"{text}\" is not two non-negative integers"));
+        let bad = || {
+            self.error(
+                node,
+                format!("{name}=\"{text}\" is not two non-negative integers"),
+            )
+        };
         let values: Vec<u32> = text
             .split_whitespace()
             .map(|t| t.parse::<u32>().ok())

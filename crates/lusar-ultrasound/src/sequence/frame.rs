@@ -176,7 +176,9 @@ impl<'a> Frame<'a> {
             TransformStatus::Ok => {}
             TransformStatus::NotOk(w) => return Err(fail(format!("status is {w}, not OK"))),
             TransformStatus::Unrecorded => {
-                return Err(fail("no TransformStatus recorded; cannot tell if it is valid".to_string()));
+                return Err(fail(
+                    "no TransformStatus recorded; cannot tell if it is valid".to_string(),
+                ));
             }
         }
         t.matrix

@@ -155,7 +155,9 @@ impl FrameFieldCollector {
             message,
         };
         let (digits, name) = rest.split_once('_').ok_or_else(|| {
-            header_error(format!("frame field `{key}` has no `_` after the frame number"))
+            header_error(format!(
+                "frame field `{key}` has no `_` after the frame number"
+            ))
         })?;
         if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) || digits.len() > 9 {
             return Err(header_error(format!(
@@ -311,7 +313,11 @@ pub(crate) fn check_same_fields(frames: &[FrameFields], path: &Path) -> Result<(
 
 /// Checks a field name or value before it is written into a header, so that the file reads back the same.
 pub(crate) fn check_writable(key: &str, value: &str, what: &str) -> Result<()> {
-    let bad = |m: String| Err(UltrasoundError::InvalidSequence(format!("{what} `{key}`: {m}")));
+    let bad = |m: String| {
+        Err(UltrasoundError::InvalidSequence(format!(
+            "{what} `{key}`: {m}"
+        )))
+    };
     if key.is_empty() || key.trim() != key {
         return bad("name is empty or has surrounding whitespace".to_string());
     }

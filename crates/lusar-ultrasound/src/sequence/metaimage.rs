@@ -120,15 +120,22 @@ pub(crate) fn parse_header<R: BufRead>(
     if let Some((l, v)) = get("ElementNumberOfChannels")
         && v != "1"
     {
-        return Err(unsupported(l, format!("ElementNumberOfChannels = {v} (only 1)")));
+        return Err(unsupported(
+            l,
+            format!("ElementNumberOfChannels = {v} (only 1)"),
+        ));
     }
 
     let (dim_line, dim_text) = get("DimSize").ok_or_else(|| UltrasoundError::MissingField {
         at: Location::file(path),
         field: "DimSize".to_string(),
     })?;
-    let dims: Vec<usize> = parse_list(dim_text)
-        .ok_or_else(|| err(dim_line, format!("DimSize `{dim_text}` is not a list of sizes")))?;
+    let dims: Vec<usize> = parse_list(dim_text).ok_or_else(|| {
+        err(
+            dim_line,
+            format!("DimSize `{dim_text}` is not a list of sizes"),
+        )
+    })?;
     let ndims = match get("NDims") {
         Some((l, v)) => v
             .parse::<usize>()
@@ -171,10 +178,11 @@ pub(crate) fn parse_header<R: BufRead>(
         ));
     }
 
-    let (type_line, type_text) = get("ElementType").ok_or_else(|| UltrasoundError::MissingField {
-        at: Location::file(path),
-        field: "ElementType".to_string(),
-    })?;
+    let (type_line, type_text) =
+        get("ElementType").ok_or_else(|| UltrasoundError::MissingField {
+            at: Location::file(path),
+            field: "ElementType".to_string(),
+        })?;
     let pixel_type = match type_text {
         "MET_UCHAR" => PixelType::U8,
         "MET_USHORT" => PixelType::U16,
@@ -204,13 +212,13 @@ pub(crate) fn parse_header<R: BufRead>(
     let mut big_endian = false;
     for key in ["BinaryDataByteOrderMSB", "ElementByteOrderMSB"] {
         if let Some((l, v)) = get(key) {
-            big_endian = parse_bool(v).ok_or_else(|| err(l, format!("{key} `{v}` is not True/False")))?;
+            big_endian =
+                parse_bool(v).ok_or_else(|| err(l, format!("{key} `{v}` is not True/False")))?;
         }
     }
     let compressed = match get("CompressedData") {
-        Some((l, v)) => {
-            parse_bool(v).ok_or_else(|| err(l, format!("CompressedData `{v}` is not True/False")))?
-        }
+        Some((l, v)) => parse_bool(v)
+            .ok_or_else(|| err(l, format!("CompressedData `{v}` is not True/False")))?,
         None => false,
     };
     let compressed_size = match get("CompressedDataSize") {
@@ -224,7 +232,9 @@ pub(crate) fn parse_header<R: BufRead>(
     let (data_line, data_text) = data_file;
     let data = if data_text.eq_ignore_ascii_case("LOCAL") {
         DataLocation::Inline
-    } else if data_text.is_empty() || data_text.eq_ignore_ascii_case("LIST") || data_text.contains('%')
+    } else if data_text.is_empty()
+        || data_text.eq_ignore_ascii_case("LIST")
+        || data_text.contains('%')
     {
         return Err(unsupported(
             data_line,
@@ -263,7 +273,9 @@ pub(crate) fn encode(sequence: &Sequence, compress: bool) -> Result<(String, Cow
         enc.write_all(sequence.pixels())
             .and_then(|_| enc.finish())
             .map(Cow::Owned)
-            .map_err(|e| UltrasoundError::InvalidSequence(format!("zlib compression failed: {e}")))?
+            .map_err(|e| {
+                UltrasoundError::InvalidSequence(format!("zlib compression failed: {e}"))
+            })?
     } else {
         Cow::Borrowed(sequence.pixels())
     };
@@ -334,7 +346,9 @@ pub(crate) fn write_frame_fields(
         line(&format!("{prefix}{key}"), &t.matrix.to_string());
         if let Some(word) = t.status.as_word() {
             if word.is_empty() || word.contains(char::is_whitespace) {
-                return Err(bad(format!("transform {name}: status `{word}` is not a word")));
+                return Err(bad(format!(
+                    "transform {name}: status `{word}` is not a word"
+                )));
             }
             line(&format!("{prefix}{key}Status"), word);
         }
@@ -342,7 +356,10 @@ pub(crate) fn write_frame_fields(
     for (k, v) in &f.other {
         check_writable(k, v, "frame field")?;
         let reserved = [TIMESTAMP_FIELD, IMAGE_STATUS_FIELD, NRRD_IMAGE_STATUS_FIELD];
-        if reserved.contains(&k.as_str()) || k.ends_with("Transform") || k.ends_with("TransformStatus") {
+        if reserved.contains(&k.as_str())
+            || k.ends_with("Transform")
+            || k.ends_with("TransformStatus")
+        {
             return Err(bad(format!(
                 "field `{k}` would be read back as a typed field; use timestamp/image_status/transforms"
             )));

@@ -380,10 +380,11 @@ pub struct SequenceReader<'r> {
 impl SequenceReader<'static> {
     /// Opens a sequence file (format from the extension) and reads its header.
     pub fn open(path: &Path, options: &ReadOptions) -> Result<Self> {
-        let format = SequenceFormat::from_path(path).ok_or_else(|| UltrasoundError::Unsupported {
-            at: Location::file(path),
-            what: "unknown extension (expected .mha, .mhd, .nrrd or .nhdr)".to_string(),
-        })?;
+        let format =
+            SequenceFormat::from_path(path).ok_or_else(|| UltrasoundError::Unsupported {
+                at: Location::file(path),
+                what: "unknown extension (expected .mha, .mhd, .nrrd or .nhdr)".to_string(),
+            })?;
         let file = File::open(path).map_err(|e| io_error(path, e))?;
         let len = file.metadata().map_err(|e| io_error(path, e))?.len();
         let open_detached = |name: &Path| -> Result<(Box<dyn Read>, u64, PathBuf)> {
@@ -392,21 +393,42 @@ impl SequenceReader<'static> {
             let n = f.metadata().map_err(|e| io_error(&data_path, e))?.len();
             Ok((Box::new(BufReader::new(f)), n, data_path))
         };
-        Self::build(BufReader::new(file), len, path, format, options, open_detached)
+        Self::build(
+            BufReader::new(file),
+            len,
+            path,
+            format,
+            options,
+            open_detached,
+        )
     }
 }
 
 impl<'r> SequenceReader<'r> {
     /// Reads the header of a whole `.mha` / `.nrrd` file held in memory (data inline).
-    pub fn from_bytes(bytes: &'r [u8], format: SequenceFormat, options: &ReadOptions) -> Result<Self> {
+    pub fn from_bytes(
+        bytes: &'r [u8],
+        format: SequenceFormat,
+        options: &ReadOptions,
+    ) -> Result<Self> {
         let path = Path::new(MEMORY_SOURCE);
         let no_detached = |name: &Path| -> Result<(Box<dyn Read + 'r>, u64, PathBuf)> {
             Err(UltrasoundError::Unsupported {
                 at: Location::file(path),
-                what: format!("detached data file {} when reading from memory", name.display()),
+                what: format!(
+                    "detached data file {} when reading from memory",
+                    name.display()
+                ),
             })
         };
-        Self::build(bytes, bytes.len() as u64, path, format, options, no_detached)
+        Self::build(
+            bytes,
+            bytes.len() as u64,
+            path,
+            format,
+            options,
+            no_detached,
+        )
     }
 
     fn build<R: BufRead + 'r>(
@@ -426,7 +448,8 @@ impl<'r> SequenceReader<'r> {
         let bpp = parsed.pixel_type.bytes();
         let dims = [parsed.width, parsed.height, parsed.frame_count];
         let expected = pixels::declared_size(dims, bpp, options.max_pixel_bytes, path)?;
-        let (source, available, data_path): (Box<dyn Read + 'r>, u64, PathBuf) = match &parsed.data {
+        let (source, available, data_path): (Box<dyn Read + 'r>, u64, PathBuf) = match &parsed.data
+        {
             DataLocation::Inline => (
                 Box::new(lines.into_inner()),
                 total_len.saturating_sub(offset),

@@ -118,9 +118,12 @@ pub(crate) fn parse_header<R: BufRead>(
         if let Some(first) = seen.insert(name.clone(), lines.line) {
             return Err(lines.error(format!("`{key}` is repeated (first on line {first})")));
         }
-        if !is_key_value && LAYOUT_FIELDS.contains(&name.as_str()) {
-            layout.insert(name, (lines.line, value.to_string()));
-        } else if is_key_value && name == ORIENTATION_KEY {
+        let is_layout = if is_key_value {
+            name == ORIENTATION_KEY
+        } else {
+            LAYOUT_FIELDS.contains(&name.as_str())
+        };
+        if is_layout {
             layout.insert(name, (lines.line, value.to_string()));
         } else if is_key_value && name == IMAGE_TYPE_KEY.0 {
             fields.insert(IMAGE_TYPE_KEY.1.to_string(), value.to_string());
@@ -146,7 +149,9 @@ pub(crate) fn parse_header<R: BufRead>(
     let (type_line, type_text) = get("type").ok_or_else(|| missing("type"))?;
     let pixel_type = match type_text.to_ascii_lowercase().as_str() {
         "uchar" | "unsigned char" | "uint8" | "uint8_t" => PixelType::U8,
-        "ushort" | "unsigned short" | "unsigned short int" | "uint16" | "uint16_t" => PixelType::U16,
+        "ushort" | "unsigned short" | "unsigned short int" | "uint16" | "uint16_t" => {
+            PixelType::U16
+        }
         other => {
             return Err(unsupported(
                 type_line,
@@ -159,8 +164,12 @@ pub(crate) fn parse_header<R: BufRead>(
         .parse()
         .map_err(|_| err(dim_line, format!("dimension `{dim_text}` is not a number")))?;
     let (sizes_line, sizes_text) = get("sizes").ok_or_else(|| missing("sizes"))?;
-    let sizes: Vec<usize> = parse_list(sizes_text)
-        .ok_or_else(|| err(sizes_line, format!("sizes `{sizes_text}` is not a list of sizes")))?;
+    let sizes: Vec<usize> = parse_list(sizes_text).ok_or_else(|| {
+        err(
+            sizes_line,
+            format!("sizes `{sizes_text}` is not a list of sizes"),
+        )
+    })?;
     if sizes.len() != ndims {
         return Err(err(
             sizes_line,
@@ -173,7 +182,10 @@ pub(crate) fn parse_header<R: BufRead>(
     if let Some((l, _)) = get("kinds")
         && kinds.len() != ndims
     {
-        return Err(err(l, format!("kinds has {} entries but dimension is {ndims}", kinds.len())));
+        return Err(err(
+            l,
+            format!("kinds has {} entries but dimension is {ndims}", kinds.len()),
+        ));
     }
     let spatial = |k: Option<&String>| k.is_some_and(|k| k == "domain" || k == "space");
     let (width, height, frame_count) = match ndims {
@@ -183,12 +195,20 @@ pub(crate) fn parse_header<R: BufRead>(
         _ => {
             return Err(unsupported(
                 sizes_line,
-                format!("dimension {ndims} with sizes `{sizes_text}` and kinds {kinds:?} (only 2-D frames)"),
+                format!(
+                    "dimension {ndims} with sizes `{sizes_text}` and kinds {kinds:?} (only 2-D frames)"
+                ),
             ));
         }
     };
-    if kinds.first().is_some_and(|k| k == "vector" || k.contains("rgb")) {
-        return Err(unsupported(sizes_line, "multi-component pixels".to_string()));
+    if kinds
+        .first()
+        .is_some_and(|k| k == "vector" || k.contains("rgb"))
+    {
+        return Err(unsupported(
+            sizes_line,
+            "multi-component pixels".to_string(),
+        ));
     }
     if frame_count > MAX_FRAMES {
         return Err(err(
@@ -201,7 +221,12 @@ pub(crate) fn parse_header<R: BufRead>(
         Some((l, v)) => match v.to_ascii_lowercase().as_str() {
             "raw" => PixelEncoding::Raw,
             "gzip" | "gz" => PixelEncoding::Gzip,
-            other => return Err(unsupported(l, format!("encoding: {other} (only raw and gzip)"))),
+            other => {
+                return Err(unsupported(
+                    l,
+                    format!("encoding: {other} (only raw and gzip)"),
+                ));
+            }
         },
         None => return Err(missing("encoding")),
     };
@@ -209,7 +234,12 @@ pub(crate) fn parse_header<R: BufRead>(
         Some((l, v)) => match v.to_ascii_lowercase().as_str() {
             "little" => false,
             "big" => true,
-            other => return Err(err(l, format!("endian `{other}` is neither little nor big"))),
+            other => {
+                return Err(err(
+                    l,
+                    format!("endian `{other}` is neither little nor big"),
+                ));
+            }
         },
         None if pixel_type.bytes() > 1 => return Err(missing("endian")),
         None => false,
@@ -226,8 +256,15 @@ pub(crate) fn parse_header<R: BufRead>(
         let s: Vec<&str> = v.split_whitespace().collect();
         let xy: Option<Vec<f64>> = s.iter().take(2).map(|t| t.parse().ok()).collect();
         match xy {
-            Some(xy) if xy.len() == 2 && xy.iter().all(|x| x.is_finite() && *x > 0.0) => [xy[0], xy[1]],
-            _ => return Err(err(l, format!("spacings `{v}` needs 2 finite positive numbers first"))),
+            Some(xy) if xy.len() == 2 && xy.iter().all(|x| x.is_finite() && *x > 0.0) => {
+                [xy[0], xy[1]]
+            }
+            _ => {
+                return Err(err(
+                    l,
+                    format!("spacings `{v}` needs 2 finite positive numbers first"),
+                ));
+            }
         }
     } else if let Some(v) = fields.get("space directions") {
         spacing_from_directions(v).ok_or_else(|| {
@@ -242,8 +279,12 @@ pub(crate) fn parse_header<R: BufRead>(
 
     let data = match get("data file").or_else(|| get("datafile")) {
         Some((l, v)) => {
-            if v.is_empty() || v.eq_ignore_ascii_case("LIST") || v.contains('%') || v.contains(' ') {
-                return Err(unsupported(l, format!("data file: `{v}` (only one file name)")));
+            if v.is_empty() || v.eq_ignore_ascii_case("LIST") || v.contains('%') || v.contains(' ')
+            {
+                return Err(unsupported(
+                    l,
+                    format!("data file: `{v}` (only one file name)"),
+                ));
             }
             DataLocation::File(PathBuf::from(v))
         }
@@ -293,7 +334,9 @@ fn spacing_from_directions(text: &str) -> Option<[f64; 2]> {
         norms.push(v.iter().map(|x| x * x).sum::<f64>().sqrt());
     }
     match norms.as_slice() {
-        [sx, sy, ..] if sx.is_finite() && sy.is_finite() && *sx > 0.0 && *sy > 0.0 => Some([*sx, *sy]),
+        [sx, sy, ..] if sx.is_finite() && sy.is_finite() && *sx > 0.0 && *sy > 0.0 => {
+            Some([*sx, *sy])
+        }
         _ => None,
     }
 }
@@ -306,7 +349,9 @@ pub(crate) fn encode(sequence: &Sequence, compress: bool) -> Result<(String, Cow
         enc.write_all(sequence.pixels())
             .and_then(|_| enc.finish())
             .map(Cow::Owned)
-            .map_err(|e| UltrasoundError::InvalidSequence(format!("gzip compression failed: {e}")))?
+            .map_err(|e| {
+                UltrasoundError::InvalidSequence(format!("gzip compression failed: {e}"))
+            })?
     } else {
         Cow::Borrowed(sequence.pixels())
     };
@@ -323,11 +368,17 @@ pub(crate) fn encode(sequence: &Sequence, compress: bool) -> Result<(String, Cow
     };
     field("type", type_name);
     field("dimension", "3");
-    field("sizes", &format!("{} {} {}", h.width, h.height, h.frames.len()));
+    field(
+        "sizes",
+        &format!("{} {} {}", h.width, h.height, h.frames.len()),
+    );
     field("kinds", "domain domain list");
     field("endian", "little");
     field("encoding", if compress { "gzip" } else { "raw" });
-    field("spacings", &format!("{} {} nan", h.spacing_mm[0], h.spacing_mm[1]));
+    field(
+        "spacings",
+        &format!("{} {} nan", h.spacing_mm[0], h.spacing_mm[1]),
+    );
     let mut kv_lines = String::new();
     let mut kv = |k: &str, v: &str| {
         kv_lines.push_str(k);

@@ -7,7 +7,9 @@ use std::path::PathBuf;
 pub fn data_dir(what: &str) -> Option<PathBuf> {
     let dir = std::env::var_os("LUSAR_DATA")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")));
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+        });
     if dir.is_dir() {
         Some(dir)
     } else {
