@@ -191,6 +191,9 @@ pub enum UltrasoundError {
     /// A geometric conversion failed (a matrix that is not a rigid transform, ...).
     #[error(transparent)]
     Geometry(#[from] GeometryError),
+    /// The ultrasound calibration cannot be computed from its input (too few points, degenerate geometry, ...).
+    #[error("ultrasound calibration: {0}")]
+    Calibration(String),
 }
 
 fn witness_text(witness: Option<usize>) -> String {

@@ -24,10 +24,12 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+pub mod calibration;
 pub mod config;
 pub mod error;
 pub mod homogeneous;
 pub mod naming;
+pub mod nwire;
 pub mod plus_results;
 pub mod sequence;
 
