@@ -135,3 +135,60 @@ fn known_spacing_rigid_solve_on_real_data() {
     let (dt, da, _) = report("known spacing", &cal, &data);
     assert!(dt < 1.0 && da < 0.5, "{dt} mm, {da} deg");
 }
+
+#[test]
+fn rejection_and_reproducibility_on_real_data() {
+    let Some(data) = load() else { return };
+    let robust = lusar_ultrasound::calibration::solve_with_rejection(
+        &data.calibration,
+        3.0,
+        solve_closed_form,
+    )
+    .unwrap();
+    let dropped = robust.kept.iter().filter(|k| !**k).count();
+    let (dt, da, val) = report("closed form, 3-sigma rejection", &robust.calibration, &data);
+    println!(
+        "rejection dropped {dropped} of {} points in {} rounds",
+        data.calibration.len(),
+        robust.rounds
+    );
+    assert!(dt < 1.0 && da < 0.5);
+    assert!(val <= data.plus_validation_mean * 1.05);
+    assert!(dropped < data.calibration.len() / 10, "dropped {dropped}");
+    let rep = lusar_ultrasound::calibration::reproducibility(
+        &data.calibration,
+        3,
+        820.0,
+        616.0,
+        solve_closed_form,
+    )
+    .unwrap();
+    println!(
+        "reproducibility over 3 disjoint subsets (corners TL TR BR BL, centre), mm: {:?}",
+        rep.spread_mm
+    );
+    for c in &rep.calibrations {
+        println!("  subset spacing {:?}", c.spacing_mm);
+    }
+    let m = data.plus_image_to_probe;
+    let spacing = [
+        m.fixed_view::<3, 1>(0, 0).norm(),
+        m.fixed_view::<3, 1>(0, 1).norm(),
+    ];
+    let rigid =
+        lusar_ultrasound::calibration::reproducibility(&data.calibration, 3, 820.0, 616.0, |p| {
+            solve_known_spacing(p, spacing)
+        })
+        .unwrap();
+    println!("known spacing: {:?}", rigid.spread_mm);
+    // Each third of this one sweep spans few orientations, so the subsets disagree by millimetres at the image's
+    // corners (a rotation error grows with the lever arm) and least at the centre, near the wires' centroid.
+    for r in [&rep, &rigid] {
+        assert!(r.spread_mm.iter().all(|s| s.is_finite() && *s > 0.0));
+        assert!(
+            r.spread_mm[..4].iter().all(|s| *s > r.spread_mm[4]),
+            "{:?}",
+            r.spread_mm
+        );
+    }
+}

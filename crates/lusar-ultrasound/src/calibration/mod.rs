@@ -22,14 +22,25 @@
 //! # Metrics
 //! [`reprojection_errors_3d`] is PLUS's PRE3D: `|image_to_probe · (x, y, 0, 1) - q|` per point (mm);
 //! [`lusar_geometry::stats`] summarises them. PLUS reports the mean of the lowest 95 % ([`trimmed_mean`]).
+//! [`in_plane_errors`] gives each echo's offset from where its wire crosses the image (pixels);
+//! [`reproducibility`] the spread of the image corners mapped through calibrations of disjoint subsets;
+//! [`solve_with_rejection`] removes gross outliers (mislabelled echoes) by iterative k-sigma rejection.
 
 mod closed_form;
+mod in_plane;
 mod metrics;
+mod outliers;
 mod points;
+mod reproducibility;
 
-pub use closed_form::{solve_closed_form, solve_known_spacing};
+pub use closed_form::{MIN_POINTS, solve_closed_form, solve_known_spacing};
+pub use in_plane::{InPlaneError, MIN_WIRE_PLANE_SINE, in_plane_errors};
 pub use metrics::{reprojection_errors_3d, trimmed_mean};
+pub use outliers::{
+    DEFAULT_REJECTION_K, MAX_REJECTION_ROUNDS, RobustCalibration, solve_with_rejection,
+};
 pub use points::{WirePoint, wire_points};
+pub use reproducibility::{Reproducibility, reproducibility};
 
 use nalgebra::{Isometry3, Matrix4, Point2, Point3};
 
