@@ -30,6 +30,7 @@ mod closed_form;
 mod in_plane;
 mod metrics;
 mod outliers;
+mod plus_output;
 mod points;
 mod reproducibility;
 
@@ -39,6 +40,7 @@ pub use metrics::{reprojection_errors_3d, trimmed_mean};
 pub use outliers::{
     DEFAULT_REJECTION_K, MAX_REJECTION_ROUNDS, RobustCalibration, solve_with_rejection,
 };
+pub use plus_output::image_to_probe_xml;
 pub use points::{WirePoint, wire_points};
 pub use reproducibility::{Reproducibility, reproducibility};
 
