@@ -1,0 +1,164 @@
+//! Finite-difference checks of the analytic Jacobians of residual blocks.
+//!
+//! Each Jacobian column is compared with the central difference `(r(x + hₖeₖ) − r(x − hₖeₖ)) / 2hₖ` with
+//! `hₖ = step · max(1, |xₖ|)`. Its truncation error is `O(h²)` and its round-off `O(ε/h)`, so with the default
+//! step of 1e-6 a correct Jacobian agrees to about 1e-8 relative; a wrong one is off by O(1).
+
+use super::problem::{Problem, ResidualBlock};
+use crate::error::{GeometryError, Result};
+
+/// A reasonable finite-difference step (relative to `max(1, |x|)`): balances the `h²` truncation error of central
+/// differences against the `ε/h` round-off.
+pub const DEFAULT_CHECK_STEP: f64 = 1e-6;
+
+/// Columns whose entries are all below this fraction of the block's largest entry are compared against that
+/// fraction instead of their own size, so that finite-difference noise on a zero column is not reported as a 100%
+/// error.
+const COLUMN_SCALE_FLOOR: f64 = 1e-8;
+
+/// How one parameter block's analytic Jacobian compares with finite differences.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockCheck {
+    /// Position of the parameter block in the residual's argument list.
+    pub position: usize,
+    /// `max |analytic − numeric|` over the block.
+    pub max_abs_error: f64,
+    /// The largest column-wise relative error: `max |analytic − numeric|` in a column divided by the column's
+    /// largest `|entry|` (analytic or numeric; floored as described in the module documentation).
+    pub max_rel_error: f64,
+    /// `(row, column)` of the entry with the largest relative error.
+    pub worst: (usize, usize),
+    /// Analytic value at `worst`.
+    pub analytic: f64,
+    /// Finite-difference value at `worst`.
+    pub numeric: f64,
+}
+
+/// The check of one residual block.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JacobianCheck {
+    /// Index of the residual block in its problem (`None` when checked on its own).
+    pub residual_block: Option<usize>,
+    /// One entry per parameter block of the residual.
+    pub blocks: Vec<BlockCheck>,
+}
+
+impl JacobianCheck {
+    /// The largest relative error over all blocks.
+    pub fn max_rel_error(&self) -> f64 {
+        self.blocks.iter().fold(0.0, |m, b| m.max(b.max_rel_error))
+    }
+
+    /// The largest absolute error over all blocks.
+    pub fn max_abs_error(&self) -> f64 {
+        self.blocks.iter().fold(0.0, |m, b| m.max(b.max_abs_error))
+    }
+}
+
+/// Checks the analytic Jacobians of `block` at `params` against central differences with relative `step`
+/// (see [`DEFAULT_CHECK_STEP`]).
+///
+/// Errors when the parameter sizes do not match the block, `step` is not positive, or the block cannot be
+/// evaluated (or gives non-finite values) at `params` or a perturbed point.
+pub fn check_jacobians(block: &dyn ResidualBlock, params: &[&[f64]], step: f64) -> Result<JacobianCheck> {
+    if !(step.is_finite() && step > 0.0) {
+        return Err(GeometryError::InvalidArgument(format!("finite-difference step must be positive, got {step}")));
+    }
+    let sizes = block.parameter_block_sizes();
+    if sizes.len() != params.len() || sizes.iter().zip(params).any(|(&s, p)| s != p.len()) {
+        return Err(GeometryError::InvalidProblem(format!(
+            "residual block expects parameter blocks of sizes {sizes:?}, got {:?}",
+            params.iter().map(|p| p.len()).collect::<Vec<_>>()
+        )));
+    }
+    let m = block.num_residuals();
+    let mut values: Vec<Vec<f64>> = params.iter().map(|p| p.to_vec()).collect();
+    let mut analytic: Vec<Vec<f64>> = sizes.iter().map(|&d| vec![0.0; m * d]).collect();
+    let mut r0 = vec![0.0; m];
+    {
+        let mut jacs: Vec<&mut [f64]> = analytic.iter_mut().map(|j| j.as_mut_slice()).collect();
+        if !block.evaluate(params, &mut r0, Some(&mut jacs)) {
+            return Err(GeometryError::Numerical("residual block could not be evaluated at the check point".into()));
+        }
+    }
+    if r0.iter().chain(analytic.iter().flatten()).any(|x| !x.is_finite()) {
+        return Err(GeometryError::NonFinite { what: "residuals or Jacobian at the check point", index: 0 });
+    }
+
+    let (mut r_plus, mut r_minus) = (vec![0.0; m], vec![0.0; m]);
+    let mut out = Vec::with_capacity(sizes.len());
+    for (position, &d) in sizes.iter().enumerate() {
+        let mut numeric = vec![0.0; m * d];
+        for c in 0..d {
+            let x = values[position][c];
+            let h = step * x.abs().max(1.0);
+            values[position][c] = x + h;
+            evaluate_at(block, &values, &mut r_plus, position, c)?;
+            values[position][c] = x - h;
+            evaluate_at(block, &values, &mut r_minus, position, c)?;
+            values[position][c] = x;
+            for row in 0..m {
+                numeric[row * d + c] = (r_plus[row] - r_minus[row]) / (2.0 * h);
+            }
+        }
+        out.push(compare(position, &analytic[position], &numeric, m, d));
+    }
+    Ok(JacobianCheck { residual_block: None, blocks: out })
+}
+
+/// [`check_jacobians`] for every residual block of `problem` at its current values.
+pub fn check_problem_jacobians(problem: &Problem, step: f64) -> Result<Vec<JacobianCheck>> {
+    let mut out = Vec::with_capacity(problem.residuals.len());
+    for (i, entry) in problem.residuals.iter().enumerate() {
+        let params: Vec<&[f64]> = entry
+            .params
+            .iter()
+            .map(|&b| {
+                let blk = &problem.blocks[b];
+                &problem.values[blk.offset..blk.offset + blk.dim]
+            })
+            .collect();
+        let mut check = check_jacobians(entry.block.as_ref(), &params, step).map_err(|e| match e {
+            GeometryError::Numerical(msg) => GeometryError::Numerical(format!("residual block {i}: {msg}")),
+            GeometryError::NonFinite { what, .. } => GeometryError::NonFinite { what, index: i },
+            other => other,
+        })?;
+        check.residual_block = Some(i);
+        out.push(check);
+    }
+    Ok(out)
+}
+
+fn evaluate_at(block: &dyn ResidualBlock, values: &[Vec<f64>], r: &mut [f64], position: usize, c: usize) -> Result<()> {
+    let params: Vec<&[f64]> = values.iter().map(|v| v.as_slice()).collect();
+    if !block.evaluate(&params, r, None) || r.iter().any(|x| !x.is_finite()) {
+        return Err(GeometryError::Numerical(format!(
+            "residual block could not be evaluated with parameter {c} of block {position} perturbed"
+        )));
+    }
+    Ok(())
+}
+
+fn compare(position: usize, analytic: &[f64], numeric: &[f64], m: usize, d: usize) -> BlockCheck {
+    let block_scale = analytic.iter().chain(numeric).fold(0.0f64, |s, x| s.max(x.abs()));
+    let mut check =
+        BlockCheck { position, max_abs_error: 0.0, max_rel_error: 0.0, worst: (0, 0), analytic: 0.0, numeric: 0.0 };
+    for c in 0..d {
+        let column_scale = (0..m)
+            .map(|row| analytic[row * d + c].abs().max(numeric[row * d + c].abs()))
+            .fold(COLUMN_SCALE_FLOOR * block_scale, f64::max);
+        for row in 0..m {
+            let (a, n) = (analytic[row * d + c], numeric[row * d + c]);
+            let err = (a - n).abs();
+            check.max_abs_error = check.max_abs_error.max(err);
+            let rel = if err == 0.0 { 0.0 } else { err / column_scale };
+            if rel > check.max_rel_error {
+                check.max_rel_error = rel;
+                check.worst = (row, c);
+                check.analytic = a;
+                check.numeric = n;
+            }
+        }
+    }
+    check
+}

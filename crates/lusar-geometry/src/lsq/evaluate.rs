@@ -1,0 +1,264 @@
+//! Evaluation of the residual blocks: the cost, the raw residuals, and the (robustified, block-sparse) normal
+//! equations `H = J̃ᵀJ̃`, `g = J̃ᵀr̃` in the storage of [`Layout`].
+
+use super::problem::{ParameterBlock, Problem, ResidualEntry};
+use super::structure::{Layout, Target};
+use crate::error::GeometryError;
+
+/// Residual blocks with at most this many parameter blocks are evaluated without any allocation (the argument
+/// slices live in fixed arrays on the stack); larger ones allocate two small vectors per call.
+const INLINE_BLOCKS: usize = 8;
+
+/// Why an evaluation failed, with the index of the residual block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum EvalFailure {
+    /// `evaluate` returned `false`.
+    CannotEvaluate(usize),
+    /// A residual was NaN or infinite.
+    NonFiniteResidual(usize),
+    /// A Jacobian entry was NaN or infinite.
+    NonFiniteJacobian(usize),
+}
+
+impl EvalFailure {
+    /// The error to report when this happened where it must not (at the start, at the solution).
+    pub fn into_error(self, when: &str) -> GeometryError {
+        match self {
+            EvalFailure::CannotEvaluate(i) => {
+                GeometryError::Numerical(format!("residual block {i} could not be evaluated at the {when}"))
+            }
+            EvalFailure::NonFiniteResidual(index) => GeometryError::NonFinite { what: "residuals", index },
+            EvalFailure::NonFiniteJacobian(index) => GeometryError::NonFinite { what: "Jacobian", index },
+        }
+    }
+}
+
+/// The normal equations at one point.
+#[derive(Debug, Clone)]
+pub(crate) struct NormalEquations {
+    /// Global block, row-major `n_g × n_g`, lower triangle.
+    pub u: Vec<f64>,
+    /// Eliminated diagonal blocks, lower triangles.
+    pub v: Vec<f64>,
+    /// Eliminated-global coupling blocks.
+    pub w: Vec<f64>,
+    /// Gradient `J̃ᵀr̃` over the step vector.
+    pub g: Vec<f64>,
+    /// Cost `½ Σ ρ(|r|²)`.
+    pub cost: f64,
+}
+
+impl NormalEquations {
+    /// Zeroed storage for `layout`.
+    pub fn new(layout: &Layout) -> Self {
+        NormalEquations {
+            u: vec![0.0; layout.n_global * layout.n_global],
+            v: vec![0.0; layout.v_len],
+            w: vec![0.0; layout.w_len],
+            g: vec![0.0; layout.n()],
+            cost: 0.0,
+        }
+    }
+
+    /// The diagonal of `H` over the step vector.
+    pub fn diagonal(&self, layout: &Layout, out: &mut [f64]) {
+        for e in &layout.eliminated {
+            for i in 0..e.dim {
+                out[e.offset + i] = self.v[e.v_offset + i * e.dim + i];
+            }
+        }
+        let ng = layout.n_global;
+        for i in 0..ng {
+            out[layout.n_elim + i] = self.u[i * ng + i];
+        }
+    }
+
+    /// `max |gᵢ|`.
+    pub fn gradient_max_norm(&self) -> f64 {
+        self.g.iter().fold(0.0, |m, x| m.max(x.abs()))
+    }
+}
+
+/// Scratch space for evaluating residual blocks.
+#[derive(Debug, Clone)]
+pub(crate) struct Evaluator {
+    residuals: Vec<f64>,
+    jacobian: Vec<f64>,
+}
+
+impl Evaluator {
+    /// Scratch for `layout`.
+    pub fn new(layout: &Layout) -> Self {
+        Evaluator { residuals: vec![0.0; layout.max_residuals], jacobian: vec![0.0; layout.max_jac_len] }
+    }
+
+    /// Scratch for cost-only evaluation of `problem` (no layout needed).
+    pub fn for_problem(problem: &Problem) -> Self {
+        let m = problem.residuals.iter().map(|r| r.num_residuals).max().unwrap_or(0);
+        Evaluator { residuals: vec![0.0; m], jacobian: Vec::new() }
+    }
+
+    /// The cost at `values`.
+    pub fn cost(&mut self, problem: &Problem, values: &[f64]) -> Result<f64, EvalFailure> {
+        let mut cost = 0.0;
+        for (i, entry) in problem.residuals.iter().enumerate() {
+            let r = &mut self.residuals[..entry.num_residuals];
+            evaluate_checked(i, entry, &problem.blocks, values, r, None)?;
+            cost += 0.5 * entry.loss.evaluate(squared_norm(r)).0;
+        }
+        Ok(cost)
+    }
+
+    /// All raw residuals at `values`, appended to `out`.
+    pub fn raw_residuals(&mut self, problem: &Problem, values: &[f64], out: &mut Vec<f64>) -> Result<(), EvalFailure> {
+        for (i, entry) in problem.residuals.iter().enumerate() {
+            let r = &mut self.residuals[..entry.num_residuals];
+            evaluate_checked(i, entry, &problem.blocks, values, r, None)?;
+            out.extend_from_slice(r);
+        }
+        Ok(())
+    }
+
+    /// The cost and normal equations at `values` into `eqs`.
+    ///
+    /// Each block's residual and Jacobian are scaled by `√ρ'(|r|²)` (first-order IRLS correction), the columns
+    /// of fixed components are zeroed, and `J̃ᵀJ̃`, `J̃ᵀr̃` are accumulated. Finally the diagonal entries of fixed
+    /// components are set to 1 so that `H` stays non-singular and their step is exactly zero.
+    pub fn linearize(
+        &mut self,
+        problem: &Problem,
+        layout: &Layout,
+        values: &[f64],
+        eqs: &mut NormalEquations,
+    ) -> Result<(), EvalFailure> {
+        eqs.u.fill(0.0);
+        eqs.v.fill(0.0);
+        eqs.w.fill(0.0);
+        eqs.g.fill(0.0);
+        let mut cost = 0.0;
+        for (i, (entry, plan)) in problem.residuals.iter().zip(&layout.plans).enumerate() {
+            let m = entry.num_residuals;
+            let r = &mut self.residuals[..m];
+            if plan.terms.is_empty() {
+                evaluate_checked(i, entry, &problem.blocks, values, r, None)?;
+                cost += 0.5 * entry.loss.evaluate(squared_norm(r)).0;
+                continue;
+            }
+            let jac = &mut self.jacobian[..plan.jac_len];
+            jac.fill(0.0);
+            evaluate_checked(i, entry, &problem.blocks, values, r, Some(jac))?;
+            if jac.iter().any(|x| !x.is_finite()) {
+                return Err(EvalFailure::NonFiniteJacobian(i));
+            }
+            let (rho, rho1) = entry.loss.evaluate(squared_norm(r));
+            cost += 0.5 * rho;
+            if !entry.loss.is_squared() {
+                let w = rho1.sqrt();
+                r.iter_mut().for_each(|x| *x *= w);
+                jac.iter_mut().for_each(|x| *x *= w);
+            }
+            for z in &layout.zeros[plan.zeros.clone()] {
+                for row in 0..m {
+                    jac[z.jac + row * z.dim + z.column] = 0.0;
+                }
+            }
+            for t in &layout.terms[plan.terms.clone()] {
+                let g = &mut eqs.g[t.offset..t.offset + t.dim];
+                for (row, &rr) in r.iter().enumerate() {
+                    let start = t.jac + row * t.dim;
+                    for (gi, &ji) in g.iter_mut().zip(&jac[start..start + t.dim]) {
+                        *gi += ji * rr;
+                    }
+                }
+            }
+            for p in &layout.pairs[plan.pairs.clone()] {
+                let dest = match p.target {
+                    Target::U => &mut eqs.u,
+                    Target::V => &mut eqs.v,
+                    Target::W => &mut eqs.w,
+                };
+                for row in 0..m {
+                    let a = &jac[p.a_jac + row * p.a_dim..p.a_jac + (row + 1) * p.a_dim];
+                    let b = &jac[p.b_jac + row * p.b_dim..p.b_jac + (row + 1) * p.b_dim];
+                    for (i, &s) in a.iter().enumerate() {
+                        if s == 0.0 {
+                            continue;
+                        }
+                        let width = if p.diag { i + 1 } else { p.b_dim };
+                        let start = p.offset + i * p.stride;
+                        for (d, &bj) in dest[start..start + width].iter_mut().zip(b) {
+                            *d += s * bj;
+                        }
+                    }
+                }
+            }
+        }
+        for &(_, target, at) in &layout.fixed_components {
+            match target {
+                Target::U => eqs.u[at] = 1.0,
+                Target::V => eqs.v[at] = 1.0,
+                Target::W => {}
+            }
+        }
+        eqs.cost = cost;
+        Ok(())
+    }
+}
+
+fn squared_norm(r: &[f64]) -> f64 {
+    r.iter().map(|x| x * x).sum()
+}
+
+/// Evaluates one residual block and checks that it succeeded with finite residuals.
+fn evaluate_checked(
+    index: usize,
+    entry: &ResidualEntry,
+    blocks: &[ParameterBlock],
+    values: &[f64],
+    r: &mut [f64],
+    jac: Option<&mut [f64]>,
+) -> Result<(), EvalFailure> {
+    if !call(entry, blocks, values, r, jac) {
+        return Err(EvalFailure::CannotEvaluate(index));
+    }
+    if r.iter().any(|x| !x.is_finite()) {
+        return Err(EvalFailure::NonFiniteResidual(index));
+    }
+    Ok(())
+}
+
+/// Calls the residual block with its parameter slices, splitting `jac` into one row-major slice per block.
+fn call(entry: &ResidualEntry, blocks: &[ParameterBlock], values: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) -> bool {
+    let m = entry.num_residuals;
+    let p = entry.params.len();
+    let slice = |b: usize| {
+        let blk = &blocks[b];
+        &values[blk.offset..blk.offset + blk.dim]
+    };
+    if p <= INLINE_BLOCKS {
+        let mut params: [&[f64]; INLINE_BLOCKS] = [&[]; INLINE_BLOCKS];
+        for (dst, &b) in params.iter_mut().zip(&entry.params) {
+            *dst = slice(b);
+        }
+        let Some(jac) = jac else { return entry.block.evaluate(&params[..p], r, None) };
+        let mut jacs: [&mut [f64]; INLINE_BLOCKS] = Default::default();
+        let mut rest = jac;
+        for (dst, &b) in jacs.iter_mut().zip(&entry.params) {
+            let Some((head, tail)) = rest.split_at_mut_checked(m * blocks[b].dim) else { return false };
+            *dst = head;
+            rest = tail;
+        }
+        entry.block.evaluate(&params[..p], r, Some(&mut jacs[..p]))
+    } else {
+        let params: Vec<&[f64]> = entry.params.iter().map(|&b| slice(b)).collect();
+        let Some(jac) = jac else { return entry.block.evaluate(&params, r, None) };
+        let mut jacs: Vec<&mut [f64]> = Vec::with_capacity(p);
+        let mut rest = jac;
+        for &b in &entry.params {
+            let Some((head, tail)) = rest.split_at_mut_checked(m * blocks[b].dim) else { return false };
+            jacs.push(head);
+            rest = tail;
+        }
+        entry.block.evaluate(&params, r, Some(&mut jacs))
+    }
+}
