@@ -162,3 +162,50 @@ fn compare(position: usize, analytic: &[f64], numeric: &[f64], m: usize, d: usiz
     }
     check
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// r = [x0² x1, sin(x0) + y0]; the Jacobian wrt x can be made wrong on purpose.
+    struct Curve {
+        wrong: bool,
+    }
+
+    impl ResidualBlock for Curve {
+        fn num_residuals(&self) -> usize {
+            2
+        }
+        fn parameter_block_sizes(&self) -> &[usize] {
+            &[2, 1]
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: Option<&mut [&mut [f64]]>) -> bool {
+            let (x0, x1, y0) = (p[0][0], p[0][1], p[1][0]);
+            r[0] = x0 * x0 * x1;
+            r[1] = x0.sin() + y0;
+            if let Some(j) = j {
+                j[0].copy_from_slice(&[2.0 * x0 * x1, x0 * x0, x0.cos(), 0.0]);
+                if self.wrong {
+                    j[0][2] = -x0.cos();
+                }
+                j[1].copy_from_slice(&[0.0, 1.0]);
+            }
+            true
+        }
+    }
+
+    #[test]
+    fn correct_jacobians_pass_and_wrong_ones_are_caught() {
+        let x = [0.7, -1.3];
+        let y = [0.2];
+        let good = check_jacobians(&Curve { wrong: false }, &[&x, &y], DEFAULT_CHECK_STEP).unwrap();
+        assert!(good.max_rel_error() < 1e-8, "{good:?}");
+        let bad = check_jacobians(&Curve { wrong: true }, &[&x, &y], DEFAULT_CHECK_STEP).unwrap();
+        // The sign error in the cos x0 entry is 2|cos x0| against a column scale of max(|2 x0 x1|, |cos x0|).
+        assert!(bad.blocks[0].max_rel_error > 0.5, "{bad:?}");
+        assert_eq!(bad.blocks[0].worst, (1, 0));
+        assert!(bad.blocks[1].max_rel_error < 1e-8);
+        assert!(check_jacobians(&Curve { wrong: false }, &[&x], DEFAULT_CHECK_STEP).is_err());
+        assert!(check_jacobians(&Curve { wrong: false }, &[&x, &y], 0.0).is_err());
+    }
+}

@@ -241,3 +241,69 @@ pub fn covariance(problem: &Problem, blocks: &[BlockId], options: &CovarianceOpt
 
     Ok(Covariance { blocks: blocks.to_vec(), offsets, dims, matrix, variance_factor, degrees_of_freedom })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lsq::solver::{SolverOptions, solve};
+    use crate::lsq::testing::random_linear_problem;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn matches_the_dense_inverse_with_and_without_schur() {
+        let (mut p, ids, j, b) = random_linear_problem(11, 4);
+        solve(&mut p, &SolverOptions::default()).unwrap();
+        let inv = (j.transpose() * &j).try_inverse().unwrap();
+        let r = &j * DMatrix::from_column_slice(j.ncols(), 1, &p.values) - &b;
+        let sigma2 = r.norm_squared() / (j.nrows() - j.ncols()) as f64;
+        for solver in [LinearSolver::SchurComplement, LinearSolver::Dense] {
+            let options = CovarianceOptions { linear_solver: solver, ..Default::default() };
+            let cov = covariance(&p, &ids, &options).unwrap();
+            assert_relative_eq!(cov.variance_factor(), sigma2, max_relative = 1e-10);
+            assert_relative_eq!(*cov.matrix(), &inv * sigma2, epsilon = 1e-12 * sigma2 * inv.amax());
+        }
+        // A subset, in another order, and per-block standard deviations.
+        let sub = [ids[5], ids[2]];
+        let unscaled = CovarianceOptions { variance: VarianceScale::Unscaled, ..Default::default() };
+        let cov = covariance(&p, &sub, &unscaled).unwrap();
+        let block = cov.block(ids[5], ids[2]).unwrap();
+        assert_relative_eq!(block, inv.view((14, 6), (4, 3)).into_owned(), epsilon = 1e-12 * inv.amax());
+        let sd = cov.std_devs(ids[2]).unwrap();
+        assert_relative_eq!(sd[1], inv[(7, 7)].sqrt(), max_relative = 1e-10);
+        assert!(cov.std_devs(ids[0]).is_none());
+    }
+
+    #[test]
+    fn fixed_parameters_have_zero_covariance() {
+        let (mut p, ids, _, _) = random_linear_problem(12, 3);
+        p.set_components_fixed(ids[1], &[1]).unwrap();
+        p.set_block_fixed(ids[3]).unwrap();
+        solve(&mut p, &SolverOptions::default()).unwrap();
+        let cov = covariance(&p, &ids, &CovarianceOptions::default()).unwrap();
+        let m = cov.matrix();
+        for i in 0..m.nrows() {
+            assert_eq!(m[(4, i)], 0.0);
+            assert_eq!(m[(i, 4)], 0.0);
+        }
+        assert!(cov.block(ids[3], ids[3]).unwrap().iter().all(|&x| x == 0.0));
+        assert!(cov.std_devs(ids[1]).unwrap()[0] > 0.0);
+        assert!(cov.block(ids[4], ids[4]).unwrap().iter().any(|&x| x != 0.0));
+    }
+
+    #[test]
+    fn singular_problems_name_the_parameter() {
+        let (mut p, _, _, _) = random_linear_problem(13, 2);
+        let lonely = p.add_parameter_block(&[1.0, 2.0]);
+        let err = covariance(&p, &[lonely], &CovarianceOptions::default()).unwrap_err();
+        assert!(
+            matches!(&err, GeometryError::Numerical(m) if m.contains(&format!("parameter block {} component 0", lonely.index()))),
+            "{err}"
+        );
+        p.set_block_fixed(lonely).unwrap();
+        assert!(covariance(&p, &[lonely], &CovarianceOptions::default()).is_ok());
+        let twice = covariance(&p, &[lonely, lonely], &CovarianceOptions::default());
+        assert!(matches!(twice, Err(GeometryError::InvalidArgument(_))));
+        let bad = CovarianceOptions { variance: VarianceScale::Known(-1.0), ..Default::default() };
+        assert!(matches!(covariance(&p, &[lonely], &bad), Err(GeometryError::InvalidArgument(_))));
+    }
+}

@@ -76,6 +76,8 @@ mod problem;
 mod schur;
 mod solver;
 mod structure;
+#[cfg(test)]
+mod testing;
 
 pub use check::{BlockCheck, DEFAULT_CHECK_STEP, JacobianCheck, check_jacobians, check_problem_jacobians};
 pub use covariance::{Covariance, CovarianceOptions, VarianceScale, covariance};

@@ -147,3 +147,62 @@ impl SchurSolver {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lsq::evaluate::Evaluator;
+    use crate::lsq::solver::LinearSolver;
+    use crate::lsq::testing::random_linear_problem;
+
+    /// Checks `(H + λD) δ = −g` for the step of the given layout.
+    fn check_step(problem: &crate::lsq::Problem, solver: LinearSolver, lambda: f64) {
+        let layout = Layout::new(problem, solver).unwrap();
+        let mut eqs = NormalEquations::new(&layout);
+        Evaluator::new(&layout).linearize(problem, &layout, &problem.values, &mut eqs).unwrap();
+        let n = layout.n();
+        let mut d = vec![0.0; n];
+        eqs.diagonal(&layout, &mut d);
+        let mut schur = SchurSolver::new(&layout);
+        schur.factor(&layout, &eqs, Some((lambda, &d)), 1e-14).unwrap();
+        let mut step = vec![0.0; n];
+        schur.solve(&layout, &eqs.g, &mut step);
+        let mut hx = vec![0.0; n];
+        SchurSolver::multiply(&layout, &eqs, &step, &mut hx);
+        let scale = eqs.g.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for i in 0..n {
+            let lhs = hx[i] + lambda * d[i] * step[i];
+            assert!((lhs + eqs.g[i]).abs() < 1e-12 * scale, "row {i}: {lhs} vs {}", -eqs.g[i]);
+        }
+        for &(i, _, _) in &layout.fixed_components {
+            assert_eq!(step[i], 0.0);
+        }
+    }
+
+    #[test]
+    fn schur_step_solves_the_damped_normal_equations() {
+        let (mut p, ids, _, _) = random_linear_problem(1, 5);
+        for lambda in [0.0, 1e-3, 10.0] {
+            check_step(&p, LinearSolver::SchurComplement, lambda);
+            check_step(&p, LinearSolver::Dense, lambda);
+        }
+        p.set_components_fixed(ids[1], &[2]).unwrap();
+        p.set_components_fixed(ids[6], &[0, 3]).unwrap();
+        p.set_block_fixed(ids[5]).unwrap();
+        check_step(&p, LinearSolver::SchurComplement, 1e-2);
+    }
+
+    #[test]
+    fn only_eliminated_blocks_or_only_globals() {
+        let (mut p, ids, _, _) = random_linear_problem(2, 3);
+        p.set_block_fixed(ids[3]).unwrap();
+        p.set_block_fixed(ids[4]).unwrap();
+        let layout = Layout::new(&p, LinearSolver::SchurComplement).unwrap();
+        assert_eq!(layout.n_global, 0);
+        check_step(&p, LinearSolver::SchurComplement, 1e-3);
+        let (p, _, _, _) = random_linear_problem(3, 0);
+        let layout = Layout::new(&p, LinearSolver::SchurComplement).unwrap();
+        assert_eq!(layout.n_elim, 0);
+        check_step(&p, LinearSolver::SchurComplement, 1e-3);
+    }
+}

@@ -337,3 +337,38 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary> 
         linear_solver_time,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lsq::testing::random_linear_problem;
+    use approx::assert_relative_eq;
+    use nalgebra::DVector;
+
+    #[test]
+    fn linear_problem_reaches_the_normal_equation_solution() {
+        for solver in [LinearSolver::SchurComplement, LinearSolver::Dense] {
+            let (mut p, _, j, b) = random_linear_problem(7, 4);
+            let expected = (j.transpose() * &j).cholesky().unwrap().solve(&(j.transpose() * &b));
+            let summary = solve(&mut p, &SolverOptions { linear_solver: solver, ..Default::default() }).unwrap();
+            assert!(summary.is_converged(), "{summary}");
+            assert!(summary.iterations <= 4, "{summary}");
+            assert_relative_eq!(DVector::from_column_slice(&p.values), expected, epsilon = 1e-10);
+            let r = &j * &expected - &b;
+            assert_relative_eq!(summary.final_cost, 0.5 * r.norm_squared(), max_relative = 1e-12);
+            assert_eq!(summary.num_residuals, j.nrows());
+            assert_eq!(summary.num_free_parameters, j.ncols());
+        }
+    }
+
+    #[test]
+    fn max_iterations_is_reported_and_options_are_checked() {
+        let (mut p, _, _, _) = random_linear_problem(8, 2);
+        let options = SolverOptions { max_iterations: 0, ..Default::default() };
+        let summary = solve(&mut p, &options).unwrap();
+        assert_eq!(summary.termination, TerminationReason::MaxIterations);
+        assert!(!summary.is_converged());
+        let bad = SolverOptions { initial_lambda: -1.0, ..Default::default() };
+        assert!(matches!(solve(&mut p, &bad), Err(GeometryError::InvalidArgument(_))));
+    }
+}

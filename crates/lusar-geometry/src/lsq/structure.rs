@@ -320,3 +320,32 @@ fn w_pair(e: &EliminatedBlock, starts: &[(usize, usize)], (kj, kd): (usize, usiz
         diag: false,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lsq::loss::Loss;
+    use crate::lsq::testing::{Linear, random_linear_problem};
+    use nalgebra::{DMatrix, DVector};
+
+    #[test]
+    fn a_residual_may_touch_only_one_free_eliminated_block() {
+        let (mut p, ids, _, _) = random_linear_problem(21, 3);
+        let a = vec![DMatrix::identity(2, 3), DMatrix::identity(2, 3)];
+        p.add_residual_block(Linear { a, b: DVector::zeros(2), sizes: vec![3, 3] }, &[ids[0], ids[2]], Loss::Squared)
+            .unwrap();
+        let err = Layout::new(&p, LinearSolver::SchurComplement).unwrap_err();
+        assert!(matches!(&err, GeometryError::InvalidProblem(m) if m.contains("blocks 0 and 2")), "{err}");
+        assert!(Layout::new(&p, LinearSolver::Dense).is_ok());
+        p.set_block_fixed(ids[2]).unwrap();
+        assert!(Layout::new(&p, LinearSolver::SchurComplement).is_ok());
+    }
+
+    #[test]
+    fn non_finite_parameters_are_rejected() {
+        let (mut p, ids, _, _) = random_linear_problem(22, 2);
+        p.set_values(ids[3], &[0.0, 1.0, f64::NAN, 0.0]).unwrap();
+        let err = Layout::new(&p, LinearSolver::SchurComplement).unwrap_err();
+        assert_eq!(err, GeometryError::NonFinite { what: "parameter block values", index: 3 });
+    }
+}
