@@ -147,7 +147,7 @@ impl Evaluator {
             let jac = &mut self.jacobian[..plan.jac_len];
             jac.fill(0.0);
             evaluate_checked(i, entry, &problem.blocks, values, r, Some(jac))?;
-            if jac.iter().any(|x| !x.is_finite()) {
+            if !all_finite(jac) {
                 return Err(EvalFailure::NonFiniteJacobian(i));
             }
             let (rho, rho1) = entry.loss.evaluate(squared_norm(r));
@@ -163,13 +163,8 @@ impl Evaluator {
                 }
             }
             for t in &layout.terms[plan.terms.clone()] {
-                let g = &mut eqs.g[t.offset..t.offset + t.dim];
-                for (row, &rr) in r.iter().enumerate() {
-                    let start = t.jac + row * t.dim;
-                    for (gi, &ji) in g.iter_mut().zip(&jac[start..start + t.dim]) {
-                        *gi += ji * rr;
-                    }
-                }
+                // gₜ += Jₜᵀ r̃, the same kernel as Aᵀ B with B = r̃ (m × 1) written as a column.
+                add_product(&mut eqs.g[t.offset..t.offset + t.dim], 1, r, 1, &jac[t.jac..t.jac + m * t.dim], t.dim);
             }
             for p in &layout.pairs[plan.pairs.clone()] {
                 let dest = match p.target {
@@ -177,20 +172,9 @@ impl Evaluator {
                     Target::V => &mut eqs.v,
                     Target::W => &mut eqs.w,
                 };
-                for row in 0..m {
-                    let a = &jac[p.a_jac + row * p.a_dim..p.a_jac + (row + 1) * p.a_dim];
-                    let b = &jac[p.b_jac + row * p.b_dim..p.b_jac + (row + 1) * p.b_dim];
-                    for (i, &s) in a.iter().enumerate() {
-                        if s == 0.0 {
-                            continue;
-                        }
-                        let width = if p.diag { i + 1 } else { p.b_dim };
-                        let start = p.offset + i * p.stride;
-                        for (d, &bj) in dest[start..start + width].iter_mut().zip(b) {
-                            *d += s * bj;
-                        }
-                    }
-                }
+                let a = &jac[p.a_jac..p.a_jac + m * p.a_dim];
+                let b = &jac[p.b_jac..p.b_jac + m * p.b_dim];
+                add_product(&mut dest[p.offset..], p.stride, a, p.a_dim, b, p.b_dim);
             }
         }
         for &(_, target, at) in &layout.fixed_components {
@@ -203,6 +187,56 @@ impl Evaluator {
         eqs.cost = cost;
         Ok(())
     }
+}
+
+/// `dest[i·stride + j] += Σᵣ a[r·da + i] · b[r·db + j]`: the product `Aᵀ B` of two row-major `m × da`, `m × db`
+/// Jacobian blocks added into a strided block. Widths up to 10 run a fully unrolled kernel.
+#[inline]
+fn add_product(dest: &mut [f64], stride: usize, a: &[f64], da: usize, b: &[f64], db: usize) {
+    match db {
+        1 => add_product_fixed::<1>(dest, stride, a, da, b),
+        2 => add_product_fixed::<2>(dest, stride, a, da, b),
+        3 => add_product_fixed::<3>(dest, stride, a, da, b),
+        4 => add_product_fixed::<4>(dest, stride, a, da, b),
+        5 => add_product_fixed::<5>(dest, stride, a, da, b),
+        6 => add_product_fixed::<6>(dest, stride, a, da, b),
+        7 => add_product_fixed::<7>(dest, stride, a, da, b),
+        8 => add_product_fixed::<8>(dest, stride, a, da, b),
+        9 => add_product_fixed::<9>(dest, stride, a, da, b),
+        10 => add_product_fixed::<10>(dest, stride, a, da, b),
+        _ => {
+            for i in 0..da {
+                let row = &mut dest[i * stride..i * stride + db];
+                for (a_row, b_row) in a.chunks_exact(da).zip(b.chunks_exact(db)) {
+                    let s = a_row[i];
+                    for (d, &bj) in row.iter_mut().zip(b_row) {
+                        *d += s * bj;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+fn add_product_fixed<const N: usize>(dest: &mut [f64], stride: usize, a: &[f64], da: usize, b: &[f64]) {
+    let (b_rows, _) = b.as_chunks::<N>();
+    for i in 0..da {
+        let Some(row) = dest[i * stride..].first_chunk_mut::<N>() else { return };
+        let mut acc = *row;
+        for (a_row, b_row) in a.chunks_exact(da).zip(b_rows) {
+            let s = a_row[i];
+            for (x, &bj) in acc.iter_mut().zip(b_row) {
+                *x += s * bj;
+            }
+        }
+        *row = acc;
+    }
+}
+
+/// Whether every entry is finite, without a branch per entry (`x · 0` is NaN exactly for NaN and ±∞).
+fn all_finite(x: &[f64]) -> bool {
+    x.iter().fold(0.0, |acc, v| acc + v * 0.0) == 0.0
 }
 
 fn squared_norm(r: &[f64]) -> f64 {

@@ -2,10 +2,11 @@
 //! the step vector, and where every residual block's `JᵀJ` products go.
 //!
 //! The step vector is ordered `[eliminated blocks | global blocks]`. The normal matrix `H = JᵀJ` is stored as
-//! - `V`: one dense `dₖ × dₖ` block per eliminated block `k` (block diagonal, lower triangle used),
+//! - `V`: one dense `dₖ × dₖ` block per eliminated block `k` (block diagonal; only the lower triangle is read),
 //! - `W`: one dense `dₖ × cₖ` block per eliminated block, whose `cₖ` columns are the global parameters that share a
 //!   residual with block `k` (the only non-zero part of its row of `H`),
-//! - `U`: the dense `n_g × n_g` global block (lower triangle used),
+//! - `U`: the dense `n_g × n_g` global block (only the lower triangle is read; off-diagonal block pairs are
+//!   accumulated there only, diagonal blocks in full because a full-width kernel is faster than a triangular one),
 //!
 //! all row-major in flat vectors.
 
@@ -58,8 +59,6 @@ pub(crate) struct Pair {
     pub target: Target,
     pub offset: usize,
     pub stride: usize,
-    /// `a` and `b` are the same block: only the lower triangle is accumulated.
-    pub diag: bool,
 }
 
 /// One gradient contribution `J_bᵀ r` of a residual block, added at `offset` of the gradient.
@@ -240,7 +239,7 @@ impl Layout {
                     let pair = match (elim_of_block[ba], elim_of_block[bb]) {
                         (k, _) if k != usize::MAX && ba == bb => {
                             let e = &eliminated[k];
-                            Pair { a_jac: ja, a_dim: da, b_jac: jb, b_dim: db, target: Target::V, offset: e.v_offset, stride: e.dim, diag: true }
+                            Pair { a_jac: ja, a_dim: da, b_jac: jb, b_dim: db, target: Target::V, offset: e.v_offset, stride: e.dim }
                         }
                         (k, usize::MAX) if k != usize::MAX => w_pair(&eliminated[k], &col_start[k], (ja, da), (bb, jb, db)),
                         (usize::MAX, k) if k != usize::MAX => w_pair(&eliminated[k], &col_start[k], (jb, db), (ba, ja, da)),
@@ -257,7 +256,6 @@ impl Layout {
                                 target: Target::U,
                                 offset: row * n_global + col,
                                 stride: n_global,
-                                diag: ba == bb,
                             }
                         }
                     };
@@ -317,7 +315,6 @@ fn w_pair(e: &EliminatedBlock, starts: &[(usize, usize)], (kj, kd): (usize, usiz
         target: Target::W,
         offset: e.w_offset + start,
         stride: e.cols.len(),
-        diag: false,
     }
 }
 
