@@ -1,20 +1,25 @@
 //! Finite-difference checks of the analytic Jacobians of residual blocks.
 //!
-//! Each Jacobian column is compared with the central difference `(r(x + hₖeₖ) − r(x − hₖeₖ)) / 2hₖ` with
-//! `hₖ = step · max(1, |xₖ|)`. Its truncation error is `O(h²)` and its round-off `O(ε/h)`, so with the default
-//! step of 1e-6 a correct Jacobian agrees to about 1e-8 relative; a wrong one is off by O(1).
+//! Each Jacobian column is compared with a Richardson-extrapolated central difference: with
+//! `D(h) = (r(x + h eₖ) − r(x − h eₖ)) / 2h` and `hₖ = step · max(1, |xₖ|)`, the estimate is
+//! `(4 D(hₖ/2) − D(hₖ)) / 3`. Its truncation error is `O(h⁴)` and its round-off about `ε |r| / h`, which matters
+//! for columns much smaller than the residual (a pixel residual of ~700 px and a `k2` column of ~0.01 give ~1e-8
+//! relative at the default step). A correct Jacobian typically agrees to better than 1e-6 relative; a wrong entry
+//! is off by its own error, usually O(0.1–1).
 
 use super::problem::{Problem, ResidualBlock};
 use crate::error::{GeometryError, Result};
 
-/// A reasonable finite-difference step (relative to `max(1, |x|)`): balances the `h²` truncation error of central
-/// differences against the `ε/h` round-off.
-pub const DEFAULT_CHECK_STEP: f64 = 1e-6;
+/// A reasonable finite-difference step (relative to `max(1, |x|)`): with Richardson extrapolation the `h⁴`
+/// truncation error is ~1e-12 at this step while the `ε|r|/h` round-off stays ~1e-13 |r|.
+pub const DEFAULT_CHECK_STEP: f64 = 1e-3;
 
 /// Columns whose entries are all below this fraction of the block's largest entry are compared against that
-/// fraction instead of their own size, so that finite-difference noise on a zero column is not reported as a 100%
-/// error.
-const COLUMN_SCALE_FLOOR: f64 = 1e-8;
+/// fraction instead of their own size: the finite-difference round-off, ~ε·(size of the values computed inside the
+/// residual)/h, is not small relative to a column that is nearly zero at this point (a `k2` column near the image
+/// centre), but an error in such a column still shows as `error / (1e-3 · block max)`. For pixel residuals
+/// (values ~1e3 px, entries ~1 px per unit) the round-off is then ~ε·1e3/(5e-4 · 1e-3) ≈ 4e-7 at most.
+const COLUMN_SCALE_FLOOR: f64 = 1e-3;
 
 /// How one parameter block's analytic Jacobian compares with finite differences.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,7 +29,7 @@ pub struct BlockCheck {
     /// `max |analytic − numeric|` over the block.
     pub max_abs_error: f64,
     /// The largest column-wise relative error: `max |analytic − numeric|` in a column divided by the column's
-    /// largest `|entry|` (analytic or numeric; floored as described in the module documentation).
+    /// largest `|entry|` (analytic or numeric), or by 1e-3 of the block's largest entry if that is larger.
     pub max_rel_error: f64,
     /// `(row, column)` of the entry with the largest relative error.
     pub worst: (usize, usize),
@@ -55,8 +60,8 @@ impl JacobianCheck {
     }
 }
 
-/// Checks the analytic Jacobians of `block` at `params` against central differences with relative `step`
-/// (see [`DEFAULT_CHECK_STEP`]).
+/// Checks the analytic Jacobians of `block` at `params` against extrapolated central differences with relative
+/// `step` (see the module documentation and [`DEFAULT_CHECK_STEP`]).
 ///
 /// Errors when the parameter sizes do not match the block, `step` is not positive, or the block cannot be
 /// evaluated (or gives non-finite values) at `params` or a perturbed point.
@@ -92,13 +97,10 @@ pub fn check_jacobians(block: &dyn ResidualBlock, params: &[&[f64]], step: f64) 
         for c in 0..d {
             let x = values[position][c];
             let h = step * x.abs().max(1.0);
-            values[position][c] = x + h;
-            evaluate_at(block, &values, &mut r_plus, position, c)?;
-            values[position][c] = x - h;
-            evaluate_at(block, &values, &mut r_minus, position, c)?;
-            values[position][c] = x;
+            let d_h = central_difference(block, &mut values, (&mut r_plus, &mut r_minus), position, c, h)?;
+            let d_half = central_difference(block, &mut values, (&mut r_plus, &mut r_minus), position, c, 0.5 * h)?;
             for row in 0..m {
-                numeric[row * d + c] = (r_plus[row] - r_minus[row]) / (2.0 * h);
+                numeric[row * d + c] = (4.0 * d_half[row] - d_h[row]) / 3.0;
             }
         }
         out.push(compare(position, &analytic[position], &numeric, m, d));
@@ -127,6 +129,26 @@ pub fn check_problem_jacobians(problem: &Problem, step: f64) -> Result<Vec<Jacob
         out.push(check);
     }
     Ok(out)
+}
+
+/// `(r(x + h eₖ) − r(x − h eₖ)) / 2h` for component `c` of block `position`.
+fn central_difference(
+    block: &dyn ResidualBlock,
+    values: &mut [Vec<f64>],
+    (r_plus, r_minus): (&mut [f64], &mut [f64]),
+    position: usize,
+    c: usize,
+    h: f64,
+) -> Result<Vec<f64>> {
+    let x = values[position][c];
+    values[position][c] = x + h;
+    let plus = evaluate_at(block, values, r_plus, position, c);
+    values[position][c] = x - h;
+    let minus = evaluate_at(block, values, r_minus, position, c);
+    values[position][c] = x;
+    plus?;
+    minus?;
+    Ok(r_plus.iter().zip(r_minus.iter()).map(|(p, m)| (p - m) / (2.0 * h)).collect())
 }
 
 fn evaluate_at(block: &dyn ResidualBlock, values: &[Vec<f64>], r: &mut [f64], position: usize, c: usize) -> Result<()> {
