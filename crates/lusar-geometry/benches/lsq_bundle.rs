@@ -9,7 +9,9 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use lusar_geometry::lsq::{BlockId, Loss, Problem, ResidualBlock, SolverOptions, solve, write_row_major};
+use lusar_geometry::lsq::{
+    BlockId, Loss, Problem, ResidualBlock, SolverOptions, solve, write_row_major,
+};
 use lusar_geometry::transform::transform_point_with_jacobians;
 use nalgebra::{Matrix2x3, Matrix2x6, Point3, Vector2, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
@@ -37,9 +39,27 @@ fn project(k: &[f64], p: &Point3<f64>) -> Option<(Vector2<f64>, Matrix2x3<f64>, 
     let uv = Vector2::new(fx * x * d + cx, fy * y * d + cy);
     // ∂d/∂x = 2x (k1 + 2 k2 r²), likewise for y.
     let dd = 2.0 * (k1 + 2.0 * k2 * r2);
-    let j_xy = nalgebra::Matrix2::new(fx * (d + x * x * dd), fx * x * y * dd, fy * x * y * dd, fy * (d + y * y * dd));
+    let j_xy = nalgebra::Matrix2::new(
+        fx * (d + x * x * dd),
+        fx * x * y * dd,
+        fy * x * y * dd,
+        fy * (d + y * y * dd),
+    );
     let j_norm = Matrix2x3::new(iz, 0.0, -x * iz, 0.0, iz, -y * iz);
-    let j_k = Matrix2x6::new(x * d, 0.0, 1.0, 0.0, fx * x * r2, fx * x * r2 * r2, 0.0, y * d, 0.0, 1.0, fy * y * r2, fy * y * r2 * r2);
+    let j_k = Matrix2x6::new(
+        x * d,
+        0.0,
+        1.0,
+        0.0,
+        fx * x * r2,
+        fx * x * r2 * r2,
+        0.0,
+        y * d,
+        0.0,
+        1.0,
+        fy * y * r2,
+        fy * y * r2 * r2,
+    );
     Some((uv, j_xy * j_norm, j_k))
 }
 
@@ -56,10 +76,17 @@ impl ResidualBlock for LeftCorner {
     fn parameter_block_sizes(&self) -> &[usize] {
         &[6, 6]
     }
-    fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [&mut [f64]]>) -> bool {
+    fn evaluate(
+        &self,
+        params: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<&mut [&mut [f64]]>,
+    ) -> bool {
         let pose = Vector6::from_column_slice(params[0]);
         let (p, j_pose, _) = transform_point_with_jacobians(&pose, &self.board);
-        let Some((uv, j_p, j_k)) = project(params[1], &p) else { return false };
+        let Some((uv, j_p, j_k)) = project(params[1], &p) else {
+            return false;
+        };
         residuals.copy_from_slice((uv - self.observed).as_slice());
         if let Some(j) = jacobians {
             write_row_major(&(j_p * j_pose), j[0]);
@@ -82,12 +109,19 @@ impl ResidualBlock for RightCorner {
     fn parameter_block_sizes(&self) -> &[usize] {
         &[6, 6, 6]
     }
-    fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [&mut [f64]]>) -> bool {
+    fn evaluate(
+        &self,
+        params: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<&mut [&mut [f64]]>,
+    ) -> bool {
         let pose = Vector6::from_column_slice(params[0]);
         let extrinsic = Vector6::from_column_slice(params[1]);
         let (p_left, j_pose, _) = transform_point_with_jacobians(&pose, &self.board);
         let (p, j_extrinsic, r_extrinsic) = transform_point_with_jacobians(&extrinsic, &p_left);
-        let Some((uv, j_p, j_k)) = project(params[2], &p) else { return false };
+        let Some((uv, j_p, j_k)) = project(params[2], &p) else {
+            return false;
+        };
         residuals.copy_from_slice((uv - self.observed).as_slice());
         if let Some(j) = jacobians {
             write_row_major(&(j_p * r_extrinsic * j_pose), j[0]);
@@ -114,15 +148,26 @@ fn build() -> Bench {
     // Right camera 4.5 mm to the right of the left one, slightly converged.
     let right_from_left = [0.002, -0.03, 0.004, -4.5, 0.05, 0.1];
     let board: Vec<Point3<f64>> = (0..BOARD_ROWS)
-        .flat_map(|r| (0..BOARD_COLS).map(move |c| Point3::new(c as f64 * SQUARE_MM, r as f64 * SQUARE_MM, 0.0)))
+        .flat_map(|r| {
+            (0..BOARD_COLS)
+                .map(move |c| Point3::new(c as f64 * SQUARE_MM, r as f64 * SQUARE_MM, 0.0))
+        })
         .collect();
     let centre = Vector3::new(4.0 * SQUARE_MM, 2.5 * SQUARE_MM, 0.0);
     let poses: Vec<[f64; 6]> = (0..VIEWS)
         .map(|_| {
-            let w = Vector3::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5), rng.random_range(-0.3..0.3));
+            let w = Vector3::new(
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-0.3..0.3),
+            );
             let rot = lusar_geometry::rotation::rotation_from_vector(&w);
             // Board centre 40-70 mm in front of the left camera, near its axis.
-            let c = Vector3::new(rng.random_range(-4.0..4.0), rng.random_range(-3.0..3.0), rng.random_range(40.0..70.0));
+            let c = Vector3::new(
+                rng.random_range(-4.0..4.0),
+                rng.random_range(-3.0..3.0),
+                rng.random_range(40.0..70.0),
+            );
             let t = c - rot * centre;
             [w.x, w.y, w.z, t.x, t.y, t.z]
         })
@@ -141,7 +186,9 @@ fn build() -> Bench {
             *v += rng.random_range(-2.0..2.0);
         }
         let id = problem.add_parameter_block(&s);
-        problem.mark_eliminated(id).unwrap_or_else(|_| unreachable!());
+        problem
+            .mark_eliminated(id)
+            .unwrap_or_else(|_| unreachable!());
         blocks.push(id);
         truth.push(pose.to_vec());
         start.push(s);
@@ -183,19 +230,40 @@ fn build() -> Bench {
             let obs_l = uv_l + Vector2::new(noise.sample(&mut rng), noise.sample(&mut rng));
             let obs_r = uv_r + Vector2::new(noise.sample(&mut rng), noise.sample(&mut rng));
             problem
-                .add_residual_block(LeftCorner { board: *corner, observed: obs_l }, &[blocks[v], kl], Loss::Squared)
+                .add_residual_block(
+                    LeftCorner {
+                        board: *corner,
+                        observed: obs_l,
+                    },
+                    &[blocks[v], kl],
+                    Loss::Squared,
+                )
                 .unwrap_or_else(|e| panic!("{e}"));
             problem
-                .add_residual_block(RightCorner { board: *corner, observed: obs_r }, &[blocks[v], ext, kr], Loss::Squared)
+                .add_residual_block(
+                    RightCorner {
+                        board: *corner,
+                        observed: obs_r,
+                    },
+                    &[blocks[v], ext, kr],
+                    Loss::Squared,
+                )
                 .unwrap_or_else(|e| panic!("{e}"));
         }
     }
-    Bench { problem, blocks, start, truth }
+    Bench {
+        problem,
+        blocks,
+        start,
+        truth,
+    }
 }
 
 fn reset(b: &mut Bench) {
     for (id, s) in b.blocks.iter().zip(&b.start) {
-        b.problem.set_values(*id, s).unwrap_or_else(|e| panic!("{e}"));
+        b.problem
+            .set_values(*id, s)
+            .unwrap_or_else(|e| panic!("{e}"));
     }
 }
 
@@ -213,9 +281,20 @@ fn bench(c: &mut Criterion) {
         summary.linear_solver_time.as_secs_f64() * 1e3
     );
     let n = b.blocks.len();
-    for (name, i) in [("left", n - 3), ("right", n - 2), ("right_from_left", n - 1)] {
-        let est = b.problem.values(b.blocks[i]).unwrap_or_else(|e| panic!("{e}"));
-        let err: Vec<String> = est.iter().zip(&b.truth[i]).map(|(e, t)| format!("{:+.2e}", e - t)).collect();
+    for (name, i) in [
+        ("left", n - 3),
+        ("right", n - 2),
+        ("right_from_left", n - 1),
+    ] {
+        let est = b
+            .problem
+            .values(b.blocks[i])
+            .unwrap_or_else(|e| panic!("{e}"));
+        let err: Vec<String> = est
+            .iter()
+            .zip(&b.truth[i])
+            .map(|(e, t)| format!("{:+.2e}", e - t))
+            .collect();
         println!("{name}: estimate - truth = [{}]", err.join(", "));
     }
     assert!(summary.is_converged(), "{summary}");
@@ -229,14 +308,20 @@ fn bench(c: &mut Criterion) {
         })
         .collect();
     times.sort_by(f64::total_cmp);
-    println!("30 solves: min {:.2} ms, median {:.2} ms", times[0], times[15]);
+    println!(
+        "30 solves: min {:.2} ms, median {:.2} ms",
+        times[0], times[15]
+    );
 
-    c.bench_function("lsq_bundle stereo calibration 30 views (6480 residuals, 198 parameters)", |bencher| {
-        bencher.iter(|| {
-            reset(&mut b);
-            black_box(solve(&mut b.problem, &options).unwrap_or_else(|e| panic!("{e}")))
-        })
-    });
+    c.bench_function(
+        "lsq_bundle stereo calibration 30 views (6480 residuals, 198 parameters)",
+        |bencher| {
+            bencher.iter(|| {
+                reset(&mut b);
+                black_box(solve(&mut b.problem, &options).unwrap_or_else(|e| panic!("{e}")))
+            })
+        },
+    );
 }
 
 criterion_group! {

@@ -2,7 +2,8 @@
 
 use approx::assert_relative_eq;
 use lusar_geometry::lsq::{
-    DEFAULT_CHECK_STEP, Loss, Problem, ResidualBlock, SolverOptions, TerminationReason, check_problem_jacobians, solve,
+    DEFAULT_CHECK_STEP, Loss, Problem, ResidualBlock, SolverOptions, TerminationReason,
+    check_problem_jacobians, solve,
 };
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
@@ -37,7 +38,8 @@ fn exp_problem(ys: &[(f64, f64)], start: [f64; 3]) -> (Problem, lusar_geometry::
     let mut p = Problem::new();
     let id = p.add_parameter_block(&start);
     for &(x, y) in ys {
-        p.add_residual_block(ExpSample { x, y }, &[id], Loss::Squared).unwrap();
+        p.add_residual_block(ExpSample { x, y }, &[id], Loss::Squared)
+            .unwrap();
     }
     (p, id)
 }
@@ -48,7 +50,10 @@ fn model(x: f64) -> f64 {
 
 #[test]
 fn exponential_fit_recovers_the_exact_parameters() {
-    let data: Vec<(f64, f64)> = (0..40).map(|i| i as f64 * 0.1).map(|x| (x, model(x))).collect();
+    let data: Vec<(f64, f64)> = (0..40)
+        .map(|i| i as f64 * 0.1)
+        .map(|x| (x, model(x)))
+        .collect();
     let (mut p, id) = exp_problem(&data, [1.0, -0.3, 0.0]);
     for check in check_problem_jacobians(&p, DEFAULT_CHECK_STEP).unwrap() {
         assert!(check.max_rel_error() < 1e-7, "{check:?}");
@@ -66,7 +71,10 @@ fn exponential_fit_recovers_the_exact_parameters() {
 fn noisy_exponential_fit_satisfies_the_normal_equations() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let noise = Normal::new(0.0, 0.05).unwrap();
-    let data: Vec<(f64, f64)> = (0..60).map(|i| i as f64 * 0.07).map(|x| (x, model(x) + noise.sample(&mut rng))).collect();
+    let data: Vec<(f64, f64)> = (0..60)
+        .map(|i| i as f64 * 0.07)
+        .map(|x| (x, model(x) + noise.sample(&mut rng)))
+        .collect();
     let (mut p, id) = exp_problem(&data, [1.0, -0.3, 0.0]);
     let options = SolverOptions::default();
     let summary = solve(&mut p, &options).unwrap();
@@ -78,7 +86,9 @@ fn noisy_exponential_fit_satisfies_the_normal_equations() {
         let (x, e) = (data[i].0, (b * data[i].0).exp());
         [-e, -a * x * e, -1.0][c]
     });
-    let r = DVector::from_fn(data.len(), |i, _| data[i].1 - (a * (b * data[i].0).exp() + v[2]));
+    let r = DVector::from_fn(data.len(), |i, _| {
+        data[i].1 - (a * (b * data[i].0).exp() + v[2])
+    });
     let g = j.transpose() * &r;
     assert!(g.amax() < 1e-9, "gradient {g}");
     // The Gauss-Newton step still to go is negligible in units of the parameters' standard deviations: the
@@ -87,10 +97,20 @@ fn noisy_exponential_fit_satisfies_the_normal_equations() {
     let step = h.clone().cholesky().unwrap().solve(&g);
     let sigma2 = r.norm_squared() / (data.len() - 3) as f64;
     let z = ((step.transpose() * &h * &step)[0] / sigma2).sqrt();
-    assert!(z < (options.function_tolerance * data.len() as f64).sqrt(), "z = {z:e}");
-    assert_relative_eq!(summary.final_cost, 0.5 * r.norm_squared(), max_relative = 1e-12);
+    assert!(
+        z < (options.function_tolerance * data.len() as f64).sqrt(),
+        "z = {z:e}"
+    );
+    assert_relative_eq!(
+        summary.final_cost,
+        0.5 * r.norm_squared(),
+        max_relative = 1e-12
+    );
     // And the fit is close to the truth (sanity: 0.05 noise on 60 samples).
-    assert!((a - 2.5).abs() < 0.1 && (b + 1.3).abs() < 0.1 && (v[2] - 0.5).abs() < 0.05, "{v:?}");
+    assert!(
+        (a - 2.5).abs() < 0.1 && (b + 1.3).abs() < 0.1 && (v[2] - 0.5).abs() < 0.05,
+        "{v:?}"
+    );
 }
 
 /// Rosenbrock: `r = [10 (y − x²), 1 − x]` over two one-dimensional blocks.
@@ -120,7 +140,8 @@ fn rosenbrock_converges_to_the_exact_minimum() {
     let mut p = Problem::new();
     let x = p.add_parameter_block(&[-1.2]);
     let y = p.add_parameter_block(&[1.0]);
-    p.add_residual_block(Rosenbrock, &[x, y], Loss::Squared).unwrap();
+    p.add_residual_block(Rosenbrock, &[x, y], Loss::Squared)
+        .unwrap();
     for check in check_problem_jacobians(&p, DEFAULT_CHECK_STEP).unwrap() {
         assert!(check.max_rel_error() < 1e-7, "{check:?}");
     }
@@ -128,13 +149,22 @@ fn rosenbrock_converges_to_the_exact_minimum() {
     assert!(summary.is_converged(), "{summary}");
     assert!(summary.iterations < 50, "{summary}");
     // r(−1.2, 1) = [10 (1 − 1.44), 2.2]
-    assert_relative_eq!(summary.initial_cost, 0.5 * (4.4f64.powi(2) + 2.2f64.powi(2)), max_relative = 1e-12);
+    assert_relative_eq!(
+        summary.initial_cost,
+        0.5 * (4.4f64.powi(2) + 2.2f64.powi(2)),
+        max_relative = 1e-12
+    );
     // The default gradient tolerance g = 1e-10 bounds the error by |H⁻¹| g, with H = JᵀJ = [401 −200; −200 100]
     // at the minimum (smallest eigenvalue 0.4): 2.5e-10.
     assert_relative_eq!(p.values(x).unwrap()[0], 1.0, epsilon = 2.5e-10);
     assert_relative_eq!(p.values(y).unwrap()[0], 1.0, epsilon = 2.5e-10);
     // With the gradient and cost criteria off, it goes on to the round-off floor.
-    let tight = SolverOptions { gradient_tolerance: 0.0, function_tolerance: 0.0, parameter_tolerance: 1e-15, ..Default::default() };
+    let tight = SolverOptions {
+        gradient_tolerance: 0.0,
+        function_tolerance: 0.0,
+        parameter_tolerance: 1e-15,
+        ..Default::default()
+    };
     let summary = solve(&mut p, &tight).unwrap();
     assert!(summary.is_converged(), "{summary}");
     assert_relative_eq!(p.values(x).unwrap()[0], 1.0, epsilon = 1e-14);
@@ -171,13 +201,19 @@ fn steps_into_regions_that_cannot_be_evaluated_are_rejected() {
     p.add_residual_block(Log, &[x], Loss::Squared).unwrap();
     let summary = solve(&mut p, &SolverOptions::default()).unwrap();
     assert!(summary.is_converged(), "{summary}");
-    assert!(summary.successful_steps < summary.iterations, "the first step must have been rejected: {summary}");
+    assert!(
+        summary.successful_steps < summary.iterations,
+        "the first step must have been rejected: {summary}"
+    );
     assert_relative_eq!(p.values(x).unwrap()[0], 0.01, max_relative = 1e-10);
 }
 
 #[test]
 fn a_problem_already_at_its_minimum_stops_on_the_gradient() {
-    let data: Vec<(f64, f64)> = (0..10).map(|i| i as f64 * 0.3).map(|x| (x, model(x))).collect();
+    let data: Vec<(f64, f64)> = (0..10)
+        .map(|i| i as f64 * 0.3)
+        .map(|x| (x, model(x)))
+        .collect();
     let (mut p, id) = exp_problem(&data, [2.5, -1.3, 0.5]);
     let summary = solve(&mut p, &SolverOptions::default()).unwrap();
     assert_eq!(summary.termination, TerminationReason::GradientTolerance);

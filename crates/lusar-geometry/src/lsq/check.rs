@@ -65,9 +65,15 @@ impl JacobianCheck {
 ///
 /// Errors when the parameter sizes do not match the block, `step` is not positive, or the block cannot be
 /// evaluated (or gives non-finite values) at `params` or a perturbed point.
-pub fn check_jacobians(block: &dyn ResidualBlock, params: &[&[f64]], step: f64) -> Result<JacobianCheck> {
+pub fn check_jacobians(
+    block: &dyn ResidualBlock,
+    params: &[&[f64]],
+    step: f64,
+) -> Result<JacobianCheck> {
     if !(step.is_finite() && step > 0.0) {
-        return Err(GeometryError::InvalidArgument(format!("finite-difference step must be positive, got {step}")));
+        return Err(GeometryError::InvalidArgument(format!(
+            "finite-difference step must be positive, got {step}"
+        )));
     }
     let sizes = block.parameter_block_sizes();
     if sizes.len() != params.len() || sizes.iter().zip(params).any(|(&s, p)| s != p.len()) {
@@ -83,11 +89,20 @@ pub fn check_jacobians(block: &dyn ResidualBlock, params: &[&[f64]], step: f64) 
     {
         let mut jacs: Vec<&mut [f64]> = analytic.iter_mut().map(|j| j.as_mut_slice()).collect();
         if !block.evaluate(params, &mut r0, Some(&mut jacs)) {
-            return Err(GeometryError::Numerical("residual block could not be evaluated at the check point".into()));
+            return Err(GeometryError::Numerical(
+                "residual block could not be evaluated at the check point".into(),
+            ));
         }
     }
-    if r0.iter().chain(analytic.iter().flatten()).any(|x| !x.is_finite()) {
-        return Err(GeometryError::NonFinite { what: "residuals or Jacobian at the check point", index: 0 });
+    if r0
+        .iter()
+        .chain(analytic.iter().flatten())
+        .any(|x| !x.is_finite())
+    {
+        return Err(GeometryError::NonFinite {
+            what: "residuals or Jacobian at the check point",
+            index: 0,
+        });
     }
 
     let (mut r_plus, mut r_minus) = (vec![0.0; m], vec![0.0; m]);
@@ -97,15 +112,32 @@ pub fn check_jacobians(block: &dyn ResidualBlock, params: &[&[f64]], step: f64) 
         for c in 0..d {
             let x = values[position][c];
             let h = step * x.abs().max(1.0);
-            let d_h = central_difference(block, &mut values, (&mut r_plus, &mut r_minus), position, c, h)?;
-            let d_half = central_difference(block, &mut values, (&mut r_plus, &mut r_minus), position, c, 0.5 * h)?;
+            let d_h = central_difference(
+                block,
+                &mut values,
+                (&mut r_plus, &mut r_minus),
+                position,
+                c,
+                h,
+            )?;
+            let d_half = central_difference(
+                block,
+                &mut values,
+                (&mut r_plus, &mut r_minus),
+                position,
+                c,
+                0.5 * h,
+            )?;
             for row in 0..m {
                 numeric[row * d + c] = (4.0 * d_half[row] - d_h[row]) / 3.0;
             }
         }
         out.push(compare(position, &analytic[position], &numeric, m, d));
     }
-    Ok(JacobianCheck { residual_block: None, blocks: out })
+    Ok(JacobianCheck {
+        residual_block: None,
+        blocks: out,
+    })
 }
 
 /// [`check_jacobians`] for every residual block of `problem` at its current values.
@@ -120,11 +152,16 @@ pub fn check_problem_jacobians(problem: &Problem, step: f64) -> Result<Vec<Jacob
                 &problem.values[blk.offset..blk.offset + blk.dim]
             })
             .collect();
-        let mut check = check_jacobians(entry.block.as_ref(), &params, step).map_err(|e| match e {
-            GeometryError::Numerical(msg) => GeometryError::Numerical(format!("residual block {i}: {msg}")),
-            GeometryError::NonFinite { what, .. } => GeometryError::NonFinite { what, index: i },
-            other => other,
-        })?;
+        let mut check =
+            check_jacobians(entry.block.as_ref(), &params, step).map_err(|e| match e {
+                GeometryError::Numerical(msg) => {
+                    GeometryError::Numerical(format!("residual block {i}: {msg}"))
+                }
+                GeometryError::NonFinite { what, .. } => {
+                    GeometryError::NonFinite { what, index: i }
+                }
+                other => other,
+            })?;
         check.residual_block = Some(i);
         out.push(check);
     }
@@ -148,10 +185,20 @@ fn central_difference(
     values[position][c] = x;
     plus?;
     minus?;
-    Ok(r_plus.iter().zip(r_minus.iter()).map(|(p, m)| (p - m) / (2.0 * h)).collect())
+    Ok(r_plus
+        .iter()
+        .zip(r_minus.iter())
+        .map(|(p, m)| (p - m) / (2.0 * h))
+        .collect())
 }
 
-fn evaluate_at(block: &dyn ResidualBlock, values: &[Vec<f64>], r: &mut [f64], position: usize, c: usize) -> Result<()> {
+fn evaluate_at(
+    block: &dyn ResidualBlock,
+    values: &[Vec<f64>],
+    r: &mut [f64],
+    position: usize,
+    c: usize,
+) -> Result<()> {
     let params: Vec<&[f64]> = values.iter().map(|v| v.as_slice()).collect();
     if !block.evaluate(&params, r, None) || r.iter().any(|x| !x.is_finite()) {
         return Err(GeometryError::Numerical(format!(
@@ -162,9 +209,18 @@ fn evaluate_at(block: &dyn ResidualBlock, values: &[Vec<f64>], r: &mut [f64], po
 }
 
 fn compare(position: usize, analytic: &[f64], numeric: &[f64], m: usize, d: usize) -> BlockCheck {
-    let block_scale = analytic.iter().chain(numeric).fold(0.0f64, |s, x| s.max(x.abs()));
-    let mut check =
-        BlockCheck { position, max_abs_error: 0.0, max_rel_error: 0.0, worst: (0, 0), analytic: 0.0, numeric: 0.0 };
+    let block_scale = analytic
+        .iter()
+        .chain(numeric)
+        .fold(0.0f64, |s, x| s.max(x.abs()));
+    let mut check = BlockCheck {
+        position,
+        max_abs_error: 0.0,
+        max_rel_error: 0.0,
+        worst: (0, 0),
+        analytic: 0.0,
+        numeric: 0.0,
+    };
     for c in 0..d {
         let column_scale = (0..m)
             .map(|row| analytic[row * d + c].abs().max(numeric[row * d + c].abs()))

@@ -74,13 +74,28 @@ impl Covariance {
     pub fn block(&self, a: BlockId, b: BlockId) -> Option<DMatrix<f64>> {
         let i = self.blocks.iter().position(|&x| x == a)?;
         let j = self.blocks.iter().position(|&x| x == b)?;
-        Some(self.matrix.view((self.offsets[i], self.offsets[j]), (self.dims[i], self.dims[j])).into_owned())
+        Some(
+            self.matrix
+                .view(
+                    (self.offsets[i], self.offsets[j]),
+                    (self.dims[i], self.dims[j]),
+                )
+                .into_owned(),
+        )
     }
 
     /// The standard deviations of a requested block's components (zero for fixed ones).
     pub fn std_devs(&self, id: BlockId) -> Option<Vec<f64>> {
         let i = self.blocks.iter().position(|&x| x == id)?;
-        Some((0..self.dims[i]).map(|c| self.matrix[(self.offsets[i] + c, self.offsets[i] + c)].max(0.0).sqrt()).collect())
+        Some(
+            (0..self.dims[i])
+                .map(|c| {
+                    self.matrix[(self.offsets[i] + c, self.offsets[i] + c)]
+                        .max(0.0)
+                        .sqrt()
+                })
+                .collect(),
+        )
     }
 
     /// The factor `σ²` applied to `(J̃ᵀJ̃)⁻¹`.
@@ -103,11 +118,18 @@ impl Covariance {
 /// Errors: unknown or repeated block ids, no degrees of freedom for [`VarianceScale::Estimated`], a residual
 /// that cannot be evaluated, and ([`GeometryError::Numerical`]) a singular `J̃ᵀJ̃`, naming the parameter at the
 /// failing pivot (one of a set of parameters the data cannot tell apart).
-pub fn covariance(problem: &Problem, blocks: &[BlockId], options: &CovarianceOptions) -> Result<Covariance> {
+pub fn covariance(
+    problem: &Problem,
+    blocks: &[BlockId],
+    options: &CovarianceOptions,
+) -> Result<Covariance> {
     for (i, &id) in blocks.iter().enumerate() {
         problem.block(id)?;
         if blocks[..i].contains(&id) {
-            return Err(GeometryError::InvalidArgument(format!("parameter block {} requested twice", id.0)));
+            return Err(GeometryError::InvalidArgument(format!(
+                "parameter block {} requested twice",
+                id.0
+            )));
         }
     }
     if !(options.min_relative_pivot >= 0.0 && options.min_relative_pivot < 1.0) {
@@ -128,13 +150,19 @@ pub fn covariance(problem: &Problem, blocks: &[BlockId], options: &CovarianceOpt
     let variance_factor = match options.variance {
         VarianceScale::Estimated => {
             if m <= n {
-                return Err(GeometryError::TooFew { what: "residuals (more than the free parameters)", needed: n + 1, got: m });
+                return Err(GeometryError::TooFew {
+                    what: "residuals (more than the free parameters)",
+                    needed: n + 1,
+                    got: m,
+                });
             }
             2.0 * eqs.cost / degrees_of_freedom as f64
         }
         VarianceScale::Known(v) => {
             if !(v.is_finite() && v > 0.0) {
-                return Err(GeometryError::InvalidArgument(format!("measurement variance must be positive, got {v}")));
+                return Err(GeometryError::InvalidArgument(format!(
+                    "measurement variance must be positive, got {v}"
+                )));
             }
             v
         }
@@ -167,11 +195,19 @@ pub fn covariance(problem: &Problem, blocks: &[BlockId], options: &CovarianceOpt
     let mut z: Vec<Option<Vec<f64>>> = vec![None; blocks.len()];
     let mut v_inv: Vec<Option<Vec<f64>>> = vec![None; blocks.len()];
     for (bi, &id) in blocks.iter().enumerate() {
-        if let Slot::Free { eliminated: Some(k), .. } = layout.slots[id.0] {
+        if let Slot::Free {
+            eliminated: Some(k),
+            ..
+        } = layout.slots[id.0]
+        {
             let e = &layout.eliminated[k];
             let (dim, c) = (e.dim, e.cols.len());
             let mut vi = vec![0.0; dim * dim];
-            cholesky_inverse(&schur.v_factor[e.v_offset..e.v_offset + dim * dim], dim, &mut vi);
+            cholesky_inverse(
+                &schur.v_factor[e.v_offset..e.v_offset + dim * dim],
+                dim,
+                &mut vi,
+            );
             let y = &schur.y[e.w_offset..e.w_offset + dim * c];
             let mut zk = vec![0.0; dim * ng];
             for i in 0..dim {
@@ -194,8 +230,16 @@ pub fn covariance(problem: &Problem, blocks: &[BlockId], options: &CovarianceOpt
             let (da, db) = (dims[bi], dims[bj]);
             // Entry (i, j) of Cov(a, b) before scaling; `fa`, `fb` are step-vector offsets.
             let entry = |i: usize, j: usize| -> f64 {
-                let (Slot::Free { offset: fa, eliminated: ea }, Slot::Free { offset: fb, eliminated: eb }) =
-                    (layout.slots[a.0], layout.slots[b.0])
+                let (
+                    Slot::Free {
+                        offset: fa,
+                        eliminated: ea,
+                    },
+                    Slot::Free {
+                        offset: fb,
+                        eliminated: eb,
+                    },
+                ) = (layout.slots[a.0], layout.slots[b.0])
                 else {
                     return 0.0;
                 };
@@ -209,7 +253,11 @@ pub fn covariance(problem: &Problem, blocks: &[BlockId], options: &CovarianceOpt
                         let e = &layout.eliminated[kb];
                         let c = e.cols.len();
                         let yb = &schur.y[e.w_offset + j * c..e.w_offset + (j + 1) * c];
-                        let cross: f64 = yb.iter().zip(&e.cols).map(|(yv, &col)| za[i * ng + col] * yv).sum();
+                        let cross: f64 = yb
+                            .iter()
+                            .zip(&e.cols)
+                            .map(|(yv, &col)| za[i * ng + col] * yv)
+                            .sum();
                         let diag = match (ka == kb, v_inv[bi].as_deref()) {
                             (true, Some(vi)) => vi[i * da + j],
                             _ => 0.0,
@@ -239,7 +287,14 @@ pub fn covariance(problem: &Problem, blocks: &[BlockId], options: &CovarianceOpt
         }
     }
 
-    Ok(Covariance { blocks: blocks.to_vec(), offsets, dims, matrix, variance_factor, degrees_of_freedom })
+    Ok(Covariance {
+        blocks: blocks.to_vec(),
+        offsets,
+        dims,
+        matrix,
+        variance_factor,
+        degrees_of_freedom,
+    })
 }
 
 #[cfg(test)]
@@ -257,17 +312,31 @@ mod tests {
         let r = &j * DMatrix::from_column_slice(j.ncols(), 1, &p.values) - &b;
         let sigma2 = r.norm_squared() / (j.nrows() - j.ncols()) as f64;
         for solver in [LinearSolver::SchurComplement, LinearSolver::Dense] {
-            let options = CovarianceOptions { linear_solver: solver, ..Default::default() };
+            let options = CovarianceOptions {
+                linear_solver: solver,
+                ..Default::default()
+            };
             let cov = covariance(&p, &ids, &options).unwrap();
             assert_relative_eq!(cov.variance_factor(), sigma2, max_relative = 1e-10);
-            assert_relative_eq!(*cov.matrix(), &inv * sigma2, epsilon = 1e-12 * sigma2 * inv.amax());
+            assert_relative_eq!(
+                *cov.matrix(),
+                &inv * sigma2,
+                epsilon = 1e-12 * sigma2 * inv.amax()
+            );
         }
         // A subset, in another order, and per-block standard deviations.
         let sub = [ids[5], ids[2]];
-        let unscaled = CovarianceOptions { variance: VarianceScale::Unscaled, ..Default::default() };
+        let unscaled = CovarianceOptions {
+            variance: VarianceScale::Unscaled,
+            ..Default::default()
+        };
         let cov = covariance(&p, &sub, &unscaled).unwrap();
         let block = cov.block(ids[5], ids[2]).unwrap();
-        assert_relative_eq!(block, inv.view((14, 6), (4, 3)).into_owned(), epsilon = 1e-12 * inv.amax());
+        assert_relative_eq!(
+            block,
+            inv.view((14, 6), (4, 3)).into_owned(),
+            epsilon = 1e-12 * inv.amax()
+        );
         let sd = cov.std_devs(ids[2]).unwrap();
         assert_relative_eq!(sd[1], inv[(7, 7)].sqrt(), max_relative = 1e-10);
         assert!(cov.std_devs(ids[0]).is_none());
@@ -303,7 +372,13 @@ mod tests {
         assert!(covariance(&p, &[lonely], &CovarianceOptions::default()).is_ok());
         let twice = covariance(&p, &[lonely, lonely], &CovarianceOptions::default());
         assert!(matches!(twice, Err(GeometryError::InvalidArgument(_))));
-        let bad = CovarianceOptions { variance: VarianceScale::Known(-1.0), ..Default::default() };
-        assert!(matches!(covariance(&p, &[lonely], &bad), Err(GeometryError::InvalidArgument(_))));
+        let bad = CovarianceOptions {
+            variance: VarianceScale::Known(-1.0),
+            ..Default::default()
+        };
+        assert!(matches!(
+            covariance(&p, &[lonely], &bad),
+            Err(GeometryError::InvalidArgument(_))
+        ));
     }
 }

@@ -9,7 +9,11 @@
 /// Fails with the index `j` of the first pivot that is not positive, not finite, or smaller than
 /// `min_relative_pivot` times the original diagonal entry `a[j][j]`: column `j` is then (numerically) a linear
 /// combination of the columns before it.
-pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize, min_relative_pivot: f64) -> Result<(), usize> {
+pub(crate) fn cholesky_in_place(
+    a: &mut [f64],
+    n: usize,
+    min_relative_pivot: f64,
+) -> Result<(), usize> {
     debug_assert!(a.len() >= n * n);
     for j in 0..n {
         let row_j = j * n;
@@ -105,7 +109,9 @@ mod tests {
     use nalgebra::DMatrix;
 
     fn spd(n: usize) -> DMatrix<f64> {
-        let b = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 5) as f64 - 1.5 + if i == j { 3.0 } else { 0.0 });
+        let b = DMatrix::from_fn(n, n, |i, j| {
+            ((i * 7 + j * 3) % 5) as f64 - 1.5 + if i == j { 3.0 } else { 0.0 }
+        });
         &b * b.transpose() + DMatrix::identity(n, n)
     }
 
@@ -129,7 +135,11 @@ mod tests {
         let mut b: Vec<f64> = (0..n).map(|i| i as f64 - 2.0).collect();
         let expected = &inv * nalgebra::DVector::from_column_slice(&b);
         cholesky_solve(&l, n, &mut b);
-        assert_relative_eq!(nalgebra::DVector::from_column_slice(&b), expected, epsilon = 1e-12);
+        assert_relative_eq!(
+            nalgebra::DVector::from_column_slice(&b),
+            expected,
+            epsilon = 1e-12
+        );
         let mut out = vec![0.0; n * n];
         cholesky_inverse(&l, n, &mut out);
         assert_relative_eq!(DMatrix::from_row_slice(n, n, &out), inv, epsilon = 1e-12);
@@ -137,13 +147,21 @@ mod tests {
         let rhs = DMatrix::from_fn(n, cols, |i, j| (i + 2 * j) as f64);
         let mut x = row_major(&rhs);
         cholesky_solve_matrix(&l, n, &mut x, cols);
-        assert_relative_eq!(DMatrix::from_row_slice(n, cols, &x), &inv * rhs, epsilon = 1e-12);
+        assert_relative_eq!(
+            DMatrix::from_row_slice(n, cols, &x),
+            &inv * rhs,
+            epsilon = 1e-12
+        );
     }
 
     #[test]
     fn reports_the_dependent_column() {
         // Column 2 = column 0 + column 1 in the factor J, so JᵀJ is singular at pivot 2.
-        let j = DMatrix::from_row_slice(4, 3, &[1.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 2.0, 2.0, -1.0, 1.0]);
+        let j = DMatrix::from_row_slice(
+            4,
+            3,
+            &[1.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 2.0, 2.0, -1.0, 1.0],
+        );
         let mut a = row_major(&(j.transpose() * &j));
         assert_eq!(cholesky_in_place(&mut a, 3, 1e-12), Err(2));
         let mut neg = vec![-1.0];

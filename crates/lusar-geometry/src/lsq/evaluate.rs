@@ -24,11 +24,17 @@ impl EvalFailure {
     /// The error to report when this happened where it must not (at the start, at the solution).
     pub fn into_error(self, when: &str) -> GeometryError {
         match self {
-            EvalFailure::CannotEvaluate(i) => {
-                GeometryError::Numerical(format!("residual block {i} could not be evaluated at the {when}"))
-            }
-            EvalFailure::NonFiniteResidual(index) => GeometryError::NonFinite { what: "residuals", index },
-            EvalFailure::NonFiniteJacobian(index) => GeometryError::NonFinite { what: "Jacobian", index },
+            EvalFailure::CannotEvaluate(i) => GeometryError::Numerical(format!(
+                "residual block {i} could not be evaluated at the {when}"
+            )),
+            EvalFailure::NonFiniteResidual(index) => GeometryError::NonFinite {
+                what: "residuals",
+                index,
+            },
+            EvalFailure::NonFiniteJacobian(index) => GeometryError::NonFinite {
+                what: "Jacobian",
+                index,
+            },
         }
     }
 }
@@ -89,13 +95,24 @@ pub(crate) struct Evaluator {
 impl Evaluator {
     /// Scratch for `layout`.
     pub fn new(layout: &Layout) -> Self {
-        Evaluator { residuals: vec![0.0; layout.max_residuals], jacobian: vec![0.0; layout.max_jac_len] }
+        Evaluator {
+            residuals: vec![0.0; layout.max_residuals],
+            jacobian: vec![0.0; layout.max_jac_len],
+        }
     }
 
     /// Scratch for cost-only evaluation of `problem` (no layout needed).
     pub fn for_problem(problem: &Problem) -> Self {
-        let m = problem.residuals.iter().map(|r| r.num_residuals).max().unwrap_or(0);
-        Evaluator { residuals: vec![0.0; m], jacobian: Vec::new() }
+        let m = problem
+            .residuals
+            .iter()
+            .map(|r| r.num_residuals)
+            .max()
+            .unwrap_or(0);
+        Evaluator {
+            residuals: vec![0.0; m],
+            jacobian: Vec::new(),
+        }
     }
 
     /// The cost at `values`.
@@ -110,7 +127,12 @@ impl Evaluator {
     }
 
     /// All raw residuals at `values`, appended to `out`.
-    pub fn raw_residuals(&mut self, problem: &Problem, values: &[f64], out: &mut Vec<f64>) -> Result<(), EvalFailure> {
+    pub fn raw_residuals(
+        &mut self,
+        problem: &Problem,
+        values: &[f64],
+        out: &mut Vec<f64>,
+    ) -> Result<(), EvalFailure> {
         for (i, entry) in problem.residuals.iter().enumerate() {
             let r = &mut self.residuals[..entry.num_residuals];
             evaluate_checked(i, entry, &problem.blocks, values, r, None)?;
@@ -164,7 +186,14 @@ impl Evaluator {
             }
             for t in &layout.terms[plan.terms.clone()] {
                 // gₜ += Jₜᵀ r̃, the same kernel as Aᵀ B with B = r̃ (m × 1) written as a column.
-                add_product(&mut eqs.g[t.offset..t.offset + t.dim], 1, r, 1, &jac[t.jac..t.jac + m * t.dim], t.dim);
+                add_product(
+                    &mut eqs.g[t.offset..t.offset + t.dim],
+                    1,
+                    r,
+                    1,
+                    &jac[t.jac..t.jac + m * t.dim],
+                    t.dim,
+                );
             }
             for p in &layout.pairs[plan.pairs.clone()] {
                 let dest = match p.target {
@@ -219,10 +248,18 @@ fn add_product(dest: &mut [f64], stride: usize, a: &[f64], da: usize, b: &[f64],
 }
 
 #[inline]
-fn add_product_fixed<const N: usize>(dest: &mut [f64], stride: usize, a: &[f64], da: usize, b: &[f64]) {
+fn add_product_fixed<const N: usize>(
+    dest: &mut [f64],
+    stride: usize,
+    a: &[f64],
+    da: usize,
+    b: &[f64],
+) {
     let (b_rows, _) = b.as_chunks::<N>();
     for i in 0..da {
-        let Some(row) = dest[i * stride..].first_chunk_mut::<N>() else { return };
+        let Some(row) = dest[i * stride..].first_chunk_mut::<N>() else {
+            return;
+        };
         let mut acc = *row;
         for (a_row, b_row) in a.chunks_exact(da).zip(b_rows) {
             let s = a_row[i];
@@ -262,7 +299,13 @@ fn evaluate_checked(
 }
 
 /// Calls the residual block with its parameter slices, splitting `jac` into one row-major slice per block.
-fn call(entry: &ResidualEntry, blocks: &[ParameterBlock], values: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) -> bool {
+fn call(
+    entry: &ResidualEntry,
+    blocks: &[ParameterBlock],
+    values: &[f64],
+    r: &mut [f64],
+    jac: Option<&mut [f64]>,
+) -> bool {
     let m = entry.num_residuals;
     let p = entry.params.len();
     let slice = |b: usize| {
@@ -274,22 +317,30 @@ fn call(entry: &ResidualEntry, blocks: &[ParameterBlock], values: &[f64], r: &mu
         for (dst, &b) in params.iter_mut().zip(&entry.params) {
             *dst = slice(b);
         }
-        let Some(jac) = jac else { return entry.block.evaluate(&params[..p], r, None) };
+        let Some(jac) = jac else {
+            return entry.block.evaluate(&params[..p], r, None);
+        };
         let mut jacs: [&mut [f64]; INLINE_BLOCKS] = Default::default();
         let mut rest = jac;
         for (dst, &b) in jacs.iter_mut().zip(&entry.params) {
-            let Some((head, tail)) = rest.split_at_mut_checked(m * blocks[b].dim) else { return false };
+            let Some((head, tail)) = rest.split_at_mut_checked(m * blocks[b].dim) else {
+                return false;
+            };
             *dst = head;
             rest = tail;
         }
         entry.block.evaluate(&params[..p], r, Some(&mut jacs[..p]))
     } else {
         let params: Vec<&[f64]> = entry.params.iter().map(|&b| slice(b)).collect();
-        let Some(jac) = jac else { return entry.block.evaluate(&params, r, None) };
+        let Some(jac) = jac else {
+            return entry.block.evaluate(&params, r, None);
+        };
         let mut jacs: Vec<&mut [f64]> = Vec::with_capacity(p);
         let mut rest = jac;
         for &b in &entry.params {
-            let Some((head, tail)) = rest.split_at_mut_checked(m * blocks[b].dim) else { return false };
+            let Some((head, tail)) = rest.split_at_mut_checked(m * blocks[b].dim) else {
+                return false;
+            };
             jacs.push(head);
             rest = tail;
         }

@@ -57,7 +57,9 @@ impl Loss {
         if scale.is_finite() && scale > 0.0 {
             Ok(())
         } else {
-            Err(GeometryError::InvalidArgument(format!("loss scale must be positive and finite, got {scale}")))
+            Err(GeometryError::InvalidArgument(format!(
+                "loss scale must be positive and finite, got {scale}"
+            )))
         }
     }
 }

@@ -79,7 +79,9 @@ mod structure;
 #[cfg(test)]
 mod testing;
 
-pub use check::{BlockCheck, DEFAULT_CHECK_STEP, JacobianCheck, check_jacobians, check_problem_jacobians};
+pub use check::{
+    BlockCheck, DEFAULT_CHECK_STEP, JacobianCheck, check_jacobians, check_problem_jacobians,
+};
 pub use covariance::{Covariance, CovarianceOptions, VarianceScale, covariance};
 pub use loss::Loss;
 pub use problem::{BlockId, Problem, ResidualBlock, ResidualId, write_row_major};

@@ -48,12 +48,20 @@ pub trait ResidualBlock: Send + Sync {
     /// `m × dᵢ` slice (`dᵢ = params[i].len()`) to be filled with `∂r / ∂xᵢ`; entry `(row, col)` is at
     /// `row * dᵢ + col` (see [`write_row_major`]). Return `false` when the residual cannot be evaluated at these
     /// parameters (a point behind a camera, say): the solver then rejects the step that led there.
-    fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [&mut [f64]]>) -> bool;
+    fn evaluate(
+        &self,
+        params: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<&mut [&mut [f64]]>,
+    ) -> bool;
 }
 
 /// Copies a nalgebra matrix (column-major) into a row-major Jacobian slice as [`ResidualBlock::evaluate`] expects.
 /// Copies `min(out.len(), rows·cols)` entries; `out` should have exactly `rows · cols`.
-pub fn write_row_major<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(m: &Matrix<f64, R, C, S>, out: &mut [f64]) {
+pub fn write_row_major<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    m: &Matrix<f64, R, C, S>,
+    out: &mut [f64],
+) {
     let cols = m.ncols();
     for (k, v) in out.iter_mut().enumerate().take(m.nrows() * cols) {
         *v = m[(k / cols, k % cols)];
@@ -165,7 +173,9 @@ impl Problem {
         let index = self.residuals.len();
         let m = block.num_residuals();
         if m == 0 {
-            return Err(GeometryError::InvalidProblem(format!("residual block {index} has no residuals")));
+            return Err(GeometryError::InvalidProblem(format!(
+                "residual block {index} has no residuals"
+            )));
         }
         let sizes = block.parameter_block_sizes();
         if sizes.len() != params.len() {
@@ -247,7 +257,11 @@ impl Problem {
     pub fn set_values(&mut self, id: BlockId, values: &[f64]) -> Result<()> {
         let b = self.block(id)?;
         if values.len() != b.dim {
-            return Err(GeometryError::LengthMismatch { what: "parameter block values", left: b.dim, right: values.len() });
+            return Err(GeometryError::LengthMismatch {
+                what: "parameter block values",
+                left: b.dim,
+                right: values.len(),
+            });
         }
         let offset = b.offset;
         self.values[offset..offset + values.len()].copy_from_slice(values);
@@ -291,13 +305,18 @@ impl Problem {
 
     /// The parameter blocks a residual block depends on.
     pub fn residual_parameters(&self, id: ResidualId) -> Result<Vec<BlockId>> {
-        let entry = self.residuals.get(id.0).ok_or_else(|| unknown_residual(id))?;
+        let entry = self
+            .residuals
+            .get(id.0)
+            .ok_or_else(|| unknown_residual(id))?;
         Ok(entry.params.iter().map(|&b| BlockId(b)).collect())
     }
 
     /// The cost `½ Σ ρ(|rᵢ|²)` at the current values. Errors when a residual cannot be evaluated or is not finite.
     pub fn cost(&self) -> Result<f64> {
-        Evaluator::for_problem(self).cost(self, &self.values).map_err(|e| e.into_error("current parameters"))
+        Evaluator::for_problem(self)
+            .cost(self, &self.values)
+            .map_err(|e| e.into_error("current parameters"))
     }
 
     /// All residuals at the current values, without the loss (block after block, in the order they were added).
@@ -310,17 +329,24 @@ impl Problem {
     }
 
     pub(crate) fn block(&self, id: BlockId) -> Result<&ParameterBlock> {
-        self.blocks.get(id.0).ok_or_else(|| unknown_block(id, self.blocks.len()))
+        self.blocks
+            .get(id.0)
+            .ok_or_else(|| unknown_block(id, self.blocks.len()))
     }
 
     fn block_mut(&mut self, id: BlockId) -> Result<&mut ParameterBlock> {
         let n = self.blocks.len();
-        self.blocks.get_mut(id.0).ok_or_else(|| unknown_block(id, n))
+        self.blocks
+            .get_mut(id.0)
+            .ok_or_else(|| unknown_block(id, n))
     }
 }
 
 fn unknown_block(id: BlockId, n: usize) -> GeometryError {
-    GeometryError::InvalidProblem(format!("unknown parameter block {} (the problem has {n})", id.0))
+    GeometryError::InvalidProblem(format!(
+        "unknown parameter block {} (the problem has {n})",
+        id.0
+    ))
 }
 
 fn unknown_residual(id: ResidualId) -> GeometryError {
@@ -344,7 +370,12 @@ mod tests {
         fn parameter_block_sizes(&self) -> &[usize] {
             &self.sizes
         }
-        fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [&mut [f64]]>) -> bool {
+        fn evaluate(
+            &self,
+            params: &[&[f64]],
+            residuals: &mut [f64],
+            jacobians: Option<&mut [&mut [f64]]>,
+        ) -> bool {
             let n = self.target.len();
             for i in 0..n {
                 residuals[i] = params[0][i] - self.target[i];
@@ -359,7 +390,10 @@ mod tests {
     }
 
     fn offset(target: &[f64]) -> Offset {
-        Offset { target: target.to_vec(), sizes: [target.len()] }
+        Offset {
+            target: target.to_vec(),
+            sizes: [target.len()],
+        }
     }
 
     #[test]
@@ -367,11 +401,18 @@ mod tests {
         let mut p = Problem::new();
         let a = p.add_parameter_block(&[1.0, 2.0]);
         let b = p.add_parameter_block(&[3.0]);
-        assert!(p.add_residual_block(offset(&[0.0, 0.0]), &[a], Loss::Squared).is_ok());
+        assert!(
+            p.add_residual_block(offset(&[0.0, 0.0]), &[a], Loss::Squared)
+                .is_ok()
+        );
         let wrong_size = p.add_residual_block(offset(&[0.0, 0.0]), &[b], Loss::Squared);
-        assert!(matches!(wrong_size, Err(GeometryError::InvalidProblem(m)) if m.contains("expects 2")));
+        assert!(
+            matches!(wrong_size, Err(GeometryError::InvalidProblem(m)) if m.contains("expects 2"))
+        );
         let unknown = p.add_residual_block(offset(&[0.0]), &[BlockId(7)], Loss::Squared);
-        assert!(matches!(unknown, Err(GeometryError::InvalidProblem(m)) if m.contains("unknown parameter block 7")));
+        assert!(
+            matches!(unknown, Err(GeometryError::InvalidProblem(m)) if m.contains("unknown parameter block 7"))
+        );
         let count = p.add_residual_block(offset(&[0.0]), &[b, b], Loss::Squared);
         assert!(matches!(count, Err(GeometryError::InvalidProblem(_))));
         let bad_loss = p.add_residual_block(offset(&[0.0]), &[b], Loss::Huber(-1.0));
@@ -392,8 +433,10 @@ mod tests {
     fn cost_and_residuals_at_current_values() {
         let mut p = Problem::new();
         let a = p.add_parameter_block(&[1.0, 2.0]);
-        p.add_residual_block(offset(&[0.0, 0.0]), &[a], Loss::Squared).unwrap();
-        p.add_residual_block(offset(&[4.0, 2.0]), &[a], Loss::Huber(1.0)).unwrap();
+        p.add_residual_block(offset(&[0.0, 0.0]), &[a], Loss::Squared)
+            .unwrap();
+        p.add_residual_block(offset(&[4.0, 2.0]), &[a], Loss::Huber(1.0))
+            .unwrap();
         assert_eq!(p.residuals().unwrap(), vec![1.0, 2.0, -3.0, 0.0]);
         // ½ (1 + 4) + ½ (2·1·3 − 1)
         assert!((p.cost().unwrap() - 5.0).abs() < 1e-15);

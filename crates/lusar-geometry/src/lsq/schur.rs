@@ -114,7 +114,11 @@ impl SchurSolver {
             let y = &self.y[e.w_offset..e.w_offset + dim * c];
             for (i, t) in tmp.iter().enumerate() {
                 let row = &y[i * c..(i + 1) * c];
-                let coupling: f64 = row.iter().zip(&e.cols).map(|(yv, &col)| yv * self.rhs[col]).sum();
+                let coupling: f64 = row
+                    .iter()
+                    .zip(&e.cols)
+                    .map(|(yv, &col)| yv * self.rhs[col])
+                    .sum();
                 step[e.offset + i] = t - coupling;
             }
         }
@@ -127,7 +131,11 @@ impl SchurSolver {
         let ng = layout.n_global;
         for i in 0..ng {
             for j in 0..ng {
-                let h = if j <= i { eqs.u[i * ng + j] } else { eqs.u[j * ng + i] };
+                let h = if j <= i {
+                    eqs.u[i * ng + j]
+                } else {
+                    eqs.u[j * ng + i]
+                };
                 out[layout.n_elim + i] += h * x[layout.n_elim + j];
             }
         }
@@ -135,7 +143,11 @@ impl SchurSolver {
             let (dim, c) = (e.dim, e.cols.len());
             for i in 0..dim {
                 for j in 0..dim {
-                    let h = if j <= i { eqs.v[e.v_offset + i * dim + j] } else { eqs.v[e.v_offset + j * dim + i] };
+                    let h = if j <= i {
+                        eqs.v[e.v_offset + i * dim + j]
+                    } else {
+                        eqs.v[e.v_offset + j * dim + i]
+                    };
                     out[e.offset + i] += h * x[e.offset + j];
                 }
                 let w = &eqs.w[e.w_offset + i * c..e.w_offset + (i + 1) * c];
@@ -159,12 +171,16 @@ mod tests {
     fn check_step(problem: &crate::lsq::Problem, solver: LinearSolver, lambda: f64) {
         let layout = Layout::new(problem, solver).unwrap();
         let mut eqs = NormalEquations::new(&layout);
-        Evaluator::new(&layout).linearize(problem, &layout, &problem.values, &mut eqs).unwrap();
+        Evaluator::new(&layout)
+            .linearize(problem, &layout, &problem.values, &mut eqs)
+            .unwrap();
         let n = layout.n();
         let mut d = vec![0.0; n];
         eqs.diagonal(&layout, &mut d);
         let mut schur = SchurSolver::new(&layout);
-        schur.factor(&layout, &eqs, Some((lambda, &d)), 1e-14).unwrap();
+        schur
+            .factor(&layout, &eqs, Some((lambda, &d)), 1e-14)
+            .unwrap();
         let mut step = vec![0.0; n];
         schur.solve(&layout, &eqs.g, &mut step);
         let mut hx = vec![0.0; n];
@@ -172,7 +188,11 @@ mod tests {
         let scale = eqs.g.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         for i in 0..n {
             let lhs = hx[i] + lambda * d[i] * step[i];
-            assert!((lhs + eqs.g[i]).abs() < 1e-12 * scale, "row {i}: {lhs} vs {}", -eqs.g[i]);
+            assert!(
+                (lhs + eqs.g[i]).abs() < 1e-12 * scale,
+                "row {i}: {lhs} vs {}",
+                -eqs.g[i]
+            );
         }
         for &(i, _, _) in &layout.fixed_components {
             assert_eq!(step[i], 0.0);

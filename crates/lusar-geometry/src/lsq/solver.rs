@@ -93,12 +93,18 @@ impl SolverOptions {
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(GeometryError::InvalidArgument(format!("solver option {name} must be finite and >= 0, got {v}")));
+                return Err(GeometryError::InvalidArgument(format!(
+                    "solver option {name} must be finite and >= 0, got {v}"
+                )));
             }
         }
-        if !(self.initial_lambda > 0.0 && self.min_diagonal > 0.0 && self.min_diagonal <= self.max_diagonal) {
+        if !(self.initial_lambda > 0.0
+            && self.min_diagonal > 0.0
+            && self.min_diagonal <= self.max_diagonal)
+        {
             return Err(GeometryError::InvalidArgument(
-                "solver options need initial_lambda > 0 and 0 < min_diagonal <= max_diagonal".into(),
+                "solver options need initial_lambda > 0 and 0 < min_diagonal <= max_diagonal"
+                    .into(),
             ));
         }
         if !(self.min_relative_decrease >= 0.0 && self.min_relative_decrease < 1.0) {
@@ -180,7 +186,11 @@ impl Summary {
 
     /// The RMS of the (robustified) residuals at the solution, `√(2·cost / m)`.
     pub fn final_rms(&self) -> f64 {
-        if self.num_residuals == 0 { 0.0 } else { (2.0 * self.final_cost / self.num_residuals as f64).sqrt() }
+        if self.num_residuals == 0 {
+            0.0
+        } else {
+            (2.0 * self.final_cost / self.num_residuals as f64).sqrt()
+        }
     }
 }
 
@@ -228,7 +238,9 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary> 
     let mut evaluation_time = Duration::ZERO;
     let mut linear_solver_time = Duration::ZERO;
     let t = Instant::now();
-    evaluator.linearize(problem, &layout, &x, &mut eqs).map_err(|e| e.into_error("initial parameters"))?;
+    evaluator
+        .linearize(problem, &layout, &x, &mut eqs)
+        .map_err(|e| e.into_error("initial parameters"))?;
     evaluation_time += t.elapsed();
     let initial_cost = eqs.cost;
 
@@ -249,7 +261,12 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary> 
                 *d = d.clamp(options.min_diagonal, options.max_diagonal);
             }
             let t = Instant::now();
-            let factored = schur.factor(&layout, &eqs, Some((lambda, &scaling)), STEP_MIN_RELATIVE_PIVOT);
+            let factored = schur.factor(
+                &layout,
+                &eqs,
+                Some((lambda, &scaling)),
+                STEP_MIN_RELATIVE_PIVOT,
+            );
             if factored.is_ok() {
                 schur.solve(&layout, &eqs.g, &mut step);
             }
@@ -271,8 +288,13 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary> 
                     break TerminationReason::ParameterTolerance;
                 }
                 // Decrease predicted by the model: L(0) − L(δ) = ½ (λ δᵀDδ − gᵀδ), with (H + λD)δ = −g.
-                let predicted: f64 =
-                    0.5 * step.iter().zip(&scaling).zip(&eqs.g).map(|((s, d), g)| lambda * d * s * s - g * s).sum::<f64>();
+                let predicted: f64 = 0.5
+                    * step
+                        .iter()
+                        .zip(&scaling)
+                        .zip(&eqs.g)
+                        .map(|((s, d), g)| lambda * d * s * s - g * s)
+                        .sum::<f64>();
                 let t = Instant::now();
                 let evaluated = evaluator.linearize(problem, &layout, &x_trial, &mut trial);
                 evaluation_time += t.elapsed();
@@ -293,7 +315,8 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary> 
                     // x_trial now holds the previous point: its free components are overwritten by the next trial
                     // and its fixed ones never differ from x.
                     successful_steps += 1;
-                    lambda = (lambda * (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3))).max(MIN_LAMBDA);
+                    lambda = (lambda * (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3)))
+                        .max(MIN_LAMBDA);
                     nu = 2.0;
                     if actual <= options.function_tolerance * previous_cost {
                         break TerminationReason::FunctionTolerance;
@@ -331,7 +354,11 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary> 
         num_residuals: problem.num_residuals(),
         num_free_parameters: layout.num_free_parameters(),
         num_eliminated_parameters: layout.n_elim
-            - layout.fixed_components.iter().filter(|(i, _, _)| *i < layout.n_elim).count(),
+            - layout
+                .fixed_components
+                .iter()
+                .filter(|(i, _, _)| *i < layout.n_elim)
+                .count(),
         total_time: start.elapsed(),
         evaluation_time,
         linear_solver_time,
@@ -349,13 +376,31 @@ mod tests {
     fn linear_problem_reaches_the_normal_equation_solution() {
         for solver in [LinearSolver::SchurComplement, LinearSolver::Dense] {
             let (mut p, _, j, b) = random_linear_problem(7, 4);
-            let expected = (j.transpose() * &j).cholesky().unwrap().solve(&(j.transpose() * &b));
-            let summary = solve(&mut p, &SolverOptions { linear_solver: solver, ..Default::default() }).unwrap();
+            let expected = (j.transpose() * &j)
+                .cholesky()
+                .unwrap()
+                .solve(&(j.transpose() * &b));
+            let summary = solve(
+                &mut p,
+                &SolverOptions {
+                    linear_solver: solver,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
             assert!(summary.is_converged(), "{summary}");
             assert!(summary.iterations <= 4, "{summary}");
-            assert_relative_eq!(DVector::from_column_slice(&p.values), expected, epsilon = 1e-10);
+            assert_relative_eq!(
+                DVector::from_column_slice(&p.values),
+                expected,
+                epsilon = 1e-10
+            );
             let r = &j * &expected - &b;
-            assert_relative_eq!(summary.final_cost, 0.5 * r.norm_squared(), max_relative = 1e-12);
+            assert_relative_eq!(
+                summary.final_cost,
+                0.5 * r.norm_squared(),
+                max_relative = 1e-12
+            );
             assert_eq!(summary.num_residuals, j.nrows());
             assert_eq!(summary.num_free_parameters, j.ncols());
         }
@@ -364,11 +409,20 @@ mod tests {
     #[test]
     fn max_iterations_is_reported_and_options_are_checked() {
         let (mut p, _, _, _) = random_linear_problem(8, 2);
-        let options = SolverOptions { max_iterations: 0, ..Default::default() };
+        let options = SolverOptions {
+            max_iterations: 0,
+            ..Default::default()
+        };
         let summary = solve(&mut p, &options).unwrap();
         assert_eq!(summary.termination, TerminationReason::MaxIterations);
         assert!(!summary.is_converged());
-        let bad = SolverOptions { initial_lambda: -1.0, ..Default::default() };
-        assert!(matches!(solve(&mut p, &bad), Err(GeometryError::InvalidArgument(_))));
+        let bad = SolverOptions {
+            initial_lambda: -1.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            solve(&mut p, &bad),
+            Err(GeometryError::InvalidArgument(_))
+        ));
     }
 }

@@ -23,7 +23,10 @@ pub(crate) enum Slot {
     /// Held constant: not in the linear system.
     Fixed,
     /// In the step vector at `offset`; `eliminated` is the index into [`Layout::eliminated`] if it is eliminated.
-    Free { offset: usize, eliminated: Option<usize> },
+    Free {
+        offset: usize,
+        eliminated: Option<usize>,
+    },
 }
 
 /// An eliminated block and its storage.
@@ -121,7 +124,13 @@ impl Layout {
     ///
     /// Errors when a parameter value is not finite, or a residual block depends on two free eliminated blocks.
     pub fn new(problem: &Problem, solver: LinearSolver) -> Result<Layout> {
-        check_finite("parameter block values", problem.blocks.iter().map(|b| &problem.values[b.offset..b.offset + b.dim]))?;
+        check_finite(
+            "parameter block values",
+            problem
+                .blocks
+                .iter()
+                .map(|b| &problem.values[b.offset..b.offset + b.dim]),
+        )?;
         let use_schur = solver == LinearSolver::SchurComplement;
         let is_elim = |b: usize| {
             let blk = &problem.blocks[b];
@@ -138,7 +147,10 @@ impl Layout {
         for (b, blk) in problem.blocks.iter().enumerate() {
             if is_elim(b) {
                 elim_of_block[b] = eliminated.len();
-                slots[b] = Slot::Free { offset: n_elim, eliminated: Some(eliminated.len()) };
+                slots[b] = Slot::Free {
+                    offset: n_elim,
+                    eliminated: Some(eliminated.len()),
+                };
                 eliminated.push(EliminatedBlock {
                     dim: blk.dim,
                     offset: n_elim,
@@ -146,7 +158,12 @@ impl Layout {
                     w_offset: 0,
                     cols: Vec::new(),
                 });
-                free.push(FreeBlock { block: b, value_offset: blk.offset, dim: blk.dim, offset: n_elim });
+                free.push(FreeBlock {
+                    block: b,
+                    value_offset: blk.offset,
+                    dim: blk.dim,
+                    offset: n_elim,
+                });
                 n_elim += blk.dim;
                 v_len += blk.dim * blk.dim;
             }
@@ -156,8 +173,16 @@ impl Layout {
         for (b, blk) in problem.blocks.iter().enumerate() {
             if !blk.is_constant() && !is_elim(b) {
                 global_offset[b] = n_global;
-                slots[b] = Slot::Free { offset: n_elim + n_global, eliminated: None };
-                free.push(FreeBlock { block: b, value_offset: blk.offset, dim: blk.dim, offset: n_elim + n_global });
+                slots[b] = Slot::Free {
+                    offset: n_elim + n_global,
+                    eliminated: None,
+                };
+                free.push(FreeBlock {
+                    block: b,
+                    value_offset: blk.offset,
+                    dim: blk.dim,
+                    offset: n_elim + n_global,
+                });
                 n_global += blk.dim;
             }
         }
@@ -166,7 +191,9 @@ impl Layout {
         let mut neighbours: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); eliminated.len()];
         for (index, r) in problem.residuals.iter().enumerate() {
             let mut elim_blocks = r.params.iter().copied().filter(|&b| is_elim(b));
-            let Some(k_block) = elim_blocks.next() else { continue };
+            let Some(k_block) = elim_blocks.next() else {
+                continue;
+            };
             if let Some(other) = elim_blocks.next() {
                 return Err(GeometryError::InvalidProblem(format!(
                     "residual block {index} depends on eliminated parameter blocks {k_block} and {other}; \
@@ -187,7 +214,8 @@ impl Layout {
             let mut starts = Vec::with_capacity(nb.len());
             for &b in nb {
                 starts.push((b, e.cols.len()));
-                e.cols.extend(global_offset[b]..global_offset[b] + problem.blocks[b].dim);
+                e.cols
+                    .extend(global_offset[b]..global_offset[b] + problem.blocks[b].dim);
             }
             e.w_offset = w_len;
             w_len += e.dim * e.cols.len();
@@ -198,7 +226,10 @@ impl Layout {
         for fb in &free {
             for &c in &problem.blocks[fb.block].fixed_components {
                 let (target, at) = match slots[fb.block] {
-                    Slot::Free { eliminated: Some(k), .. } => {
+                    Slot::Free {
+                        eliminated: Some(k),
+                        ..
+                    } => {
                         let e = &eliminated[k];
                         (Target::V, e.v_offset + c * e.dim + c)
                     }
@@ -227,9 +258,17 @@ impl Layout {
                 let blk = &problem.blocks[b];
                 if let Slot::Free { offset, .. } = slots[b] {
                     free_here.push((b, jac, blk.dim));
-                    terms.push(Term { jac, dim: blk.dim, offset });
+                    terms.push(Term {
+                        jac,
+                        dim: blk.dim,
+                        offset,
+                    });
                     for &column in &blk.fixed_components {
-                        zeros.push(ZeroColumn { jac, dim: blk.dim, column });
+                        zeros.push(ZeroColumn {
+                            jac,
+                            dim: blk.dim,
+                            column,
+                        });
                     }
                 }
                 jac += m * blk.dim;
@@ -239,15 +278,30 @@ impl Layout {
                     let pair = match (elim_of_block[ba], elim_of_block[bb]) {
                         (k, _) if k != usize::MAX && ba == bb => {
                             let e = &eliminated[k];
-                            Pair { a_jac: ja, a_dim: da, b_jac: jb, b_dim: db, target: Target::V, offset: e.v_offset, stride: e.dim }
+                            Pair {
+                                a_jac: ja,
+                                a_dim: da,
+                                b_jac: jb,
+                                b_dim: db,
+                                target: Target::V,
+                                offset: e.v_offset,
+                                stride: e.dim,
+                            }
                         }
-                        (k, usize::MAX) if k != usize::MAX => w_pair(&eliminated[k], &col_start[k], (ja, da), (bb, jb, db)),
-                        (usize::MAX, k) if k != usize::MAX => w_pair(&eliminated[k], &col_start[k], (jb, db), (ba, ja, da)),
+                        (k, usize::MAX) if k != usize::MAX => {
+                            w_pair(&eliminated[k], &col_start[k], (ja, da), (bb, jb, db))
+                        }
+                        (usize::MAX, k) if k != usize::MAX => {
+                            w_pair(&eliminated[k], &col_start[k], (jb, db), (ba, ja, da))
+                        }
                         _ => {
                             let (ga, gb) = (global_offset[ba], global_offset[bb]);
                             // Lower triangle: the row block is the one further down.
-                            let (row, col, (rj, rd), (cj, cd)) =
-                                if ga >= gb { (ga, gb, (ja, da), (jb, db)) } else { (gb, ga, (jb, db), (ja, da)) };
+                            let (row, col, (rj, rd), (cj, cd)) = if ga >= gb {
+                                (ga, gb, (ja, da), (jb, db))
+                            } else {
+                                (gb, ga, (jb, db), (ja, da))
+                            };
                             Pair {
                                 a_jac: rj,
                                 a_dim: rd,
@@ -264,7 +318,12 @@ impl Layout {
             }
             max_jac_len = max_jac_len.max(jac);
             max_residuals = max_residuals.max(m);
-            plans.push(ResidualPlan { terms: t0..terms.len(), pairs: p0..pairs.len(), zeros: z0..zeros.len(), jac_len: jac });
+            plans.push(ResidualPlan {
+                terms: t0..terms.len(),
+                pairs: p0..pairs.len(),
+                zeros: z0..zeros.len(),
+                jac_len: jac,
+            });
         }
 
         Ok(Layout {
@@ -297,7 +356,11 @@ impl Layout {
 
     /// "parameter block B, component C" for a step-vector index, for error messages.
     pub fn describe(&self, index: usize) -> String {
-        match self.free.iter().find(|f| index >= f.offset && index < f.offset + f.dim) {
+        match self
+            .free
+            .iter()
+            .find(|f| index >= f.offset && index < f.offset + f.dim)
+        {
             Some(f) => format!("parameter block {} component {}", f.block, index - f.offset),
             None => format!("step index {index}"),
         }
@@ -305,7 +368,12 @@ impl Layout {
 }
 
 /// The pair `J_kᵀ J_g` of an eliminated block `k` and a global block `g`, stored in `W_k`.
-fn w_pair(e: &EliminatedBlock, starts: &[(usize, usize)], (kj, kd): (usize, usize), (g, gj, gd): (usize, usize, usize)) -> Pair {
+fn w_pair(
+    e: &EliminatedBlock,
+    starts: &[(usize, usize)],
+    (kj, kd): (usize, usize),
+    (g, gj, gd): (usize, usize, usize),
+) -> Pair {
     let start = starts.iter().find(|s| s.0 == g).map_or(0, |s| s.1);
     Pair {
         a_jac: kj,
@@ -329,10 +397,21 @@ mod tests {
     fn a_residual_may_touch_only_one_free_eliminated_block() {
         let (mut p, ids, _, _) = random_linear_problem(21, 3);
         let a = vec![DMatrix::identity(2, 3), DMatrix::identity(2, 3)];
-        p.add_residual_block(Linear { a, b: DVector::zeros(2), sizes: vec![3, 3] }, &[ids[0], ids[2]], Loss::Squared)
-            .unwrap();
+        p.add_residual_block(
+            Linear {
+                a,
+                b: DVector::zeros(2),
+                sizes: vec![3, 3],
+            },
+            &[ids[0], ids[2]],
+            Loss::Squared,
+        )
+        .unwrap();
         let err = Layout::new(&p, LinearSolver::SchurComplement).unwrap_err();
-        assert!(matches!(&err, GeometryError::InvalidProblem(m) if m.contains("blocks 0 and 2")), "{err}");
+        assert!(
+            matches!(&err, GeometryError::InvalidProblem(m) if m.contains("blocks 0 and 2")),
+            "{err}"
+        );
         assert!(Layout::new(&p, LinearSolver::Dense).is_ok());
         p.set_block_fixed(ids[2]).unwrap();
         assert!(Layout::new(&p, LinearSolver::SchurComplement).is_ok());
@@ -343,6 +422,12 @@ mod tests {
         let (mut p, ids, _, _) = random_linear_problem(22, 2);
         p.set_values(ids[3], &[0.0, 1.0, f64::NAN, 0.0]).unwrap();
         let err = Layout::new(&p, LinearSolver::SchurComplement).unwrap_err();
-        assert_eq!(err, GeometryError::NonFinite { what: "parameter block values", index: 3 });
+        assert_eq!(
+            err,
+            GeometryError::NonFinite {
+                what: "parameter block values",
+                index: 3
+            }
+        );
     }
 }

@@ -21,7 +21,12 @@ impl ResidualBlock for Linear {
     fn parameter_block_sizes(&self) -> &[usize] {
         &self.sizes
     }
-    fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: Option<&mut [&mut [f64]]>) -> bool {
+    fn evaluate(
+        &self,
+        params: &[&[f64]],
+        residuals: &mut [f64],
+        jacobians: Option<&mut [&mut [f64]]>,
+    ) -> bool {
         let mut r = -self.b.clone();
         for (a, x) in self.a.iter().zip(params) {
             r += a * DVector::from_column_slice(x);
@@ -40,7 +45,10 @@ impl ResidualBlock for Linear {
 /// eliminated block is seen by 3 residual blocks of 4 residuals that also touch random globals, plus 2 residual
 /// blocks on the globals only. Returns the problem, its blocks (eliminated first) and the dense Jacobian and
 /// right-hand side over all parameters in block order.
-pub(crate) fn random_linear_problem(seed: u64, n_elim: usize) -> (Problem, Vec<BlockId>, DMatrix<f64>, DVector<f64>) {
+pub(crate) fn random_linear_problem(
+    seed: u64,
+    n_elim: usize,
+) -> (Problem, Vec<BlockId>, DMatrix<f64>, DVector<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut p = Problem::new();
     let mut ids = Vec::new();
@@ -56,13 +64,22 @@ pub(crate) fn random_linear_problem(seed: u64, n_elim: usize) -> (Problem, Vec<B
         ids.push(p.add_parameter_block(&v));
         dims.push(d);
     }
-    let offsets: Vec<usize> = dims.iter().scan(0, |acc, &d| { let o = *acc; *acc += d; Some(o) }).collect();
+    let offsets: Vec<usize> = dims
+        .iter()
+        .scan(0, |acc, &d| {
+            let o = *acc;
+            *acc += d;
+            Some(o)
+        })
+        .collect();
     let n: usize = dims.iter().sum();
     let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
     let mut add = |p: &mut Problem, blocks: Vec<usize>, rng: &mut ChaCha8Rng| {
         let m = 4;
-        let a: Vec<DMatrix<f64>> =
-            blocks.iter().map(|&b| DMatrix::from_fn(m, dims[b], |_, _| rng.random_range(-1.0..1.0))).collect();
+        let a: Vec<DMatrix<f64>> = blocks
+            .iter()
+            .map(|&b| DMatrix::from_fn(m, dims[b], |_, _| rng.random_range(-1.0..1.0)))
+            .collect();
         let bvec = DVector::from_fn(m, |_, _| rng.random_range(-1.0..1.0));
         for r in 0..m {
             let mut row = vec![0.0; n];
@@ -75,7 +92,8 @@ pub(crate) fn random_linear_problem(seed: u64, n_elim: usize) -> (Problem, Vec<B
         }
         let sizes = blocks.iter().map(|&b| dims[b]).collect();
         let params: Vec<BlockId> = blocks.iter().map(|&b| ids[b]).collect();
-        p.add_residual_block(Linear { a, b: bvec, sizes }, &params, Loss::Squared).ok();
+        p.add_residual_block(Linear { a, b: bvec, sizes }, &params, Loss::Squared)
+            .ok();
     };
     for k in 0..n_elim {
         for t in 0..3 {
