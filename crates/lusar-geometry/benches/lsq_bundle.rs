@@ -10,7 +10,8 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use lusar_geometry::lsq::{
-    BlockId, Loss, Problem, ResidualBlock, SolverOptions, solve, write_row_major,
+    BlockId, CovarianceOptions, Loss, Problem, ResidualBlock, SolverOptions, covariance, solve,
+    write_row_major,
 };
 use lusar_geometry::transform::transform_point_with_jacobians;
 use nalgebra::{Matrix2x3, Matrix2x6, Point3, Vector2, Vector3, Vector6};
@@ -281,6 +282,14 @@ fn bench(c: &mut Criterion) {
         summary.linear_solver_time.as_secs_f64() * 1e3
     );
     let n = b.blocks.len();
+    let globals = [b.blocks[n - 3], b.blocks[n - 2], b.blocks[n - 1]];
+    let t = std::time::Instant::now();
+    let cov = covariance(&b.problem, &globals, &CovarianceOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    println!(
+        "covariance of the 18 globals: {:.3} ms",
+        t.elapsed().as_secs_f64() * 1e3
+    );
     for (name, i) in [
         ("left", n - 3),
         ("right", n - 2),
@@ -290,12 +299,17 @@ fn bench(c: &mut Criterion) {
             .problem
             .values(b.blocks[i])
             .unwrap_or_else(|e| panic!("{e}"));
+        let sd = cov.std_devs(b.blocks[i]).unwrap_or_default();
         let err: Vec<String> = est
             .iter()
             .zip(&b.truth[i])
-            .map(|(e, t)| format!("{:+.2e}", e - t))
+            .zip(&sd)
+            .map(|((e, t), s)| format!("{:+.2}", (e - t) / s))
             .collect();
-        println!("{name}: estimate - truth = [{}]", err.join(", "));
+        println!(
+            "{name}: (estimate - truth) / predicted sd = [{}]",
+            err.join(", ")
+        );
     }
     assert!(summary.is_converged(), "{summary}");
     // Own timing of a few solves besides criterion's: the minimum is robust to other load on a shared machine.

@@ -169,7 +169,7 @@ impl Evaluator {
             let jac = &mut self.jacobian[..plan.jac_len];
             jac.fill(0.0);
             evaluate_checked(i, entry, &problem.blocks, values, r, Some(jac))?;
-            if !all_finite(jac) {
+            if !jac.iter().all(|x| x.is_finite()) {
                 return Err(EvalFailure::NonFiniteJacobian(i));
             }
             let (rho, rho1) = entry.loss.evaluate(squared_norm(r));
@@ -256,24 +256,23 @@ fn add_product_fixed<const N: usize>(
     b: &[f64],
 ) {
     let (b_rows, _) = b.as_chunks::<N>();
+    let m = b_rows.len();
     for i in 0..da {
         let Some(row) = dest[i * stride..].first_chunk_mut::<N>() else {
             return;
         };
         let mut acc = *row;
-        for (a_row, b_row) in a.chunks_exact(da).zip(b_rows) {
-            let s = a_row[i];
-            for (x, &bj) in acc.iter_mut().zip(b_row) {
-                *x += s * bj;
+        // Index loops rather than zipped chunk iterators: for m = 2 the iterator set-up per row cost more than the
+        // arithmetic.
+        for r in 0..m {
+            let s = a[r * da + i];
+            let b_row = &b_rows[r];
+            for j in 0..N {
+                acc[j] += s * b_row[j];
             }
         }
         *row = acc;
     }
-}
-
-/// Whether every entry is finite, without a branch per entry (`x · 0` is NaN exactly for NaN and ±∞).
-fn all_finite(x: &[f64]) -> bool {
-    x.iter().fold(0.0, |acc, v| acc + v * 0.0) == 0.0
 }
 
 fn squared_norm(r: &[f64]) -> f64 {
