@@ -313,29 +313,41 @@ fn bench(c: &mut Criterion) {
     }
     assert!(summary.is_converged(), "{summary}");
     // Own timing of a few solves besides criterion's: the minimum is robust to other load on a shared machine.
-    let mut times: Vec<f64> = (0..30)
-        .map(|_| {
-            reset(&mut b);
-            let t = std::time::Instant::now();
-            black_box(solve(&mut b.problem, &options).unwrap_or_else(|e| panic!("{e}")));
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    println!(
-        "30 solves: min {:.2} ms, median {:.2} ms",
-        times[0], times[15]
-    );
+    for threads in [1, 2] {
+        let options = SolverOptions {
+            num_threads: threads,
+            ..SolverOptions::default()
+        };
+        let mut times: Vec<f64> = (0..30)
+            .map(|_| {
+                reset(&mut b);
+                let t = std::time::Instant::now();
+                black_box(solve(&mut b.problem, &options).unwrap_or_else(|e| panic!("{e}")));
+                t.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        println!(
+            "{threads} thread(s), 30 solves: min {:.2} ms, median {:.2} ms",
+            times[0], times[15]
+        );
+    }
 
-    c.bench_function(
-        "lsq_bundle stereo calibration 30 views (6480 residuals, 198 parameters)",
-        |bencher| {
+    for threads in [1, 2] {
+        let options = SolverOptions {
+            num_threads: threads,
+            ..SolverOptions::default()
+        };
+        let name = format!(
+            "lsq_bundle stereo calibration 30 views (6480 residuals, 198 parameters), {threads} thread(s)"
+        );
+        c.bench_function(&name, |bencher| {
             bencher.iter(|| {
                 reset(&mut b);
                 black_box(solve(&mut b.problem, &options).unwrap_or_else(|e| panic!("{e}")))
             })
-        },
-    );
+        });
+    }
 }
 
 criterion_group! {

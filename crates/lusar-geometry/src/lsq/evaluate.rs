@@ -1,6 +1,8 @@
 //! Evaluation of the residual blocks: the cost, the raw residuals, and the (robustified, block-sparse) normal
 //! equations `H = J̃ᵀJ̃`, `g = J̃ᵀr̃` in the storage of [`Layout`].
 
+use std::ops::Range;
+
 use super::problem::{ParameterBlock, Problem, ResidualEntry};
 use super::structure::{Layout, Target};
 use crate::error::GeometryError;
@@ -153,12 +155,31 @@ impl Evaluator {
         values: &[f64],
         eqs: &mut NormalEquations,
     ) -> Result<(), EvalFailure> {
+        self.accumulate(problem, layout, values, 0..problem.residuals.len(), eqs)?;
+        set_fixed_diagonal(layout, eqs);
+        Ok(())
+    }
+
+    /// The cost and normal equations of the residual blocks in `range` only, into `eqs` (cleared first), without
+    /// the fixed-component diagonal.
+    fn accumulate(
+        &mut self,
+        problem: &Problem,
+        layout: &Layout,
+        values: &[f64],
+        range: Range<usize>,
+        eqs: &mut NormalEquations,
+    ) -> Result<(), EvalFailure> {
         eqs.u.fill(0.0);
         eqs.v.fill(0.0);
         eqs.w.fill(0.0);
         eqs.g.fill(0.0);
         let mut cost = 0.0;
-        for (i, (entry, plan)) in problem.residuals.iter().zip(&layout.plans).enumerate() {
+        let start = range.start;
+        let entries = problem.residuals[range.clone()]
+            .iter()
+            .zip(&layout.plans[range]);
+        for (i, (entry, plan)) in entries.enumerate().map(|(k, e)| (start + k, e)) {
             let m = entry.num_residuals;
             let r = &mut self.residuals[..m];
             if plan.terms.is_empty() {
@@ -206,14 +227,100 @@ impl Evaluator {
                 add_product(&mut dest[p.offset..], p.stride, a, p.a_dim, b, p.b_dim);
             }
         }
-        for &(_, target, at) in &layout.fixed_components {
-            match target {
-                Target::U => eqs.u[at] = 1.0,
-                Target::V => eqs.v[at] = 1.0,
-                Target::W => {}
-            }
-        }
         eqs.cost = cost;
+        Ok(())
+    }
+}
+
+/// Sets the diagonal entries of fixed components to 1 (their rows and columns are otherwise zero).
+fn set_fixed_diagonal(layout: &Layout, eqs: &mut NormalEquations) {
+    for &(_, target, at) in &layout.fixed_components {
+        match target {
+            Target::U => eqs.u[at] = 1.0,
+            Target::V => eqs.v[at] = 1.0,
+            Target::W => {}
+        }
+    }
+}
+
+/// Below this many residual blocks per thread, [`Linearizer`] stays on one thread: starting and joining a thread
+/// (~20–50 µs) costs about as much as evaluating a few hundred small residual blocks.
+const MIN_RESIDUAL_BLOCKS_PER_THREAD: usize = 256;
+
+/// [`Evaluator::linearize`] spread over several threads: each evaluates a contiguous range of residual blocks into
+/// its own normal equations, which are then summed in a fixed order (so the result does not depend on timing, only
+/// on the number of threads).
+#[derive(Debug, Clone)]
+pub(crate) struct Linearizer {
+    main: Evaluator,
+    workers: Vec<(Evaluator, NormalEquations)>,
+}
+
+impl Linearizer {
+    /// Scratch for `threads` threads (at least one).
+    pub fn new(layout: &Layout, threads: usize) -> Self {
+        let workers = (1..threads.max(1))
+            .map(|_| (Evaluator::new(layout), NormalEquations::new(layout)))
+            .collect();
+        Linearizer {
+            main: Evaluator::new(layout),
+            workers,
+        }
+    }
+
+    /// The cost and normal equations at `values` into `eqs`.
+    pub fn linearize(
+        &mut self,
+        problem: &Problem,
+        layout: &Layout,
+        values: &[f64],
+        eqs: &mut NormalEquations,
+    ) -> Result<(), EvalFailure> {
+        let n = problem.residuals.len();
+        let parts = (self.workers.len() + 1)
+            .min(n / MIN_RESIDUAL_BLOCKS_PER_THREAD)
+            .max(1);
+        if parts == 1 {
+            return self.main.linearize(problem, layout, values, eqs);
+        }
+        let chunk = n.div_ceil(parts);
+        let main = &mut self.main;
+        let workers = &mut self.workers[..parts - 1];
+        let results: Vec<Result<(), EvalFailure>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = workers
+                .iter_mut()
+                .enumerate()
+                .map(|(w, (evaluator, part))| {
+                    let range = ((w + 1) * chunk).min(n)..((w + 2) * chunk).min(n);
+                    scope.spawn(move || evaluator.accumulate(problem, layout, values, range, part))
+                })
+                .collect();
+            let mut results = vec![main.accumulate(problem, layout, values, 0..chunk.min(n), eqs)];
+            for h in handles {
+                // A panic inside a caller's residual block is passed on unchanged.
+                results.push(
+                    h.join()
+                        .unwrap_or_else(|payload| std::panic::resume_unwind(payload)),
+                );
+            }
+            results
+        });
+        // The first failure in residual-block order, as on one thread.
+        for r in results {
+            r?;
+        }
+        for (_, part) in workers.iter() {
+            for (dst, src) in [
+                (&mut eqs.u, &part.u),
+                (&mut eqs.v, &part.v),
+                (&mut eqs.w, &part.w),
+                (&mut eqs.g, &part.g),
+            ] {
+                dst.iter_mut().zip(src).for_each(|(d, s)| *d += s);
+            }
+            eqs.cost += part.cost;
+        }
+        set_fixed_diagonal(layout, eqs);
         Ok(())
     }
 }

@@ -3,7 +3,7 @@
 use std::fmt;
 use std::time::{Duration, Instant};
 
-use super::evaluate::{Evaluator, NormalEquations};
+use super::evaluate::{Linearizer, NormalEquations};
 use super::problem::Problem;
 use super::schur::SchurSolver;
 use super::structure::Layout;
@@ -61,6 +61,10 @@ pub struct SolverOptions {
     pub min_relative_decrease: f64,
     /// How the normal equations are solved.
     pub linear_solver: LinearSolver,
+    /// Threads evaluating the residual blocks (contiguous ranges, at least 256 blocks each). 1: deterministic
+    /// to the last bit on every machine and polite on shared ones; raise it for large problems when cores are free.
+    /// Results with different thread counts differ only by round-off (the sums are taken in another order).
+    pub num_threads: usize,
 }
 
 impl Default for SolverOptions {
@@ -76,6 +80,7 @@ impl Default for SolverOptions {
             max_diagonal: 1e32,
             min_relative_decrease: 1e-3,
             linear_solver: LinearSolver::SchurComplement,
+            num_threads: 1,
         }
     }
 }
@@ -105,6 +110,11 @@ impl SolverOptions {
             return Err(GeometryError::InvalidArgument(
                 "solver options need initial_lambda > 0 and 0 < min_diagonal <= max_diagonal"
                     .into(),
+            ));
+        }
+        if self.num_threads == 0 {
+            return Err(GeometryError::InvalidArgument(
+                "num_threads must be at least 1".into(),
             ));
         }
         if !(self.min_relative_decrease >= 0.0 && self.min_relative_decrease < 1.0) {
@@ -226,7 +236,7 @@ pub fn solve(problem: &mut Problem, options: &SolverOptions) -> Result<Summary> 
     options.validate()?;
     let layout = Layout::new(problem, options.linear_solver)?;
     let n = layout.n();
-    let mut evaluator = Evaluator::new(&layout);
+    let mut evaluator = Linearizer::new(&layout, options.num_threads);
     let mut eqs = NormalEquations::new(&layout);
     let mut trial = NormalEquations::new(&layout);
     let mut schur = SchurSolver::new(&layout);
@@ -404,6 +414,45 @@ mod tests {
             assert_eq!(summary.num_residuals, j.nrows());
             assert_eq!(summary.num_free_parameters, j.ncols());
         }
+    }
+
+    #[test]
+    fn threads_change_only_round_off() {
+        // 200 eliminated blocks give 602 residual blocks: two threads of 301 each.
+        let (p0, _, j, b) = random_linear_problem(9, 200);
+        let expected = (j.transpose() * &j)
+            .cholesky()
+            .unwrap()
+            .solve(&(j.transpose() * &b));
+        let mut costs = Vec::new();
+        for threads in [1, 2, 3] {
+            let (mut p, _, _, _) = random_linear_problem(9, 200);
+            assert_eq!(p.values, p0.values);
+            let options = SolverOptions {
+                num_threads: threads,
+                ..Default::default()
+            };
+            let summary = solve(&mut p, &options).unwrap();
+            assert!(summary.is_converged(), "{summary}");
+            assert_relative_eq!(
+                DVector::from_column_slice(&p.values),
+                expected,
+                epsilon = 1e-10
+            );
+            costs.push(summary.initial_cost);
+        }
+        assert_relative_eq!(costs[0], costs[1], max_relative = 1e-13);
+        assert_relative_eq!(costs[0], costs[2], max_relative = 1e-13);
+        assert!(
+            solve(
+                &mut random_linear_problem(9, 2).0,
+                &SolverOptions {
+                    num_threads: 0,
+                    ..Default::default()
+                }
+            )
+            .is_err()
+        );
     }
 
     #[test]
