@@ -49,6 +49,12 @@
 //! global parameters that share a residual with block `k`. Without eliminated blocks this is one dense Cholesky
 //! solve; without global blocks it is independent per-block solves. [`LinearSolver::Dense`] ignores the marks.
 //!
+//! # Evaluation
+//! Each residual block is evaluated with zeroed Jacobian slices; its `J̃ᵀJ̃` blocks and `J̃ᵀr̃` go straight into the
+//! block storage (no global Jacobian is formed), with buffers allocated once per solve. The trial point of every
+//! step is linearised at once, so an accepted step costs one evaluation pass. `SolverOptions::num_threads` splits
+//! the residual blocks into contiguous ranges evaluated in parallel and summed in a fixed order.
+//!
 //! # Termination
 //! The solver stops ([`TerminationReason`]) when `max |g| ≤ gradient_tolerance`; when a step satisfies
 //! `|δ| ≤ parameter_tolerance · (|x| + parameter_tolerance)`; when an accepted step lowers the cost by at most
