@@ -64,3 +64,16 @@ pub enum GeometryError {
 
 /// Shorthand for results of this crate.
 pub type Result<T> = std::result::Result<T, GeometryError>;
+
+/// Checks that every value of every slice is finite; the error names the first bad slice.
+pub(crate) fn check_finite<'a, I>(what: &'static str, values: I) -> Result<()>
+where
+    I: IntoIterator<Item = &'a [f64]>,
+{
+    for (index, v) in values.into_iter().enumerate() {
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(GeometryError::NonFinite { what, index });
+        }
+    }
+    Ok(())
+}

@@ -29,6 +29,9 @@ pub const COLLINEARITY_TOLERANCE: f64 = 1e-6;
 /// Minimum RMS spread (mm) of a point set about its centroid: below it the points coincide.
 pub const COINCIDENCE_TOLERANCE_MM: f64 = 1e-9;
 
+/// Gauss-Newton polishing steps after the closed form: the first removes the SVD's error, the second confirms.
+const POLISH_ITERATIONS: usize = 2;
+
 /// Which transform family to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RegistrationKind {
@@ -180,6 +183,34 @@ pub fn register(
             s
         }
     };
+    // Polish: Gauss-Newton steps on the rotation (and the scale) take the SVD's answer, accurate to ~1e-12
+    // relative for nearly collinear sets, to the rounding level of the data.
+    let mut r = r;
+    let mut scale = scale;
+    for _ in 0..POLISH_ITERATIONS {
+        let mut lhs = Matrix3::zeros();
+        let mut rhs = Vector3::zeros();
+        for ((pa, pb), wi) in a.iter().zip(b).zip(w) {
+            let db = pb.coords - cb;
+            let e = r * db * scale - (pa.coords - ca);
+            lhs += (Matrix3::identity() * db.norm_squared() - db * db.transpose())
+                * (*wi * scale * scale);
+            rhs -= db.cross(&(r.transpose() * e)) * (*wi * scale);
+        }
+        let Some(step) = lhs.try_inverse().map(|inv| inv * rhs) else {
+            break;
+        };
+        r *= crate::rotation::rotation_from_vector(&step).matrix();
+        if kind == RegistrationKind::Similarity {
+            let num: f64 = a
+                .iter()
+                .zip(b)
+                .zip(w)
+                .map(|((pa, pb), wi)| (pa.coords - ca).dot(&(r * (pb.coords - cb))) * *wi)
+                .sum();
+            scale = num / var_b;
+        }
+    }
     let rot = UnitQuaternion::from_matrix(&r);
     let t = ca - rot * (cb * scale);
     let out = Registration {

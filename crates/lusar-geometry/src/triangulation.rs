@@ -177,19 +177,32 @@ fn linear(views: &[&dyn View], normalised: &[Point2<f64>]) -> Result<Point3<f64>
             a[(2 * i + 1, c)] = x.y * p[(2, c)] - p[(1, c)];
         }
     }
-    // Solve through the 4x4 normal matrix: its smallest eigenvector is A's smallest right singular vector.
-    let ata = a.transpose() * &a;
-    let eig = nalgebra::SymmetricEigen::new(ata);
-    let mut order: Vec<usize> = (0..4).collect();
-    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
-    let (smallest, second, largest) = (order[0], order[1], order[3]);
-    if eig.eigenvalues[second] <= PARALLEL_RAY_TOLERANCE * eig.eigenvalues[largest].abs() {
+    // Equilibrate the columns (the homogeneous coordinate multiplies translations of ~100 mm, the others ~1), then
+    // take the right singular vector of the smallest singular value: accurate to eps · cond(A), where the normal
+    // matrix AᵀA would give eps · cond(A)².
+    let mut scale = [1.0; 4];
+    for (c, s) in scale.iter_mut().enumerate() {
+        let norm = a.column(c).norm();
+        if norm > 0.0 {
+            *s = 1.0 / norm;
+            a.column_mut(c).scale_mut(*s);
+        }
+    }
+    let svd = a.svd(false, true);
+    let v_t = svd
+        .v_t
+        .ok_or_else(|| GeometryError::Numerical("SVD of the DLT system failed".into()))?;
+    let sv = &svd.singular_values;
+    let mut order: Vec<usize> = (0..sv.len()).collect();
+    order.sort_by(|&i, &j| sv[i].total_cmp(&sv[j]));
+    if sv.len() < 4 || sv[order[1]] <= PARALLEL_RAY_TOLERANCE.sqrt() * sv[order[sv.len() - 1]] {
         return Err(GeometryError::Degenerate(
             "DLT null space is not one-dimensional (parallel rays)".into(),
         ));
     }
-    let x = eig.eigenvectors.column(smallest);
-    if x[3].abs() <= f64::EPSILON * x.norm() {
+    let row = v_t.row(order[0]);
+    let x: Vec<f64> = (0..4).map(|c| row[c] * scale[c]).collect();
+    if x[3].abs() <= f64::EPSILON * (x[0].abs() + x[1].abs() + x[2].abs()) {
         return Err(GeometryError::Degenerate(
             "point at infinity (parallel rays)".into(),
         ));
