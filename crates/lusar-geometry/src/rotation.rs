@@ -116,10 +116,35 @@ pub fn left_jacobian(w: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() + k * b + k * k * c
 }
 
+/// `R(w)` and `J_l(w)` together, sharing one evaluation of the trigonometric coefficients.
+pub fn rotation_and_left_jacobian(w: &Vector3<f64>) -> (Rotation3<f64>, Matrix3<f64>) {
+    let theta2 = w.norm_squared();
+    let theta = theta2.sqrt();
+    let (a, b, c) = if theta < SMALL_ANGLE {
+        (
+            1.0 - theta2 / 6.0,
+            0.5 - theta2 / 24.0,
+            1.0 / 6.0 - theta2 / 120.0,
+        )
+    } else {
+        let (sin, cos) = theta.sin_cos();
+        (
+            sin / theta,
+            (1.0 - cos) / theta2,
+            (theta - sin) / (theta2 * theta),
+        )
+    };
+    let k = skew(w);
+    let k2 = k * k;
+    let r = Rotation3::from_matrix_unchecked(Matrix3::identity() + k * a + k2 * b);
+    (r, Matrix3::identity() + k * b + k2 * c)
+}
+
 /// `R(w) p` and its 3x3 Jacobian with respect to the rotation vector `w`.
 pub fn rotate_with_jacobian(w: &Vector3<f64>, p: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
-    let rp = rotation_from_vector(w) * p;
-    (rp, -skew(&rp) * left_jacobian(w))
+    let (r, jl) = rotation_and_left_jacobian(w);
+    let rp = r * p;
+    (rp, -skew(&rp) * jl)
 }
 
 /// Accepts a 3x3 matrix from outside (a file, a user) as a rotation if it is orthonormal with determinant +1 within

@@ -17,7 +17,8 @@ use nalgebra::{
 
 use crate::error::{GeometryError, Result};
 use crate::rotation::{
-    rotate_with_jacobian, rotation_from_matrix_checked, rotation_from_vector, vector_from_rotation,
+    rotation_and_left_jacobian, rotation_from_matrix_checked, rotation_from_vector, skew,
+    vector_from_rotation,
 };
 
 /// Tolerance on the bottom row `[0 0 0 1]` of a homogeneous matrix read from outside.
@@ -68,14 +69,16 @@ pub fn transform_point_with_jacobians(
     p: &Point3<f64>,
 ) -> (Point3<f64>, Matrix3x6<f64>, Matrix3<f64>) {
     let w = Vector3::new(params[0], params[1], params[2]);
-    let (rp, j_w) = rotate_with_jacobian(&w, &p.coords);
+    let (r, jl) = rotation_and_left_jacobian(&w);
+    let rp = r * p.coords;
+    let j_w = -skew(&rp) * jl;
     let q = rp + Vector3::new(params[3], params[4], params[5]);
     let mut j_pose = Matrix3x6::zeros();
     j_pose.fixed_view_mut::<3, 3>(0, 0).copy_from(&j_w);
     j_pose
         .fixed_view_mut::<3, 3>(0, 3)
         .copy_from(&Matrix3::identity());
-    (Point3::from(q), j_pose, *rotation_from_vector(&w).matrix())
+    (Point3::from(q), j_pose, *r.matrix())
 }
 
 /// The transform as a row-major 4x4 homogeneous matrix, for files.
