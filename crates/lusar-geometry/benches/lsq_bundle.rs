@@ -10,8 +10,8 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use lusar_geometry::lsq::{
-    BlockId, CovarianceOptions, Loss, Problem, ResidualBlock, SolverOptions, covariance, solve,
-    write_row_major,
+    BlockId, CovarianceOptions, LinearSolver, Loss, Problem, ResidualBlock, SolverOptions,
+    covariance, solve, write_row_major,
 };
 use lusar_geometry::transform::transform_point_with_jacobians;
 use nalgebra::{Matrix2x3, Matrix2x6, Point3, Vector2, Vector3, Vector6};
@@ -312,10 +312,16 @@ fn bench(c: &mut Criterion) {
         );
     }
     assert!(summary.is_converged(), "{summary}");
-    // Own timing of a few solves besides criterion's: the minimum is robust to other load on a shared machine.
-    for threads in [1, 2] {
+    // Own timing of a few solves besides criterion's: the minimum is robust to other load on a shared machine. The
+    // peer in the same run is the same LM with the dense normal-equation solve (no Schur complement).
+    let configs = [
+        ("schur", LinearSolver::SchurComplement),
+        ("dense", LinearSolver::Dense),
+    ];
+    let mut medians = Vec::new();
+    for (label, linear_solver) in configs {
         let options = SolverOptions {
-            num_threads: threads,
+            linear_solver,
             ..SolverOptions::default()
         };
         let mut times: Vec<f64> = (0..30)
@@ -328,18 +334,23 @@ fn bench(c: &mut Criterion) {
             .collect();
         times.sort_by(f64::total_cmp);
         println!(
-            "{threads} thread(s), 30 solves: min {:.2} ms, median {:.2} ms",
+            "{label}, 30 solves: min {:.2} ms, median {:.2} ms",
             times[0], times[15]
         );
+        medians.push(times[15]);
     }
+    println!(
+        "dense / schur median ratio in this run: {:.2}",
+        medians[1] / medians[0]
+    );
 
-    for threads in [1, 2] {
+    for (label, linear_solver) in configs {
         let options = SolverOptions {
-            num_threads: threads,
+            linear_solver,
             ..SolverOptions::default()
         };
         let name = format!(
-            "lsq_bundle stereo calibration 30 views (6480 residuals, 198 parameters), {threads} thread(s)"
+            "lsq_bundle stereo calibration 30 views (6480 residuals, 198 parameters), {label}"
         );
         c.bench_function(&name, |bencher| {
             bencher.iter(|| {
