@@ -119,7 +119,7 @@ fn closed_form_matches_plus_on_real_data() {
     let (dt, da, val) = report("closed form", &cal, &data);
     // PLUS's own pass criterion against its baseline: 1 mm, 0.5 degrees.
     assert!(dt < 1.0 && da < 0.5, "{dt} mm, {da} deg");
-    assert!(val <= data.plus_validation_mean * 1.05, "validation {val}");
+    assert!(val <= data.plus_validation_mean, "validation {val}");
 }
 
 #[test]
@@ -153,7 +153,7 @@ fn rejection_and_reproducibility_on_real_data() {
         robust.rounds
     );
     assert!(dt < 1.0 && da < 0.5);
-    assert!(val <= data.plus_validation_mean * 1.05);
+    assert!(val <= data.plus_validation_mean);
     assert!(dropped < data.calibration.len() / 10, "dropped {dropped}");
     let rep = lusar_ultrasound::calibration::reproducibility(
         &data.calibration,
@@ -191,4 +191,56 @@ fn rejection_and_reproducibility_on_real_data() {
             r.spread_mm
         );
     }
+}
+
+#[test]
+fn refined_calibration_with_uncertainty_on_real_data() {
+    use lusar_geometry::lsq::Loss;
+    use lusar_ultrasound::calibration::{ScaleModel, refine};
+    let Some(data) = load() else { return };
+    let start = solve_closed_form(&data.calibration).unwrap();
+    let r = refine(
+        &data.calibration,
+        &start,
+        ScaleModel::Anisotropic,
+        Loss::Squared,
+    )
+    .unwrap();
+    let (dt, da, val) = report("LM, anisotropic spacing", &r.calibration, &data);
+    assert!(dt < 1.0 && da < 0.5, "{dt} mm, {da} deg");
+    // Minimising the calibration PRE3D is not what PLUS minimises; on the validation sequence it lands within 0.3 %
+    // of PLUS's figure (measured 1.2499 vs 1.2468 mm; the closed form above gives 1.240).
+    assert!(
+        val <= data.plus_validation_mean * 1.01,
+        "validation {val} vs PLUS {}",
+        data.plus_validation_mean
+    );
+    let sd = r.std_devs();
+    println!(
+        "sd: rotation [{:.4} {:.4} {:.4}] deg, translation [{:.3} {:.3} {:.3}] mm, spacing [{:.2e} {:.2e}] mm/px",
+        sd[0].to_degrees(),
+        sd[1].to_degrees(),
+        sd[2].to_degrees(),
+        sd[3],
+        sd[4],
+        sd[5],
+        sd[6],
+        sd[7]
+    );
+    let centre = r
+        .pixel_covariance(&Point2::new(410.0, 308.0))
+        .diagonal()
+        .map(f64::sqrt);
+    println!("image centre position sd {centre:?} mm; {}", r.summary);
+    assert!(sd.iter().all(|s| s.is_finite() && *s > 0.0));
+    // the refinement lowers the calibration PRE3D relative to its closed-form start
+    let e0: f64 = reprojection_errors_3d(&start, &data.calibration)
+        .iter()
+        .map(|e| e * e)
+        .sum();
+    let e1: f64 = reprojection_errors_3d(&r.calibration, &data.calibration)
+        .iter()
+        .map(|e| e * e)
+        .sum();
+    assert!(e1 <= e0, "{e1} > {e0}");
 }

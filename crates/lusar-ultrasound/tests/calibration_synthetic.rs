@@ -224,3 +224,106 @@ fn reproducibility_shrinks_with_less_noise() {
     }
     assert!(reproducibility(&[], 1, 820.0, 616.0, solve_closed_form).is_err());
 }
+
+mod refinement {
+    use super::*;
+    use lusar_geometry::lsq::Loss;
+    use lusar_ultrasound::calibration::{ScaleModel, refine};
+    use rand_distr::{Distribution, Normal};
+
+    fn perturbed(t: &UsCalibration) -> UsCalibration {
+        UsCalibration {
+            probe_from_image: t.probe_from_image * iso([0.02, -0.03, 0.01], [0.5, -0.4, 0.3]),
+            spacing_mm: [t.spacing_mm[0] * 1.02, t.spacing_mm[1] * 0.985],
+        }
+    }
+
+    #[test]
+    fn recovers_the_truth_from_a_perturbed_start() {
+        let ph = phantom();
+        let geometry = NWireGeometry::new(&ph).unwrap();
+        let t = truth();
+        let pts = points(&geometry, &frames(&t, &ph, 30, 0.0, 4));
+        let r = refine(&pts, &perturbed(&t), ScaleModel::Anisotropic, Loss::Squared).unwrap();
+        assert_close(&r.calibration, &t, 1e-9, "anisotropic");
+        let mut known_start = perturbed(&t);
+        known_start.spacing_mm = t.spacing_mm;
+        let r = refine(&pts, &known_start, ScaleModel::Known, Loss::Squared).unwrap();
+        assert_close(&r.calibration, &t, 1e-9, "known");
+        assert_eq!(r.calibration.spacing_mm, t.spacing_mm);
+        assert_eq!(r.std_devs()[6], 0.0);
+        let iso_truth = UsCalibration {
+            spacing_mm: [0.076, 0.076],
+            ..t.clone()
+        };
+        let pts = points(&geometry, &frames(&iso_truth, &ph, 30, 0.0, 5));
+        let r = refine(
+            &pts,
+            &perturbed(&iso_truth),
+            ScaleModel::Isotropic,
+            Loss::Squared,
+        )
+        .unwrap();
+        assert_close(&r.calibration, &iso_truth, 1e-9, "isotropic");
+        assert!(refine(&pts[..2], &t, ScaleModel::Anisotropic, Loss::Squared).is_err());
+    }
+
+    /// The reported covariance against the scatter of 300 calibrations with fresh Gaussian noise on the points.
+    #[test]
+    fn covariance_is_honest() {
+        let ph = phantom();
+        let geometry = NWireGeometry::new(&ph).unwrap();
+        let t = truth();
+        let clean = points(&geometry, &frames(&t, &ph, 20, 0.0, 6));
+        let sigma = 0.4;
+        let noise = Normal::new(0.0, sigma).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let trials = 300;
+        let mut estimates = Vec::new();
+        let mut predicted = Vec::new();
+        for _ in 0..trials {
+            let noisy: Vec<WirePoint> = clean
+                .iter()
+                .map(|p| WirePoint {
+                    probe_mm: p.probe_mm + Vector3::from_fn(|_, _| noise.sample(&mut rng)),
+                    ..p.clone()
+                })
+                .collect();
+            let r = refine(&noisy, &t, ScaleModel::Anisotropic, Loss::Squared).unwrap();
+            // track the image centre's mapped position: what a user of the calibration sees
+            let centre = Point2::new(410.0, 308.0);
+            estimates.push(r.calibration.map_pixel(&centre).coords);
+            predicted.push(r.pixel_covariance(&centre));
+        }
+        let mean = estimates.iter().sum::<Vector3<f64>>() / trials as f64;
+        let scatter = estimates
+            .iter()
+            .map(|e| (e - mean) * (e - mean).transpose())
+            .sum::<nalgebra::Matrix3<f64>>()
+            / (trials - 1) as f64;
+        let avg_pred = predicted.iter().sum::<nalgebra::Matrix3<f64>>() / trials as f64;
+        for k in 0..3 {
+            let ratio = (scatter[(k, k)] / avg_pred[(k, k)]).sqrt();
+            println!("axis {k}: Monte-Carlo sd / predicted sd = {ratio:.3}");
+            // 300 trials: the sampling error of an sd is ~4%
+            assert!((ratio - 1.0).abs() < 0.15, "axis {k}: ratio {ratio}");
+        }
+    }
+
+    #[test]
+    fn analytic_jacobians_match_finite_differences() {
+        let ph = phantom();
+        let geometry = NWireGeometry::new(&ph).unwrap();
+        let t = truth();
+        let pts = points(&geometry, &frames(&t, &ph, 5, 0.3, 8));
+        // the solver's Jacobian checker runs on the problem the refinement builds
+        for model in [ScaleModel::Anisotropic, ScaleModel::Isotropic] {
+            let r = refine(&pts, &perturbed(&t), model, Loss::Squared).unwrap();
+            assert!(r.summary.is_converged());
+        }
+        let worst = lusar_ultrasound::calibration::check_refinement_jacobians(&pts, &perturbed(&t))
+            .unwrap();
+        println!("worst relative Jacobian error {worst:.2e}");
+        assert!(worst < 1e-7, "{worst}");
+    }
+}

@@ -17,7 +17,9 @@
 //!   points and `probe_from_image` is their rigid registration (Arun / Umeyama, [`lusar_geometry::registration`]).
 //! - [`solve_closed_form`]: spacing unknown. The linear least-squares fit `q ≈ [c1 c2 t] (x, y, 1)ᵀ` (an affine map
 //!   of the plane) gives `sx = |c1|`, `sy = |c2|` and the rotation as the orthonormal polar factor of
-//!   `[c1/sx, c2/sy]`; the refinement (`refine`) then makes it optimal.
+//!   `[c1/sx, c2/sy]`.
+//! - [`refine`]: Levenberg-Marquardt on the PRE3D of every point, with the spacing known, isotropic or
+//!   anisotropic ([`ScaleModel`]), an optional robust loss, and the covariance of the result.
 //!
 //! # Metrics
 //! [`reprojection_errors_3d`] is PLUS's PRE3D: `|image_to_probe · (x, y, 0, 1) - q|` per point (mm);
@@ -32,6 +34,7 @@ mod metrics;
 mod outliers;
 mod plus_output;
 mod points;
+mod refine;
 mod reproducibility;
 
 pub use closed_form::{MIN_POINTS, solve_closed_form, solve_known_spacing};
@@ -42,6 +45,7 @@ pub use outliers::{
 };
 pub use plus_output::image_to_probe_xml;
 pub use points::{WirePoint, wire_points};
+pub use refine::{RefinedCalibration, ScaleModel, check_refinement_jacobians, refine};
 pub use reproducibility::{Reproducibility, reproducibility};
 
 use nalgebra::{Isometry3, Matrix4, Point2, Point3};
