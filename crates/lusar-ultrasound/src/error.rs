@@ -188,6 +188,27 @@ pub enum UltrasoundError {
         /// Which rule is broken, with the measured value and the tolerance.
         message: String,
     },
+    /// A wire-segmentation parameter that is missing (PLUS has no usable value for it) or out of range.
+    #[error("segmentation parameter `{name}`: {message}")]
+    SegmentationParameter {
+        /// PLUS's attribute name (`ApproximateSpacingMmPerPixel`).
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A phantom definition the wire segmentation cannot use (no patterns, degenerate geometry).
+    #[error("phantom definition unusable for wire segmentation: {0}")]
+    SegmentationPhantom(String),
+    /// An image buffer that does not match the size it is said to have.
+    #[error("image {width}x{height}: {message}")]
+    ImageBuffer {
+        /// Stated width (pixels).
+        width: usize,
+        /// Stated height (pixels).
+        height: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// A geometric conversion failed (a matrix that is not a rigid transform, ...).
     #[error(transparent)]
     Geometry(#[from] GeometryError),

@@ -1,12 +1,14 @@
 //! # lusar-ultrasound
 //!
-//! Ultrasound side of lusar: PLUS file formats now; wire-echo segmentation, N-wire geometry and the ultrasound
-//! calibration solver later.
+//! Ultrasound side of lusar: PLUS file formats, wire-echo segmentation; N-wire geometry and the ultrasound
+//! calibration solver.
 //!
 //! - [`sequence`]: PLUS tracked sequence files (MetaImage `.mha`/`.mhd`, NRRD `.nrrd`/`.nhdr`), read and written.
 //! - [`config`]: PLUS device-set XML (`PlusConfiguration`): the N-wire phantom definition, the segmentation
 //!   parameters and the coordinate definitions.
 //! - [`plus_results`]: PLUS's calibration results and segmentation baselines, to compare against.
+//! - [`segmentation`]: wire-echo segmentation of N-wire phantom frames (PLUS's method): dot candidates, candidate
+//!   lines, N-pattern labelling, diagnostic pictures.
 //! - [`homogeneous`]: the row-major 4x4 matrices PLUS stores; [`naming`]: PLUS `AToB` ↔ lusar `b_from_a`.
 //!
 //! ## Conventions
@@ -29,11 +31,16 @@ pub mod error;
 pub mod homogeneous;
 pub mod naming;
 pub mod plus_results;
+pub mod segmentation;
 pub mod sequence;
 
 pub use config::{DeviceSet, read_device_set};
 pub use error::{Location, Result, UltrasoundError};
 pub use homogeneous::HomogeneousMatrix;
+pub use segmentation::{
+    FrameSegmentation, LabelledPattern, SegmentationConfig, SegmentationFailure, Segmenter,
+    segment_frame,
+};
 pub use sequence::{
     Frame, FrameFields, FrameTransform, ImageStatus, PixelType, ReadOptions, Sequence,
     SequenceFormat, SequenceHeader, SequenceReader, TransformStatus, WriteOptions, read_sequence,
