@@ -129,8 +129,13 @@ impl Morphology {
         let w = self.width;
         // PLUS's order: 0°, 45°, 90°, 135°.
         for stride in [1, w - 1, w, w + 1] {
-            self.bar_filter(Op::Min, stride, Source::Working(working));
-            self.bar_filter(Op::Max, stride, Source::Eroded);
+            // An erosion that is 0 everywhere makes the opening 0 and leaves the image as it is.
+            if !self.bar_filter(Op::Min, stride, Source::Working(working)) {
+                continue;
+            }
+            if !self.bar_filter(Op::Max, stride, Source::Eroded) {
+                continue;
+            }
             let Self {
                 region, dilated, ..
             } = self;
@@ -146,8 +151,13 @@ impl Morphology {
     }
 
     /// Erosion (min) or dilation (max) along a bar of offsets `k * stride`, `|k| <= bar_half`: into `eroded`
-    /// (min, from the working image) or into `dilated` (max, from `eroded`).
-    fn bar_filter(&mut self, op: Op, stride: usize, source: Source<'_>) {
+    /// (min, from the working image) or into `dilated` (max, from `eroded`). Returns `false`, leaving the
+    /// destination as it was, when the result is 0 everywhere; otherwise every pixel of the region is written.
+    ///
+    /// Only the index range that can be non-zero is processed: it shrinks by the offset at each doubling pass of a
+    /// min and grows by it for a max. The scratch buffers are all 0 on entry and are cleared again on exit, so
+    /// that reads outside the processed range see 0.
+    fn bar_filter(&mut self, op: Op, stride: usize, source: Source<'_>) -> bool {
         let Self {
             width,
             region,
@@ -162,53 +172,123 @@ impl Morphology {
             Source::Eroded => (eroded.as_slice(), dilated.as_mut_slice()),
         };
         let w = *width;
-        let b = *bar_half;
+        let half = *bar_half;
         let first = region.y0 * w + region.x0;
         let last = (region.y1 - 1) * w + region.x1 - 1;
-        let lo = first - b * stride;
-        let hi = last + b * stride;
+        let lo = first - half * stride;
+        let hi = last + half * stride;
         let src = &src[lo..=hi];
-        let window = 2 * b + 1;
-        let [s0, s1] = scratch;
-        let (mut cur, mut nxt) = (s0.as_mut_slice(), s1.as_mut_slice());
-        // p_1 = src; p_2 is computed from src directly, then doubling in the scratch buffers.
+        let Some((mut a, mut b)) = nonzero_bounds(src) else {
+            return false;
+        };
+        let window = 2 * half + 1;
+        // Doubling passes: p_1 = src, then p_{2m} in scratch[cur].
+        let mut written: [Option<(usize, usize)>; 2] = [None, None];
+        let mut cur: Option<usize> = None;
         let mut span = 1;
         let mut len = src.len();
-        if window >= 2 {
-            let off = stride;
-            len -= off;
-            combine(op, &mut cur[..len], &src[..len], &src[off..off + len]);
-            span = 2;
-            while 2 * span <= window {
-                let off = span * stride;
-                let new_len = len - off;
-                combine(
-                    op,
-                    &mut nxt[..new_len],
-                    &cur[..new_len],
-                    &cur[off..off + new_len],
-                );
-                std::mem::swap(&mut cur, &mut nxt);
-                len = new_len;
-                span *= 2;
+        let mut empty = false;
+        while 2 * span <= window {
+            let off = span * stride;
+            let new_len = len - off;
+            let (na, nb) = match op {
+                Op::Min => {
+                    if b < a + off {
+                        empty = true;
+                        break;
+                    }
+                    (a, b - off)
+                }
+                Op::Max => (a.saturating_sub(off), b.min(new_len - 1)),
+            };
+            let next = cur.map_or(0, |c| 1 - c);
+            let [s0, s1] = &mut *scratch;
+            let (from, to): (&[u8], &mut [u8]) = match (cur, next) {
+                (None, _) => (src, s0.as_mut_slice()),
+                (Some(0), _) => (s0.as_slice(), s1.as_mut_slice()),
+                _ => (s1.as_slice(), s0.as_mut_slice()),
+            };
+            // Clear what an earlier pass left in `to` outside the new range.
+            if let Some((oa, ob)) = written[next] {
+                if oa < na {
+                    to[oa..na.min(ob + 1)].fill(0);
+                }
+                if ob > nb {
+                    to[(nb + 1).max(oa)..=ob].fill(0);
+                }
             }
-        }
-        let p: &[u8] = if span == 1 { src } else { cur };
-        let second = (window - span) * stride;
-        let cols = region.width();
-        for y in region.y0..region.y1 {
-            let at = y * w + region.x0;
-            let start = at - b * stride - lo;
             combine(
                 op,
-                &mut dst[at..at + cols],
-                &p[start..start + cols],
-                &p[start + second..start + second + cols],
+                &mut to[na..=nb],
+                &from[na..=nb],
+                &from[na + off..=nb + off],
             );
+            written[next] = Some((na, nb));
+            (a, b) = (na, nb);
+            if op == Op::Min {
+                // A min only loses non-zero pixels: tighten the range, and stop when nothing is left.
+                match nonzero_bounds(&to[na..=nb]) {
+                    Some((ta, tb)) => (a, b) = (na + ta, na + tb),
+                    None => {
+                        empty = true;
+                        cur = Some(next);
+                        break;
+                    }
+                }
+            }
+            cur = Some(next);
+            len = new_len;
+            span *= 2;
         }
+        if !empty {
+            let p: &[u8] = match cur {
+                None => src,
+                Some(0) => &scratch[0],
+                Some(_) => &scratch[1],
+            };
+            let second = (window - span) * stride;
+            let cols = region.width();
+            for y in region.y0..region.y1 {
+                let at = y * w + region.x0;
+                let start = at - half * stride - lo;
+                let row = &mut dst[at..at + cols];
+                // Columns t whose result can be non-zero: both reads in [a, b] (min), either (max).
+                let (t0, t1) = match op {
+                    Op::Min => (
+                        a.saturating_sub(start),
+                        (b + 1).saturating_sub(start + second),
+                    ),
+                    Op::Max => (
+                        a.saturating_sub(start + second),
+                        (b + 1).saturating_sub(start),
+                    ),
+                };
+                let (t0, t1) = (t0.min(cols), t1.min(cols));
+                if t0 >= t1 {
+                    row.fill(0);
+                    continue;
+                }
+                row[..t0].fill(0);
+                row[t1..].fill(0);
+                combine(
+                    op,
+                    &mut row[t0..t1],
+                    &p[start + t0..start + t1],
+                    &p[start + second + t0..start + second + t1],
+                );
+            }
+        }
+        // Restore the all-zero scratch buffers.
+        for (buffer, range) in scratch.iter_mut().zip(written) {
+            if let Some((ra, rb)) = range {
+                buffer[ra..=rb].fill(0);
+            }
+        }
+        !empty
     }
 
-    /// Erosion (min, `src` → `eroded`) or dilation (max, `eroded` → `out`) by the disc.
+    /// Erosion (min, `src` → `eroded`) or dilation (max, `eroded` → `out`) by the disc. Every pixel of the
+    /// region is written; only the rows within the disc's reach of a non-zero input row are computed.
     fn disc_filter(&mut self, op: Op, src: &[u8], out: Option<&mut [u8]>) {
         let Self {
             width,
@@ -225,25 +305,42 @@ impl Morphology {
             None => (src, eroded.as_mut_slice()),
             Some(out) => (eroded.as_slice(), out),
         };
-        // runs[k][i] = op over src[i - k ..= i + k], needed on rows y0 - r .. y1 + r, columns x0 .. x1, which the
-        // next level needs one column further on each side.
-        let lo = (region.y0 - r) * w + region.x0;
-        let hi = (region.y1 - 1 + r) * w + region.x1 - 1;
+        let cols = region.width();
+        // Rows of the output that can be non-zero: within r of an input row with a non-zero pixel in reach.
+        let read_lo = (region.y0 - r) * w + region.x0 - r;
+        let read_hi = (region.y1 - 1 + r) * w + region.x1 - 1 + r;
+        let (oy0, oy1) = match nonzero_bounds(&src[read_lo..=read_hi]) {
+            Some((a, b)) => {
+                let (ra, rb) = ((read_lo + a) / w, (read_lo + b) / w);
+                (
+                    ra.saturating_sub(r).max(region.y0),
+                    (rb + r + 1).min(region.y1),
+                )
+            }
+            None => (region.y0, region.y0),
+        };
+        for y in (region.y0..oy0).chain(oy1.max(oy0)..region.y1) {
+            dst[y * w + region.x0..y * w + region.x1].fill(0);
+        }
+        if oy0 >= oy1 {
+            return;
+        }
+        // runs[k][i] = op over src[i - k ..= i + k], needed on rows oy0 - r .. oy1 + r, columns x0 .. x1; each
+        // level is needed one column further on each side by the next.
+        let lo = (oy0 - r) * w + region.x0;
+        let hi = (oy1 - 1 + r) * w + region.x1 - 1;
         for k in 1..=r {
             let grow = r - k;
             let (a, b) = (lo - grow, hi + grow);
             let (prev, rest) = runs.split_at_mut(k);
             let prev: &[u8] = if k == 1 { src } else { &prev[k - 1] };
             let cur = &mut rest[0];
+            combine(op, &mut cur[a..=b], &prev[a - 1..b], &prev[a + 1..=b + 1]);
             if k == 1 {
-                combine(op, &mut cur[a..=b], &prev[a - 1..b], &prev[a + 1..=b + 1]);
                 combine_into(op, &mut cur[a..=b], &prev[a..=b]);
-            } else {
-                combine(op, &mut cur[a..=b], &prev[a - 1..b], &prev[a + 1..=b + 1]);
             }
         }
-        let cols = region.width();
-        for y in region.y0..region.y1 {
+        for y in oy0..oy1 {
             let at = y * w + region.x0;
             for (j, &run) in disc_runs.iter().enumerate() {
                 let from = (y + j - r) * w + region.x0;
@@ -260,6 +357,21 @@ impl Morphology {
             }
         }
     }
+}
+
+/// The first and last index of a non-zero byte, scanning 64-byte blocks (which vectorises) before bytes.
+fn nonzero_bounds(s: &[u8]) -> Option<(usize, usize)> {
+    const BLOCK: usize = 64;
+    let any = |c: &[u8]| c.iter().fold(0u8, |acc, &v| acc | v) != 0;
+    let first_block = s.chunks(BLOCK).position(any)?;
+    let a = first_block * BLOCK + s[first_block * BLOCK..].iter().position(|&v| v != 0)?;
+    let blocks = s.len().div_ceil(BLOCK);
+    let last_block = (0..blocks)
+        .rev()
+        .find(|&k| any(&s[k * BLOCK..((k + 1) * BLOCK).min(s.len())]))?;
+    let block = &s[last_block * BLOCK..((last_block + 1) * BLOCK).min(s.len())];
+    let b = last_block * BLOCK + block.iter().rposition(|&v| v != 0)?;
+    Some((a, b))
 }
 
 /// Where a bar filter reads.
@@ -328,7 +440,8 @@ mod tests {
         disc(&e, true)
     }
 
-    fn lcg_image(w: usize, h: usize, seed: u64, sparse: bool) -> Vec<u8> {
+    /// Pseudo-random pixels; `keep_one_in` > 1 leaves only about that fraction non-zero.
+    fn lcg_image(w: usize, h: usize, seed: u64, keep_one_in: u64) -> Vec<u8> {
         let mut s = seed;
         (0..w * h)
             .map(|_| {
@@ -336,21 +449,52 @@ mod tests {
                     .wrapping_mul(6364136223846793005)
                     .wrapping_add(1442695040888963407);
                 let v = (s >> 33) as u8;
-                if sparse && (s >> 20) % 4 != 0 { 0 } else { v }
+                if (s >> 20) % keep_one_in != 0 { 0 } else { v }
             })
             .collect()
     }
 
+    /// Bright bars and blobs on a mostly zero background (the fCal case): long runs survive the erosions.
+    fn blob_image(w: usize, h: usize) -> Vec<u8> {
+        let mut image = lcg_image(w, h, 9, 50);
+        for x in 12..w - 12 {
+            image[(h / 2) * w + x] = 200;
+            image[(h / 2 + 1) * w + x] = 180;
+        }
+        for y in 10..h - 10 {
+            image[y * w + w / 3] = 150;
+        }
+        for d in 0..20 {
+            image[(12 + d) * w + 14 + d] = 120;
+            image[(12 + d) * w + 40 - d] = 110;
+        }
+        for (cx, cy) in [(20, 15), (30, 30)] {
+            for dy in 0..4 {
+                for dx in 0..4 {
+                    image[(cy + dy) * w + cx + dx] = 90 + (dx * dy) as u8;
+                }
+            }
+        }
+        image
+    }
+
     #[test]
     fn matches_plus_data_flow() {
-        for (w, h, b, r, seed, sparse) in [
-            (40, 30, 3, 2, 1, false),
-            (41, 37, 5, 3, 2, true),
-            (25, 23, 1, 1, 3, false),
-            (30, 30, 0, 2, 4, true),
-            (33, 29, 4, 0, 5, false),
+        for (w, h, b, r, seed, keep) in [
+            (40, 30, 3, 2, 1, 1),
+            (41, 37, 5, 3, 2, 4),
+            (25, 23, 1, 1, 3, 1),
+            (30, 30, 0, 2, 4, 4),
+            (33, 29, 4, 0, 5, 1),
+            (47, 44, 6, 3, 6, 60),
+            (47, 44, 6, 3, 0, 0),
+            (47, 44, 6, 3, 0, 1),
         ] {
-            let image = lcg_image(w, h, seed, sparse);
+            let image = match (seed, keep) {
+                (0, 0) => vec![0; w * h],
+                (0, _) => blob_image(w, h),
+                _ => lcg_image(w, h, seed, keep),
+            };
             let m = b.max(r) + 1;
             let roi = PixelRect {
                 x0: m + 1,
