@@ -449,7 +449,11 @@ mod tests {
                     .wrapping_mul(6364136223846793005)
                     .wrapping_add(1442695040888963407);
                 let v = (s >> 33) as u8;
-                if (s >> 20) % keep_one_in != 0 { 0 } else { v }
+                if !(s >> 20).is_multiple_of(keep_one_in) {
+                    0
+                } else {
+                    v
+                }
             })
             .collect()
     }
