@@ -32,6 +32,7 @@ pub mod error;
 pub mod homogeneous;
 pub mod naming;
 pub mod nwire;
+pub mod pipeline;
 pub mod plus_results;
 pub mod segmentation;
 pub mod sequence;

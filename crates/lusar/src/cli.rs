@@ -22,6 +22,64 @@ pub enum Command {
     Register(RegisterArgs),
     /// Triangulate corresponding pixels from a calibrated stereo rig.
     Triangulate(TriangulateArgs),
+    /// Calibrate a sensor (ultrasound: `probe_from_image` from N-wire phantom sequences).
+    #[command(subcommand)]
+    Calibrate(CalibrateCommand),
+}
+
+/// What to calibrate.
+#[derive(Debug, Subcommand)]
+pub enum CalibrateCommand {
+    /// N-wire ultrasound calibration from PLUS files: segments the wire echoes, solves `probe_from_image` with its
+    /// uncertainty, and reports PLUS's 3D reprojection error on the calibration and validation sequences.
+    Ultrasound(UltrasoundArgs),
+}
+
+/// Pixel-spacing model of the ultrasound calibration.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ScaleArg {
+    /// Separate x and y spacings (as PLUS).
+    Anisotropic,
+    /// One spacing for x and y.
+    Isotropic,
+    /// Spacing given by --spacing and held fixed (the paper's rigid calibration).
+    Known,
+}
+
+/// Arguments of `lusar calibrate ultrasound`.
+#[derive(Debug, Args)]
+pub struct UltrasoundArgs {
+    /// PLUS device-set XML with the PhantomDefinition, the Segmentation parameters and PhantomToReference.
+    #[arg(long, value_name = "CONFIG.xml")]
+    pub plus_config: PathBuf,
+    /// Tracked calibration sequence (.mha, .mhd, .nrrd) with ProbeToTracker and ReferenceToTracker per frame.
+    #[arg(long, value_name = "SEQ")]
+    pub calibration: PathBuf,
+    /// Tracked validation sequence, recorded separately: its error is the honest one.
+    #[arg(long, value_name = "SEQ")]
+    pub validation: Option<PathBuf>,
+    /// Pixel-spacing model.
+    #[arg(long, value_enum, default_value = "anisotropic")]
+    pub scale: ScaleArg,
+    /// Known spacing "SX,SY" in mm/pixel (with --scale known; also the start of the other models if given).
+    #[arg(long, value_name = "SX,SY")]
+    pub spacing: Option<String>,
+    /// k of the k-sigma outlier rejection on the 3D error; 0 turns it off.
+    #[arg(long, default_value_t = 3.0, value_name = "K")]
+    pub reject_k: f64,
+    /// Write the result as PLUS's ImageToProbe transform in a PlusConfiguration XML (default with -o: beside it,
+    /// as <stem>.plus.xml).
+    #[arg(long, value_name = "FILE")]
+    pub plus_xml: Option<PathBuf>,
+    /// Frame transform of the probe marker (PLUS name).
+    #[arg(long, default_value = "ProbeToTracker", value_name = "NAME")]
+    pub probe_transform: String,
+    /// Frame transform of the phantom's reference marker (PLUS name).
+    #[arg(long, default_value = "ReferenceToTracker", value_name = "NAME")]
+    pub reference_transform: String,
+    /// Output options.
+    #[command(flatten)]
+    pub out: OutputArgs,
 }
 
 /// Output options shared by the jobs.

@@ -235,3 +235,59 @@ fn triangulate_real_opencv_stereo_sample() {
     ]);
     assert_one_line_error(&o, 2, "left01.txt");
 }
+
+#[test]
+fn calibrate_ultrasound_on_plus_fcal() {
+    let Some(data) = data_dir() else {
+        println!("SKIP: calibrate ultrasound on plus-fcal-1.2 (set LUSAR_DATA)");
+        return;
+    };
+    let dir = data.join("plus-fcal-1.2");
+    let config = dir.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml");
+    let cal = dir.join("fCal_Test_Calibration_3NWires.igs.mha");
+    let val = dir.join("fCal_Test_Validation_3NWires.igs.mha");
+    let d = tmpdir("uscal");
+    let out = d.join("result.json");
+    let base = [
+        "calibrate",
+        "ultrasound",
+        "--plus-config",
+        config.to_str().unwrap(),
+        "--calibration",
+        cal.to_str().unwrap(),
+    ];
+    let mut args = base.to_vec();
+    args.extend([
+        "--validation",
+        val.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    let o = lusar(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["calibration_frames"]["used"], 188);
+    let e = v["validation_error"]["trimmed_mean_95_mm"]
+        .as_f64()
+        .unwrap();
+    assert!(e > 0.5 && e < 1.4, "validation {e}");
+    let xml = std::fs::read_to_string(d.join("result.plus.xml")).unwrap();
+    assert!(xml.contains("From=\"Image\" To=\"Probe\""));
+    // outputs are not overwritten without --force
+    assert_one_line_error(&lusar(&args), 2, "--force");
+
+    // bad input: a truncated sequence names the file; a missing config; known scale without spacing
+    let truncated = d.join("truncated.mha");
+    let bytes = std::fs::read(&cal).unwrap();
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let mut bad = base.to_vec();
+    bad[5] = truncated.to_str().unwrap();
+    assert_one_line_error(&lusar(&bad), 2, "truncated.mha");
+    let mut bad = base.to_vec();
+    bad[3] = "/nonexistent/config.xml";
+    assert_one_line_error(&lusar(&bad), 2, "config.xml");
+    let mut bad = base.to_vec();
+    bad.extend(["--scale", "known"]);
+    assert_one_line_error(&lusar(&bad), 2, "--spacing");
+}

@@ -60,12 +60,17 @@ pub struct UsCalibration {
 }
 
 impl UsCalibration {
-    /// PLUS's `ImageToProbe`: the 4x4 matrix mapping pixels `(x, y, 0, 1)` to probe millimetres.
+    /// PLUS's `ImageToProbe`: the 4x4 matrix mapping pixels `(x, y, 0, 1)` to probe millimetres. As PLUS writes it,
+    /// the third column carries the mean of the two spacings (a voxel depth for 3D viewers such as 3D Slicer; it
+    /// does not move any pixel, whose z is 0). Checked on PLUS's fCal result: its third column's norm, 0.075919, is
+    /// the mean of its first two, 0.078236 and 0.073602.
     pub fn image_to_probe(&self) -> Matrix4<f64> {
         let mut m = self.probe_from_image.to_homogeneous();
+        let [sx, sy] = self.spacing_mm;
         for r in 0..3 {
-            m[(r, 0)] *= self.spacing_mm[0];
-            m[(r, 1)] *= self.spacing_mm[1];
+            m[(r, 0)] *= sx;
+            m[(r, 1)] *= sy;
+            m[(r, 2)] *= 0.5 * (sx + sy);
         }
         m
     }
