@@ -18,9 +18,9 @@ use lusar_geometry::stats::{MeanSd, mean_sd};
 use nalgebra::{Isometry3, Point2, Vector2};
 
 use crate::calibration::{
-    InPlaneError, RefinedCalibration, Reproducibility, ScaleModel, UsCalibration, WirePoint,
-    in_plane_errors, refine, reproducibility, reprojection_errors_3d, solve_closed_form,
-    solve_known_spacing, solve_with_rejection, trimmed_mean, wire_points,
+    FrameEchoes, InPlaneError, RefinedCalibration, Reproducibility, ScaleModel, UsCalibration,
+    WirePoint, in_plane_errors, refine, refine_in_plane, reproducibility, reprojection_errors_3d,
+    solve_closed_form, solve_known_spacing, solve_with_rejection, trimmed_mean, wire_points,
 };
 use crate::config::DeviceSet;
 use crate::config::phantom::PhantomDefinition;
@@ -35,11 +35,22 @@ pub const PLUS_TRIM_FRACTION: f64 = 0.95;
 /// Disjoint subsets for the reproducibility measure: thirds of the recording.
 pub const REPRODUCIBILITY_GROUPS: usize = 3;
 
+/// What the final refinement minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Objective {
+    /// The 3D error of the middle-wire points (PLUS's PRE3D), in mm.
+    Pre3d,
+    /// The in-plane error of every wire echo, in pixels.
+    InPlane,
+}
+
 /// Options of [`calibrate`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PipelineOptions {
     /// Which spacing parameters to estimate. Default [`ScaleModel::Anisotropic`], as PLUS.
     pub scale_model: ScaleModel,
+    /// What the refinement minimises. Default [`Objective::Pre3d`], the quantity PLUS reports.
+    pub objective: Objective,
     /// The spacing `[sx, sy]` (mm/pixel) for [`ScaleModel::Known`]; ignored by the other models. Default `None`.
     pub known_spacing_mm: Option<[f64; 2]>,
     /// k of the k-sigma outlier rejection, or `None` for none. Default `Some(3.0)`
@@ -55,6 +66,7 @@ impl Default for PipelineOptions {
     fn default() -> Self {
         Self {
             scale_model: ScaleModel::Anisotropic,
+            objective: Objective::Pre3d,
             known_spacing_mm: None,
             rejection_k: Some(crate::calibration::DEFAULT_REJECTION_K),
             probe_transform: "ProbeToTracker".into(),
@@ -76,17 +88,6 @@ pub struct Observations {
     pub points: Vec<WirePoint>,
     /// Per used frame: the echoes and pose of the phantom.
     pub echoes: Vec<FrameEchoes>,
-}
-
-/// The echoes of one used frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FrameEchoes {
-    /// Frame index.
-    pub frame: usize,
-    /// Per pattern, the echoes of wires 1-3 (pixels), or `None` where the pattern was not found.
-    pub echoes: Vec<Option<[Point2<f64>; 3]>>,
-    /// The frame's `probe_from_phantom`.
-    pub probe_from_phantom: Isometry3<f64>,
 }
 
 /// Segments every frame of a sequence and forms the correspondences.
@@ -342,7 +343,26 @@ pub fn calibrate(
         .map(|(p, _)| p.clone())
         .collect();
     let closed_form = start_of(&kept_points)?;
-    let refined = refine(&kept_points, &closed_form, model, Loss::Squared)?;
+    let refined = match options.objective {
+        Objective::Pre3d => refine(&kept_points, &closed_form, model, Loss::Squared)?,
+        Objective::InPlane => {
+            // frames all of whose middle-wire points survived the rejection
+            let rejected: std::collections::BTreeSet<usize> = cal_obs
+                .points
+                .iter()
+                .zip(&kept)
+                .filter(|(_, k)| !**k)
+                .map(|(p, _)| p.frame)
+                .collect();
+            let frames: Vec<FrameEchoes> = cal_obs
+                .echoes
+                .iter()
+                .filter(|f| !rejected.contains(&f.frame))
+                .cloned()
+                .collect();
+            refine_in_plane(&frames, phantom, &closed_form, model, Loss::Squared)?
+        }
+    };
     let calibration_error = summarise(&reprojection_errors_3d(&refined.calibration, &kept_points))?;
     let validation_error = match &val_obs {
         Some(v) if !v.points.is_empty() => Some(summarise(&reprojection_errors_3d(

@@ -310,6 +310,41 @@ mod refinement {
         }
     }
 
+    fn frame_echoes(f: &[Frame]) -> Vec<lusar_ultrasound::calibration::FrameEchoes> {
+        f.iter()
+            .enumerate()
+            .map(|(i, f)| lusar_ultrasound::calibration::FrameEchoes {
+                frame: i,
+                echoes: f.echoes.clone(),
+                probe_from_phantom: f.probe_from_phantom,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn in_plane_objective_recovers_the_truth() {
+        use lusar_ultrasound::calibration::{check_in_plane_jacobians, refine_in_plane};
+        let ph = phantom();
+        let t = truth();
+        let f = frame_echoes(&frames(&t, &ph, 30, 0.0, 9));
+        let r = refine_in_plane(
+            &f,
+            &ph,
+            &perturbed(&t),
+            ScaleModel::Anisotropic,
+            Loss::Squared,
+        )
+        .unwrap();
+        assert_close(&r.calibration, &t, 1e-9, "in-plane");
+        let worst = check_in_plane_jacobians(&f[..5], &ph, &perturbed(&t)).unwrap();
+        println!("in-plane Jacobians: worst relative error {worst:.2e}");
+        assert!(worst < 1e-7, "{worst}");
+        // with noise the covariance is finite and positive
+        let noisy = frame_echoes(&frames(&t, &ph, 30, 0.5, 10));
+        let r = refine_in_plane(&noisy, &ph, &t, ScaleModel::Isotropic, Loss::Squared).unwrap();
+        assert!(r.std_devs().iter().all(|s| s.is_finite() && *s > 0.0));
+    }
+
     #[test]
     fn analytic_jacobians_match_finite_differences() {
         let ph = phantom();

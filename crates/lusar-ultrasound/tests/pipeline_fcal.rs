@@ -5,7 +5,7 @@ mod common;
 
 use lusar_geometry::rotation::{angle_between, nearest_rotation};
 use lusar_ultrasound::calibration::ScaleModel;
-use lusar_ultrasound::pipeline::{PipelineOptions, calibrate};
+use lusar_ultrasound::pipeline::{Objective, PipelineOptions, calibrate};
 use lusar_ultrasound::plus_results::read_calibration_result;
 use lusar_ultrasound::{read_device_set, read_sequence};
 use nalgebra::{Matrix3, Matrix4, Vector3};
@@ -85,6 +85,34 @@ fn end_to_end_calibration_matches_plus() {
             "{w:?}"
         );
     }
+
+    // the in-plane objective: all three echoes of every N, error in pixels
+    let in_plane = PipelineOptions {
+        objective: Objective::InPlane,
+        ..PipelineOptions::default()
+    };
+    let ri = calibrate(&set, &config, &cal, Some(&val), &in_plane).unwrap();
+    let (dt, da) = compare(&ri.refined.calibration.image_to_probe(), &plus_m);
+    let vi = ri.validation_error.as_ref().unwrap();
+    let sd = ri.refined.std_devs();
+    let means = |r: &lusar_ultrasound::pipeline::CalibrationReport| -> Vec<f64> {
+        r.in_plane
+            .iter()
+            .map(|w| (w.mean_px.norm() * 100.0).round() / 100.0)
+            .collect()
+    };
+    println!(
+        "in-plane objective: {dt:.3} mm, {da:.3} deg from PLUS; spacing {:?}; sd rot [{:.3} {:.3} {:.3}] deg; \
+         validation PRE3D 95% {:.4} mm; |mean in-plane error| per wire {:?} px (PRE3D objective: {:?})",
+        ri.refined.calibration.spacing_mm,
+        sd[0].to_degrees(),
+        sd[1].to_degrees(),
+        sd[2].to_degrees(),
+        vi.trimmed_mean,
+        means(&ri),
+        means(&report)
+    );
+    assert!(vi.trimmed_mean <= plus_val);
 
     // the paper's rigid solve with the spacing known
     let known = PipelineOptions {

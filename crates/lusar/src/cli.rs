@@ -46,6 +46,15 @@ pub enum ScaleArg {
     Known,
 }
 
+/// Objective of the ultrasound calibration's refinement.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ObjectiveArg {
+    /// 3D error of the middle-wire points (mm), the figure PLUS reports.
+    Pre3d,
+    /// In-plane error of all three echoes of every N (pixels).
+    InPlane,
+}
+
 /// Arguments of `lusar calibrate ultrasound`.
 #[derive(Debug, Args)]
 pub struct UltrasoundArgs {
@@ -61,6 +70,9 @@ pub struct UltrasoundArgs {
     /// Pixel-spacing model.
     #[arg(long, value_enum, default_value = "anisotropic")]
     pub scale: ScaleArg,
+    /// What the refinement minimises: the middle-wire 3D error (PLUS's PRE3D) or the in-plane error of every echo.
+    #[arg(long, value_enum, default_value = "pre3d")]
+    pub objective: ObjectiveArg,
     /// Known spacing "SX,SY" in mm/pixel (with --scale known; also the start of the other models if given).
     #[arg(long, value_name = "SX,SY")]
     pub spacing: Option<String>,

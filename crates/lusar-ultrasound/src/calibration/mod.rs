@@ -19,7 +19,8 @@
 //!   of the plane) gives `sx = |c1|`, `sy = |c2|` and the rotation as the orthonormal polar factor of
 //!   `[c1/sx, c2/sy]`.
 //! - [`refine`]: Levenberg-Marquardt on the PRE3D of every point, with the spacing known, isotropic or
-//!   anisotropic ([`ScaleModel`]), an optional robust loss, and the covariance of the result.
+//!   anisotropic ([`ScaleModel`]), an optional robust loss, and the covariance of the result;
+//!   [`refine_in_plane`] minimises instead the in-plane error (pixels) of all three echoes of every N.
 //!
 //! # Metrics
 //! [`reprojection_errors_3d`] is PLUS's PRE3D: `|image_to_probe · (x, y, 0, 1) - q|` per point (mm);
@@ -30,6 +31,7 @@
 
 mod closed_form;
 mod in_plane;
+mod in_plane_refine;
 mod metrics;
 mod outliers;
 mod plus_output;
@@ -39,12 +41,13 @@ mod reproducibility;
 
 pub use closed_form::{MIN_POINTS, solve_closed_form, solve_known_spacing};
 pub use in_plane::{InPlaneError, MIN_WIRE_PLANE_SINE, in_plane_errors};
+pub use in_plane_refine::{check_in_plane_jacobians, refine_in_plane};
 pub use metrics::{reprojection_errors_3d, trimmed_mean};
 pub use outliers::{
     DEFAULT_REJECTION_K, MAX_REJECTION_ROUNDS, RobustCalibration, solve_with_rejection,
 };
 pub use plus_output::image_to_probe_xml;
-pub use points::{WirePoint, wire_points};
+pub use points::{FrameEchoes, WirePoint, wire_points};
 pub use refine::{RefinedCalibration, ScaleModel, check_refinement_jacobians, refine};
 pub use reproducibility::{Reproducibility, reproducibility};
 

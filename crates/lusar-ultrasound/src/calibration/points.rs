@@ -48,3 +48,14 @@ pub fn wire_points(
     }
     Ok(out)
 }
+
+/// The echoes of one frame, for objectives that use every wire (the in-plane error).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameEchoes {
+    /// Frame index.
+    pub frame: usize,
+    /// Per pattern, the echoes of wires 1-3 (pixels), or `None` where the pattern was not found.
+    pub echoes: Vec<Option<[Point2<f64>; 3]>>,
+    /// The frame's `probe_from_phantom`.
+    pub probe_from_phantom: Isometry3<f64>,
+}

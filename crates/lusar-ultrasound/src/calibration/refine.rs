@@ -188,16 +188,25 @@ pub fn refine(
             ..CovarianceOptions::default()
         },
     )?;
-    let m = cov.matrix();
+    Ok(RefinedCalibration {
+        calibration: UsCalibration {
+            probe_from_image: isometry_from_params(&pose_values),
+            spacing_mm,
+        },
+        covariance: expand_covariance(cov.matrix(), scale_len),
+        summary,
+    })
+}
+
+/// Maps the solver's covariance of `[pose(6), scales(1 or 2)]` onto `[pose(6), sx, sy]` (an isotropic spacing's
+/// variance appears in both `sx` and `sy` rows and columns, fully correlated).
+pub(crate) fn expand_covariance(m: &DMatrix<f64>, scale_len: usize) -> DMatrix<f64> {
     let mut full = DMatrix::zeros(8, 8);
-    // map the solver's [pose(6), scales(1|2)] onto [pose(6), sx, sy]
     let index = |i: usize| -> Vec<usize> {
-        if i < 6 {
-            vec![i]
-        } else if scale_len == 1 {
-            vec![6, 7]
-        } else {
-            vec![i]
+        match i {
+            0..=5 => vec![i],
+            6 if scale_len == 1 => vec![6, 7],
+            _ => vec![i],
         }
     };
     for i in 0..m.nrows() {
@@ -209,14 +218,7 @@ pub fn refine(
             }
         }
     }
-    Ok(RefinedCalibration {
-        calibration: UsCalibration {
-            probe_from_image: isometry_from_params(&pose_values),
-            spacing_mm,
-        },
-        covariance: full,
-        summary,
-    })
+    full
 }
 
 /// The largest relative error between the refinement's analytic Jacobians and central differences, over every point

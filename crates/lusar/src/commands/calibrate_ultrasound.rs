@@ -5,12 +5,12 @@ use std::path::PathBuf;
 use lusar_geometry::transform::to_row_major;
 use lusar_ultrasound::calibration::{ScaleModel, image_to_probe_xml};
 use lusar_ultrasound::pipeline::{
-    CalibrationReport, ErrorSummary, Observations, PipelineOptions, calibrate,
+    CalibrationReport, ErrorSummary, Objective, Observations, PipelineOptions, calibrate,
 };
 use lusar_ultrasound::{read_device_set, read_sequence};
 use serde::Serialize;
 
-use crate::cli::{ScaleArg, UltrasoundArgs};
+use crate::cli::{ObjectiveArg, ScaleArg, UltrasoundArgs};
 use crate::failure::{BadInput, Failure, JobFailed};
 use crate::io::{check_output, write_atomic};
 
@@ -198,6 +198,10 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         .bad_input()?;
     let options = PipelineOptions {
         scale_model: model,
+        objective: match args.objective {
+            ObjectiveArg::Pre3d => Objective::Pre3d,
+            ObjectiveArg::InPlane => Objective::InPlane,
+        },
         known_spacing_mm: spacing,
         rejection_k: (args.reject_k > 0.0).then_some(args.reject_k),
         probe_transform: args.probe_transform.clone(),
