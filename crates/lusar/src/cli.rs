@@ -61,6 +61,9 @@ pub struct UltrasoundArgs {
     /// PLUS device-set XML with the PhantomDefinition, the Segmentation parameters and PhantomToReference.
     #[arg(long, value_name = "CONFIG.xml")]
     pub plus_config: PathBuf,
+    /// Phantom geometry as the project's TOML, replacing the device set's PhantomDefinition.
+    #[arg(long, value_name = "PHANTOM.toml")]
+    pub phantom: Option<PathBuf>,
     /// Tracked calibration sequence (.mha, .mhd, .nrrd) with ProbeToTracker and ReferenceToTracker per frame.
     #[arg(long, value_name = "SEQ")]
     pub calibration: PathBuf,

@@ -6,6 +6,7 @@
 
 pub mod coordinates;
 pub mod phantom;
+pub mod phantom_toml;
 pub mod segmentation;
 pub mod xml;
 

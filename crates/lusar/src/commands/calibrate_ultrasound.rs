@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use lusar_geometry::transform::to_row_major;
 use lusar_ultrasound::calibration::{ScaleModel, image_to_probe_xml};
+use lusar_ultrasound::config::phantom_toml::read_phantom_toml;
 use lusar_ultrasound::pipeline::{
     CalibrationReport, ErrorSummary, Objective, Observations, PipelineOptions, calibrate,
 };
@@ -188,7 +189,10 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
             "--scale known needs --spacing SX,SY"
         )));
     }
-    let device_set = read_device_set(&args.plus_config).bad_input()?;
+    let mut device_set = read_device_set(&args.plus_config).bad_input()?;
+    if let Some(p) = &args.phantom {
+        device_set.phantom = Some(read_phantom_toml(p).bad_input()?);
+    }
     let calibration = read_sequence(&args.calibration).bad_input()?;
     let validation = args
         .validation
