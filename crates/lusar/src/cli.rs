@@ -86,6 +86,9 @@ pub struct UltrasoundArgs {
     /// as <stem>.plus.xml).
     #[arg(long, value_name = "FILE")]
     pub plus_xml: Option<PathBuf>,
+    /// Write a diagnostic PNG (candidates, lines, labelled echoes) of every frame whose segmentation failed into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub diagnostics: Option<PathBuf>,
     /// Frame transform of the probe marker (PLUS name).
     #[arg(long, default_value = "ProbeToTracker", value_name = "NAME")]
     pub probe_transform: String,

@@ -291,3 +291,44 @@ fn calibrate_ultrasound_on_plus_fcal() {
     bad.extend(["--scale", "known"]);
     assert_one_line_error(&lusar(&bad), 2, "--spacing");
 }
+
+#[test]
+fn calibrate_ultrasound_writes_diagnostics_of_failed_frames() {
+    use lusar_ultrasound::{Sequence, WriteOptions, read_sequence, write_sequence};
+    let Some(data) = data_dir() else {
+        println!("SKIP: ultrasound diagnostics on plus-fcal-1.2 (set LUSAR_DATA)");
+        return;
+    };
+    let dir = data.join("plus-fcal-1.2");
+    let d = tmpdir("usdiag");
+    // the validation sequence with frame 3 blanked: its segmentation must fail and be drawn
+    let val = read_sequence(dir.join("fCal_Test_Validation_3NWires.igs.mha")).unwrap();
+    let mut edited = Sequence::new(val.width(), val.height(), val.pixel_type());
+    for f in val.frames() {
+        let blank = vec![0u8; f.image.len()];
+        edited.push_frame(if f.index == 3 { &blank } else { f.image }, f.fields.clone()).unwrap();
+    }
+    let edited_path = d.join("validation-edited.mha");
+    write_sequence(&edited_path, &edited, &WriteOptions::default()).unwrap();
+    let diag = d.join("diag");
+    let o = lusar(&[
+        "calibrate",
+        "ultrasound",
+        "--plus-config",
+        dir.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml").to_str().unwrap(),
+        "--calibration",
+        dir.join("fCal_Test_Calibration_3NWires.igs.mha").to_str().unwrap(),
+        "--validation",
+        edited_path.to_str().unwrap(),
+        "--diagnostics",
+        diag.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["validation_frames"]["used"], 93);
+    assert_eq!(v["validation_frames"]["skipped"][0][0], 3);
+    let png = std::fs::read(diag.join("validation_frame0003.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert_eq!(std::fs::read_dir(&diag).unwrap().count(), 1);
+}

@@ -8,6 +8,8 @@ use lusar_ultrasound::config::phantom_toml::read_phantom_toml;
 use lusar_ultrasound::pipeline::{
     CalibrationReport, ErrorSummary, Objective, Observations, PipelineOptions, calibrate,
 };
+use lusar_ultrasound::segmentation::Segmenter;
+use lusar_ultrasound::segmentation::diagnostic::{encode_png_rgb, render_diagnostic};
 use lusar_ultrasound::{read_device_set, read_sequence};
 use serde::Serialize;
 
@@ -157,6 +159,44 @@ fn output(report: &CalibrationReport, args: &UltrasoundArgs, model: ScaleModel) 
     }
 }
 
+/// Writes `<which>_frameNNNN.png` for every frame whose segmentation failed; returns how many.
+fn write_diagnostics(
+    dir: &std::path::Path,
+    device_set: &lusar_ultrasound::DeviceSet,
+    sequence: &lusar_ultrasound::Sequence,
+    observations: &Observations,
+    which: &str,
+    force: bool,
+) -> Result<usize, Failure> {
+    let (Some(params), Some(phantom)) = (&device_set.segmentation, &device_set.phantom) else {
+        return Ok(0);
+    };
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))
+        .bad_input()?;
+    let mut segmenter = Segmenter::new(params, phantom).job_failed()?;
+    let mut n = 0;
+    for (index, reason) in &observations.skipped {
+        if !reason.starts_with("segmentation") {
+            continue;
+        }
+        let Some(frame) = sequence.frame(*index) else {
+            continue;
+        };
+        let path = dir.join(format!("{which}_frame{index:04}.png"));
+        check_output(&path, force).bad_input()?;
+        let seg = segmenter
+            .segment(frame.image, sequence.width(), sequence.height())
+            .job_failed()?;
+        let picture = render_diagnostic(frame.image, sequence.width(), sequence.height(), &seg)
+            .job_failed()?;
+        let png = encode_png_rgb(&picture).job_failed()?;
+        write_atomic(&path, &png, force).bad_input()?;
+        n += 1;
+    }
+    Ok(n)
+}
+
 pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
     let plus_xml: Option<PathBuf> = args.plus_xml.clone().or_else(|| {
         args.out
@@ -219,6 +259,27 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         &options,
     )
     .job_failed()?;
+    if let Some(dir) = &args.diagnostics {
+        let written = write_diagnostics(
+            dir,
+            &device_set,
+            &calibration,
+            &report.calibration,
+            "calibration",
+            args.out.force,
+        )? + match (&validation, &report.validation) {
+            (Some(seq), Some(obs)) => {
+                write_diagnostics(dir, &device_set, seq, obs, "validation", args.out.force)?
+            }
+            _ => 0,
+        };
+        if !args.out.json {
+            println!(
+                "{written} diagnostic images of failed frames written to {}",
+                dir.display()
+            );
+        }
+    }
     let out = output(&report, args, model);
     let json = serde_json::to_string_pretty(&out).job_failed()?;
     if let Some(o) = &args.out.output {
