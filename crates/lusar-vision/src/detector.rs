@@ -1,0 +1,484 @@
+//! The detector trait ([`BoardDetector`]), its configuration and the default checkerboard detector.
+//!
+//! ## Pipeline
+//! [`crate::saddle`] (response, candidates) → [`crate::grid`] (links, growing by ids, prediction of missing
+//! corners) → [`crate::refine`] (sub-pixel, window tied to the local square size) → [`crate::identify`] (board ids,
+//! or nothing when ambiguous). Each stage can end the search: too few candidates, no seed with four links, no
+//! component of [`DetectorConfig::min_corners`], no unique placement. Blank, noisy or natural images stop in the
+//! first two stages, which is the fast "not found" path.
+//!
+//! ## Output
+//! Corners are sorted by id (`r * cols + c`, see [`crate::board`]); a complete view has every id once. Positions are
+//! pixels with `(0, 0)` the centre of the top-left pixel, x right, y down.
+
+use crate::board::{BoardSpec, SquareColour};
+use crate::error::{Result, VisionError};
+use crate::grid::{self, Grid, GridId};
+use crate::identify::{self, SideEvidence};
+use crate::image::GreyImage;
+use crate::refine::{self, RefineMethod};
+use crate::saddle::{self, ResponseMap};
+
+/// Rounds of predicting missing corners; each round can add one ring of rows/columns. Enough for any board.
+const MAX_PREDICTION_ROUNDS: usize = 64;
+/// A predicted corner must be confirmed within this fraction of the local spacing of its prediction.
+const PREDICTION_RADIUS_FRACTION: f64 = 0.3;
+/// Half window (pixels) used to confirm a predicted corner: small, so that nothing but the nearest saddle is seen.
+const CONFIRM_HALF_WINDOW_PX: f64 = 3.0;
+/// The final refinement may move a corner by at most this fraction of the local spacing from its coarse position
+/// (candidate peak or confirmed prediction, both within about half a pixel); a larger move means the window met
+/// something else (the board's outline, an occluder), and the refinement is redone with half the window.
+const MAX_REFINE_SHIFT_FRACTION: f64 = 0.08;
+/// Two refined corners closer than this (pixels) are the same corner twice: the grid is not trusted.
+const DUPLICATE_PX: f64 = 1.0;
+
+/// The detector's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorConfig {
+    /// A saddle peak must reach this fraction of the image's largest response. Default 0.01: a corner at a tenth
+    /// of the best corner's contrast (R scales with contrast²) under uneven light still passes.
+    pub relative_threshold: f32,
+    /// Smallest ring contrast of a corner (grey levels). Default 12: well above the noise of the smoothed image
+    /// (σ ≈ 0.3 × the pixel noise), below the contrast of a dimly lit printed board.
+    pub min_contrast: f32,
+    /// Longest link between neighbouring corners (pixels), i.e. the largest square searched for. Default 200
+    /// (a third of a 640-px image).
+    pub max_square_px: f32,
+    /// The sub-pixel refiner. Default [`RefineMethod::GradientOrthogonality`] (more accurate on the rendered ground
+    /// truth of `tests/ground_truth.rs` and on the real images' homography residuals, see the crate docs).
+    pub refine: RefineMethod,
+    /// Half window of the refiner as a fraction of the shortest neighbour distance. Default 0.3: measured on the
+    /// rendered boards; larger windows reach the parallel edges of neighbouring squares.
+    pub window_ratio: f64,
+    /// Smallest half window (pixels). Default 2.0 (a 5x5 window, as small as gradients allow).
+    pub min_half_window: f64,
+    /// Largest half window (pixels). Default 8.0: beyond, curvature from lens distortion outweighs the extra pixels.
+    pub max_half_window: f64,
+    /// Fewest corners reported for a partial view. Default 6 (two rows of three: what a homography needs, with one
+    /// spare pair).
+    pub min_corners: usize,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig {
+            relative_threshold: 0.01,
+            min_contrast: 12.0,
+            max_square_px: 200.0,
+            refine: RefineMethod::GradientOrthogonality,
+            window_ratio: 0.3,
+            min_half_window: 2.0,
+            max_half_window: 8.0,
+            min_corners: 6,
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// Checks every field's range.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field, value: f64, reason| {
+            Err(VisionError::InvalidConfig {
+                field,
+                value,
+                reason,
+            })
+        };
+        if !(self.relative_threshold >= 0.0 && self.relative_threshold < 1.0) {
+            return bad(
+                "relative_threshold",
+                self.relative_threshold as f64,
+                "must be in [0, 1)",
+            );
+        }
+        if !(self.min_contrast >= 0.0 && self.min_contrast < 255.0) {
+            return bad(
+                "min_contrast",
+                self.min_contrast as f64,
+                "must be in [0, 255)",
+            );
+        }
+        if !(self.max_square_px > grid::MIN_LINK_PX) || !self.max_square_px.is_finite() {
+            return bad(
+                "max_square_px",
+                self.max_square_px as f64,
+                "must be finite and above MIN_LINK_PX",
+            );
+        }
+        if !(self.window_ratio > 0.0 && self.window_ratio <= 1.0) {
+            return bad("window_ratio", self.window_ratio, "must be in (0, 1]");
+        }
+        if !(self.min_half_window >= 1.0
+            && self.min_half_window <= self.max_half_window
+            && self.max_half_window <= 64.0)
+        {
+            return bad(
+                "min_half_window",
+                self.min_half_window,
+                "need 1 <= min_half_window <= max_half_window <= 64",
+            );
+        }
+        if self.min_corners < 4 {
+            return bad("min_corners", self.min_corners as f64, "must be at least 4");
+        }
+        Ok(())
+    }
+}
+
+/// One detected corner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Corner {
+    /// Index into the board's inner-corner grid, `r * cols + c`.
+    pub id: u32,
+    /// Board column `c`.
+    pub col: u32,
+    /// Board row `r`.
+    pub row: u32,
+    /// Sub-pixel position `[x, y]` (pixels).
+    pub xy: [f64; 2],
+    /// Quality: ring contrast in grey levels (bright minus dark squares next to the corner).
+    pub contrast: f32,
+}
+
+/// A detected board.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoardDetection {
+    /// The board searched for.
+    pub board: BoardSpec,
+    /// The corners found, sorted by id.
+    pub corners: Vec<Corner>,
+}
+
+impl BoardDetection {
+    /// Whether every corner of the board was found.
+    pub fn is_complete(&self) -> bool {
+        self.corners.len() == self.board.len()
+    }
+}
+
+/// A checkerboard detector: `Ok(None)` means no board (or no unambiguous part of one) in the image.
+pub trait BoardDetector {
+    /// Detects `board` in `image`.
+    fn detect(&self, image: &GreyImage, board: &BoardSpec) -> Result<Option<BoardDetection>>;
+}
+
+/// The project's own detector (saddle candidates, grid growing by ids, gradient-orthogonality refinement).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CheckerboardDetector {
+    /// Its settings.
+    pub config: DetectorConfig,
+}
+
+impl BoardDetector for CheckerboardDetector {
+    fn detect(&self, image: &GreyImage, board: &BoardSpec) -> Result<Option<BoardDetection>> {
+        detect_board(image, board, &self.config)
+    }
+}
+
+/// A grid found in an image before board ids are given: local ids from `(0, 0)`, refined positions.
+#[derive(Debug, Clone)]
+pub struct FoundGrid {
+    /// Refined node positions by local id (`(0, 0)` is the grid's first node; chirality as the board's).
+    pub grid: Grid,
+    /// Ring contrast by local id.
+    pub contrast: std::collections::HashMap<GridId, f32>,
+    /// The smoothed image and response, for further tests on the grid.
+    pub map: ResponseMap,
+}
+
+fn unit(v: [f64; 2]) -> [f32; 2] {
+    let n = (v[0] * v[0] + v[1] * v[1]).sqrt().max(1e-12);
+    [(v[0] / n) as f32, (v[1] / n) as f32]
+}
+
+/// Local grid axes at `id` from its neighbours.
+fn axes_at(g: &Grid, id: GridId) -> Option<([f32; 2], [f32; 2])> {
+    let diff = |a: GridId, b: GridId| {
+        let (p, q) = (g.nodes.get(&a)?, g.nodes.get(&b)?);
+        Some([p[0] - q[0], p[1] - q[1]])
+    };
+    let (i, j) = id;
+    let ai = diff((i + 1, j), (i, j))
+        .or_else(|| diff((i, j), (i - 1, j)))
+        .or_else(|| diff((i + 1, j + 1), (i, j + 1)))
+        .or_else(|| diff((i + 1, j - 1), (i, j - 1)))
+        .or_else(|| diff((i, j + 1), (i - 1, j + 1)))
+        .or_else(|| diff((i, j - 1), (i - 1, j - 1)))?;
+    let aj = diff((i, j + 1), (i, j))
+        .or_else(|| diff((i, j), (i, j - 1)))
+        .or_else(|| diff((i + 1, j + 1), (i + 1, j)))
+        .or_else(|| diff((i - 1, j + 1), (i - 1, j)))
+        .or_else(|| diff((i + 1, j), (i + 1, j - 1)))
+        .or_else(|| diff((i - 1, j), (i - 1, j - 1)))?;
+    Some((unit(ai), unit(aj)))
+}
+
+fn half_window(cfg: &DetectorConfig, spacing: f64) -> f64 {
+    (cfg.window_ratio * spacing).clamp(cfg.min_half_window, cfg.max_half_window)
+}
+
+/// Finds the largest trustworthy grid of X-junctions, at most `max_w x max_h` (either way round), with refined
+/// positions; `None` if there is none of `cfg.min_corners`.
+pub fn find_grid(
+    image: &GreyImage,
+    cfg: &DetectorConfig,
+    max_w: u32,
+    max_h: u32,
+) -> Result<Option<FoundGrid>> {
+    cfg.validate()?;
+    let map = ResponseMap::compute(image);
+    let cands = saddle::find_saddles(&map, cfg.relative_threshold, cfg.min_contrast);
+    if cands.len() < cfg.min_corners {
+        return Ok(None);
+    }
+    let links = grid::link(&map, &cands, cfg.max_square_px);
+    let mut used = vec![false; cands.len()];
+    let mut best: Option<grid::Component> = None;
+    let target = max_w as usize * max_h as usize;
+    for seed in 0..cands.len() {
+        if used[seed] || links.neighbours[seed].len() < 4 {
+            continue;
+        }
+        let Some(comp) = grid::grow(&cands, &links, seed) else {
+            continue;
+        };
+        for &k in comp.ids.values() {
+            used[k] = true;
+        }
+        if comp.conflict || comp.ids.len() < cfg.min_corners.min(4) {
+            continue;
+        }
+        if best.as_ref().is_none_or(|b| comp.ids.len() > b.ids.len()) {
+            let done = comp.ids.len() >= target;
+            best = Some(comp);
+            if done {
+                break;
+            }
+        }
+    }
+    let Some(comp) = best else { return Ok(None) };
+    let mut g = Grid::default();
+    let mut contrast = std::collections::HashMap::new();
+    for (&id, &k) in &comp.ids {
+        g.nodes.insert(id, [cands[k].x as f64, cands[k].y as f64]);
+        contrast.insert(id, cands[k].contrast);
+    }
+    g.drop_inconsistent();
+    let (long, short) = (max_w.max(max_h) as i32, max_w.min(max_h) as i32);
+    if !g.trim_to(long, short) {
+        return Ok(None);
+    }
+    // Predict and confirm missing corners, holes first and then outwards, within the board's extent.
+    for _ in 0..MAX_PREDICTION_ROUNDS {
+        let Some((i0, j0, i1, j1)) = g.bounds() else {
+            break;
+        };
+        let (w, h) = (i1 - i0 + 1, j1 - j0 + 1);
+        let grow_i = |nw: i32| nw <= long && (nw <= short || h <= short);
+        let grow_j = |nh: i32| nh <= long && (nh <= short || w <= short);
+        let (ri0, ri1) = (
+            if grow_i(w + 1) { i0 - 1 } else { i0 },
+            if grow_i(w + 1) { i1 + 1 } else { i1 },
+        );
+        let (rj0, rj1) = (
+            if grow_j(h + 1) { j0 - 1 } else { j0 },
+            if grow_j(h + 1) { j1 + 1 } else { j1 },
+        );
+        let mut added = Vec::new();
+        for j in rj0..=rj1 {
+            for i in ri0..=ri1 {
+                if g.nodes.contains_key(&(i, j)) {
+                    continue;
+                }
+                let Some(pred) = g.predict((i, j)) else {
+                    continue;
+                };
+                if !image.contains(pred[0] as f32, pred[1] as f32, 2.0) {
+                    continue;
+                }
+                if let Some((p, c)) = confirm_predicted(image, &map, &g, (i, j), pred, cfg) {
+                    added.push(((i, j), p, c));
+                }
+            }
+        }
+        // Growing outwards may only add rows or columns while the board can still hold them.
+        let mut any = false;
+        for (id, p, c) in added {
+            let mut trial = g.clone();
+            trial.nodes.insert(id, p);
+            if let Some((a0, b0, a1, b1)) = trial.bounds() {
+                let (tw, th) = (a1 - a0 + 1, b1 - b0 + 1);
+                if tw.max(th) > long || tw.min(th) > short {
+                    continue;
+                }
+            }
+            g.nodes.insert(id, p);
+            contrast.insert(id, c);
+            any = true;
+        }
+        if !any {
+            break;
+        }
+    }
+    g.drop_inconsistent();
+    // Sub-pixel refinement with a window tied to the local square size.
+    let mut refined = Grid::default();
+    for (&id, p) in &g.nodes {
+        let spacing = g
+            .min_spacing(id)
+            .unwrap_or(cfg.min_half_window / cfg.window_ratio);
+        let mut half = half_window(cfg, spacing);
+        let max_shift = (MAX_REFINE_SHIFT_FRACTION * spacing).max(1.0);
+        loop {
+            let r = refine::refine(image, p[0], p[1], half, cfg.refine);
+            if let Some(r) = r.filter(|r| (r.x - p[0]).hypot(r.y - p[1]) <= max_shift) {
+                refined.nodes.insert(id, [r.x, r.y]);
+                break;
+            }
+            if half <= cfg.min_half_window {
+                break;
+            }
+            half = (0.5 * half).max(cfg.min_half_window);
+        }
+    }
+    // Duplicates mean the grid folded onto itself.
+    let pts: Vec<[f64; 2]> = refined.nodes.values().copied().collect();
+    for (k, a) in pts.iter().enumerate() {
+        for b in &pts[k + 1..] {
+            if (a[0] - b[0]).hypot(a[1] - b[1]) < DUPLICATE_PX {
+                return Ok(None);
+            }
+        }
+    }
+    if refined.nodes.len() < cfg.min_corners {
+        return Ok(None);
+    }
+    // Shift local ids to start at (0, 0).
+    let Some((i0, j0, _, _)) = refined.bounds() else {
+        return Ok(None);
+    };
+    let grid = Grid {
+        nodes: refined
+            .nodes
+            .iter()
+            .map(|(&(i, j), &p)| ((i - i0, j - j0), p))
+            .collect(),
+    };
+    let contrast = grid
+        .nodes
+        .keys()
+        .map(|&(i, j)| {
+            (
+                (i, j),
+                contrast.get(&(i + i0, j + j0)).copied().unwrap_or(0.0),
+            )
+        })
+        .collect();
+    Ok(Some(FoundGrid {
+        grid,
+        contrast,
+        map,
+    }))
+}
+
+/// Confirms a predicted corner: refined near the prediction, an X-junction along the grid's axes, and joined to a
+/// present neighbour by one edge.
+fn confirm_predicted(
+    image: &GreyImage,
+    map: &ResponseMap,
+    g: &Grid,
+    id: GridId,
+    pred: [f64; 2],
+    cfg: &DetectorConfig,
+) -> Option<([f64; 2], f32)> {
+    let (i, j) = id;
+    let neighbour = [(1, 0), (-1, 0), (0, 1), (0, -1)]
+        .iter()
+        .find_map(|(di, dj)| {
+            g.nodes
+                .get(&(i + di, j + dj))
+                .map(|p| ((i + di, j + dj), *p))
+        })?;
+    let spacing = g.local_spacing(neighbour.0)?;
+    let (ai, aj) = axes_at(g, neighbour.0)?;
+    // A small window locks onto the nearest saddle; the final pass uses the full one.
+    let half = half_window(cfg, spacing).min(CONFIRM_HALF_WINDOW_PX);
+    let r = refine::refine(image, pred[0], pred[1], half, cfg.refine)?;
+    let p = [r.x, r.y];
+    if (p[0] - pred[0]).hypot(p[1] - pred[1]) > PREDICTION_RADIUS_FRACTION * spacing {
+        return None;
+    }
+    let c = grid::confirm_saddle(map, p, ai, aj, spacing)?;
+    if c < cfg.min_contrast {
+        return None;
+    }
+    let step = grid::EDGE_CONTRAST_FRACTION * c;
+    grid::edge_between(
+        map,
+        [p[0] as f32, p[1] as f32],
+        [neighbour.1[0] as f32, neighbour.1[1] as f32],
+        step,
+    )?;
+    Some((p, c))
+}
+
+/// Detects `board` in `image`: the corners it can identify, each with its id, or `None` (no board, or only an
+/// ambiguous part of one). Errors only for an invalid board or configuration.
+pub fn detect_board(
+    image: &GreyImage,
+    board: &BoardSpec,
+    cfg: &DetectorConfig,
+) -> Result<Option<BoardDetection>> {
+    board.validate()?;
+    let Some(found) = find_grid(image, cfg, board.cols, board.rows)? else {
+        return Ok(None);
+    };
+    let g = &found.grid;
+    let Some(first) = identify::first_square_colour(&found.map, g) else {
+        return Ok(None);
+    };
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    let sides = [(-1, 0), (1, 0), (0, -1), (0, 1)]
+        .map(|d| (d, identify::side_evidence(&found.map, g, d, w, h)));
+    let mut places = identify::placements(board, g, first, &sides);
+    let Some((_, _, i1, j1)) = g.bounds() else {
+        return Ok(None);
+    };
+    let complete = g.nodes.len() == board.len();
+    if places.len() > 1 && complete && board.colour_symmetric_180() {
+        // Documented choice for colour-symmetric boards: corner 0 nearest the image's top-left.
+        let corner0 = |p: &identify::Placement| {
+            g.nodes
+                .iter()
+                .find(|(id, _)| p.map(id.0 as i64, id.1 as i64) == (0, 0))
+                .map(|(_, q)| q[0] * q[0] + q[1] * q[1])
+                .unwrap_or(f64::INFINITY)
+        };
+        places.sort_by(|a, b| corner0(a).total_cmp(&corner0(b)));
+        places.truncate(1);
+    }
+    let _ = (i1, j1, SideEvidence::Unknown, SquareColour::Dark);
+    if places.len() != 1 {
+        return Ok(None);
+    }
+    let place = places[0];
+    let mut corners: Vec<Corner> = g
+        .nodes
+        .iter()
+        .map(|(&(a, b), p)| {
+            let (c, r) = place.map(a as i64, b as i64);
+            Corner {
+                id: board.id(c as u32, r as u32),
+                col: c as u32,
+                row: r as u32,
+                xy: *p,
+                contrast: found.contrast.get(&(a, b)).copied().unwrap_or(0.0),
+            }
+        })
+        .collect();
+    corners.sort_by_key(|c| c.id);
+    Ok(Some(BoardDetection {
+        board: *board,
+        corners,
+    }))
+}

@@ -1,0 +1,80 @@
+//! The error type of `lusar-vision`: one enum for the whole crate.
+//!
+//! "No board in this image" is not an error: detectors return `Ok(None)` for it. Errors are for input that cannot be
+//! used at all (an unreadable file, a zero-size image, an impossible board specification or configuration).
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+/// Everything that can go wrong in `lusar-vision`.
+#[derive(Debug, Error)]
+pub enum VisionError {
+    /// The file could not be read (missing, permissions, ...).
+    #[error("cannot read image file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The file was read but is not an image this crate decodes (PNG, JPEG), or its data is corrupt.
+    #[error("cannot decode image file {path}: {reason}")]
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// The decoder's reason.
+        reason: String,
+    },
+    /// The image has no pixels.
+    #[error("image size {width}x{height} is empty: both dimensions must be positive")]
+    EmptyImage {
+        /// Width in pixels.
+        width: u32,
+        /// Height in pixels.
+        height: u32,
+    },
+    /// A pixel buffer does not hold `width * height` bytes.
+    #[error("pixel buffer holds {len} bytes, but {width}x{height} needs {expected}")]
+    BufferSize {
+        /// Width in pixels.
+        width: u32,
+        /// Height in pixels.
+        height: u32,
+        /// Bytes given.
+        len: usize,
+        /// Bytes needed.
+        expected: usize,
+    },
+    /// The board specification is impossible (too few corners on an axis, too many corners).
+    #[error("invalid board {cols}x{rows} inner corners: {reason}")]
+    InvalidBoard {
+        /// Inner corners per row.
+        cols: u32,
+        /// Inner corners per column.
+        rows: u32,
+        /// What is required.
+        reason: &'static str,
+    },
+    /// A configuration value is out of its valid range.
+    #[error("invalid detector configuration: {field} = {value}: {reason}")]
+    InvalidConfig {
+        /// The field's name.
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What is required.
+        reason: &'static str,
+    },
+    /// Writing a diagnostic image failed.
+    #[error("cannot write image file {path}: {reason}")]
+    Encode {
+        /// The file.
+        path: PathBuf,
+        /// The encoder's reason.
+        reason: String,
+    },
+}
+
+/// `Result` with [`VisionError`].
+pub type Result<T> = std::result::Result<T, VisionError>;

@@ -1,0 +1,335 @@
+//! Saddle-point candidates: the X-junctions where four checkerboard squares meet.
+//!
+//! ## Mathematics
+//! The image is smoothed with the binomial kernel `[1 4 6 4 1] / 16` in x and y (a Gaussian of variance 1 px²), giving
+//! `B`. At every pixel the Hessian of `B` is taken by central differences,
+//! `Bxx = B(x+1,y) - 2B(x,y) + B(x-1,y)`, `Byy` likewise, `Bxy = (B(x+1,y+1) - B(x+1,y-1) - B(x-1,y+1) + B(x-1,y-1)) / 4`,
+//! and the saddle response is `R = Bxy² - Bxx·Byy = -det H`: positive only where the surface curves up one way and down
+//! the other. Near an X-junction of two edges with unit normals `n1, n2` the smoothed image is
+//! `B ≈ k (n1·x)(n2·x)`, so `H ∝ n1 n2ᵀ + n2 n1ᵀ`, and the two directions `d` with `dᵀ H d = 0` (the asymptotes of
+//! the quadratic form) are exactly the two edge directions, also under skew (perspective). Writing
+//! `m = (Bxx + Byy)/2`, `A = sqrt(((Bxx - Byy)/2)² + Bxy²)`, `φ = atan2(Bxy, (Bxx - Byy)/2)`, they are
+//! `θ = (φ ± acos(-m/A)) / 2`, real exactly when `R > 0`. An ideal corner of contrast `C` blurred by `σ` has
+//! `Bxy(0) = C / (π σ²)`.
+//!
+//! Candidates are the 3x3 local maxima of `R` above `max(RESPONSE_FLOOR, rel · max R)`. Each is then checked on a ring
+//! of radius [`RING_RADIUS_PX`] of `B`: the four samples on the bisectors of its two edges must form two opposite
+//! pairs (bright, bright / dark, dark) with a contrast of at least `min_contrast`, and the four samples on the edges
+//! themselves must lie near the mean (an edge passes through them). Blobs, edges, noise and texture fail one of these.
+//!
+//! ## Conventions
+//! Positions are pixels with `(0, 0)` the centre of the top-left pixel, x right, y down. Edge directions are unit
+//! vectors defined up to sign.
+
+use crate::image::GreyImage;
+
+/// Radius of the validation ring (pixels). 3 px keeps the bisector samples (at 2.1 px from each edge of a right-angled
+/// corner) inside squares as small as 8 px, and clear of the edge blur (σ up to 1.5 px) of larger ones.
+pub const RING_RADIUS_PX: f32 = 3.0;
+/// Smallest absolute saddle response kept, in grey levels² (after the binomial smoothing). An ideal corner of contrast
+/// `C` gives `R ≈ (C/π)² ≈ 0.1 C²`; 10 corresponds to a contrast of about 10 grey levels, below any usable corner.
+pub const RESPONSE_FLOOR: f32 = 10.0;
+/// Largest allowed asymmetry `|q1 - q3|` (and `|q2 - q4|`) of opposite bisector samples, as a fraction of the
+/// contrast: opposite squares of an X-junction have the same colour; perspective and light gradients make them
+/// differ by much less than half the contrast.
+pub const RING_SYMMETRY_TOLERANCE: f32 = 0.5;
+/// Largest allowed distance of an on-edge ring sample from the ring's mean, as a fraction of the contrast (an edge
+/// sampled at its centre gives the mean; curvature and blur shift it by a fraction of that).
+pub const RING_EDGE_TOLERANCE: f32 = 0.45;
+/// Hard cap on candidates kept (strongest first): bounds the work on texture or noise; a 30x30-corner board with
+/// as many distractors fits well within it.
+pub const MAX_CANDIDATES: usize = 4000;
+
+/// One saddle candidate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Saddle {
+    /// Position (pixels), the response peak interpolated by a parabola on each axis.
+    pub x: f32,
+    /// Position (pixels).
+    pub y: f32,
+    /// Saddle response `R` at the peak (grey levels²).
+    pub response: f32,
+    /// The two edge directions (unit vectors, each up to sign).
+    pub edges: [[f32; 2]; 2],
+    /// Ring contrast (grey levels, positive): half the difference between the bright and the dark pairs.
+    pub contrast: f32,
+}
+
+/// The smoothed image and the saddle response of every pixel.
+#[derive(Debug, Clone)]
+pub struct ResponseMap {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// The binomially smoothed image `B`, row-major.
+    pub smoothed: Vec<f32>,
+    /// The saddle response `R`, row-major (0 on the one-pixel border).
+    pub response: Vec<f32>,
+    /// The largest response.
+    pub max_response: f32,
+}
+
+/// Binomial smoothing of one row with edge pixels repeated.
+fn smooth_row(src: &[f32], dst: &mut [f32]) {
+    let n = src.len();
+    if n >= 5 {
+        for ((d, w), _) in dst[2..n - 2].iter_mut().zip(src.windows(5)).zip(0..) {
+            *d = (w[0] + w[4] + 4.0 * (w[1] + w[3]) + 6.0 * w[2]) * (1.0 / 16.0);
+        }
+    }
+    let at = |i: isize| src[i.clamp(0, n as isize - 1) as usize];
+    for i in (0..n.min(2)).chain(n.saturating_sub(2).max(2)..n) {
+        let i = i as isize;
+        dst[i as usize] =
+            (at(i - 2) + at(i + 2) + 4.0 * (at(i - 1) + at(i + 1)) + 6.0 * at(i)) * (1.0 / 16.0);
+    }
+}
+
+impl ResponseMap {
+    /// Smooths `image` and computes the saddle response everywhere.
+    pub fn compute(image: &GreyImage) -> Self {
+        let w = image.width() as usize;
+        let h = image.height() as usize;
+        let mut horiz = vec![0.0f32; w * h];
+        let mut row = vec![0.0f32; w];
+        for (y, out) in horiz.chunks_exact_mut(w).enumerate() {
+            for (r, &p) in row.iter_mut().zip(&image.data()[y * w..(y + 1) * w]) {
+                *r = p as f32;
+            }
+            smooth_row(&row, out);
+        }
+        let mut smoothed = vec![0.0f32; w * h];
+        for y in 0..h {
+            let r = |dy: isize| {
+                let yy = (y as isize + dy).clamp(0, h as isize - 1) as usize;
+                &horiz[yy * w..(yy + 1) * w]
+            };
+            let (r0, r1, r2, r3, r4) = (r(-2), r(-1), r(0), r(1), r(2));
+            let out = &mut smoothed[y * w..(y + 1) * w];
+            for i in 0..w {
+                out[i] = (r0[i] + r4[i] + 4.0 * (r1[i] + r3[i]) + 6.0 * r2[i]) * (1.0 / 16.0);
+            }
+        }
+        let mut response = vec![0.0f32; w * h];
+        let mut max_response = 0.0f32;
+        if w >= 3 && h >= 3 {
+            for y in 1..h - 1 {
+                let a = &smoothed[(y - 1) * w..y * w];
+                let c = &smoothed[y * w..(y + 1) * w];
+                let b = &smoothed[(y + 1) * w..(y + 2) * w];
+                let out = &mut response[y * w + 1..(y + 1) * w - 1];
+                let mut row_max = 0.0f32;
+                for (i, o) in out.iter_mut().enumerate() {
+                    let x = i + 1;
+                    let ixx = c[x + 1] - 2.0 * c[x] + c[x - 1];
+                    let iyy = a[x] - 2.0 * c[x] + b[x];
+                    let ixy = (b[x + 1] - b[x - 1] - a[x + 1] + a[x - 1]) * 0.25;
+                    let r = ixy * ixy - ixx * iyy;
+                    *o = r;
+                    row_max = row_max.max(r);
+                }
+                max_response = max_response.max(row_max);
+            }
+        }
+        ResponseMap {
+            width: w,
+            height: h,
+            smoothed,
+            response,
+            max_response,
+        }
+    }
+
+    /// Bilinear sample of the smoothed image (edges repeated).
+    #[inline]
+    pub fn sample(&self, x: f32, y: f32) -> f32 {
+        let x = if x.is_finite() { x } else { 0.0 };
+        let y = if y.is_finite() { y } else { 0.0 };
+        let (w, h) = (self.width as i64, self.height as i64);
+        let x0 = x.floor();
+        let y0 = y.floor();
+        let fx = x - x0;
+        let fy = y - y0;
+        let at = |xi: i64, yi: i64| {
+            self.smoothed[(yi.clamp(0, h - 1) * w + xi.clamp(0, w - 1)) as usize]
+        };
+        let (xi, yi) = (x0 as i64, y0 as i64);
+        let top = at(xi, yi) + fx * (at(xi + 1, yi) - at(xi, yi));
+        let bot = at(xi, yi + 1) + fx * (at(xi + 1, yi + 1) - at(xi, yi + 1));
+        top + fy * (bot - top)
+    }
+
+    /// The Hessian `(Bxx, Byy, Bxy)` at an interior pixel.
+    fn hessian(&self, x: usize, y: usize) -> (f32, f32, f32) {
+        let w = self.width;
+        let s = &self.smoothed;
+        let c =
+            |dx: isize, dy: isize| s[((y as isize + dy) as usize) * w + (x as isize + dx) as usize];
+        let ixx = c(1, 0) - 2.0 * c(0, 0) + c(-1, 0);
+        let iyy = c(0, 1) - 2.0 * c(0, 0) + c(0, -1);
+        let ixy = (c(1, 1) - c(1, -1) - c(-1, 1) + c(-1, -1)) * 0.25;
+        (ixx, iyy, ixy)
+    }
+}
+
+/// The two asymptotic directions of the quadratic form `[[a, b], [b, c]]` (unit vectors), `None` unless `b² > ac`.
+pub fn asymptotes(a: f32, c: f32, b: f32) -> Option<[[f32; 2]; 2]> {
+    let m = 0.5 * (a + c);
+    let hd = 0.5 * (a - c);
+    let amp = (hd * hd + b * b).sqrt();
+    if !(amp > m.abs()) || !(amp > 0.0) {
+        return None;
+    }
+    let phi = b.atan2(hd);
+    let delta = (-m / amp).clamp(-1.0, 1.0).acos();
+    let t1 = 0.5 * (phi + delta);
+    let t2 = 0.5 * (phi - delta);
+    Some([[t1.cos(), t1.sin()], [t2.cos(), t2.sin()]])
+}
+
+/// The ring test at `(x, y)` with edge directions `edges`: the contrast (grey levels, >= 0) if the ring looks like an
+/// X-junction, else `None`.
+pub fn ring_contrast(
+    map: &ResponseMap,
+    x: f32,
+    y: f32,
+    edges: &[[f32; 2]; 2],
+    radius: f32,
+) -> Option<f32> {
+    let [e1, e2] = edges;
+    let norm = |v: [f32; 2]| {
+        let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+        if n > 1e-6 {
+            Some([v[0] / n, v[1] / n])
+        } else {
+            None
+        }
+    };
+    let u = norm([e1[0] + e2[0], e1[1] + e2[1]])?;
+    let v = norm([e1[0] - e2[0], e1[1] - e2[1]])?;
+    let s = |d: [f32; 2], k: f32| map.sample(x + k * radius * d[0], y + k * radius * d[1]);
+    let (q1, q3, q2, q4) = (s(u, 1.0), s(u, -1.0), s(v, 1.0), s(v, -1.0));
+    let contrast = 0.5 * ((q1 + q3) - (q2 + q4));
+    let c = contrast.abs();
+    if (q1 - q3).abs() > RING_SYMMETRY_TOLERANCE * c
+        || (q2 - q4).abs() > RING_SYMMETRY_TOLERANCE * c
+    {
+        return None;
+    }
+    let mean = 0.25 * (q1 + q2 + q3 + q4);
+    for d in [e1, e2] {
+        for k in [1.0, -1.0] {
+            if (s(*d, k) - mean).abs() > RING_EDGE_TOLERANCE * c {
+                return None;
+            }
+        }
+    }
+    Some(c)
+}
+
+/// Finds saddle candidates in a response map (strongest first, at most [`MAX_CANDIDATES`]).
+///
+/// `relative_threshold` is the fraction of the largest response a peak must reach, `min_contrast` the smallest ring
+/// contrast (grey levels).
+pub fn find_saddles(map: &ResponseMap, relative_threshold: f32, min_contrast: f32) -> Vec<Saddle> {
+    let (w, h) = (map.width, map.height);
+    let mut out = Vec::new();
+    if w < 5 || h < 5 {
+        return out;
+    }
+    let thr = (relative_threshold * map.max_response).max(RESPONSE_FLOOR);
+    let r = &map.response;
+    for y in 2..h - 2 {
+        let row = &r[y * w..(y + 1) * w];
+        for x in 2..w - 2 {
+            let v = row[x];
+            if v <= thr {
+                continue;
+            }
+            // 3x3 non-maximum suppression; ties go to the first pixel in raster order.
+            let up = &r[(y - 1) * w + x - 1..(y - 1) * w + x + 2];
+            let dn = &r[(y + 1) * w + x - 1..(y + 1) * w + x + 2];
+            if up.iter().any(|&q| q >= v)
+                || row[x - 1] >= v
+                || row[x + 1] > v
+                || dn.iter().any(|&q| q > v)
+            {
+                continue;
+            }
+            // Parabolic peak interpolation on each axis.
+            let px = {
+                let (l, c, rr) = (row[x - 1], v, row[x + 1]);
+                let d = l - 2.0 * c + rr;
+                if d < 0.0 {
+                    (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
+                } else {
+                    0.0
+                }
+            };
+            let py = {
+                let (l, c, rr) = (r[(y - 1) * w + x], v, r[(y + 1) * w + x]);
+                let d = l - 2.0 * c + rr;
+                if d < 0.0 {
+                    (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
+                } else {
+                    0.0
+                }
+            };
+            // Hessian summed over 3x3 for stable edge directions.
+            let (mut a, mut c, mut b) = (0.0, 0.0, 0.0);
+            for yy in y - 1..=y + 1 {
+                for xx in x - 1..=x + 1 {
+                    let (hxx, hyy, hxy) = map.hessian(xx, yy);
+                    a += hxx;
+                    c += hyy;
+                    b += hxy;
+                }
+            }
+            let Some(edges) = asymptotes(a, c, b) else {
+                continue;
+            };
+            let (sx, sy) = (x as f32 + px, y as f32 + py);
+            let Some(contrast) = ring_contrast(map, sx, sy, &edges, RING_RADIUS_PX) else {
+                continue;
+            };
+            if contrast < min_contrast {
+                continue;
+            }
+            out.push(Saddle {
+                x: sx,
+                y: sy,
+                response: v,
+                edges,
+                contrast,
+            });
+        }
+    }
+    out.sort_by(|p, q| q.response.total_cmp(&p.response));
+    out.truncate(MAX_CANDIDATES);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn asymptotes_of_axis_aligned_saddle_are_the_axes() {
+        // B = x*y has H = [[0,1],[1,0]]: edges along the axes.
+        let e = asymptotes(0.0, 0.0, 1.0).unwrap();
+        for d in e {
+            assert!(d[0].abs() < 1e-6 || d[1].abs() < 1e-6, "{d:?}");
+        }
+        assert!(asymptotes(1.0, 1.0, 0.0).is_none());
+    }
+
+    #[test]
+    fn tiny_images_give_no_candidates() {
+        for (w, h) in [(1, 1), (2, 7), (4, 4), (5, 5)] {
+            let img = GreyImage::filled(w, h, 7).unwrap();
+            let map = ResponseMap::compute(&img);
+            assert!(find_saddles(&map, 0.01, 10.0).is_empty());
+        }
+    }
+}
