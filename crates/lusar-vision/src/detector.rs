@@ -19,6 +19,8 @@ use crate::image::GreyImage;
 use crate::refine::{self, RefineMethod};
 use crate::saddle::{self, ResponseMap};
 
+/// Images smaller than this (pixels, either side) are searched at full resolution only.
+const MIN_HALF_RES_SIDE: u32 = 64;
 /// Rounds of predicting missing corners; each round can add one ring of rows/columns. Enough for any board.
 const MAX_PREDICTION_ROUNDS: usize = 64;
 /// A predicted corner must be confirmed within this fraction of the local spacing of its prediction.
@@ -35,20 +37,24 @@ const DUPLICATE_PX: f64 = 1.0;
 /// The detector's settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DetectorConfig {
-    /// A saddle peak must reach this fraction of the image's largest response. Default 0.01: a corner at a tenth
-    /// of the best corner's contrast (R scales with contrast²) under uneven light still passes.
+    /// A saddle peak must reach this fraction of the image's largest response. Default 0.03: a corner at a sixth of
+    /// the best corner's contrast (R scales with contrast²) under uneven light still passes.
     pub relative_threshold: f32,
     /// Smallest ring contrast of a corner (grey levels). Default 12: well above the noise of the smoothed image
-    /// (σ ≈ 0.3 × the pixel noise), below the contrast of a dimly lit printed board.
+    /// (σ ≈ 0.3 × the pixel noise), below the contrast of a dimly lit printed board. Raised automatically to
+    /// [`saddle::NOISE_CONTRAST_FACTOR`] × the image's noise level on noisy images.
     pub min_contrast: f32,
     /// Longest link between neighbouring corners (pixels), i.e. the largest square searched for. Default 200
     /// (a third of a 640-px image).
     pub max_square_px: f32,
-    /// The sub-pixel refiner. Default [`RefineMethod::GradientOrthogonality`] (more accurate on the rendered ground
-    /// truth of `tests/ground_truth.rs` and on the real images' homography residuals, see the crate docs).
+    /// The sub-pixel refiner. Default [`RefineMethod::GradientOrthogonality`]: lower homography residuals on the real
+    /// images (`tests/homography.rs`: 0.19 px against 0.20 for [`RefineMethod::SaddleFit`] and 0.21 for OpenCV),
+    /// where curved, JPEG-compressed edges bias the quadratic fit; on the rendered boards of
+    /// `tests/ground_truth.rs` the saddle fit is 2-3x more accurate (0.013 px against 0.03 px at 20 px squares).
     pub refine: RefineMethod,
-    /// Half window of the refiner as a fraction of the shortest neighbour distance. Default 0.3: measured on the
-    /// rendered boards; larger windows reach the parallel edges of neighbouring squares.
+    /// Half window of the refiner as a fraction of the shortest neighbour distance. Default 0.4: on the rendered
+    /// boards the gradient refiner's RMS at 10 px squares is 0.15 / 0.074 / 0.052 px for 0.2 / 0.3 / 0.4; on the real
+    /// images 0.3 and 0.4 agree with OpenCV equally (median 0.069 px).
     pub window_ratio: f64,
     /// Smallest half window (pixels). Default 2.0 (a 5x5 window, as small as gradients allow).
     pub min_half_window: f64,
@@ -62,11 +68,11 @@ pub struct DetectorConfig {
 impl Default for DetectorConfig {
     fn default() -> Self {
         DetectorConfig {
-            relative_threshold: 0.01,
+            relative_threshold: 0.03,
             min_contrast: 12.0,
             max_square_px: 200.0,
             refine: RefineMethod::GradientOrthogonality,
-            window_ratio: 0.3,
+            window_ratio: 0.4,
             min_half_window: 2.0,
             max_half_window: 8.0,
             min_corners: 6,
@@ -219,6 +225,10 @@ fn half_window(cfg: &DetectorConfig, spacing: f64) -> f64 {
 
 /// Finds the largest trustworthy grid of X-junctions, at most `max_w x max_h` (either way round), with refined
 /// positions; `None` if there is none of `cfg.min_corners`.
+///
+/// The search runs first at half resolution (a quarter of the work; enough for squares of about 12 px and more), and
+/// again at full resolution unless the first found a complete `max_w x max_h` grid. Final positions are always
+/// refined on the full-resolution image.
 pub fn find_grid(
     image: &GreyImage,
     cfg: &DetectorConfig,
@@ -226,8 +236,41 @@ pub fn find_grid(
     max_h: u32,
 ) -> Result<Option<FoundGrid>> {
     cfg.validate()?;
-    let map = ResponseMap::compute(image);
-    let cands = saddle::find_saddles(&map, cfg.relative_threshold, cfg.min_contrast);
+    let target = max_w as usize * max_h as usize;
+    let noise = saddle::noise_level(image);
+    let mut best: Option<FoundGrid> = None;
+    if image.width() >= MIN_HALF_RES_SIDE && image.height() >= MIN_HALF_RES_SIDE {
+        if let Some(half) = image.half() {
+            let map = ResponseMap::compute_level(&half, 2);
+            // Averaging 2x2 halves the noise.
+            best = find_grid_on(image, map, 0.5 * noise, cfg, max_w, max_h)?;
+            if best.as_ref().is_some_and(|b| b.grid.nodes.len() >= target) {
+                return Ok(best);
+            }
+        }
+    }
+    let full = find_grid_on(image, ResponseMap::compute(image), noise, cfg, max_w, max_h)?;
+    Ok(match (best, full) {
+        (Some(b), Some(f)) => Some(if f.grid.nodes.len() >= b.grid.nodes.len() {
+            f
+        } else {
+            b
+        }),
+        (b, f) => f.or(b),
+    })
+}
+
+/// [`find_grid`] on one response map; `noise` is the map level's noise level (grey levels).
+fn find_grid_on(
+    image: &GreyImage,
+    map: ResponseMap,
+    noise: f32,
+    cfg: &DetectorConfig,
+    max_w: u32,
+    max_h: u32,
+) -> Result<Option<FoundGrid>> {
+    let min_contrast = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
+    let cands = saddle::find_saddles(&map, cfg.relative_threshold, min_contrast);
     if cands.len() < cfg.min_corners {
         return Ok(None);
     }
@@ -341,6 +384,8 @@ pub fn find_grid(
             half = (0.5 * half).max(cfg.min_half_window);
         }
     }
+    verify_nodes(&map, &mut refined, &contrast);
+    refined.drop_misfits();
     // Duplicates mean the grid folded onto itself.
     let pts: Vec<[f64; 2]> = refined.nodes.values().copied().collect();
     for (k, a) in pts.iter().enumerate() {
@@ -379,6 +424,62 @@ pub fn find_grid(
         contrast,
         map,
     }))
+}
+
+/// Fraction of a local spacing by which the fourth corner of a grid cell may miss the parallelogram of the other
+/// three (perspective and barrel distortion over one cell stay well below; a node on a neighbouring corner misses by
+/// about one spacing).
+const MAX_PARALLELOGRAM_FRACTION: f64 = 0.3;
+
+/// Drops, until none is left, every node that is not joined to each present 4-neighbour by a single edge, or that
+/// breaks the parallelogram of a complete cell. A node on the wrong corner fails both; a dropped corner costs little,
+/// a wrong id a calibration.
+fn verify_nodes(
+    map: &ResponseMap,
+    g: &mut Grid,
+    contrast: &std::collections::HashMap<GridId, f32>,
+) {
+    loop {
+        let mut bad = Vec::new();
+        for (&(i, j), p) in &g.nodes {
+            let c0 = contrast.get(&(i, j)).copied().unwrap_or(0.0);
+            let pf = [p[0] as f32, p[1] as f32];
+            let mut ok = true;
+            for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
+                if let Some(q) = g.nodes.get(&(i + di, j + dj)) {
+                    let c1 = contrast.get(&(i + di, j + dj)).copied().unwrap_or(0.0);
+                    let step = grid::EDGE_CONTRAST_FRACTION * c0.min(c1);
+                    if grid::edge_between(map, pf, [q[0] as f32, q[1] as f32], step).is_none() {
+                        ok = false;
+                    }
+                }
+            }
+            for (di, dj) in [(1, 1), (1, -1), (-1, 1), (-1, -1)] {
+                if let (Some(a), Some(b), Some(d)) = (
+                    g.nodes.get(&(i + di, j)),
+                    g.nodes.get(&(i, j + dj)),
+                    g.nodes.get(&(i + di, j + dj)),
+                ) {
+                    let pred = [a[0] + b[0] - p[0], a[1] + b[1] - p[1]];
+                    let spacing =
+                        0.5 * ((a[0] - p[0]).hypot(a[1] - p[1]) + (b[0] - p[0]).hypot(b[1] - p[1]));
+                    if (pred[0] - d[0]).hypot(pred[1] - d[1]) > MAX_PARALLELOGRAM_FRACTION * spacing
+                    {
+                        ok = false;
+                    }
+                }
+            }
+            if !ok {
+                bad.push((i, j));
+            }
+        }
+        if bad.is_empty() {
+            return;
+        }
+        for id in bad {
+            g.nodes.remove(&id);
+        }
+    }
 }
 
 /// Confirms a predicted corner: refined near the prediction, an X-junction along the grid's axes, and joined to a

@@ -37,6 +37,11 @@ pub const EDGE_CONTRAST_FRACTION: f32 = 0.35;
 /// Largest second difference `|p(k+1) - 2p(k) + p(k-1)|` as a fraction of the mean spacing (barrel distortion and
 /// strong perspective give well under 0.15; a node on a wrong candidate gives about 0.5 or more).
 pub const MAX_SECOND_DIFFERENCE: f64 = 0.3;
+/// Neighbourhood (in ids, Chebyshev) of the local affine fit used to check each node.
+pub const AFFINE_RADIUS: i32 = 2;
+/// Largest allowed miss of the local affine prediction, as a fraction of the local spacing. Over two squares a 60°
+/// perspective bends the grid by about 0.15 spacing; barrel distortion by less.
+pub const MAX_AFFINE_MISFIT: f64 = 0.35;
 /// Shortest link (pixels): closer candidates are duplicates of one corner.
 pub const MIN_LINK_PX: f32 = 3.5;
 /// Bucket size of the spatial index (pixels).
@@ -167,7 +172,7 @@ pub fn edge_between(map: &ResponseMap, a: [f32; 2], b: [f32; 2], min_step: f32) 
 /// Links candidates to their edge neighbours (see the module documentation); `max_link_px` bounds the square size.
 pub fn link(map: &ResponseMap, cands: &[Saddle], max_link_px: f32) -> Links {
     let pts: Vec<[f32; 2]> = cands.iter().map(|c| [c.x, c.y]).collect();
-    let buckets = Buckets::new(&pts, map.width, map.height);
+    let buckets = Buckets::new(&pts, map.width * map.scale, map.height * map.scale);
     let cos_tol = LINK_ANGLE_TOLERANCE_RAD.cos();
     let mut chosen: Vec<Vec<usize>> = vec![Vec::new(); cands.len()];
     for (ci, c) in cands.iter().enumerate() {
@@ -398,6 +403,90 @@ impl Grid {
         }
     }
 
+    /// The position of `id` predicted by an affine map `(i, j) -> (x, y)` fitted by least squares to the other nodes
+    /// within [`AFFINE_RADIUS`] ids, and the fitted map's shorter axis length (the local spacing); `None` with fewer
+    /// than four nodes or a degenerate fit.
+    pub fn affine_prediction(&self, id: GridId) -> Option<([f64; 2], f64)> {
+        // Normal equations of [i j 1] -> x and -> y, ids relative to `id`.
+        let mut m = [[0.0f64; 3]; 3];
+        let mut bx = [0.0f64; 3];
+        let mut by = [0.0f64; 3];
+        let mut n = 0;
+        for dj in -AFFINE_RADIUS..=AFFINE_RADIUS {
+            for di in -AFFINE_RADIUS..=AFFINE_RADIUS {
+                if (di, dj) == (0, 0) {
+                    continue;
+                }
+                let Some(p) = self.nodes.get(&(id.0 + di, id.1 + dj)) else {
+                    continue;
+                };
+                let f = [di as f64, dj as f64, 1.0];
+                for r in 0..3 {
+                    for c in 0..3 {
+                        m[r][c] += f[r] * f[c];
+                    }
+                    bx[r] += f[r] * p[0];
+                    by[r] += f[r] * p[1];
+                }
+                n += 1;
+            }
+        }
+        if n < 4 {
+            return None;
+        }
+        let det = |a: &[[f64; 3]; 3]| {
+            a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+                - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+                + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+        };
+        let d = det(&m);
+        if !(d.abs() > 1e-9) {
+            return None;
+        }
+        // Cramer's rule.
+        let solve = |b: &[f64; 3]| {
+            let mut out = [0.0; 3];
+            for (k, o) in out.iter_mut().enumerate() {
+                let mut a = m;
+                for r in 0..3 {
+                    a[r][k] = b[r];
+                }
+                *o = det(&a) / d;
+            }
+            out
+        };
+        let (sx, sy) = (solve(&bx), solve(&by));
+        let spacing = (sx[0].hypot(sy[0])).min(sx[1].hypot(sy[1]));
+        Some(([sx[2], sy[2]], spacing))
+    }
+
+    /// Removes, worst first, nodes that miss the affine prediction from their neighbours (see
+    /// [`Grid::affine_prediction`]) by more than [`MAX_AFFINE_MISFIT`] of the local spacing. A node on the wrong
+    /// corner misses by about one spacing; lens distortion and perspective over two squares by far less.
+    pub fn drop_misfits(&mut self) -> usize {
+        let mut dropped = 0;
+        loop {
+            let worst = self
+                .nodes
+                .iter()
+                .filter_map(|(&id, p)| {
+                    let (pred, spacing) = self.affine_prediction(id)?;
+                    Some((
+                        id,
+                        (pred[0] - p[0]).hypot(pred[1] - p[1]) / spacing.max(1e-9),
+                    ))
+                })
+                .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)));
+            match worst {
+                Some((id, misfit)) if misfit > MAX_AFFINE_MISFIT => {
+                    self.nodes.remove(&id);
+                    dropped += 1;
+                }
+                _ => return dropped,
+            }
+        }
+    }
+
     /// Drops nodes whose second difference along a row or column is too large (see [`MAX_SECOND_DIFFERENCE`]).
     /// Returns how many were dropped.
     pub fn drop_inconsistent(&mut self) -> usize {
@@ -434,7 +523,9 @@ pub fn confirm_saddle(
     aj: [f32; 2],
     spacing: f64,
 ) -> Option<f32> {
-    let radius = RING_RADIUS_PX.min(0.3 * spacing as f32).max(1.5);
+    let radius = RING_RADIUS_PX
+        .min(0.3 * spacing as f32)
+        .max(1.5 * map.scale as f32);
     ring_contrast(map, pos[0] as f32, pos[1] as f32, &[ai, aj], radius)
 }
 

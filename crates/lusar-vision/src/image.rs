@@ -150,6 +150,28 @@ impl GreyImage {
         top + fy * (bottom - top)
     }
 
+    /// The image at half resolution: each pixel the mean of a 2x2 block (a trailing odd row or column is dropped);
+    /// `None` if either side would be empty. Pixel `(x, y)` of the result is centred at `(2x + 0.5, 2y + 0.5)` of
+    /// this image.
+    pub fn half(&self) -> Option<GreyImage> {
+        let (w, h) = (self.width as usize / 2, self.height as usize / 2);
+        if w == 0 || h == 0 {
+            return None;
+        }
+        let sw = self.width as usize;
+        let mut data = Vec::with_capacity(w * h);
+        for y in 0..h {
+            let (r0, r1) = (
+                &self.data[2 * y * sw..2 * y * sw + 2 * w],
+                &self.data[(2 * y + 1) * sw..(2 * y + 1) * sw + 2 * w],
+            );
+            for (a, b) in r0.chunks_exact(2).zip(r1.chunks_exact(2)) {
+                data.push(((a[0] as u16 + a[1] as u16 + b[0] as u16 + b[1] as u16 + 2) / 4) as u8);
+            }
+        }
+        GreyImage::from_raw(w as u32, h as u32, data).ok()
+    }
+
     /// Whether `(x, y)` lies at least `margin` pixels inside the image's pixel centres.
     #[inline]
     pub fn contains(&self, x: f32, y: f32, margin: f32) -> bool {

@@ -36,11 +36,16 @@ pub const RING_SYMMETRY_TOLERANCE: f32 = 0.5;
 /// Largest allowed distance of an on-edge ring sample from the ring's mean, as a fraction of the contrast (an edge
 /// sampled at its centre gives the mean; curvature and blur shift it by a fraction of that).
 pub const RING_EDGE_TOLERANCE: f32 = 0.45;
+/// Row step of the noise estimate (every 4th row is plenty for a median).
+pub const NOISE_ROW_STEP: usize = 4;
+/// The smallest ring contrast is at least this many times the noise level of [`noise_level`]: the ring contrast of
+/// pure noise after the smoothing has σ ≈ 0.3 σ_noise ≈ 0.3 × the level, so 2.5 × the level is about 8 of its σ.
+pub const NOISE_CONTRAST_FACTOR: f32 = 2.5;
 /// Hard cap on candidates kept (strongest first): bounds the work on texture or noise; a 30x30-corner board with
 /// as many distractors fits well within it.
-pub const MAX_CANDIDATES: usize = 4000;
+pub const MAX_CANDIDATES: usize = 2000;
 
-/// One saddle candidate.
+/// One saddle candidate (full-resolution pixels).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Saddle {
     /// Position (pixels), the response peak interpolated by a parabola on each axis.
@@ -55,13 +60,18 @@ pub struct Saddle {
     pub contrast: f32,
 }
 
-/// The smoothed image and the saddle response of every pixel.
+/// The smoothed image and the saddle response of every pixel, at full or half resolution.
+///
+/// All positions taken and returned are in the **full-resolution** image's pixels; at half resolution (`scale` 2)
+/// pixel `(x, y)` of the map is centred at `(2x + 0.5, 2y + 0.5)`.
 #[derive(Debug, Clone)]
 pub struct ResponseMap {
-    /// Width in pixels.
+    /// Width in pixels (of the map's level).
     pub width: usize,
-    /// Height in pixels.
+    /// Height in pixels (of the map's level).
     pub height: usize,
+    /// 1 (full resolution) or 2 (half).
+    pub scale: usize,
     /// The binomially smoothed image `B`, row-major.
     pub smoothed: Vec<f32>,
     /// The saddle response `R`, row-major (0 on the one-pixel border).
@@ -74,8 +84,15 @@ pub struct ResponseMap {
 fn smooth_row(src: &[f32], dst: &mut [f32]) {
     let n = src.len();
     if n >= 5 {
-        for ((d, w), _) in dst[2..n - 2].iter_mut().zip(src.windows(5)).zip(0..) {
-            *d = (w[0] + w[4] + 4.0 * (w[1] + w[3]) + 6.0 * w[2]) * (1.0 / 16.0);
+        // Five shifted views of the row: the compiler vectorises the zipped loop.
+        let taps = src[..n - 4]
+            .iter()
+            .zip(&src[1..n - 3])
+            .zip(&src[2..n - 2])
+            .zip(&src[3..n - 1])
+            .zip(&src[4..]);
+        for (d, ((((a, b), c), e), f)) in dst[2..n - 2].iter_mut().zip(taps) {
+            *d = (a + f + 4.0 * (b + e) + 6.0 * c) * (1.0 / 16.0);
         }
     }
     let at = |i: isize| src[i.clamp(0, n as isize - 1) as usize];
@@ -87,28 +104,29 @@ fn smooth_row(src: &[f32], dst: &mut [f32]) {
 }
 
 impl ResponseMap {
-    /// Smooths `image` and computes the saddle response everywhere.
+    /// Smooths `image` and computes the saddle response everywhere (full resolution).
     pub fn compute(image: &GreyImage) -> Self {
+        Self::compute_level(image, 1)
+    }
+
+    /// As [`ResponseMap::compute`] on an image already reduced by `scale` (1 or 2) from the full-resolution one.
+    pub fn compute_level(image: &GreyImage, scale: usize) -> Self {
         let w = image.width() as usize;
         let h = image.height() as usize;
+        let src: Vec<f32> = image.data().iter().map(|&p| p as f32).collect();
         let mut horiz = vec![0.0f32; w * h];
-        let mut row = vec![0.0f32; w];
-        for (y, out) in horiz.chunks_exact_mut(w).enumerate() {
-            for (r, &p) in row.iter_mut().zip(&image.data()[y * w..(y + 1) * w]) {
-                *r = p as f32;
-            }
-            smooth_row(&row, out);
+        for (row, out) in src.chunks_exact(w).zip(horiz.chunks_exact_mut(w)) {
+            smooth_row(row, out);
         }
         let mut smoothed = vec![0.0f32; w * h];
-        for y in 0..h {
+        for (y, out) in smoothed.chunks_exact_mut(w).enumerate() {
             let r = |dy: isize| {
                 let yy = (y as isize + dy).clamp(0, h as isize - 1) as usize;
                 &horiz[yy * w..(yy + 1) * w]
             };
-            let (r0, r1, r2, r3, r4) = (r(-2), r(-1), r(0), r(1), r(2));
-            let out = &mut smoothed[y * w..(y + 1) * w];
-            for i in 0..w {
-                out[i] = (r0[i] + r4[i] + 4.0 * (r1[i] + r3[i]) + 6.0 * r2[i]) * (1.0 / 16.0);
+            let taps = r(-2).iter().zip(r(-1)).zip(r(0)).zip(r(1)).zip(r(2));
+            for (o, ((((a, b), c), d), e)) in out.iter_mut().zip(taps) {
+                *o = (a + e + 4.0 * (b + d) + 6.0 * c) * (1.0 / 16.0);
             }
         }
         let mut response = vec![0.0f32; w * h];
@@ -119,14 +137,18 @@ impl ResponseMap {
                 let c = &smoothed[y * w..(y + 1) * w];
                 let b = &smoothed[(y + 1) * w..(y + 2) * w];
                 let out = &mut response[y * w + 1..(y + 1) * w - 1];
+                let m = w - 2;
+                // Shifted views: left (x-1), centre (x), right (x+1) of the rows above, at and below.
+                let (al, ac, ar) = (&a[..m], &a[1..m + 1], &a[2..]);
+                let (cl, cc, cr) = (&c[..m], &c[1..m + 1], &c[2..]);
+                let (bl, bc, br) = (&b[..m], &b[1..m + 1], &b[2..]);
                 let mut row_max = 0.0f32;
-                for (i, o) in out.iter_mut().enumerate() {
-                    let x = i + 1;
-                    let ixx = c[x + 1] - 2.0 * c[x] + c[x - 1];
-                    let iyy = a[x] - 2.0 * c[x] + b[x];
-                    let ixy = (b[x + 1] - b[x - 1] - a[x + 1] + a[x - 1]) * 0.25;
+                for k in 0..m {
+                    let ixx = cr[k] - 2.0 * cc[k] + cl[k];
+                    let iyy = ac[k] - 2.0 * cc[k] + bc[k];
+                    let ixy = (br[k] - bl[k] - ar[k] + al[k]) * 0.25;
                     let r = ixy * ixy - ixx * iyy;
-                    *o = r;
+                    out[k] = r;
                     row_max = row_max.max(r);
                 }
                 max_response = max_response.max(row_max);
@@ -135,17 +157,34 @@ impl ResponseMap {
         ResponseMap {
             width: w,
             height: h,
+            scale: scale.max(1),
             smoothed,
             response,
             max_response,
         }
     }
 
-    /// Bilinear sample of the smoothed image (edges repeated).
+    /// Full-resolution position of the map pixel `(x, y)`.
+    #[inline]
+    pub fn to_full(&self, x: f32, y: f32) -> (f32, f32) {
+        let s = self.scale as f32;
+        (s * x + 0.5 * (s - 1.0), s * y + 0.5 * (s - 1.0))
+    }
+
+    /// Bilinear sample of the smoothed image at a full-resolution position (edges repeated).
     #[inline]
     pub fn sample(&self, x: f32, y: f32) -> f32 {
-        let x = if x.is_finite() { x } else { 0.0 };
-        let y = if y.is_finite() { y } else { 0.0 };
+        let s = self.scale as f32;
+        let x = if x.is_finite() {
+            (x - 0.5 * (s - 1.0)) / s
+        } else {
+            0.0
+        };
+        let y = if y.is_finite() {
+            (y - 0.5 * (s - 1.0)) / s
+        } else {
+            0.0
+        };
         let (w, h) = (self.width as i64, self.height as i64);
         let x0 = x.floor();
         let y0 = y.floor();
@@ -228,6 +267,29 @@ pub fn ring_contrast(
     Some(c)
 }
 
+/// Robust noise level of an image (grey levels): the median of `|I(x+1, y) - I(x, y)|` over every
+/// [`NOISE_ROW_STEP`]-th row. Flat regions dominate any real image, so edges and corners do not move the median; for
+/// Gaussian noise of σ it is `0.95 σ`.
+pub fn noise_level(image: &GreyImage) -> f32 {
+    let w = image.width() as usize;
+    let mut hist = [0u32; 256];
+    let mut n = 0u32;
+    for row in image.data().chunks_exact(w).step_by(NOISE_ROW_STEP) {
+        for pair in row.windows(2) {
+            hist[pair[0].abs_diff(pair[1]) as usize] += 1;
+            n += 1;
+        }
+    }
+    let mut acc = 0;
+    for (v, &c) in hist.iter().enumerate() {
+        acc += c;
+        if 2 * acc >= n && n > 0 {
+            return v as f32;
+        }
+    }
+    0.0
+}
+
 /// Finds saddle candidates in a response map (strongest first, at most [`MAX_CANDIDATES`]).
 ///
 /// `relative_threshold` is the fraction of the largest response a peak must reach, `min_contrast` the smallest ring
@@ -238,7 +300,9 @@ pub fn find_saddles(map: &ResponseMap, relative_threshold: f32, min_contrast: f3
     if w < 5 || h < 5 {
         return out;
     }
-    let thr = (relative_threshold * map.max_response).max(RESPONSE_FLOOR);
+    // A corner of contrast C blurred to σ² = 5 px² (σ = 2 px) has R = (C / 5π)² ≈ C² / 250.
+    let floor = RESPONSE_FLOOR.max(min_contrast * min_contrast / 250.0);
+    let thr = (relative_threshold * map.max_response).max(floor);
     let r = &map.response;
     for y in 2..h - 2 {
         let row = &r[y * w..(y + 1) * w];
@@ -289,8 +353,10 @@ pub fn find_saddles(map: &ResponseMap, relative_threshold: f32, min_contrast: f3
             let Some(edges) = asymptotes(a, c, b) else {
                 continue;
             };
-            let (sx, sy) = (x as f32 + px, y as f32 + py);
-            let Some(contrast) = ring_contrast(map, sx, sy, &edges, RING_RADIUS_PX) else {
+            let (sx, sy) = map.to_full(x as f32 + px, y as f32 + py);
+            let Some(contrast) =
+                ring_contrast(map, sx, sy, &edges, RING_RADIUS_PX * map.scale as f32)
+            else {
                 continue;
             };
             if contrast < min_contrast {
