@@ -49,9 +49,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             t2.elapsed() / 20
         );
     }
-    for _ in 0..1 {
+    for _ in 0..3 {
         let t0 = Instant::now();
-        let map = saddle::ResponseMap::compute(&img);
+        let map = saddle::ResponseMap::compute_level(&half, 2);
         let t1 = Instant::now();
         let cands = saddle::find_saddles(
             &map,

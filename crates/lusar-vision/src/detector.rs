@@ -187,7 +187,7 @@ pub struct FoundGrid {
     /// Refined node positions by local id (`(0, 0)` is the grid's first node; chirality as the board's).
     pub grid: Grid,
     /// Ring contrast by local id.
-    pub contrast: std::collections::HashMap<GridId, f32>,
+    pub contrast: grid::IdMap<GridId, f32>,
     /// The smoothed image and response, for further tests on the grid.
     pub map: ResponseMap,
 }
@@ -237,19 +237,29 @@ pub fn find_grid(
 ) -> Result<Option<FoundGrid>> {
     cfg.validate()?;
     let target = max_w as usize * max_h as usize;
-    let noise = saddle::noise_level(image);
     let mut best: Option<FoundGrid> = None;
+    let mut noise = None;
     if image.width() >= MIN_HALF_RES_SIDE && image.height() >= MIN_HALF_RES_SIDE {
         if let Some(half) = image.half() {
+            // The half image's noise is half the full one's (2x2 means of independent noise).
+            let n = saddle::noise_level(&half);
+            noise = Some(2.0 * n);
             let map = ResponseMap::compute_level(&half, 2);
             // Averaging 2x2 halves the noise.
-            best = find_grid_on(image, map, 0.5 * noise, cfg, max_w, max_h)?;
+            let (found, prechecked) = find_grid_on(image, map, n, cfg, max_w, max_h)?;
+            best = found;
             if best.as_ref().is_some_and(|b| b.grid.nodes.len() >= target) {
+                return Ok(best);
+            }
+            // No X-junction-like structure at all at half resolution: full resolution has none either (the fast
+            // "not found" path for blank, smooth and noisy images).
+            if prechecked < cfg.min_corners {
                 return Ok(best);
             }
         }
     }
-    let full = find_grid_on(image, ResponseMap::compute(image), noise, cfg, max_w, max_h)?;
+    let noise = noise.unwrap_or_else(|| saddle::noise_level(image));
+    let (full, _) = find_grid_on(image, ResponseMap::compute(image), noise, cfg, max_w, max_h)?;
     Ok(match (best, full) {
         (Some(b), Some(f)) => Some(if f.grid.nodes.len() >= b.grid.nodes.len() {
             f
@@ -260,7 +270,8 @@ pub fn find_grid(
     })
 }
 
-/// [`find_grid`] on one response map; `noise` is the map level's noise level (grey levels).
+/// [`find_grid`] on one response map; `noise` is the map level's noise level (grey levels). Also returns the number
+/// of peaks that passed the saddle pre-check.
 fn find_grid_on(
     image: &GreyImage,
     map: ResponseMap,
@@ -268,11 +279,12 @@ fn find_grid_on(
     cfg: &DetectorConfig,
     max_w: u32,
     max_h: u32,
-) -> Result<Option<FoundGrid>> {
+) -> Result<(Option<FoundGrid>, usize)> {
     let min_contrast = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
-    let cands = saddle::find_saddles(&map, cfg.relative_threshold, min_contrast);
+    let (cands, prechecked) =
+        saddle::find_saddles_counted(&map, cfg.relative_threshold, min_contrast);
     if cands.len() < cfg.min_corners {
-        return Ok(None);
+        return Ok((None, prechecked));
     }
     let links = grid::link(&map, &cands, cfg.max_square_px);
     let mut used = vec![false; cands.len()];
@@ -299,9 +311,11 @@ fn find_grid_on(
             }
         }
     }
-    let Some(comp) = best else { return Ok(None) };
+    let Some(comp) = best else {
+        return Ok((None, prechecked));
+    };
     let mut g = Grid::default();
-    let mut contrast = std::collections::HashMap::new();
+    let mut contrast = grid::IdMap::default();
     for (&id, &k) in &comp.ids {
         g.nodes.insert(id, [cands[k].x as f64, cands[k].y as f64]);
         contrast.insert(id, cands[k].contrast);
@@ -309,7 +323,7 @@ fn find_grid_on(
     g.drop_inconsistent();
     let (long, short) = (max_w.max(max_h) as i32, max_w.min(max_h) as i32);
     if !g.trim_to(long, short) {
-        return Ok(None);
+        return Ok((None, prechecked));
     }
     // Predict and confirm missing corners, holes first and then outwards, within the board's extent.
     for _ in 0..MAX_PREDICTION_ROUNDS {
@@ -391,16 +405,16 @@ fn find_grid_on(
     for (k, a) in pts.iter().enumerate() {
         for b in &pts[k + 1..] {
             if (a[0] - b[0]).hypot(a[1] - b[1]) < DUPLICATE_PX {
-                return Ok(None);
+                return Ok((None, prechecked));
             }
         }
     }
     if refined.nodes.len() < cfg.min_corners {
-        return Ok(None);
+        return Ok((None, prechecked));
     }
     // Shift local ids to start at (0, 0).
     let Some((i0, j0, _, _)) = refined.bounds() else {
-        return Ok(None);
+        return Ok((None, prechecked));
     };
     let grid = Grid {
         nodes: refined
@@ -419,11 +433,14 @@ fn find_grid_on(
             )
         })
         .collect();
-    Ok(Some(FoundGrid {
-        grid,
-        contrast,
-        map,
-    }))
+    Ok((
+        Some(FoundGrid {
+            grid,
+            contrast,
+            map,
+        }),
+        prechecked,
+    ))
 }
 
 /// Fraction of a local spacing by which the fourth corner of a grid cell may miss the parallelogram of the other
@@ -434,11 +451,7 @@ const MAX_PARALLELOGRAM_FRACTION: f64 = 0.3;
 /// Drops, until none is left, every node that is not joined to each present 4-neighbour by a single edge, or that
 /// breaks the parallelogram of a complete cell. A node on the wrong corner fails both; a dropped corner costs little,
 /// a wrong id a calibration.
-fn verify_nodes(
-    map: &ResponseMap,
-    g: &mut Grid,
-    contrast: &std::collections::HashMap<GridId, f32>,
-) {
+fn verify_nodes(map: &ResponseMap, g: &mut Grid, contrast: &grid::IdMap<GridId, f32>) {
     loop {
         let mut bad = Vec::new();
         for (&(i, j), p) in &g.nodes {

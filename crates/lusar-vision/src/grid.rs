@@ -28,7 +28,7 @@ use crate::saddle::{RING_RADIUS_PX, ResponseMap, Saddle, ring_contrast};
 
 /// Candidates examined per candidate when linking: the four edge neighbours and four diagonals, plus room for
 /// distractors and foreshortening.
-pub const NEIGHBOURS_SEARCHED: usize = 12;
+pub const NEIGHBOURS_SEARCHED: usize = 10;
 /// Angle tolerance of a link (radians, 15°): barrel distortion bends an edge between neighbouring corners by a few
 /// degrees; the diagonal neighbours lie 30° or more off an edge even at 60° of perspective.
 pub const LINK_ANGLE_TOLERANCE_RAD: f32 = 0.26;
@@ -44,11 +44,42 @@ pub const AFFINE_RADIUS: i32 = 2;
 pub const MAX_AFFINE_MISFIT: f64 = 0.35;
 /// Shortest link (pixels): closer candidates are duplicates of one corner.
 pub const MIN_LINK_PX: f32 = 3.5;
+/// Edge neighbours are searched up to this multiple of the nearest candidate's distance: the two axes of a square
+/// seen at 60° differ by 2x, and the nearest candidate is at least the shorter axis away.
+const NEIGHBOUR_REACH: f32 = 3.0;
 /// Bucket size of the spatial index (pixels).
 const BUCKET_PX: f32 = 16.0;
 
 /// Integer grid coordinates `(i, j)` of a node.
 pub type GridId = (i32, i32);
+
+/// A fast hasher for small integer keys (grid ids, candidate indices): a multiply-xorshift of the written words.
+/// Keys are not attacker-controlled, so SipHash's protection is not needed.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct IdHasher(u64);
+
+impl std::hash::Hasher for IdHasher {
+    fn finish(&self) -> u64 {
+        self.0 ^ (self.0 >> 29)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        }
+    }
+    fn write_i32(&mut self, v: i32) {
+        self.0 = (self.0.rotate_left(23) ^ v as u32 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.write_i32(v as i32);
+    }
+    fn write_usize(&mut self, v: usize) {
+        self.0 = (self.0.rotate_left(23) ^ v as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+}
+
+/// A hash map with [`IdHasher`].
+pub type IdMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<IdHasher>>;
 
 /// The mutual links between candidates (indices into the candidate list).
 #[derive(Debug, Clone)]
@@ -61,7 +92,7 @@ pub struct Links {
 #[derive(Debug, Clone, Default)]
 pub struct Grid {
     /// Node positions (pixels) by id.
-    pub nodes: HashMap<GridId, [f64; 2]>,
+    pub nodes: IdMap<GridId, [f64; 2]>,
 }
 
 fn sub(a: [f32; 2], b: [f32; 2]) -> [f32; 2] {
@@ -129,10 +160,14 @@ impl Buckets {
                     }
                 }
             }
-            if found.len() >= k {
+            if !found.is_empty() {
                 found.sort_by(|a, b| a.0.total_cmp(&b.0));
-                // Everything in later rings is at least `ring * BUCKET_PX` away.
-                if found[k - 1].0 <= ring as f32 * BUCKET_PX {
+                // Everything in later rings is at least `ring * BUCKET_PX` away; edge neighbours lie within
+                // NEIGHBOUR_REACH times the nearest one.
+                let reach = ring as f32 * BUCKET_PX;
+                if (found.len() >= k && found[k - 1].0 <= reach)
+                    || reach > NEIGHBOUR_REACH * found[0].0
+                {
                     break;
                 }
             }
@@ -221,7 +256,7 @@ pub fn link(map: &ResponseMap, cands: &[Saddle], max_link_px: f32) -> Links {
 #[derive(Debug, Clone)]
 pub struct Component {
     /// Candidate index by id.
-    pub ids: HashMap<GridId, usize>,
+    pub ids: IdMap<GridId, usize>,
     /// Whether growing met a conflict (then the component must not be trusted).
     pub conflict: bool,
 }
@@ -252,8 +287,8 @@ pub fn grow(cands: &[Saddle], links: &Links, seed: usize) -> Option<Component> {
     if cross < 0.0 {
         aj = [-aj[0], -aj[1]];
     }
-    let mut ids: HashMap<GridId, usize> = HashMap::new();
-    let mut of: HashMap<usize, GridId> = HashMap::new();
+    let mut ids: IdMap<GridId, usize> = IdMap::default();
+    let mut of: IdMap<usize, GridId> = IdMap::default();
     let mut queue = std::collections::VecDeque::new();
     ids.insert((0, 0), seed);
     of.insert(seed, (0, 0));

@@ -159,14 +159,16 @@ impl GreyImage {
             return None;
         }
         let sw = self.width as usize;
-        let mut data = Vec::with_capacity(w * h);
-        for y in 0..h {
-            let (r0, r1) = (
-                &self.data[2 * y * sw..2 * y * sw + 2 * w],
-                &self.data[(2 * y + 1) * sw..(2 * y + 1) * sw + 2 * w],
-            );
-            for (a, b) in r0.chunks_exact(2).zip(r1.chunks_exact(2)) {
-                data.push(((a[0] as u16 + a[1] as u16 + b[0] as u16 + b[1] as u16 + 2) / 4) as u8);
+        let mut data = vec![0u8; w * h];
+        for (y, out) in data.chunks_exact_mut(w).enumerate() {
+            let r0 = &self.data[2 * y * sw..2 * y * sw + 2 * w];
+            let r1 = &self.data[(2 * y + 1) * sw..(2 * y + 1) * sw + 2 * w];
+            for (x, o) in out.iter_mut().enumerate() {
+                let s = r0[2 * x] as u16
+                    + r0[2 * x + 1] as u16
+                    + r1[2 * x] as u16
+                    + r1[2 * x + 1] as u16;
+                *o = ((s + 2) >> 2) as u8;
             }
         }
         GreyImage::from_raw(w as u32, h as u32, data).ok()

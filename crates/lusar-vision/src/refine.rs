@@ -24,7 +24,7 @@ use crate::image::GreyImage;
 /// Iterations allowed before giving up (both refiners settle in 2-6 on real corners).
 pub const MAX_ITERATIONS: usize = 25;
 /// Convergence: the step below which the estimate is considered settled (pixels); far below the accuracy reached.
-pub const CONVERGED_STEP_PX: f64 = 1e-3;
+pub const CONVERGED_STEP_PX: f64 = 2e-3;
 
 /// Which sub-pixel refiner to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,28 +72,62 @@ pub fn refine(
 
 fn gradient_orthogonality(image: &GreyImage, x0: f64, y0: f64, half: f64) -> Option<Refined> {
     let hw = half.ceil() as i64;
+    let side = (2 * hw + 1) as usize;
     let inv_h2 = 1.0 / (half * half);
-    let (mut qx, mut qy) = (x0, y0);
     let at = |x: i64, y: i64| image.get_clamped(x, y) as f64;
+    let (mut qx, mut qy) = (x0, y0);
+    // Gradients of the window around the integer centre, recomputed only when the centre moves.
+    let mut centre = (i64::MIN, i64::MIN);
+    let mut grads = vec![(0.0f64, 0.0f64); side * side];
+    let (mut wx, mut wy) = (vec![0.0f64; side], vec![0.0f64; side]);
     for it in 0..MAX_ITERATIONS {
         let (cx, cy) = (qx.round() as i64, qy.round() as i64);
-        let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for dy in -hw..=hw {
-            for dx in -hw..=hw {
-                let (px, py) = (cx + dx, cy + dy);
-                // Positions relative to the window centre keep the sums well conditioned.
-                let (rx, ry) = ((px - cx) as f64, (py - cy) as f64);
-                let (ex, ey) = (px as f64 - qx, py as f64 - qy);
-                let w = (-(ex * ex + ey * ey) * inv_h2).exp();
-                let gx = 0.5 * (at(px + 1, py) - at(px - 1, py));
-                let gy = 0.5 * (at(px, py + 1) - at(px, py - 1));
-                let (gxx, gxy, gyy) = (w * gx * gx, w * gx * gy, w * gy * gy);
-                a11 += gxx;
-                a12 += gxy;
-                a22 += gyy;
-                b1 += gxx * rx + gxy * ry;
-                b2 += gxy * rx + gyy * ry;
+        if (cx, cy) != centre {
+            centre = (cx, cy);
+            let (iw, ih) = (image.width() as i64, image.height() as i64);
+            if cx - hw >= 1 && cy - hw >= 1 && cx + hw < iw - 1 && cy + hw < ih - 1 {
+                // Interior window: direct indexing.
+                let d = image.data();
+                let stride = iw as usize;
+                for j in 0..side {
+                    let row = (cy - hw) as usize + j;
+                    let base = row * stride + (cx - hw) as usize;
+                    for i in 0..side {
+                        let o = base + i;
+                        grads[j * side + i] = (
+                            0.5 * (d[o + 1] as f64 - d[o - 1] as f64),
+                            0.5 * (d[o + stride] as f64 - d[o - stride] as f64),
+                        );
+                    }
+                }
+            } else {
+                for (k, g) in grads.iter_mut().enumerate() {
+                    let (px, py) = (cx - hw + (k % side) as i64, cy - hw + (k / side) as i64);
+                    *g = (
+                        0.5 * (at(px + 1, py) - at(px - 1, py)),
+                        0.5 * (at(px, py + 1) - at(px, py - 1)),
+                    );
+                }
             }
+        }
+        // The Gaussian weight exp(-|p - q|² / h²) factors into x and y parts.
+        for (k, (a, b)) in wx.iter_mut().zip(wy.iter_mut()).enumerate() {
+            let d = (k as i64 - hw) as f64;
+            *a = (-(cx as f64 + d - qx).powi(2) * inv_h2).exp();
+            *b = (-(cy as f64 + d - qy).powi(2) * inv_h2).exp();
+        }
+        let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (k, &(gx, gy)) in grads.iter().enumerate() {
+            let (i, j) = (k % side, k / side);
+            let w = wx[i] * wy[j];
+            // Positions relative to the window centre keep the sums well conditioned.
+            let (rx, ry) = ((i as i64 - hw) as f64, (j as i64 - hw) as f64);
+            let (gxx, gxy, gyy) = (w * gx * gx, w * gx * gy, w * gy * gy);
+            a11 += gxx;
+            a12 += gxy;
+            a22 += gyy;
+            b1 += gxx * rx + gxy * ry;
+            b2 += gxy * rx + gyy * ry;
         }
         let det = a11 * a22 - a12 * a12;
         let trace = a11 + a22;

@@ -36,6 +36,24 @@ pub const RING_SYMMETRY_TOLERANCE: f32 = 0.5;
 /// Largest allowed distance of an on-edge ring sample from the ring's mean, as a fraction of the contrast (an edge
 /// sampled at its centre gives the mean; curvature and blur shift it by a fraction of that).
 pub const RING_EDGE_TOLERANCE: f32 = 0.45;
+/// The eight ring samples of the direction-free pre-check: radius 2 (the response border of 2 px keeps them inside).
+const PRECHECK_OFFSETS: [(isize, isize); 8] = [
+    (2, 0),
+    (1, 1),
+    (0, 2),
+    (-1, 1),
+    (-2, 0),
+    (-1, -1),
+    (0, -2),
+    (1, -1),
+];
+/// The pre-check's opposite-pair spread must reach this fraction of the minimum contrast (its ring of radius 2 is
+/// closer to the centre than the validation ring, so it sees less of the contrast; blur reduces it further).
+const PRECHECK_CONTRAST_FRACTION: f32 = 0.4;
+/// Largest difference of two opposite pre-check samples relative to the pair spread: opposite samples of an
+/// X-junction lie in equally coloured squares (blur and perspective at radius 2 leave them within about a third of
+/// the spread), while noise's opposite samples are unrelated.
+const PRECHECK_ASYMMETRY: f32 = 0.75;
 /// Row step of the noise estimate (every 4th row is plenty for a median).
 pub const NOISE_ROW_STEP: usize = 4;
 /// The smallest ring contrast is at least this many times the noise level of [`noise_level`]: the ring contrast of
@@ -113,17 +131,25 @@ impl ResponseMap {
     pub fn compute_level(image: &GreyImage, scale: usize) -> Self {
         let w = image.width() as usize;
         let h = image.height() as usize;
-        let src: Vec<f32> = image.data().iter().map(|&p| p as f32).collect();
-        let mut horiz = vec![0.0f32; w * h];
-        for (row, out) in src.chunks_exact(w).zip(horiz.chunks_exact_mut(w)) {
-            smooth_row(row, out);
-        }
+        // Row by row: a ring of the five horizontally smoothed rows that the vertical pass needs, so that only the
+        // two outputs are full-size buffers (fewer page faults and less memory traffic).
+        let mut row = vec![0.0f32; w];
+        let mut ring = vec![vec![0.0f32; w]; 5];
+        let mut ring_row = [usize::MAX; 5];
         let mut smoothed = vec![0.0f32; w * h];
         for (y, out) in smoothed.chunks_exact_mut(w).enumerate() {
-            let r = |dy: isize| {
-                let yy = (y as isize + dy).clamp(0, h as isize - 1) as usize;
-                &horiz[yy * w..(yy + 1) * w]
-            };
+            for dy in 0..5 {
+                let yy = (y as isize + dy as isize - 2).clamp(0, h as isize - 1) as usize;
+                let slot = yy % 5;
+                if ring_row[slot] != yy {
+                    for (r, &p) in row.iter_mut().zip(&image.data()[yy * w..(yy + 1) * w]) {
+                        *r = p as f32;
+                    }
+                    smooth_row(&row, &mut ring[slot]);
+                    ring_row[slot] = yy;
+                }
+            }
+            let r = |dy: isize| &ring[((y as isize + dy).clamp(0, h as isize - 1) as usize) % 5];
             let taps = r(-2).iter().zip(r(-1)).zip(r(0)).zip(r(1)).zip(r(2));
             for (o, ((((a, b), c), d), e)) in out.iter_mut().zip(taps) {
                 *o = (a + e + 4.0 * (b + d) + 6.0 * c) * (1.0 / 16.0);
@@ -142,16 +168,24 @@ impl ResponseMap {
                 let (al, ac, ar) = (&a[..m], &a[1..m + 1], &a[2..]);
                 let (cl, cc, cr) = (&c[..m], &c[1..m + 1], &c[2..]);
                 let (bl, bc, br) = (&b[..m], &b[1..m + 1], &b[2..]);
-                let mut row_max = 0.0f32;
                 for k in 0..m {
                     let ixx = cr[k] - 2.0 * cc[k] + cl[k];
                     let iyy = ac[k] - 2.0 * cc[k] + bc[k];
                     let ixy = (br[k] - bl[k] - ar[k] + al[k]) * 0.25;
-                    let r = ixy * ixy - ixx * iyy;
-                    out[k] = r;
-                    row_max = row_max.max(r);
+                    out[k] = ixy * ixy - ixx * iyy;
                 }
-                max_response = max_response.max(row_max);
+                // Lane-wise maximum (vectorises, unlike a serial `f32::max` chain).
+                let mut lanes = [0.0f32; 8];
+                let chunks = out.chunks_exact(8);
+                let rest = chunks.remainder();
+                for c in chunks {
+                    for (l, &v) in lanes.iter_mut().zip(c) {
+                        *l = if v > *l { v } else { *l };
+                    }
+                }
+                for &v in rest.iter().chain(&lanes) {
+                    max_response = if v > max_response { v } else { max_response };
+                }
             }
         }
         ResponseMap {
@@ -295,10 +329,22 @@ pub fn noise_level(image: &GreyImage) -> f32 {
 /// `relative_threshold` is the fraction of the largest response a peak must reach, `min_contrast` the smallest ring
 /// contrast (grey levels).
 pub fn find_saddles(map: &ResponseMap, relative_threshold: f32, min_contrast: f32) -> Vec<Saddle> {
+    find_saddles_counted(map, relative_threshold, min_contrast).0
+}
+
+/// As [`find_saddles`], also returning how many response peaks passed the direction-free pre-check (evidence of
+/// X-junction-like structure even where the validation ring is too large for the squares, e.g. 8 px squares at half
+/// resolution).
+pub fn find_saddles_counted(
+    map: &ResponseMap,
+    relative_threshold: f32,
+    min_contrast: f32,
+) -> (Vec<Saddle>, usize) {
     let (w, h) = (map.width, map.height);
     let mut out = Vec::new();
+    let mut prechecked = 0;
     if w < 5 || h < 5 {
-        return out;
+        return (out, 0);
     }
     // A corner of contrast C blurred to σ² = 5 px² (σ = 2 px) has R = (C / 5π)² ≈ C² / 250.
     let floor = RESPONSE_FLOOR.max(min_contrast * min_contrast / 250.0);
@@ -321,6 +367,27 @@ pub fn find_saddles(map: &ResponseMap, relative_threshold: f32, min_contrast: f3
             {
                 continue;
             }
+            // Direction-free pre-check on the smoothed map (cheap, rejects most noise and texture): on a ring of
+            // radius 2 the opposite samples of an X-junction lie in opposite, equally coloured squares.
+            let sm = &map.smoothed;
+            let ring = PRECHECK_OFFSETS
+                .map(|(dx, dy)| sm[((y as isize + dy) as usize) * w + (x as isize + dx) as usize]);
+            let mut pairs = [0.0f32; 4];
+            let mut asym = 0.0f32;
+            for k in 0..4 {
+                pairs[k] = ring[k] + ring[k + 4];
+                asym = asym.max((ring[k] - ring[k + 4]).abs());
+            }
+            let (lo, hi) = pairs
+                .iter()
+                .fold((f32::MAX, f32::MIN), |(a, b), &p| (a.min(p), b.max(p)));
+            let spread = 0.5 * (hi - lo);
+            if spread < PRECHECK_CONTRAST_FRACTION * min_contrast
+                || asym > PRECHECK_ASYMMETRY * spread
+            {
+                continue;
+            }
+            prechecked += 1;
             // Parabolic peak interpolation on each axis.
             let px = {
                 let (l, c, rr) = (row[x - 1], v, row[x + 1]);
@@ -373,7 +440,7 @@ pub fn find_saddles(map: &ResponseMap, relative_threshold: f32, min_contrast: f3
     }
     out.sort_by(|p, q| q.response.total_cmp(&p.response));
     out.truncate(MAX_CANDIDATES);
-    out
+    (out, prechecked)
 }
 
 #[cfg(test)]
