@@ -30,7 +30,7 @@ const CONFIRM_HALF_WINDOW_PX: f64 = 3.0;
 /// The final refinement may move a corner by at most this fraction of the local spacing from its coarse position
 /// (candidate peak or confirmed prediction, both within about half a pixel); a larger move means the window met
 /// something else (the board's outline, an occluder), and the refinement is redone with half the window.
-const MAX_REFINE_SHIFT_FRACTION: f64 = 0.08;
+const MAX_REFINE_SHIFT_FRACTION: f64 = 0.05;
 /// Two refined corners closer than this (pixels) are the same corner twice: the grid is not trusted.
 const DUPLICATE_PX: f64 = 1.0;
 
@@ -397,6 +397,25 @@ fn find_grid_on(
             }
             half = (0.5 * half).max(cfg.min_half_window);
         }
+    }
+    // The refined corner must still look like an X-junction along the grid's axes (an occluder's edge or corner
+    // inside the window pulls the refinement off the junction).
+    let ids: Vec<GridId> = refined.nodes.keys().copied().collect();
+    let mut off = Vec::new();
+    for id in ids {
+        let (Some(p), Some((ai, aj)), Some(sp)) = (
+            refined.nodes.get(&id),
+            axes_at(&refined, id),
+            refined.min_spacing(id),
+        ) else {
+            continue;
+        };
+        if grid::confirm_saddle(&map, *p, ai, aj, sp).is_none_or(|c| c < 0.5 * min_contrast) {
+            off.push(id);
+        }
+    }
+    for id in off {
+        refined.nodes.remove(&id);
     }
     verify_nodes(&map, &mut refined, &contrast);
     refined.drop_misfits();

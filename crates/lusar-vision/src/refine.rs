@@ -24,7 +24,7 @@ use crate::image::GreyImage;
 /// Iterations allowed before giving up (both refiners settle in 2-6 on real corners).
 pub const MAX_ITERATIONS: usize = 25;
 /// Convergence: the step below which the estimate is considered settled (pixels); far below the accuracy reached.
-pub const CONVERGED_STEP_PX: f64 = 2e-3;
+pub const CONVERGED_STEP_PX: f64 = 5e-3;
 
 /// Which sub-pixel refiner to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
