@@ -112,6 +112,6 @@ impl BoardSpec {
 
     /// Whether a 180° turn maps the colouring onto itself (then colour cannot fix the order).
     pub fn colour_symmetric_180(&self) -> bool {
-        (self.cols + self.rows) % 2 == 0
+        (self.cols + self.rows).is_multiple_of(2)
     }
 }

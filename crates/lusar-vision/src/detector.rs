@@ -11,10 +11,10 @@
 //! Corners are sorted by id (`r * cols + c`, see [`crate::board`]); a complete view has every id once. Positions are
 //! pixels with `(0, 0)` the centre of the top-left pixel, x right, y down.
 
-use crate::board::{BoardSpec, SquareColour};
+use crate::board::BoardSpec;
 use crate::error::{Result, VisionError};
 use crate::grid::{self, Grid, GridId};
-use crate::identify::{self, SideEvidence};
+use crate::identify;
 use crate::image::GreyImage;
 use crate::refine::{self, RefineMethod};
 use crate::saddle::{self, ResponseMap};
@@ -239,23 +239,21 @@ pub fn find_grid(
     let target = max_w as usize * max_h as usize;
     let mut best: Option<FoundGrid> = None;
     let mut noise = None;
-    if image.width() >= MIN_HALF_RES_SIDE && image.height() >= MIN_HALF_RES_SIDE {
-        if let Some(half) = image.half() {
-            // The half image's noise is half the full one's (2x2 means of independent noise).
-            let n = saddle::noise_level(&half);
-            noise = Some(2.0 * n);
-            let map = ResponseMap::compute_level(&half, 2);
-            // Averaging 2x2 halves the noise.
-            let (found, prechecked) = find_grid_on(image, map, n, cfg, max_w, max_h)?;
-            best = found;
-            if best.as_ref().is_some_and(|b| b.grid.nodes.len() >= target) {
-                return Ok(best);
-            }
-            // No X-junction-like structure at all at half resolution: full resolution has none either (the fast
-            // "not found" path for blank, smooth and noisy images).
-            if prechecked < cfg.min_corners {
-                return Ok(best);
-            }
+    let big_enough = image.width() >= MIN_HALF_RES_SIDE && image.height() >= MIN_HALF_RES_SIDE;
+    if let Some(half) = image.half().filter(|_| big_enough) {
+        // The half image's noise is half the full one's (2x2 means of independent noise).
+        let n = saddle::noise_level(&half);
+        noise = Some(2.0 * n);
+        let map = ResponseMap::compute_level(&half, 2);
+        let (found, prechecked) = find_grid_on(image, map, n, cfg, max_w, max_h)?;
+        best = found;
+        if best.as_ref().is_some_and(|b| b.grid.nodes.len() >= target) {
+            return Ok(best);
+        }
+        // No X-junction-like structure at all at half resolution: full resolution has none either (the fast
+        // "not found" path for blank, smooth and noisy images).
+        if prechecked < cfg.min_corners {
+            return Ok(best);
         }
     }
     let noise = noise.unwrap_or_else(|| saddle::noise_level(image));
@@ -290,8 +288,12 @@ fn find_grid_on(
     let mut used = vec![false; cands.len()];
     let mut best: Option<grid::Component> = None;
     let target = max_w as usize * max_h as usize;
-    for seed in 0..cands.len() {
-        if used[seed] || links.neighbours[seed].len() < 4 {
+    // Seeds with four links first (interior corners); then three (the rows of a two-row strip have no interior).
+    let seeds = (0..cands.len())
+        .filter(|&k| links.neighbours[k].len() == 4)
+        .chain((0..cands.len()).filter(|&k| links.neighbours[k].len() == 3));
+    for seed in seeds {
+        if used[seed] {
             continue;
         }
         let Some(comp) = grid::grow(&cands, &links, seed) else {
@@ -574,9 +576,6 @@ pub fn detect_board(
     let sides = [(-1, 0), (1, 0), (0, -1), (0, 1)]
         .map(|d| (d, identify::side_evidence(&found.map, g, d, w, h)));
     let mut places = identify::placements(board, g, first, &sides);
-    let Some((_, _, i1, j1)) = g.bounds() else {
-        return Ok(None);
-    };
     let complete = g.nodes.len() == board.len();
     if places.len() > 1 && complete && board.colour_symmetric_180() {
         // Documented choice for colour-symmetric boards: corner 0 nearest the image's top-left.
@@ -590,7 +589,6 @@ pub fn detect_board(
         places.sort_by(|a, b| corner0(a).total_cmp(&corner0(b)));
         places.truncate(1);
     }
-    let _ = (i1, j1, SideEvidence::Unknown, SquareColour::Dark);
     if places.len() != 1 {
         return Ok(None);
     }

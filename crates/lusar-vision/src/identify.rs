@@ -37,6 +37,9 @@ pub const FAR_SAMPLE_SQUARES: f64 = 1.5;
 /// Smallest contrast (grey levels) between the last two rows of squares for a side to be judged at all.
 pub const MIN_SIDE_CONTRAST: f32 = 10.0;
 
+/// Three consecutive nodes on a line perpendicular to a side, the third optional.
+type NodeLine = ([f64; 2], [f64; 2], Option<[f64; 2]>);
+
 /// What the image says about one side of the grid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SideEvidence {
@@ -161,9 +164,7 @@ pub fn side_evidence(
     let (mut informative_bright, mut continuing, mut pairs) = (0, 0, 0);
     for s in range.0..range.1 {
         // Two neighbouring lines of nodes perpendicular to the side, at s and s + 1.
-        let line = |s: i32| -> Option<([f64; 2], [f64; 2], Option<[f64; 2]>)> {
-            Some((at(s, 0)?, at(s, 1)?, at(s, 2)))
-        };
+        let line = |s: i32| -> Option<NodeLine> { Some((at(s, 0)?, at(s, 1)?, at(s, 2))) };
         let (Some(l0), Some(l1)) = (line(s), line(s + 1)) else {
             continue;
         };

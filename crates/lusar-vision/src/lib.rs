@@ -10,6 +10,25 @@
 //! - **Never a wrong id:** a corner that cannot be identified is dropped; an ambiguous partial view gives nothing.
 //! - **Errors:** unusable input gives a [`VisionError`]; "no board" is `Ok(None)`. No input panics.
 //!
+//! ## Method (details in each module)
+//! 1. [`saddle`]: binomial smoothing, Hessian saddle response `R = Bxy² - Bxx Byy`, 3x3 maxima, a direction-free
+//!    pre-check and a ring test along the Hessian's asymptotes (the two edge directions). Run first on the image at
+//!    half resolution, then at full resolution if needed (small squares).
+//! 2. [`grid`]: mutual links along edge directions (one-edge test between corners), breadth-first growing by
+//!    integer ids with fixed chirality, prediction of missing corners, geometric checks (second differences, local
+//!    affine fit). These use only local square-size estimates, so two-row strip markers can reuse them (seeds with
+//!    three links are accepted when no interior corner exists).
+//! 3. [`refine`]: sub-pixel refinement on the full-resolution image with a half window of `0.4 x` the local
+//!    square size, clamped to 2-8 px (gradient orthogonality by default; a quadratic saddle fit is the alternative).
+//! 4. [`identify`]: colour of the first square, evidence about each side (board edge, continuing, unknown), and all
+//!    placements on the board consistent with both: one gives ids, none or several give nothing.
+//!
+//! ## Measured (see the tests and `bench/vision/run.sh`)
+//! On OpenCV's 26 stereo images every corner is found with OpenCV 4.10's id, within 0.07 px median / 0.4 px worst
+//! of its `findChessboardCorners + cornerSubPix(5x5)`; homography residuals after undistortion with OpenCV's
+//! calibration are 0.19 px for ours against 0.21 px for OpenCV's corners. On rendered boards (20 px squares,
+//! 2 grey levels of noise) the RMS error is about 0.03 px.
+//!
 //! ## Modules
 //! [`image`] (grey image, loading), [`board`] (board spec, ids), [`saddle`] (candidates), [`grid`] (links, growing by
 //! ids), [`refine`] (sub-pixel), [`identify`] (board ids, ambiguity), [`detector`] (trait, pipeline, config),

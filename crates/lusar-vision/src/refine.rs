@@ -199,10 +199,11 @@ fn solve6(mut m: [[f64; 6]; 6], mut v: [f64; 6]) -> Option<[f64; 6]> {
         }
         m.swap(col, piv);
         v.swap(col, piv);
+        let pivot_row = m[col];
         for row in col + 1..6 {
-            let f = m[row][col] / m[col][col];
-            for k in col..6 {
-                m[row][k] -= f * m[col][k];
+            let f = m[row][col] / pivot_row[col];
+            for (a, b) in m[row][col..].iter_mut().zip(&pivot_row[col..]) {
+                *a -= f * b;
             }
             v[row] -= f * v[col];
         }

@@ -139,3 +139,25 @@ fn colour_symmetric_board_partial_view_is_right_or_nothing() {
         );
     }
 }
+
+#[test]
+fn two_row_strip_is_found_by_the_same_machinery() {
+    // The probe's strip markers have two rows of inner corners: no corner has four links.
+    let scene = Scene {
+        square_px: 25.0,
+        cols: 6,
+        rows: 2,
+        roll_deg: 12.0,
+        tilt_deg: [20.0, 0.0],
+        seed: 1000,
+        ..Scene::default()
+    };
+    let r = render(&scene);
+    let n = check(
+        "strip 6x2",
+        &r.image,
+        &r.truth,
+        &BoardSpec::new(6, 2).unwrap(),
+    );
+    assert_eq!(n, 12, "strip not found complete");
+}
