@@ -13,7 +13,7 @@
 
 use crate::board::BoardSpec;
 use crate::error::{Result, VisionError};
-use crate::grid::{self, Grid, GridId};
+use crate::grid::{self, Grid, GridId, len2d};
 use crate::identify;
 use crate::image::GreyImage;
 use crate::refine::{self, RefineMethod};
@@ -390,7 +390,7 @@ fn find_grid_on(
         let max_shift = (MAX_REFINE_SHIFT_FRACTION * spacing).max(1.0);
         loop {
             let r = refine::refine(image, p[0], p[1], half, cfg.refine);
-            if let Some(r) = r.filter(|r| (r.x - p[0]).hypot(r.y - p[1]) <= max_shift) {
+            if let Some(r) = r.filter(|r| len2d(r.x - p[0], r.y - p[1]) <= max_shift) {
                 refined.nodes.insert(id, [r.x, r.y]);
                 break;
             }
@@ -425,7 +425,7 @@ fn find_grid_on(
     let pts: Vec<[f64; 2]> = refined.nodes.values().copied().collect();
     for (k, a) in pts.iter().enumerate() {
         for b in &pts[k + 1..] {
-            if (a[0] - b[0]).hypot(a[1] - b[1]) < DUPLICATE_PX {
+            if len2d(a[0] - b[0], a[1] - b[1]) < DUPLICATE_PX {
                 return Ok((None, prechecked));
             }
         }
@@ -496,8 +496,8 @@ fn verify_nodes(map: &ResponseMap, g: &mut Grid, contrast: &grid::IdMap<GridId, 
                 ) {
                     let pred = [a[0] + b[0] - p[0], a[1] + b[1] - p[1]];
                     let spacing =
-                        0.5 * ((a[0] - p[0]).hypot(a[1] - p[1]) + (b[0] - p[0]).hypot(b[1] - p[1]));
-                    if (pred[0] - d[0]).hypot(pred[1] - d[1]) > MAX_PARALLELOGRAM_FRACTION * spacing
+                        0.5 * (len2d(a[0] - p[0], a[1] - p[1]) + len2d(b[0] - p[0], b[1] - p[1]));
+                    if len2d(pred[0] - d[0], pred[1] - d[1]) > MAX_PARALLELOGRAM_FRACTION * spacing
                     {
                         ok = false;
                     }
@@ -540,7 +540,7 @@ fn confirm_predicted(
     let half = half_window(cfg, spacing).min(CONFIRM_HALF_WINDOW_PX);
     let r = refine::refine(image, pred[0], pred[1], half, cfg.refine)?;
     let p = [r.x, r.y];
-    if (p[0] - pred[0]).hypot(p[1] - pred[1]) > PREDICTION_RADIUS_FRACTION * spacing {
+    if len2d(p[0] - pred[0], p[1] - pred[1]) > PREDICTION_RADIUS_FRACTION * spacing {
         return None;
     }
     let c = grid::confirm_saddle(map, p, ai, aj, spacing)?;

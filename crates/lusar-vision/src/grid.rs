@@ -95,6 +95,12 @@ pub struct Grid {
     pub nodes: IdMap<GridId, [f64; 2]>,
 }
 
+/// `sqrt(x² + y²)` without libm's slow, overflow-proof `hypot` (pixel coordinates never overflow).
+#[inline]
+pub fn len2d(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
+}
+
 fn sub(a: [f32; 2], b: [f32; 2]) -> [f32; 2] {
     [a[0] - b[0], a[1] - b[1]]
 }
@@ -491,7 +497,7 @@ impl Grid {
             out
         };
         let (sx, sy) = (solve(&bx), solve(&by));
-        let spacing = (sx[0].hypot(sy[0])).min(sx[1].hypot(sy[1]));
+        let spacing = (len2d(sx[0], sy[0])).min(len2d(sx[1], sy[1]));
         Some(([sx[2], sy[2]], spacing))
     }
 
@@ -508,7 +514,7 @@ impl Grid {
                     let (pred, spacing) = self.affine_prediction(id)?;
                     Some((
                         id,
-                        (pred[0] - p[0]).hypot(pred[1] - p[1]) / spacing.max(1e-9),
+                        len2d(pred[0] - p[0], pred[1] - p[1]) / spacing.max(1e-9),
                     ))
                 })
                 .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)));

@@ -76,38 +76,48 @@ fn gradient_orthogonality(image: &GreyImage, x0: f64, y0: f64, half: f64) -> Opt
     let inv_h2 = 1.0 / (half * half);
     let at = |x: i64, y: i64| image.get_clamped(x, y) as f64;
     let (mut qx, mut qy) = (x0, y0);
-    // Gradients of the window around the integer centre, recomputed only when the centre moves.
+    // Per-pixel terms of the window around the integer centre (structure tensor entries and their moments about
+    // the centre), recomputed only when the centre moves; stored by field so the weighted sums vectorise.
     let mut centre = (i64::MIN, i64::MIN);
-    let mut grads = vec![(0.0f64, 0.0f64); side * side];
+    let n = side * side;
+    let (mut txx, mut txy, mut tyy, mut tbx, mut tby) = (
+        vec![0.0f64; n],
+        vec![0.0f64; n],
+        vec![0.0f64; n],
+        vec![0.0f64; n],
+        vec![0.0f64; n],
+    );
     let (mut wx, mut wy) = (vec![0.0f64; side], vec![0.0f64; side]);
     for it in 0..MAX_ITERATIONS {
         let (cx, cy) = (qx.round() as i64, qy.round() as i64);
         if (cx, cy) != centre {
             centre = (cx, cy);
             let (iw, ih) = (image.width() as i64, image.height() as i64);
-            if cx - hw >= 1 && cy - hw >= 1 && cx + hw < iw - 1 && cy + hw < ih - 1 {
-                // Interior window: direct indexing.
-                let d = image.data();
-                let stride = iw as usize;
-                for j in 0..side {
-                    let row = (cy - hw) as usize + j;
-                    let base = row * stride + (cx - hw) as usize;
-                    for i in 0..side {
-                        let o = base + i;
-                        grads[j * side + i] = (
-                            0.5 * (d[o + 1] as f64 - d[o - 1] as f64),
-                            0.5 * (d[o + stride] as f64 - d[o - stride] as f64),
-                        );
-                    }
-                }
-            } else {
-                for (k, g) in grads.iter_mut().enumerate() {
-                    let (px, py) = (cx - hw + (k % side) as i64, cy - hw + (k / side) as i64);
-                    *g = (
+            let interior = cx - hw >= 1 && cy - hw >= 1 && cx + hw < iw - 1 && cy + hw < ih - 1;
+            let d = image.data();
+            let stride = iw as usize;
+            for k in 0..n {
+                let (i, j) = (k % side, k / side);
+                let (px, py) = (cx - hw + i as i64, cy - hw + j as i64);
+                let (gx, gy) = if interior {
+                    let o = py as usize * stride + px as usize;
+                    (
+                        0.5 * (d[o + 1] as f64 - d[o - 1] as f64),
+                        0.5 * (d[o + stride] as f64 - d[o - stride] as f64),
+                    )
+                } else {
+                    (
                         0.5 * (at(px + 1, py) - at(px - 1, py)),
                         0.5 * (at(px, py + 1) - at(px, py - 1)),
-                    );
-                }
+                    )
+                };
+                // Positions relative to the window centre keep the sums well conditioned.
+                let (rx, ry) = ((i as i64 - hw) as f64, (j as i64 - hw) as f64);
+                txx[k] = gx * gx;
+                txy[k] = gx * gy;
+                tyy[k] = gy * gy;
+                tbx[k] = gx * gx * rx + gx * gy * ry;
+                tby[k] = gx * gy * rx + gy * gy * ry;
             }
         }
         // The Gaussian weight exp(-|p - q|² / h²) factors into x and y parts.
@@ -117,17 +127,15 @@ fn gradient_orthogonality(image: &GreyImage, x0: f64, y0: f64, half: f64) -> Opt
             *b = (-(cy as f64 + d - qy).powi(2) * inv_h2).exp();
         }
         let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for (k, &(gx, gy)) in grads.iter().enumerate() {
-            let (i, j) = (k % side, k / side);
-            let w = wx[i] * wy[j];
-            // Positions relative to the window centre keep the sums well conditioned.
-            let (rx, ry) = ((i as i64 - hw) as f64, (j as i64 - hw) as f64);
-            let (gxx, gxy, gyy) = (w * gx * gx, w * gx * gy, w * gy * gy);
-            a11 += gxx;
-            a12 += gxy;
-            a22 += gyy;
-            b1 += gxx * rx + gxy * ry;
-            b2 += gxy * rx + gyy * ry;
+        for j in 0..side {
+            let r = j * side..(j + 1) * side;
+            let dotw = |t: &[f64]| t.iter().zip(&wx).map(|(a, b)| a * b).sum::<f64>();
+            let w = wy[j];
+            a11 += w * dotw(&txx[r.clone()]);
+            a12 += w * dotw(&txy[r.clone()]);
+            a22 += w * dotw(&tyy[r.clone()]);
+            b1 += w * dotw(&tbx[r.clone()]);
+            b2 += w * dotw(&tby[r]);
         }
         let det = a11 * a22 - a12 * a12;
         let trace = a11 + a22;

@@ -220,14 +220,16 @@ impl ResponseMap {
             0.0
         };
         let (w, h) = (self.width as i64, self.height as i64);
-        let x0 = x.floor();
-        let y0 = y.floor();
-        let fx = x - x0;
-        let fy = y - y0;
+        // Floor without a libm call (the x86-64 baseline has no rounding instruction); NaN and huge values saturate.
+        let (xi, yi) = (
+            x as i64 - (x < 0.0 && x != (x as i64) as f32) as i64,
+            y as i64 - (y < 0.0 && y != (y as i64) as f32) as i64,
+        );
+        let fx = x - xi as f32;
+        let fy = y - yi as f32;
         let at = |xi: i64, yi: i64| {
             self.smoothed[(yi.clamp(0, h - 1) * w + xi.clamp(0, w - 1)) as usize]
         };
-        let (xi, yi) = (x0 as i64, y0 as i64);
         let top = at(xi, yi) + fx * (at(xi + 1, yi) - at(xi, yi));
         let bot = at(xi, yi + 1) + fx * (at(xi + 1, yi + 1) - at(xi, yi + 1));
         top + fy * (bot - top)
