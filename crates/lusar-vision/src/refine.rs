@@ -127,10 +127,9 @@ fn gradient_orthogonality(image: &GreyImage, x0: f64, y0: f64, half: f64) -> Opt
             *b = (-(cy as f64 + d - qy).powi(2) * inv_h2).exp();
         }
         let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for j in 0..side {
+        for (j, &w) in wy.iter().enumerate() {
             let r = j * side..(j + 1) * side;
             let dotw = |t: &[f64]| t.iter().zip(&wx).map(|(a, b)| a * b).sum::<f64>();
-            let w = wy[j];
             a11 += w * dotw(&txx[r.clone()]);
             a12 += w * dotw(&txy[r.clone()]);
             a22 += w * dotw(&tyy[r.clone()]);
