@@ -306,7 +306,12 @@ fn calibrate_ultrasound_writes_diagnostics_of_failed_frames() {
     let mut edited = Sequence::new(val.width(), val.height(), val.pixel_type());
     for f in val.frames() {
         let blank = vec![0u8; f.image.len()];
-        edited.push_frame(if f.index == 3 { &blank } else { f.image }, f.fields.clone()).unwrap();
+        edited
+            .push_frame(
+                if f.index == 3 { &blank } else { f.image },
+                f.fields.clone(),
+            )
+            .unwrap();
     }
     let edited_path = d.join("validation-edited.mha");
     write_sequence(&edited_path, &edited, &WriteOptions::default()).unwrap();
@@ -315,9 +320,13 @@ fn calibrate_ultrasound_writes_diagnostics_of_failed_frames() {
         "calibrate",
         "ultrasound",
         "--plus-config",
-        dir.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml").to_str().unwrap(),
+        dir.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml")
+            .to_str()
+            .unwrap(),
         "--calibration",
-        dir.join("fCal_Test_Calibration_3NWires.igs.mha").to_str().unwrap(),
+        dir.join("fCal_Test_Calibration_3NWires.igs.mha")
+            .to_str()
+            .unwrap(),
         "--validation",
         edited_path.to_str().unwrap(),
         "--diagnostics",
