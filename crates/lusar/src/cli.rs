@@ -18,6 +18,8 @@ pub struct Cli {
 /// The jobs.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Detect checkerboard corners in images: every corner with its board id.
+    Detect(DetectArgs),
     /// Register corresponding 3D points (absolute orientation): prints `a_from_b` and the FRE.
     Register(RegisterArgs),
     /// Triangulate corresponding pixels from a calibrated stereo rig.
@@ -110,6 +112,26 @@ pub struct OutputArgs {
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Overwrite the output file if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Arguments of `lusar detect`.
+#[derive(Debug, Args)]
+pub struct DetectArgs {
+    /// Inner-corner counts COLSxROWS (OpenCV's patternSize, e.g. 9x6).
+    #[arg(long, value_name = "COLSxROWS")]
+    pub board: String,
+    /// Images (PNG, JPEG; colour is converted to grey).
+    #[arg(required = true, value_name = "IMAGES")]
+    pub images: Vec<PathBuf>,
+    /// Print one JSON object per image on stdout: {"file", "found", "corners": [[x, y], ...], "ids": [...]}.
+    #[arg(long)]
+    pub json: bool,
+    /// Write each image with its detections drawn into DIR (as <name>.detected.png).
+    #[arg(long, value_name = "DIR")]
+    pub draw: Option<PathBuf>,
+    /// Overwrite drawn images that exist.
     #[arg(long)]
     pub force: bool,
 }

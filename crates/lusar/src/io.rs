@@ -91,3 +91,24 @@ pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> anyhow::Result<()
     }
     result
 }
+
+/// Writes one line to stdout. A closed pipe (`lusar ... | head`) ends the process quietly with code 0: everything
+/// written to files is complete by then, and the reader asked for no more. Any other write error is exit code 1.
+pub fn print_line(line: &str) {
+    use std::io::ErrorKind;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = writeln!(out, "{line}").and_then(|()| out.flush()) {
+        if e.kind() == ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("lusar: error: cannot write to stdout: {e}");
+        std::process::exit(i32::from(crate::failure::EXIT_JOB_FAILED));
+    }
+}
+
+/// `println!` that ends quietly on a closed pipe instead of panicking (see [`print_line`]).
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::io::print_line(&format!($($arg)*))
+    };
+}

@@ -5,9 +5,10 @@
 //! says what was wrong and where (file, line).
 
 mod cli;
-mod commands;
 mod failure;
+#[macro_use]
 mod io;
+mod commands;
 
 use std::process::ExitCode;
 

@@ -341,3 +341,93 @@ fn calibrate_ultrasound_writes_diagnostics_of_failed_frames() {
     assert_eq!(&png[1..4], b"PNG");
     assert_eq!(std::fs::read_dir(&diag).unwrap().count(), 1);
 }
+
+#[test]
+fn detect_real_images_and_bad_input() {
+    let Some(data) = data_dir() else {
+        println!("SKIP: detect on opencv-stereo (set LUSAR_DATA)");
+        return;
+    };
+    let d = tmpdir("detect");
+    let img = data.join("opencv-stereo/left01.jpg");
+    let draw = d.join("drawn");
+    let o = lusar(&[
+        "detect",
+        "--board",
+        "9x6",
+        img.to_str().unwrap(),
+        "--json",
+        "--draw",
+        draw.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["found"], true);
+    assert_eq!(v["corners"].as_array().unwrap().len(), 54);
+    assert_eq!(v["ids"][53], 53);
+    // the corners agree with OpenCV's to well under a pixel
+    let reference = std::fs::read_to_string(
+        data.join("opencv-stereo/opencv-4.10-reference/corners_left/left01.txt"),
+    )
+    .unwrap();
+    let first: Vec<f64> = reference
+        .lines()
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let ours = [
+        v["corners"][0][0].as_f64().unwrap(),
+        v["corners"][0][1].as_f64().unwrap(),
+    ];
+    assert!(((ours[0] - first[0]).powi(2) + (ours[1] - first[1]).powi(2)).sqrt() < 0.5);
+    assert!(draw.join("left01.detected.png").exists());
+    // drawn images are not overwritten without --force
+    let again = lusar(&[
+        "detect",
+        "--board",
+        "9x6",
+        img.to_str().unwrap(),
+        "--draw",
+        draw.to_str().unwrap(),
+    ]);
+    assert_one_line_error(&again, 2, "--force");
+    // bad input
+    assert_one_line_error(
+        &lusar(&["detect", "--board", "9", img.to_str().unwrap()]),
+        2,
+        "--board",
+    );
+    assert_one_line_error(
+        &lusar(&["detect", "--board", "1x6", img.to_str().unwrap()]),
+        2,
+        "1x6",
+    );
+    std::fs::write(d.join("not-an-image.png"), "hello").unwrap();
+    assert_one_line_error(
+        &lusar(&[
+            "detect",
+            "--board",
+            "9x6",
+            d.join("not-an-image.png").to_str().unwrap(),
+        ]),
+        2,
+        "not-an-image.png",
+    );
+    assert_one_line_error(
+        &lusar(&[
+            "detect",
+            "--board",
+            "9x6",
+            d.join("missing.png").to_str().unwrap(),
+        ]),
+        2,
+        "missing.png",
+    );
+    // a wrong board size is "not found", exit 0
+    let o = lusar(&["detect", "--board", "7x4", img.to_str().unwrap(), "--json"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["found"], false);
+}

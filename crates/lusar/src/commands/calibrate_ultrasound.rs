@@ -274,7 +274,7 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
             _ => 0,
         };
         if !args.out.json {
-            println!(
+            say!(
                 "{written} diagnostic images of failed frames written to {}",
                 dir.display()
             );
@@ -295,30 +295,33 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         write_atomic(x, xml.as_bytes(), args.out.force).bad_input()?;
     }
     if args.out.json {
-        println!("{json}");
+        say!("{json}");
     } else {
-        println!(
+        say!(
             "ultrasound calibration ({}): {} of {} calibration frames used, {} outliers rejected",
             out.scale_model,
             out.calibration_frames.used,
             out.calibration_frames.frames,
             out.outliers_rejected
         );
-        println!(
+        say!(
             "spacing {:.5} x {:.5} mm/px (sd {:.1e}, {:.1e})",
             out.spacing_mm_per_px[0],
             out.spacing_mm_per_px[1],
             out.sd_spacing_mm_per_px[0],
             out.sd_spacing_mm_per_px[1]
         );
-        println!("ImageToProbe (PLUS, pixels to probe mm):");
+        say!("ImageToProbe (PLUS, pixels to probe mm):");
         for row in &out.image_to_probe {
-            println!(
+            say!(
                 "  {:>12.6} {:>12.6} {:>12.6} {:>12.4}",
-                row[0], row[1], row[2], row[3]
+                row[0],
+                row[1],
+                row[2],
+                row[3]
             );
         }
-        println!(
+        say!(
             "sd rotation [{:.3} {:.3} {:.3}] deg, translation [{:.3} {:.3} {:.3}] mm",
             out.sd_rotation_deg[0],
             out.sd_rotation_deg[1],
@@ -328,30 +331,42 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
             out.sd_translation_mm[2]
         );
         let e = &out.calibration_error;
-        println!(
+        say!(
             "calibration PRE3D: {:.3} ± {:.3} mm (95% trimmed {:.3}, max {:.3})",
-            e.mean_mm, e.sd_mm, e.trimmed_mean_95_mm, e.max_mm
+            e.mean_mm,
+            e.sd_mm,
+            e.trimmed_mean_95_mm,
+            e.max_mm
         );
         if let (Some(e), Some(f)) = (&out.validation_error, &out.validation_frames) {
-            println!(
+            say!(
                 "validation PRE3D:  {:.3} ± {:.3} mm (95% trimmed {:.3}, max {:.3}) over {} of {} frames",
-                e.mean_mm, e.sd_mm, e.trimmed_mean_95_mm, e.max_mm, f.used, f.frames
+                e.mean_mm,
+                e.sd_mm,
+                e.trimmed_mean_95_mm,
+                e.max_mm,
+                f.used,
+                f.frames
             );
         }
         if let Some(e) = &out.closed_form_validation_error {
-            println!(
+            say!(
                 "  (closed-form linear solution, as PLUS: validation 95% trimmed {:.3} mm)",
                 e.trimmed_mean_95_mm
             );
         }
         if let Some(r) = &out.reproducibility_mm {
-            println!(
+            say!(
                 "reproducibility over disjoint thirds: corners {:.2} {:.2} {:.2} {:.2} mm, centre {:.2} mm",
-                r[0], r[1], r[2], r[3], r[4]
+                r[0],
+                r[1],
+                r[2],
+                r[3],
+                r[4]
             );
         }
         if let Some(x) = &plus_xml {
-            println!("ImageToProbe written to {}", x.display());
+            say!("ImageToProbe written to {}", x.display());
         }
     }
     Ok(())

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 mod calibrate_ultrasound;
+mod detect;
 mod register;
 mod triangulate;
 
@@ -10,8 +11,28 @@ use crate::failure::Failure;
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
+        Command::Detect(args) => detect::run(&args),
         Command::Register(args) => register::run(&args),
         Command::Triangulate(args) => triangulate::run(&args),
         Command::Calibrate(CalibrateCommand::Ultrasound(args)) => calibrate_ultrasound::run(&args),
     }
+}
+
+/// Parses inner-corner counts `COLSxROWS` (e.g. `9x6`).
+pub(crate) fn parse_board(s: &str) -> anyhow::Result<(usize, usize)> {
+    let (c, r) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| anyhow::anyhow!("--board must be COLSxROWS (e.g. 9x6), got {s:?}"))?;
+    let c: usize = c
+        .trim()
+        .parse()
+        .map_err(|_| anyhow::anyhow!("--board: bad column count in {s:?}"))?;
+    let r: usize = r
+        .trim()
+        .parse()
+        .map_err(|_| anyhow::anyhow!("--board: bad row count in {s:?}"))?;
+    if c < 2 || r < 2 {
+        anyhow::bail!("--board needs at least 2x2 inner corners, got {s:?}");
+    }
+    Ok((c, r))
 }

@@ -78,26 +78,32 @@ pub fn run(args: &RegisterArgs) -> Result<(), Failure> {
         write_atomic(o, json.as_bytes(), args.out.force).bad_input()?;
     }
     if args.out.json {
-        println!("{json}");
+        say!("{json}");
     } else {
-        println!(
+        say!(
             "{} registration of {} points: FRE {:.4} mm",
-            out.kind, out.points, out.fre_mm
+            out.kind,
+            out.points,
+            out.fre_mm
         );
-        println!("a_from_b (row-major):");
+        say!("a_from_b (row-major):");
         for row in &out.a_from_b {
-            println!(
+            say!(
                 "  {:>14.9} {:>14.9} {:>14.9} {:>14.6}",
-                row[0], row[1], row[2], row[3]
+                row[0],
+                row[1],
+                row[2],
+                row[3]
             );
         }
         if args.similarity {
-            println!("scale {:.9}", out.scale);
+            say!("scale {:.9}", out.scale);
         }
         let worst = out.residuals_mm.iter().cloned().fold(0.0, f64::max);
-        println!(
+        say!(
             "rotation {:.4} deg, worst residual {:.4} mm",
-            out.rotation_deg, worst
+            out.rotation_deg,
+            worst
         );
     }
     Ok(())

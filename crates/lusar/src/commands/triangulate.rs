@@ -10,6 +10,7 @@ use nalgebra::{Point2, Point3};
 use serde::Serialize;
 
 use crate::cli::{MethodArg, TriangulateArgs};
+use crate::commands::parse_board;
 use crate::failure::{BadInput, Failure, JobFailed};
 use crate::io::{check_output, read_table, write_atomic};
 
@@ -40,24 +41,6 @@ struct Output {
     frames: Vec<FrameOut>,
     median_reprojection_px: f64,
     neighbour_spacing: Option<[f64; 2]>,
-}
-
-fn parse_board(s: &str) -> anyhow::Result<(usize, usize)> {
-    let (c, r) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| anyhow::anyhow!("--board must be COLSxROWS (e.g. 9x6), got {s:?}"))?;
-    let c: usize = c
-        .trim()
-        .parse()
-        .map_err(|_| anyhow::anyhow!("--board: bad column count in {s:?}"))?;
-    let r: usize = r
-        .trim()
-        .parse()
-        .map_err(|_| anyhow::anyhow!("--board: bad row count in {s:?}"))?;
-    if c < 2 || r < 2 {
-        anyhow::bail!("--board needs at least 2x2 inner corners, got {s:?}");
-    }
-    Ok((c, r))
 }
 
 fn pixels(path: &Path) -> anyhow::Result<Vec<Point2<f64>>> {
@@ -206,17 +189,19 @@ pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
                 }
             }
         }
-        println!("{}", serde_json::to_string_pretty(&summary).job_failed()?);
+        say!("{}", serde_json::to_string_pretty(&summary).job_failed()?);
     } else {
-        println!(
+        say!(
             "{} frames, {} method, baseline {:.4} (rig units)",
             output.frames.len(),
             output.method,
             output.baseline
         );
-        println!(
+        say!(
             "{:<40} {:>8} {:>22}",
-            "frame", "rms px", "neighbour spacing"
+            "frame",
+            "rms px",
+            "neighbour spacing"
         );
         for f in &output.frames {
             let name = Path::new(&f.left)
@@ -227,10 +212,10 @@ pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
                 .neighbour_spacing
                 .map(|[m, s]| format!("{m:.4} ± {s:.4}"))
                 .unwrap_or_default();
-            println!("{name:<40} {:>8.4} {sp:>22}", f.reprojection_rms_px);
+            say!("{name:<40} {:>8.4} {sp:>22}", f.reprojection_rms_px);
         }
         if let Some([m, s]) = output.neighbour_spacing {
-            println!(
+            say!(
                 "all frames: neighbour spacing {m:.4} ± {s:.4}, median reprojection RMS {:.4} px",
                 output.median_reprojection_px
             );
