@@ -1,18 +1,38 @@
 #!/usr/bin/env bash
-# The main job, until `lusar experiment paper` exists: triangulate every corner of OpenCV's real stereo sample (13
-# pairs, 9x6 board, strong barrel distortion) through OpenCV 4.10's stereo calibration, with covariances, and report
-# the reprojection error and the spacing of neighbouring corners (1 square when the calibration and triangulation are
-# right). Extra arguments are passed to `lusar triangulate` (e.g. --json, -o points.json, --method linear).
+# The main job, until `lusar experiment paper` exists: the most complete real jobs that have landed, on real data.
+#  1. N-wire ultrasound calibration of PLUS's real fCal 1.2 recording (188 calibration + 94 validation frames): the
+#     project's own wire segmentation, probe_from_image with its uncertainty, PLUS's 3D reprojection error on the
+#     validation sequence; results in target/main-job/ (JSON, and PLUS's ImageToProbe XML).
+#  2. Triangulation of every corner of OpenCV's real stereo sample (13 pairs) through OpenCV 4.10's stereo
+#     calibration, with covariances: neighbouring corners come out 1 square apart when everything is right.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA="${LUSAR_DATA:-../shared/data}"
+FCAL="$DATA/plus-fcal-1.2"
 REF="$DATA/opencv-stereo/opencv-4.10-reference"
-if [ ! -d "$REF" ]; then
-  echo "main-job: $REF not found (set LUSAR_DATA to the folder holding opencv-stereo/)" >&2
-  exit 2
-fi
-exec cargo run -q -p lusar -- triangulate \
+for d in "$FCAL" "$REF"; do
+  if [ ! -d "$d" ]; then
+    echo "main-job: $d not found (set LUSAR_DATA to the folder holding the shared datasets)" >&2
+    exit 2
+  fi
+done
+OUT=target/main-job
+mkdir -p "$OUT"
+cargo build -q -p lusar
+LUSAR=target/debug/lusar
+
+echo "== 1. ultrasound calibration (PLUS fCal 1.2, real data)"
+"$LUSAR" calibrate ultrasound \
+  --plus-config "$FCAL/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml" \
+  --calibration "$FCAL/fCal_Test_Calibration_3NWires.igs.mha" \
+  --validation "$FCAL/fCal_Test_Validation_3NWires.igs.mha" \
+  -o "$OUT/ultrasound-calibration.json" --force
+echo "   (PLUS's own result on the same data: validation PRE3D 95% trimmed mean 1.247 mm)"
+
+echo
+echo "== 2. stereo triangulation (OpenCV stereo sample, real data)"
+"$LUSAR" triangulate \
   --rig "$REF/results_opencv-4.10.0.yml" \
   --left "$REF"/corners_left/left*.txt \
   --right "$REF"/corners_right/right*.txt \
-  --board 9x6 "$@"
+  --board 9x6 -o "$OUT/triangulated.json" --force
