@@ -16,15 +16,14 @@
 //! As in [`super::refine`], `σ̂² (JᵀJ)⁻¹` with the residual variance per pixel coordinate estimated from the fit.
 
 use lusar_geometry::lsq::{
-    BlockId, CovarianceOptions, DEFAULT_CHECK_STEP, Loss, Problem, ResidualBlock, SolverOptions,
-    VarianceScale, check_jacobians, covariance, solve, write_row_major,
+    DEFAULT_CHECK_STEP, Loss, ResidualBlock, check_jacobians, write_row_major,
 };
 use lusar_geometry::rotation::rotate_with_jacobian;
-use lusar_geometry::transform::{isometry_from_params, params_from_isometry};
+use lusar_geometry::transform::params_from_isometry;
 use nalgebra::{Matrix2x3, Matrix2x6, Matrix3, Point2, Vector3, Vector6};
 
 use super::in_plane::MIN_WIRE_PLANE_SINE;
-use super::refine::{RefinedCalibration, ScaleModel};
+use super::refine::{RefinedCalibration, ScaleModel, solve_calibration};
 use super::{FrameEchoes, UsCalibration};
 use crate::config::phantom::PhantomDefinition;
 use crate::error::{Result, UltrasoundError};
@@ -155,61 +154,18 @@ pub fn refine_in_plane(
 ) -> Result<RefinedCalibration> {
     let scale_len = if model == ScaleModel::Isotropic { 1 } else { 2 };
     let blocks = residuals_of(frames, phantom, scale_len)?;
-    let free = 6 + if model == ScaleModel::Known {
-        0
-    } else {
-        scale_len
-    };
-    if 2 * blocks.len() <= free {
-        return Err(UltrasoundError::Calibration(format!(
-            "{} echoes cannot determine {free} parameters",
-            blocks.len()
-        )));
-    }
-    let mut problem = Problem::new();
-    let pose: BlockId =
-        problem.add_parameter_block(params_from_isometry(&initial.probe_from_image).as_slice());
-    let [sx, sy] = initial.spacing_mm;
-    let scales: BlockId = if scale_len == 1 {
-        problem.add_parameter_block(&[0.5 * (sx + sy)])
-    } else {
-        problem.add_parameter_block(&[sx, sy])
-    };
-    if model == ScaleModel::Known {
-        problem.set_block_fixed(scales)?;
-    }
-    for b in blocks {
-        problem.add_residual_block(b, &[pose, scales], loss)?;
-    }
-    let summary = solve(&mut problem, &SolverOptions::default())?;
-    if !summary.is_converged() {
-        return Err(UltrasoundError::Calibration(format!(
-            "in-plane refinement did not converge: {summary}"
-        )));
-    }
-    let pose_values = Vector6::from_column_slice(problem.values(pose)?);
-    let s = problem.values(scales)?.to_vec();
-    let spacing_mm = if scale_len == 1 {
-        [s[0], s[0]]
-    } else {
-        [s[0], s[1]]
-    };
-    let cov = covariance(
-        &problem,
-        &[pose, scales],
-        &CovarianceOptions {
-            variance: VarianceScale::Estimated,
-            ..CovarianceOptions::default()
+    solve_calibration(
+        initial,
+        model,
+        2 * blocks.len(),
+        "wire echoes",
+        |problem, pose, scales, _| {
+            for b in blocks {
+                problem.add_residual_block(b, &[pose, scales], loss)?;
+            }
+            Ok(())
         },
-    )?;
-    Ok(RefinedCalibration {
-        calibration: UsCalibration {
-            probe_from_image: isometry_from_params(&pose_values),
-            spacing_mm,
-        },
-        covariance: super::refine::expand_covariance(cov.matrix(), scale_len),
-        summary,
-    })
+    )
 }
 
 /// The largest relative error of the in-plane residual's analytic Jacobians against central differences.

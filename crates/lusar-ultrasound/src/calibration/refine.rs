@@ -132,23 +132,58 @@ pub fn refine(
     model: ScaleModel,
     loss: Loss,
 ) -> Result<RefinedCalibration> {
+    solve_calibration(
+        initial,
+        model,
+        3 * points.len(),
+        "wire points",
+        |problem, pose, scales, scale_len| {
+            for p in points {
+                problem.add_residual_block(
+                    WireResidual {
+                        pixel: p.image_px,
+                        probe: p.probe_mm,
+                        sizes: [6, scale_len],
+                    },
+                    &[pose, scales],
+                    loss,
+                )?;
+            }
+            Ok(())
+        },
+    )
+}
+
+/// The calibration problem shared by the objectives: a pose block `[rvec, tvec]` and a spacing block (1 or 2 values,
+/// fixed for [`ScaleModel::Known`]), residuals added by `add_residuals(problem, pose, scales, scale_len)`, solved,
+/// with the covariance of the result. `residual_count` scalar residuals (`what` names them in errors) must
+/// outnumber the free parameters.
+pub(crate) fn solve_calibration<F>(
+    initial: &UsCalibration,
+    model: ScaleModel,
+    residual_count: usize,
+    what: &str,
+    add_residuals: F,
+) -> Result<RefinedCalibration>
+where
+    F: FnOnce(&mut Problem, BlockId, BlockId, usize) -> Result<()>,
+{
     let scale_len = if model == ScaleModel::Isotropic { 1 } else { 2 };
     let free = 6 + if model == ScaleModel::Known {
         0
     } else {
         scale_len
     };
-    if 3 * points.len() <= free {
+    if residual_count <= free {
         return Err(UltrasoundError::Calibration(format!(
-            "{} wire points cannot determine {free} parameters",
-            points.len()
+            "{residual_count} residuals from the {what} cannot determine {free} parameters"
         )));
     }
     let mut problem = Problem::new();
-    let pose: BlockId =
+    let pose =
         problem.add_parameter_block(params_from_isometry(&initial.probe_from_image).as_slice());
     let [sx, sy] = initial.spacing_mm;
-    let scales: BlockId = if scale_len == 1 {
+    let scales = if scale_len == 1 {
         problem.add_parameter_block(&[0.5 * (sx + sy)])
     } else {
         problem.add_parameter_block(&[sx, sy])
@@ -156,21 +191,11 @@ pub fn refine(
     if model == ScaleModel::Known {
         problem.set_block_fixed(scales)?;
     }
-    for p in points {
-        problem.add_residual_block(
-            WireResidual {
-                pixel: p.image_px,
-                probe: p.probe_mm,
-                sizes: [6, scale_len],
-            },
-            &[pose, scales],
-            loss,
-        )?;
-    }
+    add_residuals(&mut problem, pose, scales, scale_len)?;
     let summary = solve(&mut problem, &SolverOptions::default())?;
     if !summary.is_converged() {
         return Err(UltrasoundError::Calibration(format!(
-            "refinement did not converge: {summary}"
+            "refinement on the {what} did not converge: {summary}"
         )));
     }
     let pose_values = Vector6::from_column_slice(problem.values(pose)?);
