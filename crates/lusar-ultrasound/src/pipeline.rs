@@ -19,8 +19,9 @@ use nalgebra::{Isometry3, Point2, Vector2};
 
 use crate::calibration::{
     FrameEchoes, InPlaneError, RefinedCalibration, Reproducibility, ScaleModel, UsCalibration,
-    WirePoint, in_plane_errors, refine, refine_in_plane, reproducibility, reprojection_errors_3d,
-    solve_closed_form, solve_known_spacing, solve_with_rejection, trimmed_mean, wire_points,
+    WirePoint, assess, in_plane_errors, refine, refine_in_plane, reproducibility,
+    reprojection_errors_3d, solve_closed_form, solve_known_spacing, solve_with_rejection,
+    trimmed_mean, wire_points,
 };
 use crate::config::DeviceSet;
 use crate::config::phantom::PhantomDefinition;
@@ -42,6 +43,9 @@ pub enum Objective {
     Pre3d,
     /// The in-plane error of every wire echo, in pixels.
     InPlane,
+    /// No refinement: the closed form (PLUS's linear least squares, or the rigid solve for a known spacing), with
+    /// its covariance under the PRE3D model ([`crate::calibration::assess`]).
+    Linear,
 }
 
 /// Options of [`calibrate`].
@@ -362,6 +366,7 @@ pub fn calibrate(
                 .collect();
             refine_in_plane(&frames, phantom, &closed_form, model, Loss::Squared)?
         }
+        Objective::Linear => assess(&kept_points, &closed_form, model)?,
     };
     let calibration_error = summarise(&reprojection_errors_3d(&refined.calibration, &kept_points))?;
     let validation_error = match &val_obs {

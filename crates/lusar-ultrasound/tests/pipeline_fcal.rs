@@ -114,6 +114,29 @@ fn end_to_end_calibration_matches_plus() {
     );
     assert!(vi.trimmed_mean <= plus_val);
 
+    // PLUS's linear method as the result: its covariance evaluated where it stands
+    let linear = PipelineOptions {
+        objective: Objective::Linear,
+        ..PipelineOptions::default()
+    };
+    let rl = calibrate(&set, &config, &cal, Some(&val), &linear).unwrap();
+    let (dt, da) = compare(&rl.refined.calibration.image_to_probe(), &plus_m);
+    let vl = rl.validation_error.as_ref().unwrap();
+    println!(
+        "linear objective: {dt:.3} mm, {da:.3} deg from PLUS; validation PRE3D 95% {:.4} mm",
+        vl.trimmed_mean
+    );
+    assert!(dt < 1.0 && da < 0.5);
+    assert!(vl.trimmed_mean <= plus_val);
+    assert!(
+        rl.refined
+            .std_devs()
+            .iter()
+            .take(6)
+            .all(|s| s.is_finite() && *s > 0.0)
+    );
+    assert_eq!(rl.refined.summary.iterations, 0);
+
     // the paper's rigid solve with the spacing known
     let known = PipelineOptions {
         scale_model: ScaleModel::Known,

@@ -55,6 +55,8 @@ pub enum ObjectiveArg {
     Pre3d,
     /// In-plane error of all three echoes of every N (pixels).
     InPlane,
+    /// No refinement: PLUS's linear least-squares solution, with its covariance.
+    Linear,
 }
 
 /// Arguments of `lusar calibrate ultrasound`.

@@ -157,6 +157,7 @@ pub fn refine_in_plane(
     solve_calibration(
         initial,
         model,
+        true,
         2 * blocks.len(),
         "wire echoes",
         |problem, pose, scales, _| {

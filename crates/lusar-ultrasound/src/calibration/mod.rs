@@ -48,7 +48,7 @@ pub use outliers::{
 };
 pub use plus_output::image_to_probe_xml;
 pub use points::{FrameEchoes, WirePoint, wire_points};
-pub use refine::{RefinedCalibration, ScaleModel, check_refinement_jacobians, refine};
+pub use refine::{RefinedCalibration, ScaleModel, assess, check_refinement_jacobians, refine};
 pub use reproducibility::{Reproducibility, reproducibility};
 
 use nalgebra::{Isometry3, Matrix4, Point2, Point3};

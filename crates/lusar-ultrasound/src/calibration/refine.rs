@@ -132,9 +132,31 @@ pub fn refine(
     model: ScaleModel,
     loss: Loss,
 ) -> Result<RefinedCalibration> {
+    pre3d_problem(points, initial, model, loss, true)
+}
+
+/// The covariance of a given calibration (e.g. the closed form, PLUS's linear method) under the PRE3D model, without
+/// moving it: the Jacobian is evaluated at `calibration` and the residual variance estimated from its own errors.
+/// The summary reports zero iterations (`MaxIterations`).
+pub fn assess(
+    points: &[WirePoint],
+    calibration: &UsCalibration,
+    model: ScaleModel,
+) -> Result<RefinedCalibration> {
+    pre3d_problem(points, calibration, model, Loss::Squared, false)
+}
+
+fn pre3d_problem(
+    points: &[WirePoint],
+    initial: &UsCalibration,
+    model: ScaleModel,
+    loss: Loss,
+    iterate: bool,
+) -> Result<RefinedCalibration> {
     solve_calibration(
         initial,
         model,
+        iterate,
         3 * points.len(),
         "wire points",
         |problem, pose, scales, scale_len| {
@@ -156,11 +178,12 @@ pub fn refine(
 
 /// The calibration problem shared by the objectives: a pose block `[rvec, tvec]` and a spacing block (1 or 2 values,
 /// fixed for [`ScaleModel::Known`]), residuals added by `add_residuals(problem, pose, scales, scale_len)`, solved,
-/// with the covariance of the result. `residual_count` scalar residuals (`what` names them in errors) must
+/// with the covariance of the result (without iterations when `iterate` is false). `residual_count` scalar residuals (`what` names them in errors) must
 /// outnumber the free parameters.
 pub(crate) fn solve_calibration<F>(
     initial: &UsCalibration,
     model: ScaleModel,
+    iterate: bool,
     residual_count: usize,
     what: &str,
     add_residuals: F,
@@ -192,8 +215,16 @@ where
         problem.set_block_fixed(scales)?;
     }
     add_residuals(&mut problem, pose, scales, scale_len)?;
-    let summary = solve(&mut problem, &SolverOptions::default())?;
-    if !summary.is_converged() {
+    let options = SolverOptions {
+        max_iterations: if iterate {
+            SolverOptions::default().max_iterations
+        } else {
+            0
+        },
+        ..SolverOptions::default()
+    };
+    let summary = solve(&mut problem, &options)?;
+    if iterate && !summary.is_converged() {
         return Err(UltrasoundError::Calibration(format!(
             "refinement on the {what} did not converge: {summary}"
         )));

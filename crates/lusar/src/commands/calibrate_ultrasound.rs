@@ -245,6 +245,7 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         objective: match args.objective {
             ObjectiveArg::Pre3d => Objective::Pre3d,
             ObjectiveArg::InPlane => Objective::InPlane,
+            ObjectiveArg::Linear => Objective::Linear,
         },
         known_spacing_mm: spacing,
         rejection_k: (args.reject_k > 0.0).then_some(args.reject_k),
