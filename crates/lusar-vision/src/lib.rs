@@ -32,7 +32,7 @@
 //! ## Modules
 //! [`image`] (grey image, loading), [`board`] (board spec, ids), [`saddle`] (candidates), [`grid`] (links, growing by
 //! ids), [`refine`] (sub-pixel), [`identify`] (board ids, ambiguity), [`detector`] (trait, pipeline, config),
-//! [`draw`] (diagnostic images).
+//! [`draw`] (diagnostic images), [`strip`] (two-square-wide strip markers with their border vertices).
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),
@@ -48,6 +48,7 @@ pub mod identify;
 pub mod image;
 pub mod refine;
 pub mod saddle;
+pub mod strip;
 
 pub use board::{BoardSpec, SquareColour};
 pub use detector::{
@@ -57,3 +58,4 @@ pub use detector::{
 pub use error::{Result, VisionError};
 pub use image::GreyImage;
 pub use refine::RefineMethod;
+pub use strip::{StripDetection, StripPoint, StripSpec, detect_strip};

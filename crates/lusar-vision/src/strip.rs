@@ -1,0 +1,588 @@
+//! Strip markers: checkerboards only two squares across (the probe's 6x2 and 7x2 boards on tape).
+//!
+//! ## Model and ids
+//! A strip of `squares_long x squares_short` squares (`squares_short` must be 2) has a vertex grid of
+//! `(squares_long + 1) x 3` points: vertex `(c, r)`, `c in 0..=squares_long`, `r in 0..=2`, has the id
+//! `r * (squares_long + 1) + c` (row-major) and the model position `(c, r) * square_mm` (mm). Row `r = 1` holds the
+//! `squares_long - 1` inner saddle points (`c = 1..squares_long-1`); rows 0 and 2 and columns 0 and `squares_long` are
+//! the border vertices, where the pattern meets the tape. Square `(i, j)` (between vertices `(i, j)` and
+//! `(i+1, j+1)`) is dark iff `i + j` is even (first square dark, as [`crate::board`]); chirality as
+//! [`crate::board`]: seen from the front, `d_c.x * d_r.y - d_c.y * d_r.x > 0` in the image (y down).
+//!
+//! ## Method
+//! 1. Saddle candidates ([`crate::saddle`], full resolution), linked into collinear runs of evenly spaced saddles
+//!    joined by one edge each ([`crate::grid::edge_between`]); the longest run is the strip's inner row. Inner corners
+//!    are refined by [`crate::refine`] (half window `0.4 x` the spacing).
+//! 2. Local square vectors `u` (along the row, from the spacing) and `v` (its perpendicular of the same length;
+//!    corrected after a first refinement of the long-border vertices, which gives the perspective's true `v`).
+//! 3. Square colours at `q ± u/2 ± v/2` must alternate as a checkerboard. Each end of the row is classified by the
+//!    samples one square further out: uniform and contrasting with a square = the board ends there (tape), opposite
+//!    colours = the pattern continues, anything else (or out of the image) = unknown.
+//! 4. Identification: every placement of the observed run on the model (two directions x offsets) consistent with
+//!    the colours and the end evidence; exactly one gives ids. A full view of a 180°-symmetric strip (`squares_long`
+//!    even: the 6x2) has two; then, as [`crate::board`] does for symmetric boards, vertex 0 is the one nearer the
+//!    image's top-left pixel (a documented convention, full views only). Partial views of symmetric strips give
+//!    nothing.
+//! 5. Border vertices are predicted, refined as L-corners / T-junctions (gradient orthogonality, half window a third
+//!    of a square) and accepted only if they moved little and the tape beyond them is uniform. An outer corner of a
+//!    square with no contrast to the tape (a bright corner square on bright tape) has no image structure: it is
+//!    computed as the intersection of the end column's line and the long border's line and flagged
+//!    [`StripPoint::measured`]` = false`.
+
+use crate::detector::DetectorConfig;
+use crate::error::{Result, VisionError};
+use crate::grid::edge_between;
+use crate::image::GreyImage;
+use crate::refine::{self, RefineMethod};
+use crate::saddle::{self, ResponseMap};
+
+/// Two neighbouring saddles of the row must be within this angle (radians) of one of each one's edge directions.
+const LINK_ANGLE_COS: f32 = 0.966; // cos 15°
+/// Successive spacings along a run may differ by at most this ratio (perspective changes the spacing slowly).
+const MAX_SPACING_RATIO: f64 = 1.3;
+/// Successive steps of a run may turn by at most this (radians): lens distortion bends rows only slightly.
+const MAX_TURN_RAD: f64 = 0.15;
+/// Shortest link (pixels): below, a saddle pair is noise or the same corner.
+const MIN_LINK_PX: f32 = 3.5;
+/// Images smaller than this (either side) are searched at full resolution only.
+const MIN_HALF_SIDE: u32 = 64;
+/// A candidate two steps beyond a run's end closes a one-saddle gap if within this fraction of the step of its
+/// prediction.
+const GAP_TOLERANCE: f64 = 0.15;
+/// Fewest inner corners accepted (fewer give no reliable square vector or parity).
+const MIN_INNER: usize = 3;
+/// Half window of the inner-corner refinement as a fraction of the spacing (as the detector's default).
+const INNER_WINDOW_RATIO: f64 = 0.4;
+/// Half window of the border-vertex refinement as a fraction of the spacing: a third of a square reaches no other
+/// vertex.
+const BORDER_WINDOW_RATIO: f64 = 0.33;
+/// Smallest / largest half window (pixels).
+const MIN_HALF_WINDOW: f64 = 2.0;
+/// Largest half window (pixels).
+const MAX_HALF_WINDOW: f64 = 8.0;
+/// A refined border vertex may move at most this fraction of the spacing from its prediction.
+const MAX_BORDER_SHIFT: f64 = 0.3;
+/// Two tape samples differing by more than this fraction of the square contrast are not one tape.
+const TAPE_UNIFORMITY: f32 = 0.35;
+/// A square "contrasts" with the tape when they differ by at least this fraction of the square contrast.
+const TAPE_CONTRAST: f32 = 0.35;
+/// Sample radius (fraction of the spacing) around a square's centre for its mean grey level.
+const SAMPLE_RADIUS: f64 = 0.2;
+
+/// A strip marker's specification.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StripSpec {
+    /// Squares along the strip (6 or 7 on the probe).
+    pub squares_long: u32,
+    /// Squares across (must be 2).
+    pub squares_short: u32,
+    /// Square side (mm), 3.175 on the probe.
+    pub square_mm: f64,
+}
+
+impl StripSpec {
+    /// Checks the spec: `squares_short == 2`, `3 <= squares_long <= 1000`, positive finite square size.
+    pub fn validate(&self) -> Result<()> {
+        if self.squares_short != 2 || self.squares_long < 3 || self.squares_long > 1000 {
+            return Err(VisionError::InvalidBoard {
+                cols: self.squares_long,
+                rows: self.squares_short,
+                reason: "a strip needs 2 squares across and 3..=1000 along",
+            });
+        }
+        if !(self.square_mm.is_finite() && self.square_mm > 0.0) {
+            return Err(VisionError::InvalidConfig {
+                field: "square_mm",
+                value: self.square_mm,
+                reason: "must be positive and finite",
+            });
+        }
+        Ok(())
+    }
+
+    /// Vertex columns (`squares_long + 1`).
+    pub fn vertex_cols(&self) -> u32 {
+        self.squares_long + 1
+    }
+
+    /// Number of vertices (`(squares_long + 1) * 3`).
+    pub fn len(&self) -> usize {
+        self.vertex_cols() as usize * (self.squares_short as usize + 1)
+    }
+
+    /// Whether the model has no vertices (never, for a valid spec).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Model position (mm) of vertex `id`, `None` outside the grid.
+    pub fn model_point(&self, id: u32) -> Option<[f64; 2]> {
+        ((id as usize) < self.len()).then(|| {
+            let (c, r) = (id % self.vertex_cols(), id / self.vertex_cols());
+            [c as f64 * self.square_mm, r as f64 * self.square_mm]
+        })
+    }
+}
+
+/// One identified strip point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StripPoint {
+    /// Vertex id `r * (squares_long + 1) + c`.
+    pub id: u32,
+    /// Pixel position `[x, y]`.
+    pub xy: [f64; 2],
+    /// Whether the point was refined on image structure (`false`: intersection of two fitted border lines, for a
+    /// corner with no contrast against the tape).
+    pub measured: bool,
+}
+
+/// A detected strip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StripDetection {
+    /// The strip searched for.
+    pub spec: StripSpec,
+    /// Identified points, sorted by id.
+    pub points: Vec<StripPoint>,
+}
+
+type P = [f64; 2];
+
+fn add(a: P, b: P) -> P {
+    [a[0] + b[0], a[1] + b[1]]
+}
+fn sub(a: P, b: P) -> P {
+    [a[0] - b[0], a[1] - b[1]]
+}
+fn mul(a: P, s: f64) -> P {
+    [a[0] * s, a[1] * s]
+}
+fn norm(a: P) -> f64 {
+    a[0].hypot(a[1])
+}
+/// The perpendicular giving the board's chirality: `u.x * v.y - u.y * v.x > 0`.
+fn perp(u: P) -> P {
+    [-u[1], u[0]]
+}
+
+/// Mean grey level in a small disc (9 bilinear samples); `None` if outside the image.
+fn sample(img: &GreyImage, p: P, r: f64) -> Option<f32> {
+    let mut s = 0.0f32;
+    for dy in [-1.0, 0.0, 1.0] {
+        for dx in [-1.0, 0.0, 1.0] {
+            let (x, y) = ((p[0] + dx * r) as f32, (p[1] + dy * r) as f32);
+            if !img.contains(x, y, 1.0) {
+                return None;
+            }
+            s += img.bilinear(x, y);
+        }
+    }
+    Some(s / 9.0)
+}
+
+/// Finds the longest collinear, evenly spaced run of linked saddles.
+fn find_row(map: &ResponseMap, cands: &[saddle::Saddle], max_px: f32, min_step: f32) -> Vec<P> {
+    let n = cands.len();
+    let pts: Vec<[f32; 2]> = cands.iter().map(|c| [c.x, c.y]).collect();
+    let aligned = |k: usize, d: [f32; 2], len: f32| {
+        cands[k]
+            .edges
+            .iter()
+            .any(|e| ((e[0] * d[0] + e[1] * d[1]) / len).abs() > LINK_ANGLE_COS)
+    };
+    // Links: for each candidate, its nearest linked neighbours (indices).
+    let mut links: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for a in 0..n {
+        for b in (a + 1)..n {
+            let d = [pts[b][0] - pts[a][0], pts[b][1] - pts[a][1]];
+            let len = d[0].hypot(d[1]);
+            if !(MIN_LINK_PX..=max_px).contains(&len) || !aligned(a, d, len) || !aligned(b, d, len)
+            {
+                continue;
+            }
+            if edge_between(map, pts[a], pts[b], min_step).is_some() {
+                links[a].push(b);
+                links[b].push(a);
+            }
+        }
+    }
+    let p = |k: usize| [pts[k][0] as f64, pts[k][1] as f64];
+    let mut best: Vec<P> = Vec::new();
+    for a in 0..n {
+        for &b in &links[a] {
+            // Grow a run a -> b -> ... greedily forwards only (every run is found from its first pair).
+            let mut used = vec![a, b];
+            let mut run = vec![p(a), p(b)];
+            loop {
+                let (p1, p0) = (run[run.len() - 1], run[run.len() - 2]);
+                let k1 = used[used.len() - 1];
+                let step = sub(p1, p0);
+                let pred = add(p1, step);
+                let ok_step = |s: P, step: P| {
+                    let ratio = norm(s) / norm(step);
+                    let turn = (step[0] * s[1] - step[1] * s[0])
+                        .atan2(step[0] * s[0] + step[1] * s[1])
+                        .abs();
+                    (1.0 / MAX_SPACING_RATIO..=MAX_SPACING_RATIO).contains(&ratio)
+                        && turn < MAX_TURN_RAD
+                };
+                let next = links[k1]
+                    .iter()
+                    .copied()
+                    .filter(|k| !used.contains(k))
+                    .filter(|&k| ok_step(sub(p(k), p1), step))
+                    .min_by(|&x, &y| norm(sub(p(x), pred)).total_cmp(&norm(sub(p(y), pred))));
+                if let Some(k) = next {
+                    used.push(k);
+                    run.push(p(k));
+                    continue;
+                }
+                // One missing saddle (e.g. a response plateau): a candidate two steps on, exactly in line; the gap
+                // is filled by the prediction (refined and colour-checked later like every inner corner).
+                let pred2 = add(p1, mul(step, 2.0));
+                let far = (0..n)
+                    .filter(|k| !used.contains(k))
+                    .filter(|&k| norm(sub(p(k), pred2)) < GAP_TOLERANCE * norm(step))
+                    .min_by(|&x, &y| norm(sub(p(x), pred2)).total_cmp(&norm(sub(p(y), pred2))));
+                match far {
+                    Some(k) => {
+                        let mid = mul(add(p1, p(k)), 0.5);
+                        used.push(k);
+                        run.push(mid);
+                        run.push(p(k));
+                    }
+                    None => break,
+                }
+            }
+            if run.len() > best.len() {
+                best = run;
+            }
+        }
+    }
+    best
+}
+
+fn half_window(ratio: f64, s: f64) -> f64 {
+    (ratio * s).clamp(MIN_HALF_WINDOW, MAX_HALF_WINDOW)
+}
+
+/// What lies beyond one end of the row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum End {
+    /// Uniform tape: the board ends one square beyond the last inner corner.
+    Tape,
+    /// The checker pattern continues.
+    Continues,
+    /// Out of the image or unclear.
+    Unknown,
+}
+
+/// Classifies the end beyond corner `q` in direction `w` (one square vector), with `v` across.
+fn classify_end(img: &GreyImage, q: P, w: P, v: P, s: f64, contrast: f32) -> End {
+    let r = SAMPLE_RADIUS * s;
+    let sq = [
+        sample(img, add(q, add(mul(w, 0.5), mul(v, -0.5))), r),
+        sample(img, add(q, add(mul(w, 0.5), mul(v, 0.5))), r),
+    ];
+    let out = [
+        sample(img, add(q, add(mul(w, 1.5), mul(v, -0.5))), r),
+        sample(img, add(q, add(mul(w, 1.5), mul(v, 0.5))), r),
+    ];
+    let ([Some(s0), Some(s1)], [Some(o0), Some(o1)]) = (sq, out) else {
+        return End::Unknown;
+    };
+    if (o0 - o1).abs() < TAPE_UNIFORMITY * contrast {
+        let t = 0.5 * (o0 + o1);
+        if (t - s0).abs().max((t - s1).abs()) > TAPE_CONTRAST * contrast {
+            return End::Tape;
+        }
+        return End::Unknown;
+    }
+    // Opposite colours beyond, in the checkerboard's order (the square beyond s0 is like s1).
+    if (o0 - s1).abs() < TAPE_UNIFORMITY * contrast && (o1 - s0).abs() < TAPE_UNIFORMITY * contrast
+    {
+        return End::Continues;
+    }
+    End::Unknown
+}
+
+/// Detects and identifies a strip marker; `Ok(None)` when there is none or its ids are ambiguous.
+pub fn detect_strip(
+    img: &GreyImage,
+    spec: &StripSpec,
+    cfg: &DetectorConfig,
+) -> Result<Option<StripDetection>> {
+    spec.validate()?;
+    cfg.validate()?;
+    let n_sq = spec.squares_long as i64;
+    let noise = saddle::noise_level(img);
+    let min_contrast = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
+    // Both levels (half resolution sees the larger squares' corners whose full-resolution ring meets the tape).
+    let mut coarse: Vec<P> = Vec::new();
+    let half = img.half().filter(|_| img.width() >= MIN_HALF_SIDE && img.height() >= MIN_HALF_SIDE);
+    let maps = [half.map(|h| ResponseMap::compute_level(&h, 2)), Some(ResponseMap::compute(img))];
+    for map in maps.into_iter().flatten() {
+        let mc = if map.scale > 1 { 0.5 * min_contrast } else { min_contrast };
+        let cands = saddle::find_saddles(&map, cfg.relative_threshold, mc);
+        eprintln!("STRIPDBG scale {} cands {:?}", map.scale, cands.iter().map(|c| (c.x, c.y, c.contrast)).collect::<Vec<_>>());
+        if cands.len() < MIN_INNER {
+            continue;
+        }
+        let row = find_row(&map, &cands, cfg.max_square_px, 0.5 * mc);
+        if row.len() > coarse.len() {
+            coarse = row;
+        }
+    }
+    if coarse.len() < MIN_INNER || coarse.len() as i64 > n_sq - 1 {
+        return Ok(None);
+    }
+    let m = coarse.len();
+    eprintln!("STRIPDBG row {coarse:?}");
+    // Refine the inner corners.
+    let mut q: Vec<P> = Vec::with_capacity(m);
+    for (k, &c) in coarse.iter().enumerate() {
+        let nb = if k + 1 < m { coarse[k + 1] } else { coarse[k - 1] };
+        let hw = half_window(INNER_WINDOW_RATIO, norm(sub(nb, c)));
+        let Some(r) = refine::refine(img, c[0], c[1], hw, cfg.refine) else {
+            { eprintln!("STRIPDBG line 311"); return Ok(None); }
+        };
+        q.push([r.x, r.y]);
+    }
+    // Local square vectors.
+    let u: Vec<P> = (0..m)
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(m - 1));
+            mul(sub(q[b], q[a]), 1.0 / (b - a) as f64)
+        })
+        .collect();
+    let mut v: Vec<P> = u.iter().map(|&x| perp(x)).collect();
+    // Parity: D_k = (diag q±(u+v)/2) - (anti-diagonal); sign alternates with k.
+    let mut contrast_sum = 0.0f32;
+    let mut parity: Option<bool> = None; // true: observed square (k = 0 side, -v side) of corner 0 is dark... see below
+    for k in 0..m {
+        let s = norm(u[k]);
+        let r = SAMPLE_RADIUS * s;
+        let at = |a: f64, b: f64| sample(img, add(q[k], add(mul(u[k], a), mul(v[k], b))), r);
+        let (Some(pp), Some(mm), Some(pm), Some(mp)) =
+            (at(0.5, 0.5), at(-0.5, -0.5), at(0.5, -0.5), at(-0.5, 0.5))
+        else {
+            { eprintln!("STRIPDBG line 333"); return Ok(None); }
+        };
+        let d = 0.5 * (pp + mm - pm - mp);
+        if d.abs() < min_contrast {
+            { eprintln!("STRIPDBG line 337"); return Ok(None); }
+        }
+        // Square before corner k on the -v side is at q - u/2 - v/2 (part of "mm"): dark iff d < 0.
+        let dark_before_minus = d < 0.0;
+        // Observed square a = k on the -v side; normalise to a = 0: flips with each k.
+        let p0 = dark_before_minus ^ (k % 2 == 1);
+        if parity.is_some_and(|p| p != p0) {
+            { eprintln!("STRIPDBG line 344"); return Ok(None); }
+        }
+        parity = Some(p0);
+        contrast_sum += d.abs();
+    }
+    let Some(dark00) = parity else {
+        { eprintln!("STRIPDBG line 350"); return Ok(None); }
+    };
+    let contrast = contrast_sum / m as f32; // bright minus dark
+    // Improve v from the long-border vertices of the middle corners (perspective: v is not exactly perp(u)).
+    let hw_b = |s: f64| half_window(BORDER_WINDOW_RATIO, s);
+    for k in 0..m {
+        let s = norm(u[k]);
+        let mut acc = [0.0, 0.0];
+        let mut cnt = 0.0;
+        for sign in [1.0, -1.0] {
+            let pred = add(q[k], mul(v[k], sign));
+            if let Some(r) = refine::refine(img, pred[0], pred[1], hw_b(s), RefineMethod::GradientOrthogonality)
+                && norm(sub([r.x, r.y], pred)) < MAX_BORDER_SHIFT * s
+            {
+                acc = add(acc, mul(sub([r.x, r.y], q[k]), sign));
+                cnt += 1.0;
+            }
+        }
+        if cnt > 0.0 {
+            v[k] = mul(acc, 1.0 / cnt);
+        }
+    }
+    let s_first = norm(u[0]);
+    let s_last = norm(u[m - 1]);
+    let end0 = classify_end(img, q[0], mul(u[0], -1.0), v[0], s_first, contrast);
+    let end1 = classify_end(img, q[m - 1], u[m - 1], v[m - 1], s_last, contrast);
+    if end0 == End::Continues || end1 == End::Continues {
+        // A longer board, or a missed corner: not trusted.
+        { eprintln!("STRIPDBG line 378"); return Ok(None); }
+    }
+    // Placements: forward (observed k -> c = c0 + k, observed -v side -> r = 0) or reverse (k -> c = c0 - k,
+    // -v side -> r = 2). Observed square a (between corners a-1 and a) on the -v side is dark iff (a even) == dark00.
+    let mut placements: Vec<(bool, i64)> = Vec::new();
+    for forward in [true, false] {
+        for c0 in 1..n_sq {
+            let c_of = |k: i64| if forward { c0 + k } else { c0 - k };
+            let (cf, cl) = (c_of(0), c_of(m as i64 - 1));
+            if cf.min(cl) < 1 || cf.max(cl) > n_sq - 1 {
+                continue;
+            }
+            // Model square for observed square 0 on the -v side.
+            let (i, j) = if forward { (c0 - 1, 0) } else { (c0, 1) };
+            let model_dark = (i + j) % 2 == 0;
+            if model_dark != dark00 {
+                continue;
+            }
+            let end_ok = |e: End, c: i64, outward: i64| match e {
+                End::Tape => c + outward == 0 || c + outward == n_sq,
+                _ => true,
+            };
+            let (o0, o1) = if forward { (-1, 1) } else { (1, -1) };
+            if end_ok(end0, cf, o0) && end_ok(end1, cl, o1) {
+                placements.push((forward, c0));
+            }
+        }
+    }
+    let full = end0 == End::Tape && end1 == End::Tape && m as i64 == n_sq - 1;
+    let vc = spec.vertex_cols() as i64;
+    let id_of = |forward: bool, c0: i64, k: i64, side: i64| -> i64 {
+        // side: -1 (-v), 0 (row), 1 (+v).
+        let c = if forward { c0 + k } else { c0 - k };
+        let r = if forward { 1 + side } else { 1 - side };
+        r * vc + c
+    };
+    let chosen = match placements.as_slice() {
+        [one] => *one,
+        [a, b] if full => {
+            // Symmetric strip, full view: vertex 0 nearer the image's top-left pixel.
+            let v0 = |p: (bool, i64)| {
+                let (k, side) = if p.0 { (-1, -1) } else { (m as i64, 1) };
+                let base = if k < 0 { sub(q[0], u[0]) } else { add(q[m - 1], u[m - 1]) };
+                let vv = if k < 0 { v[0] } else { v[m - 1] };
+                norm(add(base, mul(vv, side as f64)))
+            };
+            if v0(*a) <= v0(*b) { *a } else { *b }
+        }
+        _ => { eprintln!("STRIPDBG placements {placements:?} ends {end0:?} {end1:?} m {m}"); return Ok(None) }
+    };
+    let (forward, c0) = chosen;
+    let mut points: Vec<StripPoint> = Vec::new();
+    let mut push = |id: i64, xy: P, measured: bool| {
+        if let Ok(id) = u32::try_from(id) {
+            points.push(StripPoint { id, xy, measured });
+        }
+    };
+    for k in 0..m {
+        push(id_of(forward, c0, k as i64, 0), q[k], true);
+    }
+    // Long-border vertices of each inner corner's column.
+    let mut border: Vec<[Option<P>; 2]> = vec![[None, None]; m];
+    for k in 0..m {
+        let s = norm(u[k]);
+        for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
+            let pred = add(q[k], mul(v[k], sign));
+            if let Some(p) = refine_border(img, pred, u[k], mul(v[k], sign), s, contrast, false) {
+                border[k][si] = Some(p);
+                push(id_of(forward, c0, k as i64, if si == 0 { -1 } else { 1 }), p, true);
+            }
+        }
+    }
+    // End columns.
+    for (end, k, dir) in [(end0, 0usize, -1.0), (end1, m - 1, 1.0)] {
+        if end != End::Tape {
+            continue;
+        }
+        let s = norm(u[k]);
+        let w = mul(u[k], dir);
+        let kk = if dir < 0.0 { -1 } else { m as i64 };
+        let t_pred = add(q[k], w);
+        let Some(t) = refine_border(img, t_pred, v[k], w, s, contrast, false) else {
+            continue;
+        };
+        push(id_of(forward, c0, kk, 0), t, true);
+        let mut corners: [Option<(P, bool)>; 2] = [None, None];
+        for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
+            let pred = add(t, mul(v[k], sign));
+            if let Some(p) = refine_border(img, pred, w, mul(v[k], sign), s, contrast, true) {
+                corners[si] = Some((p, true));
+            }
+        }
+        // A corner with no structure: intersection of the end column's line and the long border's line.
+        for si in 0..2 {
+            if corners[si].is_some() {
+                continue;
+            }
+            let Some((other, _)) = corners[1 - si] else {
+                continue;
+            };
+            let k2 = if dir < 0.0 { (k + 1).min(m - 1) } else { k.saturating_sub(1) };
+            let (Some(b1), Some(b2)) = (border[k][si], border[k2][si]) else {
+                continue;
+            };
+            if k2 == k {
+                continue;
+            }
+            if let Some(x) = intersect(t, other, b1, b2) {
+                corners[si] = Some((x, false));
+            }
+        }
+        for (si, c) in corners.iter().enumerate() {
+            if let Some((p, meas)) = c {
+                push(id_of(forward, c0, kk, if si == 0 { -1 } else { 1 }), *p, *meas);
+            }
+        }
+    }
+    points.sort_by_key(|p| p.id);
+    points.dedup_by_key(|p| p.id);
+    Ok(Some(StripDetection {
+        spec: *spec,
+        points,
+    }))
+}
+
+/// Intersection of line (a1, a2) with line (b1, b2).
+fn intersect(a1: P, a2: P, b1: P, b2: P) -> Option<P> {
+    let (da, db) = (sub(a2, a1), sub(b2, b1));
+    let den = da[0] * db[1] - da[1] * db[0];
+    if den.abs() < 1e-9 * norm(da) * norm(db) {
+        return None;
+    }
+    let w = sub(b1, a1);
+    let t = (w[0] * db[1] - w[1] * db[0]) / den;
+    Some(add(a1, mul(da, t)))
+}
+
+/// Refines a border vertex predicted at `pred`: `along` is the square vector along the border, `out` the outward
+/// one. For a T-junction (`corner == false`) the two squares inside must differ and the tape beyond be uniform;
+/// for an outer corner the one square inside must contrast with the tape. `None` when unverified.
+fn refine_border(
+    img: &GreyImage,
+    pred: P,
+    along: P,
+    out: P,
+    s: f64,
+    contrast: f32,
+    corner: bool,
+) -> Option<P> {
+    let r = SAMPLE_RADIUS * s;
+    let at = |a: f64, b: f64| sample(img, add(pred, add(mul(along, a), mul(out, b))), r);
+    if corner {
+        // The square is inward (-out) and towards the strip (-along side is beyond the end: `along` points away).
+        let inside = at(-0.5, -0.5)?;
+        let tape = [at(0.5, 0.5)?, at(-0.5, 0.5)?, at(0.5, -0.5)?];
+        let t = tape.iter().sum::<f32>() / 3.0;
+        let spread = tape.iter().fold(0.0f32, |a, &x| a.max((x - t).abs()));
+        if spread > TAPE_UNIFORMITY * contrast || (inside - t).abs() < TAPE_CONTRAST * contrast {
+            return None;
+        }
+    } else {
+        let (a, b) = (at(-0.5, -0.5)?, at(0.5, -0.5)?);
+        let (t0, t1) = (at(-0.5, 0.5)?, at(0.5, 0.5)?);
+        let t = 0.5 * (t0 + t1);
+        if (a - b).abs() < TAPE_CONTRAST * contrast
+            || (t0 - t1).abs() > TAPE_UNIFORMITY * contrast
+            || (t - a).abs().max((t - b).abs()) < TAPE_CONTRAST * contrast
+        {
+            return None;
+        }
+    }
+    let hw = half_window(BORDER_WINDOW_RATIO, s);
+    let res = refine::refine(img, pred[0], pred[1], hw, RefineMethod::GradientOrthogonality)?;
+    let p = [res.x, res.y];
+    (norm(sub(p, pred)) < MAX_BORDER_SHIFT * s).then_some(p)
+}

@@ -1,0 +1,201 @@
+//! Strip markers (6x2, 7x2 squares) rendered through a distorted camera: every vertex found with its true id.
+//!
+//! Truth for the border vertices: a board of `(squares_long + 1) x 3` inner corners rendered with the same pose has
+//! its inner corners exactly at the strip's vertices (same centre, same distance), so its truth, by id
+//! `r * (squares_long + 1) + c`, is the strip's vertex truth.
+
+mod common;
+
+use common::render::{Scene, render};
+use lusar_vision::{DetectorConfig, GreyImage, StripSpec, detect_strip};
+use std::time::Instant;
+
+fn spec(n: u32) -> StripSpec {
+    StripSpec {
+        squares_long: n,
+        squares_short: 2,
+        square_mm: 3.175,
+    }
+}
+
+fn scene(n: u32, sq: f64, tilt: [f64; 2], roll: f64, margin: f64, seed: u64) -> Scene {
+    Scene {
+        cols: n - 1,
+        rows: 1,
+        square_px: sq,
+        tilt_deg: tilt,
+        roll_deg: roll,
+        margin_squares: margin,
+        blur: 0.7,
+        noise: 2.0,
+        seed,
+        ..Scene::default()
+    }
+}
+
+/// The vertex truth of a strip scene.
+fn vertex_truth(s: &Scene) -> Vec<Option<[f64; 2]>> {
+    let big = Scene {
+        cols: s.cols + 2,
+        rows: s.rows + 2,
+        width: 64,
+        height: 64,
+        ..s.clone()
+    };
+    // Truth only: render a tiny image at the same pose (principal point moves with the size, so use full size).
+    let big = Scene {
+        width: s.width,
+        height: s.height,
+        ..big
+    };
+    render(&big).truth
+}
+
+struct Stats {
+    inner: Vec<f64>,
+    border: Vec<f64>,
+    inferred: Vec<f64>,
+    found: usize,
+}
+
+/// Checks every id against the truth (a wrong id fails), returns errors.
+fn check(name: &str, img: &GreyImage, truth: &[Option<[f64; 2]>], sp: &StripSpec) -> Option<Stats> {
+    let t0 = Instant::now();
+    let det = detect_strip(img, sp, &DetectorConfig::default()).unwrap();
+    let dt = t0.elapsed();
+    let Some(det) = det else {
+        println!("{name}: nothing ({dt:?})");
+        return None;
+    };
+    let vc = sp.squares_long + 1;
+    let mut st = Stats {
+        inner: vec![],
+        border: vec![],
+        inferred: vec![],
+        found: det.points.len(),
+    };
+    for p in &det.points {
+        let t = truth[p.id as usize]
+            .unwrap_or_else(|| panic!("{name}: id {} reported but outside the image", p.id));
+        let d = (p.xy[0] - t[0]).hypot(p.xy[1] - t[1]);
+        assert!(d < 1.5, "{name}: id {} is {d:.2} px from its truth: WRONG ID", p.id);
+        let (c, r) = (p.id % vc, p.id / vc);
+        if !p.measured {
+            st.inferred.push(d);
+        } else if r == 1 && c > 0 && c < sp.squares_long {
+            st.inner.push(d);
+        } else {
+            st.border.push(d);
+        }
+    }
+    println!(
+        "{name}: {} of {} points ({} inferred), inner RMS {:.3} px, border RMS {:.3} px, inferred RMS {:.3} ({dt:?})",
+        st.found,
+        sp.len(),
+        st.inferred.len(),
+        rms(&st.inner),
+        rms(&st.border),
+        rms(&st.inferred)
+    );
+    Some(st)
+}
+
+fn rms(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+}
+
+#[test]
+fn full_strips_all_points() {
+    let mut all_inner = vec![];
+    let mut all_border = vec![];
+    let mut all_inf = vec![];
+    let mut k = 0;
+    for n in [6u32, 7] {
+        for (sq, tilt, roll, margin) in [
+            (12.0, [10.0, -8.0], 15.0, 1.0),
+            (16.0, [-15.0, 12.0], -30.0, 1.0),
+            (20.0, [20.0, 5.0], 60.0, 1.0),
+            (10.0, [5.0, 15.0], -10.0, 1.0),
+            (14.0, [12.0, -10.0], 25.0, 0.0),
+            (18.0, [-8.0, 18.0], -50.0, 0.0),
+        ] {
+            k += 1;
+            let s = scene(n, sq, tilt, roll, margin, k);
+            let r = render(&s);
+            let truth = vertex_truth(&s);
+            let sp = spec(n);
+            let name = format!("{n}x2 sq {sq} tilt {tilt:?} roll {roll} margin {margin}");
+            let st = check(&name, &r.image, &truth, &sp)
+                .unwrap_or_else(|| panic!("{name}: not found"));
+            assert_eq!(st.found, sp.len(), "{name}: not all points");
+            all_inner.extend(st.inner);
+            all_border.extend(st.border);
+            all_inf.extend(st.inferred);
+        }
+    }
+    println!(
+        "ALL: inner RMS {:.3} px (n {}), measured border RMS {:.3} px (n {}), inferred corners RMS {:.3} px (n {})",
+        rms(&all_inner),
+        all_inner.len(),
+        rms(&all_border),
+        all_border.len(),
+        rms(&all_inf),
+        all_inf.len()
+    );
+    assert!(rms(&all_inner) < 0.1);
+    assert!(rms(&all_border) < 0.3);
+}
+
+#[test]
+fn wrong_length_gives_nothing() {
+    // A 7x2 strip searched as 6x2 and vice versa: nothing.
+    for (n, other) in [(6u32, 7u32), (7, 6)] {
+        let s = scene(n, 15.0, [10.0, 5.0], 20.0, 1.0, 3);
+        let r = render(&s);
+        let det = detect_strip(&r.image, &spec(other), &DetectorConfig::default()).unwrap();
+        assert!(det.is_none(), "{n}x2 reported as {other}x2");
+    }
+}
+
+#[test]
+fn partial_strips_never_wrong() {
+    let mut reported = 0;
+    for n in [6u32, 7] {
+        for (shift, roll) in [(-300.0, 0.0), (300.0, 180.0), (-290.0, 10.0), (305.0, -20.0)] {
+            let mut s = scene(n, 16.0, [8.0, 6.0], roll, 1.0, 7);
+            s.shift_px = [shift, 0.0];
+            let r = render(&s);
+            let truth = vertex_truth(&s);
+            let name = format!("{n}x2 partial shift {shift} roll {roll}");
+            if let Some(st) = check(&name, &r.image, &truth, &spec(n)) {
+                reported += st.found;
+            }
+        }
+    }
+    println!("partial: {reported} points reported in total");
+}
+
+#[test]
+fn no_strip_nothing_quickly() {
+    let blank = GreyImage::filled(640, 480, 128).unwrap();
+    let natural = common::natural_like(640, 480, 5);
+    let mut noise = Scene {
+        noise: 30.0,
+        ..scene(6, 15.0, [0.0, 0.0], 0.0, 1.0, 9)
+    };
+    noise.shift_px = [5000.0, 5000.0];
+    let noisy = render(&noise).image;
+    for (name, img) in [("blank", blank), ("natural", natural), ("noise", noisy)] {
+        for n in [6, 7] {
+            let t0 = Instant::now();
+            let det = detect_strip(&img, &spec(n), &DetectorConfig::default()).unwrap();
+            let dt = t0.elapsed();
+            println!("{name} {n}x2: {:?} in {dt:?}", det.as_ref().map(|d| d.points.len()));
+            assert!(det.is_none(), "{name}: false strip");
+            assert!(dt.as_secs_f64() < 1.0, "{name}: slow");
+        }
+    }
+}
