@@ -49,6 +49,8 @@ const MIN_HALF_SIDE: u32 = 64;
 /// A candidate two steps beyond a run's end closes a one-saddle gap if within this fraction of the step of its
 /// prediction.
 const GAP_TOLERANCE: f64 = 0.15;
+/// Contrast (grey levels) assumed when classifying an end before the strip's contrast is measured.
+const ROUGH_CONTRAST: f32 = 40.0;
 /// Fewest inner corners accepted (fewer give no reliable square vector or parity).
 const MIN_INNER: usize = 3;
 /// Half window of the inner-corner refinement as a fraction of the spacing (as the detector's default).
@@ -337,6 +339,45 @@ pub fn detect_strip(
     }
     let m = coarse.len();
     eprintln!("STRIPDBG row {coarse:?}");
+    // A saddle missed at an end of the row (the pattern visibly continues): predicted, refined, kept if it moved
+    // little (its colours are checked below with every other corner).
+    let mut coarse = coarse;
+    for _ in 0..n_sq {
+        if coarse.len() as i64 >= n_sq - 1 {
+            break;
+        }
+        let mut grown = false;
+        for front in [false, true] {
+            let l = coarse.len();
+            let (last, prev) = if front { (coarse[0], coarse[1]) } else { (coarse[l - 1], coarse[l - 2]) };
+            let step = sub(last, prev);
+            let s = norm(step);
+            // Rough contrast: the end's classification only needs "opposite colours beyond".
+            let c_est = 2.0 * min_contrast;
+            if classify_end(img, last, step, perp(step), s, c_est.max(ROUGH_CONTRAST)) != End::Continues {
+                continue;
+            }
+            let pred = add(last, step);
+            let hw = half_window(INNER_WINDOW_RATIO, s);
+            if let Some(r) = refine::refine(img, pred[0], pred[1], hw, cfg.refine)
+                && norm(sub([r.x, r.y], pred)) < MAX_BORDER_SHIFT * s
+            {
+                if front {
+                    coarse.insert(0, [r.x, r.y]);
+                } else {
+                    coarse.push([r.x, r.y]);
+                }
+                grown = true;
+                if coarse.len() as i64 >= n_sq - 1 {
+                    break;
+                }
+            }
+        }
+        if !grown {
+            break;
+        }
+    }
+    let m = coarse.len();
     // Refine the inner corners.
     let mut q: Vec<P> = Vec::with_capacity(m);
     for (k, &c) in coarse.iter().enumerate() {
