@@ -51,6 +51,16 @@ const MIN_HALF_SIDE: u32 = 64;
 const GAP_TOLERANCE: f64 = 0.15;
 /// Contrast (grey levels) assumed when classifying an end before the strip's contrast is measured.
 const ROUGH_CONTRAST: f32 = 40.0;
+/// Positions (fractions of a square) along an edge segment where edge points are measured: away from its ends.
+const EDGE_SAMPLES: [f64; 5] = [0.2, 0.35, 0.5, 0.65, 0.8];
+/// Half length of an edge profile (fraction of a square): inside the squares either side, short of the next edge.
+const EDGE_PROFILE_REACH: f64 = 0.3;
+/// Step of an edge profile (pixels).
+const EDGE_PROFILE_STEP_PX: f64 = 0.25;
+/// Fewest edge points for a line (one clean segment gives up to 5).
+const MIN_EDGE_POINTS: usize = 3;
+/// A sharpened vertex may move at most this fraction of a square from its gradient-refined position.
+const MAX_SHARPEN_SHIFT: f64 = 0.15;
 /// Fewest inner corners accepted (fewer give no reliable square vector or parity).
 const MIN_INNER: usize = 3;
 /// Half window of the inner-corner refinement as a fraction of the spacing (as the detector's default).
@@ -503,13 +513,18 @@ pub fn detect_strip(
     };
     let (forward, c0) = chosen;
     let mut points: Vec<StripPoint> = Vec::new();
-    let mut push = |id: i64, xy: P, measured: bool| {
+    let mut push = |id: i64, xy: P, measured: bool, k: usize, border: bool| {
+        let xy = if measured && border {
+            sharpen(img, xy, u[k], v[k], contrast).unwrap_or(xy)
+        } else {
+            xy
+        };
         if let Ok(id) = u32::try_from(id) {
             points.push(StripPoint { id, xy, measured });
         }
     };
     for k in 0..m {
-        push(id_of(forward, c0, k as i64, 0), q[k], true);
+        push(id_of(forward, c0, k as i64, 0), q[k], true, k, false);
     }
     // Long-border vertices of each inner corner's column.
     let mut border: Vec<[Option<P>; 2]> = vec![[None, None]; m];
@@ -519,7 +534,7 @@ pub fn detect_strip(
             let pred = add(q[k], mul(v[k], sign));
             if let Some(p) = refine_border(img, pred, u[k], mul(v[k], sign), s, contrast, false) {
                 border[k][si] = Some(p);
-                push(id_of(forward, c0, k as i64, if si == 0 { -1 } else { 1 }), p, true);
+                push(id_of(forward, c0, k as i64, if si == 0 { -1 } else { 1 }), p, true, k, true);
             }
         }
     }
@@ -535,7 +550,7 @@ pub fn detect_strip(
         let Some(t) = refine_border(img, t_pred, v[k], w, s, contrast, false) else {
             continue;
         };
-        push(id_of(forward, c0, kk, 0), t, true);
+        push(id_of(forward, c0, kk, 0), t, true, k, true);
         let mut corners: [Option<(P, bool)>; 2] = [None, None];
         for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
             let pred = add(t, mul(v[k], sign));
@@ -564,7 +579,7 @@ pub fn detect_strip(
         }
         for (si, c) in corners.iter().enumerate() {
             if let Some((p, meas)) = c {
-                push(id_of(forward, c0, kk, if si == 0 { -1 } else { 1 }), *p, *meas);
+                push(id_of(forward, c0, kk, if si == 0 { -1 } else { 1 }), *p, *meas, k, true);
             }
         }
     }
@@ -626,4 +641,86 @@ fn refine_border(
     let res = refine::refine(img, pred[0], pred[1], hw, RefineMethod::GradientOrthogonality)?;
     let p = [res.x, res.y];
     (norm(sub(p, pred)) < MAX_BORDER_SHIFT * s).then_some(p)
+}
+
+/// Positions where an edge crosses the segment `start + t * along` (`t` in 0.2..0.8), found on profiles along the
+/// unit normal `n` as the crossing of the mean of the two sides' levels; nothing where the two sides do not differ by
+/// [`TAPE_CONTRAST`] x `contrast` (no edge: e.g. a bright square on bright tape).
+fn edge_points(img: &GreyImage, start: P, along: P, n: P, s: f64, contrast: f32, out: &mut Vec<P>) {
+    let reach = EDGE_PROFILE_REACH * s;
+    let f = |p: P| {
+        img.contains(p[0] as f32, p[1] as f32, 1.0)
+            .then(|| img.bilinear(p[0] as f32, p[1] as f32) as f64)
+    };
+    for t in EDGE_SAMPLES {
+        let x = add(start, mul(along, t));
+        let (Some(lo), Some(hi)) = (f(add(x, mul(n, -reach))), f(add(x, mul(n, reach)))) else {
+            continue;
+        };
+        if (hi - lo).abs() < (TAPE_CONTRAST * contrast) as f64 {
+            continue;
+        }
+        let mid = 0.5 * (lo + hi);
+        let steps = (2.0 * reach / EDGE_PROFILE_STEP_PX).ceil() as usize;
+        let mut prev: Option<(f64, f64)> = None;
+        let mut found: Option<f64> = None;
+        for i in 0..=steps {
+            let d = -reach + i as f64 * EDGE_PROFILE_STEP_PX;
+            let Some(val) = f(add(x, mul(n, d))) else {
+                break;
+            };
+            if let Some((pd, pv)) = prev
+                && (pv - mid) * (val - mid) <= 0.0
+                && pv != val
+            {
+                if found.is_some() {
+                    // Two crossings: not one clean edge.
+                    found = None;
+                    break;
+                }
+                found = Some(pd + (mid - pv) / (val - pv) * (d - pd));
+            }
+            prev = Some((d, val));
+        }
+        if let Some(d) = found {
+            out.push(add(x, mul(n, d)));
+        }
+    }
+}
+
+/// Total-least-squares line through points: (centroid, unit direction); `None` for fewer than
+/// [`MIN_EDGE_POINTS`].
+fn fit_line(pts: &[P]) -> Option<(P, P)> {
+    if pts.len() < MIN_EDGE_POINTS {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let c = mul(pts.iter().fold([0.0, 0.0], |a, &p| add(a, p)), 1.0 / n);
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let d = sub(*p, c);
+        sxx += d[0] * d[0];
+        sxy += d[0] * d[1];
+        syy += d[1] * d[1];
+    }
+    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    Some((c, [theta.cos(), theta.sin()]))
+}
+
+/// Sharpens a border vertex near `x0` as the intersection of the two edge lines through it, each fitted to edge
+/// points on the segments one square either way along `u` (resp. `v`); `None` (keep `x0`) when either line has too
+/// few points or the result moves more than [`MAX_SHARPEN_SHIFT`] of a square.
+fn sharpen(img: &GreyImage, x0: P, u: P, v: P, contrast: f32) -> Option<P> {
+    let s = norm(u);
+    let mut lines = Vec::with_capacity(2);
+    for (a, b) in [(u, v), (v, u)] {
+        let nb = mul(b, 1.0 / norm(b).max(1e-9));
+        let mut pts = Vec::new();
+        edge_points(img, x0, a, nb, s, contrast, &mut pts);
+        edge_points(img, x0, mul(a, -1.0), nb, s, contrast, &mut pts);
+        lines.push(fit_line(&pts)?);
+    }
+    let ((c1, d1), (c2, d2)) = (lines[0], lines[1]);
+    let x = intersect(c1, add(c1, d1), c2, add(c2, d2))?;
+    (norm(sub(x, x0)) < MAX_SHARPEN_SHIFT * s).then_some(x)
 }
