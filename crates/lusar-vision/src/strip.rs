@@ -330,12 +330,20 @@ pub fn detect_strip(
     let min_contrast = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
     // Both levels (half resolution sees the larger squares' corners whose full-resolution ring meets the tape).
     let mut coarse: Vec<P> = Vec::new();
-    let half = img.half().filter(|_| img.width() >= MIN_HALF_SIDE && img.height() >= MIN_HALF_SIDE);
-    let maps = [half.map(|h| ResponseMap::compute_level(&h, 2)), Some(ResponseMap::compute(img))];
+    let half = img
+        .half()
+        .filter(|_| img.width() >= MIN_HALF_SIDE && img.height() >= MIN_HALF_SIDE);
+    let maps = [
+        half.map(|h| ResponseMap::compute_level(&h, 2)),
+        Some(ResponseMap::compute(img)),
+    ];
     for map in maps.into_iter().flatten() {
-        let mc = if map.scale > 1 { 0.5 * min_contrast } else { min_contrast };
+        let mc = if map.scale > 1 {
+            0.5 * min_contrast
+        } else {
+            min_contrast
+        };
         let cands = saddle::find_saddles(&map, cfg.relative_threshold, mc);
-        eprintln!("STRIPDBG scale {} cands {:?}", map.scale, cands.iter().map(|c| (c.x, c.y, c.contrast)).collect::<Vec<_>>());
         if cands.len() < MIN_INNER {
             continue;
         }
@@ -347,11 +355,8 @@ pub fn detect_strip(
     if coarse.len() < MIN_INNER || coarse.len() as i64 > n_sq - 1 {
         return Ok(None);
     }
-    let m = coarse.len();
-    eprintln!("STRIPDBG row {coarse:?}");
     // A saddle missed at an end of the row (the pattern visibly continues): predicted, refined, kept if it moved
     // little (its colours are checked below with every other corner).
-    let mut coarse = coarse;
     for _ in 0..n_sq {
         if coarse.len() as i64 >= n_sq - 1 {
             break;
@@ -359,12 +364,18 @@ pub fn detect_strip(
         let mut grown = false;
         for front in [false, true] {
             let l = coarse.len();
-            let (last, prev) = if front { (coarse[0], coarse[1]) } else { (coarse[l - 1], coarse[l - 2]) };
+            let (last, prev) = if front {
+                (coarse[0], coarse[1])
+            } else {
+                (coarse[l - 1], coarse[l - 2])
+            };
             let step = sub(last, prev);
             let s = norm(step);
             // Rough contrast: the end's classification only needs "opposite colours beyond".
             let c_est = 2.0 * min_contrast;
-            if classify_end(img, last, step, perp(step), s, c_est.max(ROUGH_CONTRAST)) != End::Continues {
+            if classify_end(img, last, step, perp(step), s, c_est.max(ROUGH_CONTRAST))
+                != End::Continues
+            {
                 continue;
             }
             let pred = add(last, step);
@@ -391,10 +402,14 @@ pub fn detect_strip(
     // Refine the inner corners.
     let mut q: Vec<P> = Vec::with_capacity(m);
     for (k, &c) in coarse.iter().enumerate() {
-        let nb = if k + 1 < m { coarse[k + 1] } else { coarse[k - 1] };
+        let nb = if k + 1 < m {
+            coarse[k + 1]
+        } else {
+            coarse[k - 1]
+        };
         let hw = half_window(INNER_WINDOW_RATIO, norm(sub(nb, c)));
         let Some(r) = refine::refine(img, c[0], c[1], hw, cfg.refine) else {
-            { eprintln!("STRIPDBG line 311"); return Ok(None); }
+            return Ok(None);
         };
         q.push([r.x, r.y]);
     }
@@ -416,24 +431,24 @@ pub fn detect_strip(
         let (Some(pp), Some(mm), Some(pm), Some(mp)) =
             (at(0.5, 0.5), at(-0.5, -0.5), at(0.5, -0.5), at(-0.5, 0.5))
         else {
-            { eprintln!("STRIPDBG line 333"); return Ok(None); }
+            return Ok(None);
         };
         let d = 0.5 * (pp + mm - pm - mp);
         if d.abs() < min_contrast {
-            { eprintln!("STRIPDBG line 337"); return Ok(None); }
+            return Ok(None);
         }
         // Square before corner k on the -v side is at q - u/2 - v/2 (part of "mm"): dark iff d < 0.
         let dark_before_minus = d < 0.0;
         // Observed square a = k on the -v side; normalise to a = 0: flips with each k.
         let p0 = dark_before_minus ^ (k % 2 == 1);
         if parity.is_some_and(|p| p != p0) {
-            { eprintln!("STRIPDBG line 344"); return Ok(None); }
+            return Ok(None);
         }
         parity = Some(p0);
         contrast_sum += d.abs();
     }
     let Some(dark00) = parity else {
-        { eprintln!("STRIPDBG line 350"); return Ok(None); }
+        return Ok(None);
     };
     let contrast = contrast_sum / m as f32; // bright minus dark
     // Improve v from the long-border vertices of the middle corners (perspective: v is not exactly perp(u)).
@@ -444,8 +459,13 @@ pub fn detect_strip(
         let mut cnt = 0.0;
         for sign in [1.0, -1.0] {
             let pred = add(q[k], mul(v[k], sign));
-            if let Some(r) = refine::refine(img, pred[0], pred[1], hw_b(s), RefineMethod::GradientOrthogonality)
-                && norm(sub([r.x, r.y], pred)) < MAX_BORDER_SHIFT * s
+            if let Some(r) = refine::refine(
+                img,
+                pred[0],
+                pred[1],
+                hw_b(s),
+                RefineMethod::GradientOrthogonality,
+            ) && norm(sub([r.x, r.y], pred)) < MAX_BORDER_SHIFT * s
             {
                 acc = add(acc, mul(sub([r.x, r.y], q[k]), sign));
                 cnt += 1.0;
@@ -461,7 +481,7 @@ pub fn detect_strip(
     let end1 = classify_end(img, q[m - 1], u[m - 1], v[m - 1], s_last, contrast);
     if end0 == End::Continues || end1 == End::Continues {
         // A longer board, or a missed corner: not trusted.
-        { eprintln!("STRIPDBG line 378"); return Ok(None); }
+        return Ok(None);
     }
     // Placements: forward (observed k -> c = c0 + k, observed -v side -> r = 0) or reverse (k -> c = c0 - k,
     // -v side -> r = 2). Observed square a (between corners a-1 and a) on the -v side is dark iff (a even) == dark00.
@@ -503,28 +523,27 @@ pub fn detect_strip(
             // Symmetric strip, full view: vertex 0 nearer the image's top-left pixel.
             let v0 = |p: (bool, i64)| {
                 let (k, side) = if p.0 { (-1, -1) } else { (m as i64, 1) };
-                let base = if k < 0 { sub(q[0], u[0]) } else { add(q[m - 1], u[m - 1]) };
+                let base = if k < 0 {
+                    sub(q[0], u[0])
+                } else {
+                    add(q[m - 1], u[m - 1])
+                };
                 let vv = if k < 0 { v[0] } else { v[m - 1] };
                 norm(add(base, mul(vv, side as f64)))
             };
             if v0(*a) <= v0(*b) { *a } else { *b }
         }
-        _ => { eprintln!("STRIPDBG placements {placements:?} ends {end0:?} {end1:?} m {m}"); return Ok(None) }
+        _ => return Ok(None),
     };
     let (forward, c0) = chosen;
     let mut points: Vec<StripPoint> = Vec::new();
-    let mut push = |id: i64, xy: P, measured: bool, k: usize, border: bool| {
-        let xy = if measured && border {
-            sharpen(img, xy, u[k], v[k], contrast).unwrap_or(xy)
-        } else {
-            xy
-        };
+    let mut push = |id: i64, xy: P, measured: bool| {
         if let Ok(id) = u32::try_from(id) {
             points.push(StripPoint { id, xy, measured });
         }
     };
-    for k in 0..m {
-        push(id_of(forward, c0, k as i64, 0), q[k], true, k, false);
+    for (k, &qk) in q.iter().enumerate() {
+        push(id_of(forward, c0, k as i64, 0), qk, true);
     }
     // Long-border vertices of each inner corner's column.
     let mut border: Vec<[Option<P>; 2]> = vec![[None, None]; m];
@@ -534,7 +553,11 @@ pub fn detect_strip(
             let pred = add(q[k], mul(v[k], sign));
             if let Some(p) = refine_border(img, pred, u[k], mul(v[k], sign), s, contrast, false) {
                 border[k][si] = Some(p);
-                push(id_of(forward, c0, k as i64, if si == 0 { -1 } else { 1 }), p, true, k, true);
+                push(
+                    id_of(forward, c0, k as i64, if si == 0 { -1 } else { 1 }),
+                    p,
+                    true,
+                );
             }
         }
     }
@@ -550,7 +573,7 @@ pub fn detect_strip(
         let Some(t) = refine_border(img, t_pred, v[k], w, s, contrast, false) else {
             continue;
         };
-        push(id_of(forward, c0, kk, 0), t, true, k, true);
+        push(id_of(forward, c0, kk, 0), t, true);
         let mut corners: [Option<(P, bool)>; 2] = [None, None];
         for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
             let pred = add(t, mul(v[k], sign));
@@ -566,7 +589,11 @@ pub fn detect_strip(
             let Some((other, _)) = corners[1 - si] else {
                 continue;
             };
-            let k2 = if dir < 0.0 { (k + 1).min(m - 1) } else { k.saturating_sub(1) };
+            let k2 = if dir < 0.0 {
+                (k + 1).min(m - 1)
+            } else {
+                k.saturating_sub(1)
+            };
             let (Some(b1), Some(b2)) = (border[k][si], border[k2][si]) else {
                 continue;
             };
@@ -579,7 +606,11 @@ pub fn detect_strip(
         }
         for (si, c) in corners.iter().enumerate() {
             if let Some((p, meas)) = c {
-                push(id_of(forward, c0, kk, if si == 0 { -1 } else { 1 }), *p, *meas, k, true);
+                push(
+                    id_of(forward, c0, kk, if si == 0 { -1 } else { 1 }),
+                    *p,
+                    *meas,
+                );
             }
         }
     }
@@ -638,9 +669,16 @@ fn refine_border(
         }
     }
     let hw = half_window(BORDER_WINDOW_RATIO, s);
-    let res = refine::refine(img, pred[0], pred[1], hw, RefineMethod::GradientOrthogonality)?;
+    let res = refine::refine(
+        img,
+        pred[0],
+        pred[1],
+        hw,
+        RefineMethod::GradientOrthogonality,
+    )?;
     let p = [res.x, res.y];
-    (norm(sub(p, pred)) < MAX_BORDER_SHIFT * s).then_some(p)
+    (norm(sub(p, pred)) < MAX_BORDER_SHIFT * s)
+        .then(|| sharpen(img, p, along, out, contrast).unwrap_or(p))
 }
 
 /// Positions where an edge crosses the segment `start + t * along` (`t` in 0.2..0.8), found on profiles along the

@@ -78,7 +78,11 @@ fn check(name: &str, img: &GreyImage, truth: &[Option<[f64; 2]>], sp: &StripSpec
         let t = truth[p.id as usize]
             .unwrap_or_else(|| panic!("{name}: id {} reported but outside the image", p.id));
         let d = (p.xy[0] - t[0]).hypot(p.xy[1] - t[1]);
-        assert!(d < 1.5, "{name}: id {} is {d:.2} px from its truth: WRONG ID", p.id);
+        assert!(
+            d < 1.5,
+            "{name}: id {} is {d:.2} px from its truth: WRONG ID",
+            p.id
+        );
         let (c, r) = (p.id % vc, p.id / vc);
         if !p.measured {
             st.inferred.push(d);
@@ -128,8 +132,8 @@ fn full_strips_all_points() {
             let truth = vertex_truth(&s);
             let sp = spec(n);
             let name = format!("{n}x2 sq {sq} tilt {tilt:?} roll {roll} margin {margin}");
-            let st = check(&name, &r.image, &truth, &sp)
-                .unwrap_or_else(|| panic!("{name}: not found"));
+            let st =
+                check(&name, &r.image, &truth, &sp).unwrap_or_else(|| panic!("{name}: not found"));
             assert_eq!(st.found, sp.len(), "{name}: not all points");
             all_inner.extend(st.inner);
             all_border.extend(st.border);
@@ -164,7 +168,12 @@ fn wrong_length_gives_nothing() {
 fn partial_strips_never_wrong() {
     let mut reported = 0;
     for n in [6u32, 7] {
-        for (shift, roll) in [(-300.0, 0.0), (300.0, 180.0), (-290.0, 10.0), (305.0, -20.0)] {
+        for (shift, roll) in [
+            (-300.0, 0.0),
+            (300.0, 180.0),
+            (-290.0, 10.0),
+            (305.0, -20.0),
+        ] {
             let mut s = scene(n, 16.0, [8.0, 6.0], roll, 1.0, 7);
             s.shift_px = [shift, 0.0];
             let r = render(&s);
@@ -193,7 +202,10 @@ fn no_strip_nothing_quickly() {
             let t0 = Instant::now();
             let det = detect_strip(&img, &spec(n), &DetectorConfig::default()).unwrap();
             let dt = t0.elapsed();
-            println!("{name} {n}x2: {:?} in {dt:?}", det.as_ref().map(|d| d.points.len()));
+            println!(
+                "{name} {n}x2: {:?} in {dt:?}",
+                det.as_ref().map(|d| d.points.len())
+            );
             assert!(det.is_none(), "{name}: false strip");
             assert!(dt.as_secs_f64() < 1.0, "{name}: slow");
         }
