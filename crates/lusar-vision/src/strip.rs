@@ -6,7 +6,7 @@
 //! `r * (squares_long + 1) + c` (row-major) and the model position `(c, r) * square_mm` (mm). Row `r = 1` holds the
 //! `squares_long - 1` inner saddle points (`c = 1..squares_long-1`); rows 0 and 2 and columns 0 and `squares_long` are
 //! the border vertices, where the pattern meets the tape. Square `(i, j)` (between vertices `(i, j)` and
-//! `(i+1, j+1)`) is dark iff `i + j` is even (first square dark, as [`crate::board`]); chirality as
+//! `(i+1, j+1)`) has the colour [`StripSpec::first_square`] iff `i + j` is even (default dark, as [`crate::board`]); chirality as
 //! [`crate::board`]: seen from the front, `d_c.x * d_r.y - d_c.y * d_r.x > 0` in the image (y down).
 //!
 //! ## Method
@@ -29,6 +29,7 @@
 //!    computed as the intersection of the end column's line and the long border's line and flagged
 //!    [`StripPoint::measured`]` = false`.
 
+use crate::board::SquareColour;
 use crate::detector::DetectorConfig;
 use crate::error::{Result, VisionError};
 use crate::grid::edge_between;
@@ -90,9 +91,24 @@ pub struct StripSpec {
     pub squares_short: u32,
     /// Square side (mm), 3.175 on the probe.
     pub square_mm: f64,
+    /// Colour of square `(0, 0)` (between vertices `(0, 0)` and `(1, 1)`); squares `(i, j)` with `i + j` even
+    /// share it. [`SquareColour::Dark`] by [`StripSpec::new`].
+    pub first_square: SquareColour,
 }
 
 impl StripSpec {
+    /// A strip of `squares_long x 2` squares of `square_mm` with a dark first square, validated.
+    pub fn new(squares_long: u32, square_mm: f64) -> Result<Self> {
+        let spec = StripSpec {
+            squares_long,
+            squares_short: 2,
+            square_mm,
+            first_square: SquareColour::Dark,
+        };
+        spec.validate()?;
+        Ok(spec)
+    }
+
     /// Checks the spec: `squares_short == 2`, `3 <= squares_long <= 1000`, positive finite square size.
     pub fn validate(&self) -> Result<()> {
         if self.squares_short != 2 || self.squares_long < 3 || self.squares_long > 1000 {
@@ -495,7 +511,7 @@ pub fn detect_strip(
             }
             // Model square for observed square 0 on the -v side.
             let (i, j) = if forward { (c0 - 1, 0) } else { (c0, 1) };
-            let model_dark = (i + j) % 2 == 0;
+            let model_dark = ((i + j) % 2 == 0) == (spec.first_square == SquareColour::Dark);
             if model_dark != dark00 {
                 continue;
             }

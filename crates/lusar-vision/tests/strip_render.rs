@@ -7,15 +7,11 @@
 mod common;
 
 use common::render::{Scene, render};
-use lusar_vision::{DetectorConfig, GreyImage, StripSpec, detect_strip};
+use lusar_vision::{DetectorConfig, GreyImage, SquareColour, StripSpec, detect_strip};
 use std::time::Instant;
 
 fn spec(n: u32) -> StripSpec {
-    StripSpec {
-        squares_long: n,
-        squares_short: 2,
-        square_mm: 3.175,
-    }
+    StripSpec::new(n, 3.175).unwrap()
 }
 
 fn scene(n: u32, sq: f64, tilt: [f64; 2], roll: f64, margin: f64, seed: u64) -> Scene {
@@ -74,8 +70,20 @@ fn check(name: &str, img: &GreyImage, truth: &[Option<[f64; 2]>], sp: &StripSpec
         inferred: vec![],
         found: det.points.len(),
     };
+    // A symmetric strip (even length) has two valid labellings of a full view (the detector's convention: vertex 0
+    // nearer the image's top-left); the renderer's is one of them. Pick the one matching the first point, then
+    // every point must agree with it.
+    let n = sp.len() as u32;
+    let turned = sp.squares_long.is_multiple_of(2)
+        && det.points.first().is_some_and(|p| {
+            let near = |id: u32| {
+                truth[id as usize].is_some_and(|t| (p.xy[0] - t[0]).hypot(p.xy[1] - t[1]) < 1.5)
+            };
+            !near(p.id) && near(n - 1 - p.id)
+        });
     for p in &det.points {
-        let t = truth[p.id as usize]
+        let tid = if turned { n - 1 - p.id } else { p.id };
+        let t = truth[tid as usize]
             .unwrap_or_else(|| panic!("{name}: id {} reported but outside the image", p.id));
         let d = (p.xy[0] - t[0]).hypot(p.xy[1] - t[1]);
         assert!(
@@ -210,4 +218,72 @@ fn no_strip_nothing_quickly() {
             assert!(dt.as_secs_f64() < 1.0, "{name}: slow");
         }
     }
+}
+
+/// The photographic negative of a strip on bright tape: a strip with a bright first square on a dark body.
+#[test]
+fn dark_body_inverted() {
+    // The poses and seeds of the first two views of `full_strips_all_points`.
+    for n in [6u32, 7] {
+        let k0 = if n == 6 { 0 } else { 6 };
+        for (k, (sq, tilt, roll)) in [(12.0, [10.0, -8.0], 15.0), (16.0, [-15.0, 12.0], -30.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let s = scene(n, sq, tilt, roll, 1.0, k0 + k as u64 + 1);
+            let r = render(&s);
+            let inv: Vec<u8> = r.image.data().iter().map(|&x| 255 - x).collect();
+            let img = GreyImage::from_raw(r.image.width(), r.image.height(), inv).unwrap();
+            let sp = StripSpec {
+                first_square: SquareColour::Bright,
+                ..spec(n)
+            };
+            let name = format!("inverted {n}x2 sq {sq} roll {roll}");
+            let st = check(&name, &img, &vertex_truth(&s), &sp)
+                .unwrap_or_else(|| panic!("{name}: not found"));
+            assert_eq!(st.found, sp.len(), "{name}: not all points");
+        }
+    }
+}
+
+/// Many poses with one end cut by the image edge (or not): every reported id right (checked in `check`).
+#[test]
+fn random_partial_never_wrong() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
+    let (mut views, mut reported, mut points, mut cut) = (0, 0, 0, 0);
+    for i in 0..40u64 {
+        let n = if i % 2 == 0 { 6 } else { 7 };
+        let mut s = scene(
+            n,
+            rng.random_range(10.0..20.0),
+            [rng.random_range(-20.0..20.0), rng.random_range(-20.0..20.0)],
+            rng.random_range(-180.0..180.0),
+            if i % 3 == 0 { 0.0 } else { 1.0 },
+            1000 + i,
+        );
+        s.shift_px = [
+            rng.random_range(-330.0..330.0),
+            rng.random_range(-250.0..250.0),
+        ];
+        let r = render(&s);
+        let truth = vertex_truth(&s);
+        let visible = truth.iter().filter(|t| t.is_some()).count();
+        views += 1;
+        if visible < truth.len() {
+            cut += 1;
+        }
+        if let Some(st) = check(
+            &format!("random {i} {n}x2 ({visible} visible)"),
+            &r.image,
+            &truth,
+            &spec(n),
+        ) {
+            reported += 1;
+            points += st.found;
+        }
+    }
+    println!(
+        "random: {views} views ({cut} cut), {reported} reported, {points} points, no wrong id"
+    );
 }
