@@ -62,6 +62,16 @@ const EDGE_PROFILE_STEP_PX: f64 = 0.25;
 const MIN_EDGE_POINTS: usize = 3;
 /// A sharpened vertex may move at most this fraction of a square from its gradient-refined position.
 const MAX_SHARPEN_SHIFT: f64 = 0.15;
+/// Edge points of the column edge through an inner corner are measured out to this fraction of a square.
+const V_EDGE_REACH: f64 = 0.7;
+/// The end of the column edge (the tape) is searched from / to these fractions of a square from the corner.
+const V_SEARCH_FROM: f64 = 0.5;
+/// See [`V_SEARCH_FROM`].
+const V_SEARCH_TO: f64 = 1.8;
+/// The two squares either side of the column edge are sampled this fraction of a square away from it.
+const V_SIDE_OFFSET: f64 = 0.3;
+/// Largest ratio of the across and along square lengths accepted (a square is square; perspective differs little).
+const MAX_V_RATIO: f64 = 1.5;
 /// Fewest inner corners accepted (fewer give no reliable square vector or parity).
 const MIN_INNER: usize = 3;
 /// Half window of the inner-corner refinement as a fraction of the spacing (as the detector's default).
@@ -467,6 +477,13 @@ pub fn detect_strip(
         return Ok(None);
     };
     let contrast = contrast_sum / m as f32; // bright minus dark
+    // Measure v: the direction of the edge between the two squares across the row, its length where that edge ends
+    // at the tape on either side (perspective foreshortens across and along the strip differently).
+    for k in 0..m {
+        if let Some(x) = estimate_v(img, q[k], u[k], contrast) {
+            v[k] = x;
+        }
+    }
     // Improve v from the long-border vertices of the middle corners (perspective: v is not exactly perp(u)).
     let hw_b = |s: f64| half_window(BORDER_WINDOW_RATIO, s);
     for k in 0..m {
@@ -777,4 +794,46 @@ fn sharpen(img: &GreyImage, x0: P, u: P, v: P, contrast: f32) -> Option<P> {
     let ((c1, d1), (c2, d2)) = (lines[0], lines[1]);
     let x = intersect(c1, add(c1, d1), c2, add(c2, d2))?;
     (norm(sub(x, x0)) < MAX_SHARPEN_SHIFT * s).then_some(x)
+}
+
+/// The square vector across the strip at inner corner `q` (see [`detect_strip`]'s step 2): direction from edge
+/// points on the column edge through `q`, length from where the two squares either side of it stop differing
+/// (the tape), averaged over both sides. `None` if either is not measured.
+fn estimate_v(img: &GreyImage, q: P, u: P, contrast: f32) -> Option<P> {
+    let s = norm(u);
+    let uh = mul(u, 1.0 / s.max(1e-9));
+    let v0 = perp(u);
+    let mut pts = vec![q];
+    edge_points(img, q, mul(v0, V_EDGE_REACH), uh, s, contrast, &mut pts);
+    edge_points(img, q, mul(v0, -V_EDGE_REACH), uh, s, contrast, &mut pts);
+    let (_, mut d) = fit_line(&pts)?;
+    if d[0] * v0[0] + d[1] * v0[1] < 0.0 {
+        d = mul(d, -1.0);
+    }
+    let f = |p: P| {
+        img.contains(p[0] as f32, p[1] as f32, 1.0)
+            .then(|| img.bilinear(p[0] as f32, p[1] as f32))
+    };
+    let mut len = 0.0;
+    for sign in [1.0, -1.0] {
+        let dd = mul(d, sign);
+        let mut t = V_SEARCH_FROM * s;
+        let mut found = None;
+        while t < V_SEARCH_TO * s {
+            let c = add(q, mul(dd, t));
+            let a = f(add(c, mul(uh, V_SIDE_OFFSET * s)))?;
+            let b = f(add(c, mul(uh, -V_SIDE_OFFSET * s)))?;
+            if (a - b).abs() < 0.5 * contrast {
+                found = Some(t);
+                break;
+            }
+            t += EDGE_PROFILE_STEP_PX;
+        }
+        len += found?;
+    }
+    let v = mul(d, 0.5 * len);
+    let ratio = norm(v) / s;
+    (1.0 / MAX_V_RATIO..=MAX_V_RATIO)
+        .contains(&ratio)
+        .then_some(v)
 }
