@@ -9,12 +9,24 @@
 //! `(i+1, j+1)`) has the colour [`StripSpec::first_square`] iff `i + j` is even (default dark, as [`crate::board`]); chirality as
 //! [`crate::board`]: seen from the front, `d_c.x * d_r.y - d_c.y * d_r.x > 0` in the image (y down).
 //!
+//! ## Limits
+//! - Partial views need at least 3 inner corners (`MIN_INNER`) and one visible end of the strip (with tape beyond);
+//!   a partial view of a 180°-symmetric strip (6x2) gives nothing.
+//! - A partial view of the *other* strip (a 6x2 end seen while searching a 7x2) cannot be told apart from this one;
+//!   full views of the wrong length give nothing.
+//! - A colour-inverted 7x2 is indistinguishable from the 7x2 turned by 180°: [`StripSpec::first_square`] must be
+//!   right.
+//! - Detection relies on [`crate::saddle`]'s candidates, which miss all but one inner corner in some views (about
+//!   one rendered view in eight gives nothing; see `random_partial_never_wrong`).
+//!
 //! ## Method
 //! 1. Saddle candidates ([`crate::saddle`], full resolution), linked into collinear runs of evenly spaced saddles
 //!    joined by one edge each ([`crate::grid::edge_between`]); the longest run is the strip's inner row. Inner corners
 //!    are refined by [`crate::refine`] (half window `0.4 x` the spacing).
-//! 2. Local square vectors `u` (along the row, from the spacing) and `v` (its perpendicular of the same length;
-//!    corrected after a first refinement of the long-border vertices, which gives the perspective's true `v`).
+//! 2. Local square vectors `u` (along the row, from the spacing) and `v` (across: the direction of the edge between
+//!    the two squares at each inner corner, fitted to edge points; its length where that edge ends at the tape on
+//!    either side; then corrected by a first refinement of the long-border vertices). A saddle missed at an end of
+//!    the row (the pattern visibly continues) is predicted and refined; one missed inside it is bridged.
 //! 3. Square colours at `q ± u/2 ± v/2` must alternate as a checkerboard. Each end of the row is classified by the
 //!    samples one square further out: uniform and contrasting with a square = the board ends there (tape), opposite
 //!    colours = the pattern continues, anything else (or out of the image) = unknown.
@@ -24,7 +36,10 @@
 //!    image's top-left pixel (a documented convention, full views only). Partial views of symmetric strips give
 //!    nothing.
 //! 5. Border vertices are predicted, refined as L-corners / T-junctions (gradient orthogonality, half window a third
-//!    of a square) and accepted only if they moved little and the tape beyond them is uniform. An outer corner of a
+//!    of a square) and accepted only if they moved little and the tape beyond them is uniform; then sharpened as the
+//!    intersection of the two edge lines through them, each fitted to sub-pixel edge points (50 % crossings of
+//!    short profiles) on the adjacent edge segments (the gradient refiner is biased by blur at L-corners: 0.2 px
+//!    RMS against 0.05 px for the line intersection on the rendered strips of `tests/strip_render.rs`). An outer corner of a
 //!    square with no contrast to the tape (a bright corner square on bright tape) has no image structure: it is
 //!    computed as the intersection of the end column's line and the long border's line and flagged
 //!    [`StripPoint::measured`]` = false`.
