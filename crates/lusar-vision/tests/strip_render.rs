@@ -286,4 +286,5 @@ fn random_partial_never_wrong() {
     println!(
         "random: {views} views ({cut} cut), {reported} reported, {points} points, no wrong id"
     );
+    assert!(reported >= 30, "only {reported} of {views} views reported");
 }
