@@ -213,7 +213,8 @@ pub struct CalibrationReport {
     pub closed_form_validation_error: Option<ErrorSummary>,
     /// In-plane error per wire on the validation frames (or the calibration frames without validation).
     pub in_plane: Vec<WireInPlane>,
-    /// Spread of the image corners over calibrations of disjoint thirds of the calibration frames.
+    /// Spread of the image corners over calibrations of disjoint thirds of the calibration frames; `None` when a
+    /// third is too small to be calibrated on its own.
     pub reproducibility: Option<Reproducibility>,
 }
 

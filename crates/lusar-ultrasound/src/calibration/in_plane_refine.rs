@@ -23,7 +23,7 @@ use lusar_geometry::transform::params_from_isometry;
 use nalgebra::{Matrix2x3, Matrix2x6, Matrix3, Point2, Vector3, Vector6};
 
 use super::in_plane::MIN_WIRE_PLANE_SINE;
-use super::refine::{RefinedCalibration, ScaleModel, solve_calibration};
+use super::refine::{RefinedCalibration, ScaleModel, solve_calibration, spacing_of};
 use super::{FrameEchoes, UsCalibration};
 use crate::config::phantom::PhantomDefinition;
 use crate::error::{Result, UltrasoundError};
@@ -89,10 +89,8 @@ impl ResidualBlock for EchoResidual {
         jacobians: Option<&mut [&mut [f64]]>,
     ) -> bool {
         let pose = Vector6::from_column_slice(params[0]);
-        let (sx, sy) = match params[1] {
-            [s] => (*s, *s),
-            [sx, sy] => (*sx, *sy),
-            _ => return false,
+        let Some((sx, sy)) = spacing_of(params[1]) else {
+            return false;
         };
         let Some((r, j_pose, j_s)) = self.eval(&pose, sx, sy) else {
             return false;

@@ -78,6 +78,15 @@ impl RefinedCalibration {
     }
 }
 
+/// `(sx, sy)` from a spacing parameter block of 1 (isotropic) or 2 (anisotropic) values.
+pub(crate) fn spacing_of(block: &[f64]) -> Option<(f64, f64)> {
+    match block {
+        [s] => Some((*s, *s)),
+        [sx, sy] => Some((*sx, *sy)),
+        _ => None,
+    }
+}
+
 /// One wire point's 3D residual.
 struct WireResidual {
     pixel: Point2<f64>,
@@ -101,10 +110,8 @@ impl ResidualBlock for WireResidual {
         jacobians: Option<&mut [&mut [f64]]>,
     ) -> bool {
         let pose = Vector6::from_column_slice(params[0]);
-        let (sx, sy) = match params[1] {
-            [s] => (*s, *s),
-            [sx, sy] => (*sx, *sy),
-            _ => return false,
+        let Some((sx, sy)) = spacing_of(params[1]) else {
+            return false;
         };
         let p = Point3::new(self.pixel.x * sx, self.pixel.y * sy, 0.0);
         let (q, j_pose, rot) = transform_point_with_jacobians(&pose, &p);
