@@ -119,6 +119,45 @@ pub enum CameraError {
         /// What is wrong.
         reason: String,
     },
+    // --- Calibration files and reports (crate::formats, crate::report) ---
+    /// A file is not valid JSON (or not the expected structure); `line` and `column` are serde_json's (1-based).
+    #[error("{path}:{line}:{column}: JSON error: {message}")]
+    Json {
+        /// The file (or the source name given for a string).
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
+        message: String,
+    },
+    /// A record of a file (a CSV or text line, a JSON view or point) is unusable.
+    #[error("{path}:{line}: {what}: {reason}")]
+    BadRecord {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line (0 when the format gives none, as for a JSON value; `what` then says where).
+        line: u64,
+        /// Which record (`"view img03 point 12"`, `"column u"`, ...).
+        what: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An output file exists and overwriting was not asked for.
+    #[error("{path} exists (pass overwrite to replace it)")]
+    FileExists {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A file could not be written (or a chart not drawn into it).
+    #[error("cannot write {path}: {message}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's, encoder's or plotter's message.
+        message: String,
+    },
 }
 
 /// Shorthand for results of this crate.

@@ -31,7 +31,9 @@
 //!
 //! ## Modules
 //! [`intrinsics`] (the model and its parameters), [`distortion`], [`projection`] (with Jacobians), [`undistort`]
-//! (Newton inversion and maps), [`posed`] (the `View` for triangulation), [`stereo`], [`rectify`], [`opencv_yaml`].
+//! (Newton inversion and maps), [`posed`] (the `View` for triangulation), [`stereo`], [`rectify`], [`formats`]
+//! (calibration records and their files: JSON, OpenCV and ROS YAML, point files; [`opencv_yaml`] is kept as a path),
+//! [`report`] (PNG charts of a calibration's residuals, coverage and uncertainty).
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),
@@ -40,15 +42,19 @@
 
 pub mod distortion;
 pub mod error;
+pub mod formats;
 pub mod intrinsics;
-pub mod opencv_yaml;
 pub mod posed;
 pub mod projection;
 pub mod rectify;
+pub mod report;
 pub mod stereo;
 pub mod undistort;
 
 pub use distortion::Distortion;
+/// OpenCV FileStorage YAML reading (moved into [`formats`]; this path is kept).
+pub use formats::opencv_yaml;
+pub use formats::{BoardSpec, CalibratedCamera, CalibratedRig, PointView, PointViews, RosCameraInfo, ViewPoint};
 pub use error::{CameraError, Result};
 pub use intrinsics::{CameraModel, INTRINSIC_NAMES, IntrinsicParams, NUM_INTRINSICS};
 pub use posed::PosedCamera;

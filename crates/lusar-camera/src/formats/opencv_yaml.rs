@@ -28,6 +28,12 @@
 //! | left camera | `M1` / `left_camera_matrix` / `cameraMatrix1` / `K1`, `D1` / `left_dist_coeffs` / `distCoeffs1` |
 //! | right camera | `M2` / `right_camera_matrix` / `cameraMatrix2` / `K2`, `D2` / `right_dist_coeffs` / `distCoeffs2` |
 //! | extrinsics | `R` (3x3 rotation), `T` (3 elements): `x_right = R x_left + T` |
+//! | rectification (rig, optional) | `R1 R2` (3x3), `P1 P2` (3x4), `Q` (4x4), `rectified_tx` |
+//! | statistics (optional) | `avg_reprojection_error[1,2]`, `nr_of_frames[1,2]`, `nr_of_points[1,2]`, `provenance[1,2]` |
+//! | uncertainty (optional) | `intrinsic_sigmas[1,2]` (1x10), `intrinsic_covariance[1,2]` (10x10), `pose_sigmas` (1x6), `pose_covariance` (6x6) |
+//!
+//! (The suffix `1` or `2` is the left or right camera of a rig; a mono camera has none. `E` and `F`, written for
+//! other tools, are not read: they follow from the rest.)
 //!
 //! (`M1 D1 M2 D2 R T` are what OpenCV's `stereo_calib.cpp` sample writes, `camera_matrix`/`distortion_coefficients`
 //! what its `calibration.cpp` sample writes.) Distortion vectors of 4 (`k1 k2 p1 p2`, `k3 = 0`) or 5 terms are read; 8,
@@ -41,6 +47,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 use serde_saphyr::Spanned;
 
+use super::atomic::read_text;
 use crate::distortion::Distortion;
 use crate::error::{CameraError, Result};
 use crate::intrinsics::CameraModel;
@@ -58,85 +65,111 @@ const OPENCV_DISTORTION_MODELS: [(usize, &str); 3] = [
 
 /// An `!!opencv-matrix` node as written.
 #[derive(Debug, Deserialize)]
-struct RawMatrix {
+pub(crate) struct RawMatrix {
     rows: usize,
     cols: usize,
     dt: String,
     data: Vec<f64>,
 }
 
-type Node<T> = Option<Spanned<T>>;
+pub(crate) type Node<T> = Option<Spanned<T>>;
 
 /// The keys of a calibration file that this reader knows; everything else is ignored.
 #[derive(Debug, Default, Deserialize)]
 #[serde(default)]
-struct RawFile {
-    image_width: Node<i64>,
-    image_height: Node<i64>,
-    camera_matrix: Node<RawMatrix>,
+pub(crate) struct RawFile {
+    pub(crate) image_width: Node<i64>,
+    pub(crate) image_height: Node<i64>,
+    pub(crate) camera_matrix: Node<RawMatrix>,
     #[serde(rename = "cameraMatrix")]
-    camera_matrix_camel: Node<RawMatrix>,
+    pub(crate) camera_matrix_camel: Node<RawMatrix>,
     #[serde(rename = "K")]
-    k: Node<RawMatrix>,
-    distortion_coefficients: Node<RawMatrix>,
-    dist_coeffs: Node<RawMatrix>,
+    pub(crate) k: Node<RawMatrix>,
+    pub(crate) distortion_coefficients: Node<RawMatrix>,
+    pub(crate) dist_coeffs: Node<RawMatrix>,
     #[serde(rename = "distCoeffs")]
-    dist_coeffs_camel: Node<RawMatrix>,
+    pub(crate) dist_coeffs_camel: Node<RawMatrix>,
     #[serde(rename = "D")]
-    d: Node<RawMatrix>,
+    pub(crate) d: Node<RawMatrix>,
     #[serde(rename = "M1")]
-    m1: Node<RawMatrix>,
-    left_camera_matrix: Node<RawMatrix>,
+    pub(crate) m1: Node<RawMatrix>,
+    pub(crate) left_camera_matrix: Node<RawMatrix>,
     #[serde(rename = "cameraMatrix1")]
-    camera_matrix1: Node<RawMatrix>,
+    pub(crate) camera_matrix1: Node<RawMatrix>,
     #[serde(rename = "K1")]
-    k1: Node<RawMatrix>,
+    pub(crate) k1: Node<RawMatrix>,
     #[serde(rename = "D1")]
-    d1: Node<RawMatrix>,
-    left_dist_coeffs: Node<RawMatrix>,
+    pub(crate) d1: Node<RawMatrix>,
+    pub(crate) left_dist_coeffs: Node<RawMatrix>,
     #[serde(rename = "distCoeffs1")]
-    dist_coeffs1: Node<RawMatrix>,
+    pub(crate) dist_coeffs1: Node<RawMatrix>,
     #[serde(rename = "M2")]
-    m2: Node<RawMatrix>,
-    right_camera_matrix: Node<RawMatrix>,
+    pub(crate) m2: Node<RawMatrix>,
+    pub(crate) right_camera_matrix: Node<RawMatrix>,
     #[serde(rename = "cameraMatrix2")]
-    camera_matrix2: Node<RawMatrix>,
+    pub(crate) camera_matrix2: Node<RawMatrix>,
     #[serde(rename = "K2")]
-    k2: Node<RawMatrix>,
+    pub(crate) k2: Node<RawMatrix>,
     #[serde(rename = "D2")]
-    d2: Node<RawMatrix>,
-    right_dist_coeffs: Node<RawMatrix>,
+    pub(crate) d2: Node<RawMatrix>,
+    pub(crate) right_dist_coeffs: Node<RawMatrix>,
     #[serde(rename = "distCoeffs2")]
-    dist_coeffs2: Node<RawMatrix>,
+    pub(crate) dist_coeffs2: Node<RawMatrix>,
     #[serde(rename = "R")]
-    r: Node<RawMatrix>,
+    pub(crate) r: Node<RawMatrix>,
     #[serde(rename = "T")]
-    t: Node<RawMatrix>,
+    pub(crate) t: Node<RawMatrix>,
+    // What the project's writer adds (crate::formats::opencv_writer); other tools' files may lack all of it.
+    #[serde(rename = "R1")]
+    pub(crate) r1: Node<RawMatrix>,
+    #[serde(rename = "R2")]
+    pub(crate) r2: Node<RawMatrix>,
+    #[serde(rename = "P1")]
+    pub(crate) p1: Node<RawMatrix>,
+    #[serde(rename = "P2")]
+    pub(crate) p2: Node<RawMatrix>,
+    #[serde(rename = "Q")]
+    pub(crate) q: Node<RawMatrix>,
+    pub(crate) rectified_tx: Node<f64>,
+    pub(crate) avg_reprojection_error: Node<f64>,
+    pub(crate) avg_reprojection_error1: Node<f64>,
+    pub(crate) avg_reprojection_error2: Node<f64>,
+    pub(crate) nr_of_frames: Node<i64>,
+    pub(crate) nr_of_frames1: Node<i64>,
+    pub(crate) nr_of_frames2: Node<i64>,
+    pub(crate) nr_of_points: Node<i64>,
+    pub(crate) nr_of_points1: Node<i64>,
+    pub(crate) nr_of_points2: Node<i64>,
+    pub(crate) intrinsic_sigmas: Node<RawMatrix>,
+    pub(crate) intrinsic_sigmas1: Node<RawMatrix>,
+    pub(crate) intrinsic_sigmas2: Node<RawMatrix>,
+    pub(crate) intrinsic_covariance: Node<RawMatrix>,
+    pub(crate) intrinsic_covariance1: Node<RawMatrix>,
+    pub(crate) intrinsic_covariance2: Node<RawMatrix>,
+    pub(crate) pose_sigmas: Node<RawMatrix>,
+    pub(crate) pose_covariance: Node<RawMatrix>,
+    pub(crate) provenance: Node<String>,
+    pub(crate) provenance1: Node<String>,
+    pub(crate) provenance2: Node<String>,
 }
 
 /// A parsed file with its name, for error messages.
-struct Parsed {
-    path: PathBuf,
-    raw: RawFile,
+pub(crate) struct Parsed {
+    pub(crate) path: PathBuf,
+    pub(crate) raw: RawFile,
 }
 
 /// A checked matrix: its key, line, shape and row-major data.
-struct Matrix<'a> {
-    key: &'static str,
-    line: u64,
-    rows: usize,
-    cols: usize,
-    data: &'a [f64],
+pub(crate) struct Matrix<'a> {
+    pub(crate) key: &'static str,
+    pub(crate) line: u64,
+    pub(crate) rows: usize,
+    pub(crate) cols: usize,
+    pub(crate) data: &'a [f64],
 }
 
-fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| CameraError::Io {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })
-}
 
-fn parse(text: &str, source: &Path) -> Result<Parsed> {
+pub(crate) fn parse(text: &str, source: &Path) -> Result<Parsed> {
     // Keep the header's line break so that the parser's line numbers match the file's.
     let body = text.strip_prefix(OPENCV_YAML_HEADER).unwrap_or(text);
     let raw: RawFile = serde_saphyr::from_str(body).map_err(|e| CameraError::Yaml {
@@ -150,7 +183,7 @@ fn parse(text: &str, source: &Path) -> Result<Parsed> {
 }
 
 impl Parsed {
-    fn bad(&self, key: &str, line: u64, reason: impl Into<String>) -> CameraError {
+    pub(crate) fn bad(&self, key: &str, line: u64, reason: impl Into<String>) -> CameraError {
         CameraError::BadKey {
             path: self.path.clone(),
             key: key.to_string(),
@@ -159,7 +192,7 @@ impl Parsed {
         }
     }
 
-    fn missing(&self, keys: &[&str]) -> CameraError {
+    pub(crate) fn missing(&self, keys: &[&str]) -> CameraError {
         CameraError::MissingKey {
             path: self.path.clone(),
             key: keys.join(" or "),
@@ -167,7 +200,7 @@ impl Parsed {
     }
 
     /// The one present matrix among alternative keys (checked: `dt`, `rows x cols == data.len()`, finite).
-    fn matrix<'a>(
+    pub(crate) fn matrix<'a>(
         &self,
         candidates: &[(&'static str, &'a Node<RawMatrix>)],
     ) -> Result<Option<Matrix<'a>>> {
@@ -219,7 +252,7 @@ impl Parsed {
         }))
     }
 
-    fn required<'a>(
+    pub(crate) fn required<'a>(
         &self,
         candidates: &[(&'static str, &'a Node<RawMatrix>)],
     ) -> Result<Matrix<'a>> {
@@ -227,7 +260,7 @@ impl Parsed {
             .ok_or_else(|| self.missing(&candidates.iter().map(|c| c.0).collect::<Vec<_>>()))
     }
 
-    fn mat3(&self, m: &Matrix<'_>) -> Result<Matrix3<f64>> {
+    pub(crate) fn mat3(&self, m: &Matrix<'_>) -> Result<Matrix3<f64>> {
         if m.rows != 3 || m.cols != 3 {
             return Err(self.bad(
                 m.key,
@@ -238,7 +271,7 @@ impl Parsed {
         Ok(Matrix3::from_row_slice(m.data))
     }
 
-    fn vector(&self, m: &Matrix<'_>) -> Result<()> {
+    pub(crate) fn vector(&self, m: &Matrix<'_>) -> Result<()> {
         if m.rows != 1 && m.cols != 1 {
             return Err(self.bad(
                 m.key,
@@ -249,7 +282,7 @@ impl Parsed {
         Ok(())
     }
 
-    fn distortion(&self, m: &Matrix<'_>) -> Result<Distortion> {
+    pub(crate) fn distortion(&self, m: &Matrix<'_>) -> Result<Distortion> {
         self.vector(m)?;
         let c = m.data;
         match c.len() {
@@ -272,7 +305,7 @@ impl Parsed {
         }
     }
 
-    fn size(&self) -> Result<(u32, u32)> {
+    pub(crate) fn size(&self) -> Result<(u32, u32)> {
         let get = |key: &'static str, node: &Node<i64>| -> Result<u32> {
             let n = node.as_ref().ok_or_else(|| self.missing(&[key]))?;
             u32::try_from(n.value)
@@ -292,7 +325,7 @@ impl Parsed {
         ))
     }
 
-    fn camera(
+    pub(crate) fn camera(
         &self,
         size: (u32, u32),
         k_keys: &[(&'static str, &Node<RawMatrix>)],
