@@ -11,7 +11,8 @@
 //! # CSV
 //! One row per point, header `view,id,board_x,board_y,board_z,u,v` (columns in any order, found by name). Lines
 //! starting with `#` are comments; a comment `# image_size: W H` gives the image size. Rows of one view need not be
-//! contiguous; views keep the order of their first row. View names may not contain `,` or line breaks.
+//! contiguous; views keep the order of their first row. View names may not contain `,` or line breaks. The file
+//! must end with a line break: a file cut inside a number would otherwise read as a shorter, wrong number.
 //!
 //! # OpenCV-style text
 //! One file per view, one corner per line as `x y` (spaces or a comma between), in the row-major order of OpenCV's
@@ -282,6 +283,15 @@ impl PointViews {
             });
             views[v].points.push(point);
             lines[v].push(ln);
+        }
+        // A file cut inside a number still parses (`50.2857` for `50.285714285714285`): without its final line
+        // break, the last row cannot be told from a truncated one, so it is refused.
+        let all: Vec<&str> = text.lines().collect();
+        if let Some(last) = all.iter().rposition(|l| !l.trim().is_empty())
+            && !text.ends_with('\n')
+            && !all[last].trim_start().starts_with('#')
+        {
+            return Err(record_error(source, last as u64 + 1, "row", "the last line has no line break: the file may be truncated"));
         }
         if columns.is_none() {
             return Err(record_error(source, 0, "header", format!("no header line '{}' (empty file?)", CSV_HEADER.join(","))));
