@@ -33,5 +33,6 @@ pub use chart::{Chart, MIN_SIDE_PX};
 pub use colour::Rgb;
 pub use error::{PlotError, Result};
 pub use heatmap::{HeatMap, heat_map};
+pub use image::RgbImage;
 pub use png::{encode_png, write_png};
 pub use xy::{Marker, Series, coverage, line_plot, scatter};
