@@ -52,10 +52,12 @@ pub mod stereo;
 pub mod undistort;
 
 pub use distortion::Distortion;
+pub use error::{CameraError, Result};
 /// OpenCV FileStorage YAML reading (moved into [`formats`]; this path is kept).
 pub use formats::opencv_yaml;
-pub use formats::{BoardSpec, CalibratedCamera, CalibratedRig, PointView, PointViews, RosCameraInfo, ViewPoint};
-pub use error::{CameraError, Result};
+pub use formats::{
+    BoardSpec, CalibratedCamera, CalibratedRig, PointView, PointViews, RosCameraInfo, ViewPoint,
+};
 pub use intrinsics::{CameraModel, INTRINSIC_NAMES, IntrinsicParams, NUM_INTRINSICS};
 pub use posed::PosedCamera;
 pub use projection::{CameraProjection, Matrix2x10, WorldProjection};

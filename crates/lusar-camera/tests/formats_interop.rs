@@ -32,8 +32,23 @@ fn dir(name: &str) -> PathBuf {
 }
 
 fn camera(seed: f64) -> CalibratedCamera {
-    let model = CameraModel::new(640, 480, 532.8 + seed / 3.0, 532.9 + seed / 7.0, 342.5 + seed / 11.0, 233.9, 0.1 / 3.0,
-        Distortion::from_array([-0.281 / 3.0, 0.0273 / 7.0, 1.2e-3 / 9.0, -1.3e-4 / 11.0, 0.1585 / 13.0])).unwrap();
+    let model = CameraModel::new(
+        640,
+        480,
+        532.8 + seed / 3.0,
+        532.9 + seed / 7.0,
+        342.5 + seed / 11.0,
+        233.9,
+        0.1 / 3.0,
+        Distortion::from_array([
+            -0.281 / 3.0,
+            0.0273 / 7.0,
+            1.2e-3 / 9.0,
+            -1.3e-4 / 11.0,
+            0.1585 / 13.0,
+        ]),
+    )
+    .unwrap();
     CalibratedCamera {
         model,
         intrinsic_sigmas: Some(SVector::from_fn(|i, _| (i as f64 + 1.0) / 37.0)),
@@ -51,8 +66,17 @@ fn rows<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> Val
 }
 
 fn run(py: &Path, args: &[&str]) -> String {
-    let out = Command::new(py).arg(script()).args(args).output().expect("run LUSAR_PYTHON");
-    assert!(out.status.success(), "python failed:\n{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(py)
+        .arg(script())
+        .args(args)
+        .output()
+        .expect("run LUSAR_PYTHON");
+    assert!(
+        out.status.success(),
+        "python failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
@@ -63,7 +87,10 @@ fn cv2_reads_what_we_write() {
     let cam = camera(0.0);
     let cam_path = d.join("camera.yml");
     cam.write_opencv_yaml(&cam_path, false).unwrap();
-    let rfl = Isometry3::from_parts(Translation3::new(-100.0 / 3.0, 1.0 / 7.0, 0.5 / 9.0), UnitQuaternion::from_scaled_axis(Vector3::new(0.005 / 3.0, 0.004 / 7.0, -0.003 / 11.0)));
+    let rfl = Isometry3::from_parts(
+        Translation3::new(-100.0 / 3.0, 1.0 / 7.0, 0.5 / 9.0),
+        UnitQuaternion::from_scaled_axis(Vector3::new(0.005 / 3.0, 0.004 / 7.0, -0.003 / 11.0)),
+    );
     let stereo = StereoRig::new(camera(1.0).model, camera(2.0).model, rfl).unwrap();
     let mut rig = CalibratedRig::from_stereo_rig(&stereo);
     rig.rectification = Some(stereo.rectify(RectifyScaling::ValidOnly).unwrap());
@@ -113,22 +140,47 @@ fn we_read_what_cv2_writes() {
     let Some(py) = python() else { return };
     let d = dir("interop_read");
     let (cam_path, rig_path) = (d.join("camera.yml"), d.join("rig.yml"));
-    let out = run(&py, &["write", cam_path.to_str().unwrap(), rig_path.to_str().unwrap()]);
+    let out = run(
+        &py,
+        &[
+            "write",
+            cam_path.to_str().unwrap(),
+            rig_path.to_str().unwrap(),
+        ],
+    );
     let v: Value = serde_json::from_str(out.trim()).unwrap();
     let mat = |key: &str| -> Vec<f64> {
-        v[key].as_array().unwrap().iter().flat_map(|x| match x.as_array() { Some(r) => r.iter().map(|y| y.as_f64().unwrap()).collect(), None => vec![x.as_f64().unwrap()] }).collect()
+        v[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|x| match x.as_array() {
+                Some(r) => r.iter().map(|y| y.as_f64().unwrap()).collect(),
+                None => vec![x.as_f64().unwrap()],
+            })
+            .collect()
     };
     let cam = CalibratedCamera::read_opencv_yaml(&cam_path).unwrap();
     assert_eq!(row_major(&cam.model.k_matrix()), mat("K"), "K exact");
-    assert_eq!(cam.model.distortion().to_array().to_vec(), mat("D"), "D exact");
+    assert_eq!(
+        cam.model.distortion().to_array().to_vec(),
+        mat("D"),
+        "D exact"
+    );
     assert_eq!(cam.rms_px, v["rms"].as_f64());
     let rig = CalibratedRig::read_opencv_yaml(&rig_path).unwrap();
     assert_eq!(row_major(&rig.left.model.k_matrix()), mat("K"));
     assert_eq!(row_major(&rig.right.model.k_matrix()), mat("K2"));
     assert_eq!(rig.right.model.distortion().to_array().to_vec(), mat("D2"));
-    assert_eq!(rig.right_from_left.translation.vector.as_slice(), mat("T").as_slice(), "T exact");
+    assert_eq!(
+        rig.right_from_left.translation.vector.as_slice(),
+        mat("T").as_slice(),
+        "T exact"
+    );
     let r_file = Matrix3::from_row_slice(&mat("R"));
-    let dr = (rig.right_from_left.rotation.to_rotation_matrix().matrix() - r_file).abs().max();
+    let dr = (rig.right_from_left.rotation.to_rotation_matrix().matrix() - r_file)
+        .abs()
+        .max();
     assert!(dr < 1e-15, "R through a quaternion: {dr:e}");
     let rect = rig.rectification.as_ref().expect("R1 R2 P1 P2 Q read");
     assert_eq!(row_major(rect.rectified_from_left.matrix()), mat("R1"));
@@ -137,8 +189,14 @@ fn we_read_what_cv2_writes() {
     assert_eq!(row_major(&rect.p2), mat("P2"));
     assert_eq!(row_major(&rect.q), mat("Q"));
     // Our rectification of the same rig agrees with OpenCV's (same method, Bouguet's; alpha = 0)
-    let ours = rig.stereo_rig().unwrap().rectify(RectifyScaling::ValidOnly).unwrap();
-    let dr1 = (ours.rectified_from_left.matrix() - rect.rectified_from_left.matrix()).abs().max();
+    let ours = rig
+        .stereo_rig()
+        .unwrap()
+        .rectify(RectifyScaling::ValidOnly)
+        .unwrap();
+    let dr1 = (ours.rectified_from_left.matrix() - rect.rectified_from_left.matrix())
+        .abs()
+        .max();
     println!("R1 ours vs cv2: max |diff| {dr1:e}");
     assert!(dr1 < 1e-9, "R1 ours vs cv2 {dr1:e}");
 }

@@ -22,11 +22,25 @@ fn camera(seed: f64) -> CalibratedCamera {
         342.5 + seed / 11.0,
         233.9 - seed / 13.0,
         0.1 / 3.0,
-        Distortion::from_array([-0.281 / 3.0, 0.0273 / 7.0, 1.2e-3 / 9.0, -1.3e-4 / 11.0, 0.1585 / 13.0]),
+        Distortion::from_array([
+            -0.281 / 3.0,
+            0.0273 / 7.0,
+            1.2e-3 / 9.0,
+            -1.3e-4 / 11.0,
+            0.1585 / 13.0,
+        ]),
     )
     .unwrap();
     let sig = SVector::<f64, 10>::from_fn(|i, _| (i as f64 + 1.0) / 37.0 * 1e-2);
-    let cov = IntrinsicCovariance::from_fn(|r, c| sig[r] * sig[c] * if r == c { 1.0 } else { 0.1 / (1.0 + (r + c) as f64) });
+    let cov = IntrinsicCovariance::from_fn(|r, c| {
+        sig[r]
+            * sig[c]
+            * if r == c {
+                1.0
+            } else {
+                0.1 / (1.0 + (r + c) as f64)
+            }
+    });
     CalibratedCamera {
         model,
         intrinsic_sigmas: Some(sig),
@@ -52,10 +66,13 @@ fn rig(with_rectification: bool) -> CalibratedRig {
         right,
         right_from_left,
         pose_sigmas: Some(ps),
-        pose_covariance: Some(PoseCovariance::from_fn(|r, c| ps[r] * ps[c] * if r == c { 1.0 } else { -0.2 })),
+        pose_covariance: Some(PoseCovariance::from_fn(|r, c| {
+            ps[r] * ps[c] * if r == c { 1.0 } else { -0.2 }
+        })),
         rms_px: Some(0.3 / 7.0),
         num_views: Some(13),
-        rectification: with_rectification.then(|| stereo.rectify(RectifyScaling::ValidOnly).unwrap()),
+        rectification: with_rectification
+            .then(|| stereo.rectify(RectifyScaling::ValidOnly).unwrap()),
         provenance: "lusar test rig".into(),
     }
 }
@@ -64,15 +81,29 @@ fn rig(with_rectification: bool) -> CalibratedRig {
 fn camera_json_round_trip_is_bit_identical() {
     let c = camera(0.0);
     let text = c.to_json_string().unwrap();
-    assert!(text.contains("\"format\": \"lusar-camera\"") && text.contains("\"units\"") && text.contains("conventions"));
+    assert!(
+        text.contains("\"format\": \"lusar-camera\"")
+            && text.contains("\"units\"")
+            && text.contains("conventions")
+    );
     let back = CalibratedCamera::from_json_str(&text, "c.json").unwrap();
     assert_eq!(back, c);
-    let (a, b) = (c.intrinsic_covariance.unwrap(), back.intrinsic_covariance.unwrap());
-    assert!(a.iter().zip(b.iter()).all(|(x, y)| x.to_bits() == y.to_bits()));
+    let (a, b) = (
+        c.intrinsic_covariance.unwrap(),
+        back.intrinsic_covariance.unwrap(),
+    );
+    assert!(
+        a.iter()
+            .zip(b.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    );
     assert_eq!(back.to_json_string().unwrap(), text);
     // row-major: K[0][1] (skew) is the second number of the first row
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    assert_eq!(v["camera"]["camera_matrix"][0][1].as_f64().unwrap(), 0.1 / 3.0);
+    assert_eq!(
+        v["camera"]["camera_matrix"][0][1].as_f64().unwrap(),
+        0.1 / 3.0
+    );
     assert_eq!(v["camera"]["camera_matrix"][1][0].as_f64().unwrap(), 0.0);
 }
 
@@ -83,7 +114,10 @@ fn rig_json_round_trip_is_bit_identical() {
         let text = r.to_json_string().unwrap();
         let back = CalibratedRig::from_json_str(&text, "r.json").unwrap();
         assert_eq!(back, r, "rectification {rect}");
-        assert_eq!(back.right_from_left.rotation.coords.map(f64::to_bits), r.right_from_left.rotation.coords.map(f64::to_bits));
+        assert_eq!(
+            back.right_from_left.rotation.coords.map(f64::to_bits),
+            r.right_from_left.rotation.coords.map(f64::to_bits)
+        );
         assert_eq!(back.to_json_string().unwrap(), text);
     }
 }
@@ -98,7 +132,10 @@ fn opencv_yaml_round_trip() {
     assert_eq!(back, c, "camera: every value exact");
     // The plain reader (the model only) reads the same file.
     assert_eq!(CameraModel::from_opencv_yaml(&p).unwrap(), c.model);
-    assert!(matches!(c.write_opencv_yaml(&p, false), Err(CameraError::FileExists { .. })));
+    assert!(matches!(
+        c.write_opencv_yaml(&p, false),
+        Err(CameraError::FileExists { .. })
+    ));
     c.write_opencv_yaml(&p, true).unwrap();
 
     for rect in [false, true] {
@@ -116,12 +153,24 @@ fn opencv_yaml_round_trip() {
         assert_eq!(back.right, r.right);
         assert_eq!(back.pose_sigmas, r.pose_sigmas);
         assert_eq!(back.pose_covariance, r.pose_covariance);
-        assert_eq!((back.rms_px, back.num_views, &back.provenance), (r.rms_px, r.num_views, &r.provenance));
-        assert_eq!(back.right_from_left.translation, r.right_from_left.translation);
+        assert_eq!(
+            (back.rms_px, back.num_views, &back.provenance),
+            (r.rms_px, r.num_views, &r.provenance)
+        );
+        assert_eq!(
+            back.right_from_left.translation,
+            r.right_from_left.translation
+        );
         // The file holds R as a matrix; the rig stores a quaternion, so R -> q -> R costs at most an ulp or two.
-        let dr = (back.right_from_left.rotation.to_rotation_matrix().matrix() - r.right_from_left.rotation.to_rotation_matrix().matrix()).abs().max();
+        let dr = (back.right_from_left.rotation.to_rotation_matrix().matrix()
+            - r.right_from_left.rotation.to_rotation_matrix().matrix())
+        .abs()
+        .max();
         assert!(dr < 1e-15, "R differs by {dr:e}");
-        assert_eq!(back.rectification, r.rectification, "R1 R2 P1 P2 Q rectified_tx exact");
+        assert_eq!(
+            back.rectification, r.rectification,
+            "R1 R2 P1 P2 Q rectified_tx exact"
+        );
     }
 }
 
@@ -137,14 +186,20 @@ fn bad_files_are_typed_errors_with_lines() {
         other => panic!("{other:?}"),
     }
     let rig_text = rig(false).to_json_string().unwrap();
-    assert!(matches!(CalibratedCamera::from_json_str(&rig_text, "x.json"), Err(CameraError::BadRecord { what, .. }) if what == "format"));
+    assert!(
+        matches!(CalibratedCamera::from_json_str(&rig_text, "x.json"), Err(CameraError::BadRecord { what, .. }) if what == "format")
+    );
     let v2 = text.replace("\"version\": 1", "\"version\": 2");
-    assert!(matches!(CalibratedCamera::from_json_str(&v2, "x.json"), Err(CameraError::BadRecord { what, .. }) if what == "version"));
+    assert!(
+        matches!(CalibratedCamera::from_json_str(&v2, "x.json"), Err(CameraError::BadRecord { what, .. }) if what == "version")
+    );
     // A rotation that is not one
     let mut v: serde_json::Value = serde_json::from_str(&rig_text).unwrap();
     v["right_from_left"]["rotation"][0][0] = serde_json::json!(2.0);
     let bent = serde_json::to_string(&v).unwrap();
-    assert!(matches!(CalibratedRig::from_json_str(&bent, "x.json"), Err(CameraError::BadRecord { what, .. }) if what == "right_from_left.rotation"));
+    assert!(
+        matches!(CalibratedRig::from_json_str(&bent, "x.json"), Err(CameraError::BadRecord { what, .. }) if what == "right_from_left.rotation")
+    );
     // NaN is refused on writing (JSON has no NaN; serde_json would write null)
     let mut c = camera(0.0);
     c.rms_px = Some(f64::NAN);
@@ -155,14 +210,28 @@ fn bad_files_are_typed_errors_with_lines() {
     let start = y.find("\nQ: !!opencv-matrix").unwrap();
     let end = start + 1 + y[start + 1..].find("rectified_tx").unwrap();
     let no_q = format!("{}\n{}", &y[..start], &y[end..]);
-    assert!(matches!(CalibratedRig::from_opencv_yaml_str(&no_q, "r.yml"), Err(CameraError::MissingKey { .. })));
+    assert!(matches!(
+        CalibratedRig::from_opencv_yaml_str(&no_q, "r.yml"),
+        Err(CameraError::MissingKey { .. })
+    ));
     // YAML: wrong shape of a sigma vector names key and line
-    let bad = y.replacen("pose_sigmas: !!opencv-matrix\n   rows: 1\n   cols: 6", "pose_sigmas: !!opencv-matrix\n   rows: 2\n   cols: 3", 1);
+    let bad = y.replacen(
+        "pose_sigmas: !!opencv-matrix\n   rows: 1\n   cols: 6",
+        "pose_sigmas: !!opencv-matrix\n   rows: 2\n   cols: 3",
+        1,
+    );
     match CalibratedRig::from_opencv_yaml_str(&bad, "r.yml") {
         Err(CameraError::BadKey { key, line, .. }) => {
             assert_eq!(key, "pose_sigmas");
-            let expected = bad.lines().position(|l| l.starts_with("pose_sigmas:")).unwrap() as u64 + 1;
-            assert!(line == expected || line == expected + 1, "line {line}, key on {expected}");
+            let expected = bad
+                .lines()
+                .position(|l| l.starts_with("pose_sigmas:"))
+                .unwrap() as u64
+                + 1;
+            assert!(
+                line == expected || line == expected + 1,
+                "line {line}, key on {expected}"
+            );
         }
         other => panic!("{other:?}"),
     }

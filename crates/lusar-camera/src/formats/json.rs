@@ -24,8 +24,8 @@ use serde::{Deserialize, Serialize};
 
 use super::atomic::{read_text, write_atomic};
 use super::matrix::{
-    RectificationParts, checked_quaternion, checked_rotation, from_rows, quaternion_wxyz,
-    rectification_from_parts, to_rows, ROTATION_TOLERANCE,
+    ROTATION_TOLERANCE, RectificationParts, checked_quaternion, checked_rotation, from_rows,
+    quaternion_wxyz, rectification_from_parts, to_rows,
 };
 use super::record::{CalibratedCamera, CalibratedRig, POSE_PARAM_NAMES};
 use crate::distortion::Distortion;
@@ -177,10 +177,21 @@ fn bad(source: &Path, what: impl Into<String>, reason: impl Into<String>) -> Cam
 fn check_header(text: &str, source: &Path, format: &str) -> Result<()> {
     let h: Header = serde_json::from_str(text).map_err(|e| json_error(source, &e))?;
     if h.format != format {
-        return Err(bad(source, "format", format!("'{}' is not '{format}'", h.format)));
+        return Err(bad(
+            source,
+            "format",
+            format!("'{}' is not '{format}'", h.format),
+        ));
     }
     if h.version != JSON_VERSION {
-        return Err(bad(source, "version", format!("{} is not supported (this reader knows {JSON_VERSION})", h.version)));
+        return Err(bad(
+            source,
+            "version",
+            format!(
+                "{} is not supported (this reader knows {JSON_VERSION})",
+                h.version
+            ),
+        ));
     }
     Ok(())
 }
@@ -204,14 +215,32 @@ fn body_from_camera(c: &CalibratedCamera) -> CameraBody {
 
 fn camera_from_body(b: &CameraBody, source: &Path, what: &str) -> Result<CalibratedCamera> {
     if b.distortion_model != DISTORTION_MODEL {
-        return Err(bad(source, format!("{what}.distortion_model"), format!("'{}' is not '{DISTORTION_MODEL}'", b.distortion_model)));
+        return Err(bad(
+            source,
+            format!("{what}.distortion_model"),
+            format!("'{}' is not '{DISTORTION_MODEL}'", b.distortion_model),
+        ));
     }
-    if !b.intrinsic_order.is_empty() && b.intrinsic_order.iter().map(String::as_str).ne(INTRINSIC_NAMES) {
-        return Err(bad(source, format!("{what}.intrinsic_order"), format!("{:?} is not {INTRINSIC_NAMES:?}", b.intrinsic_order)));
+    if !b.intrinsic_order.is_empty()
+        && b.intrinsic_order
+            .iter()
+            .map(String::as_str)
+            .ne(INTRINSIC_NAMES)
+    {
+        return Err(bad(
+            source,
+            format!("{what}.intrinsic_order"),
+            format!("{:?} is not {INTRINSIC_NAMES:?}", b.intrinsic_order),
+        ));
     }
     let k: Matrix3<f64> = from_rows(&b.camera_matrix);
-    let model = CameraModel::from_k(b.image_size[0], b.image_size[1], &k, Distortion::from_array(b.distortion_coefficients))
-        .map_err(|e| bad(source, format!("{what}.camera_matrix"), e.to_string()))?;
+    let model = CameraModel::from_k(
+        b.image_size[0],
+        b.image_size[1],
+        &k,
+        Distortion::from_array(b.distortion_coefficients),
+    )
+    .map_err(|e| bad(source, format!("{what}.camera_matrix"), e.to_string()))?;
     let cam = CalibratedCamera {
         model,
         intrinsic_sigmas: b.intrinsic_sigmas.map(SVector::from),
@@ -221,7 +250,8 @@ fn camera_from_body(b: &CameraBody, source: &Path, what: &str) -> Result<Calibra
         num_points: b.num_points,
         provenance: b.provenance.clone(),
     };
-    cam.validate().map_err(|e| bad(source, what, e.to_string()))?;
+    cam.validate()
+        .map_err(|e| bad(source, what, e.to_string()))?;
     Ok(cam)
 }
 
@@ -310,19 +340,34 @@ impl CalibratedRig {
         let source = source.as_ref();
         check_header(text, source, RIG_FORMAT)?;
         let f: RigFile = serde_json::from_str(text).map_err(|e| json_error(source, &e))?;
-        if !f.pose_parameter_order.is_empty() && f.pose_parameter_order.iter().map(String::as_str).ne(POSE_PARAM_NAMES) {
-            return Err(bad(source, "pose_parameter_order", format!("{:?} is not {POSE_PARAM_NAMES:?}", f.pose_parameter_order)));
+        if !f.pose_parameter_order.is_empty()
+            && f.pose_parameter_order
+                .iter()
+                .map(String::as_str)
+                .ne(POSE_PARAM_NAMES)
+        {
+            return Err(bad(
+                source,
+                "pose_parameter_order",
+                format!("{:?} is not {POSE_PARAM_NAMES:?}", f.pose_parameter_order),
+            ));
         }
         let left = camera_from_body(&f.left, source, "left")?;
         let right = camera_from_body(&f.right, source, "right")?;
         let p = &f.right_from_left;
-        let r = checked_rotation(&from_rows(&p.rotation)).map_err(|e| bad(source, "right_from_left.rotation", e))?;
+        let r = checked_rotation(&from_rows(&p.rotation))
+            .map_err(|e| bad(source, "right_from_left.rotation", e))?;
         let rotation = match &p.quaternion_wxyz {
             Some(q) => {
-                let q = checked_quaternion(q).map_err(|e| bad(source, "right_from_left.quaternion_wxyz", e))?;
+                let q = checked_quaternion(q)
+                    .map_err(|e| bad(source, "right_from_left.quaternion_wxyz", e))?;
                 let off = (q.to_rotation_matrix().matrix() - r.matrix()).abs().max();
                 if !(off <= ROTATION_TOLERANCE) {
-                    return Err(bad(source, "right_from_left", format!("rotation and quaternion_wxyz differ by {off:.3e}")));
+                    return Err(bad(
+                        source,
+                        "right_from_left",
+                        format!("rotation and quaternion_wxyz differ by {off:.3e}"),
+                    ));
                 }
                 q
             }
@@ -359,7 +404,8 @@ impl CalibratedRig {
             rectification,
             provenance: f.provenance,
         };
-        rig.validate().map_err(|e| bad(source, "rig", e.to_string()))?;
+        rig.validate()
+            .map_err(|e| bad(source, "rig", e.to_string()))?;
         Ok(rig)
     }
 

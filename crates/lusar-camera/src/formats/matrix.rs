@@ -91,7 +91,10 @@ pub fn rectification_from_parts(
     let r2 = checked_rotation(&parts.r2).map_err(|e| ("R2", e))?;
     for (key, m) in [("P1", &parts.p1), ("P2", &parts.p2)] {
         if m.iter().any(|v| !v.is_finite()) || !(m[(0, 0)] > 0.0) {
-            return Err((key, "non-finite, or P[0][0] (the focal length) not positive".into()));
+            return Err((
+                key,
+                "non-finite, or P[0][0] (the focal length) not positive".into(),
+            ));
         }
     }
     if parts.q.iter().any(|v| !v.is_finite()) {
@@ -101,7 +104,10 @@ pub fn rectification_from_parts(
         .rectified_tx
         .unwrap_or(parts.p2[(0, 3)] / parts.p2[(0, 0)]);
     if !rectified_tx.is_finite() || rectified_tx == 0.0 {
-        return Err(("P2", format!("rectified baseline {rectified_tx} is zero or not finite")));
+        return Err((
+            "P2",
+            format!("rectified baseline {rectified_tx} is zero or not finite"),
+        ));
     }
     if parts.size.0 == 0 || parts.size.1 == 0 {
         return Err(("image size", "zero".into()));

@@ -20,5 +20,8 @@ pub mod record;
 pub mod ros;
 
 pub use points::{BoardSpec, PointView, PointViews, ViewPoint};
-pub use record::{CalibratedCamera, CalibratedRig, IntrinsicCovariance, NUM_POSE_PARAMS, POSE_PARAM_NAMES, PoseCovariance};
+pub use record::{
+    CalibratedCamera, CalibratedRig, IntrinsicCovariance, NUM_POSE_PARAMS, POSE_PARAM_NAMES,
+    PoseCovariance,
+};
 pub use ros::RosCameraInfo;

@@ -24,21 +24,38 @@ impl Parsed {
             return Ok(None);
         };
         // A vector may be written as a row or a column.
-        let vector_ok = (R == 1 || C == 1) && m.rows * m.cols == R * C && (m.rows == 1 || m.cols == 1);
+        let vector_ok =
+            (R == 1 || C == 1) && m.rows * m.cols == R * C && (m.rows == 1 || m.cols == 1);
         if !(vector_ok || (m.rows == R && m.cols == C)) {
-            return Err(self.bad(key, m.line, format!("expected {R}x{C}, got {}x{}", m.rows, m.cols)));
+            return Err(self.bad(
+                key,
+                m.line,
+                format!("expected {R}x{C}, got {}x{}", m.rows, m.cols),
+            ));
         }
         Ok(Some(SMatrix::from_row_slice(m.data)))
     }
 
-    fn sigmas<const N: usize>(&self, key: &'static str, node: &Node<RawMatrix>) -> Result<Option<SVector<f64, N>>> {
+    fn sigmas<const N: usize>(
+        &self,
+        key: &'static str,
+        node: &Node<RawMatrix>,
+    ) -> Result<Option<SVector<f64, N>>> {
         let v: Option<SMatrix<f64, 1, N>> = self.fixed(key, node)?;
         Ok(v.map(|v| v.transpose()))
     }
 
     fn count(&self, key: &'static str, node: &Node<i64>) -> Result<Option<usize>> {
         node.as_ref()
-            .map(|n| usize::try_from(n.value).map_err(|_| self.bad(key, n.referenced.line(), format!("{} is not a count", n.value))))
+            .map(|n| {
+                usize::try_from(n.value).map_err(|_| {
+                    self.bad(
+                        key,
+                        n.referenced.line(),
+                        format!("{} is not a count", n.value),
+                    )
+                })
+            })
             .transpose()
     }
 
@@ -72,9 +89,13 @@ impl Parsed {
             rms_px: self.real(rms.0, rms.1)?,
             num_views: self.count(frames.0, frames.1)?,
             num_points: self.count(points.0, points.1)?,
-            provenance: provenance.as_ref().map(|p| p.value.clone()).unwrap_or_default(),
+            provenance: provenance
+                .as_ref()
+                .map(|p| p.value.clone())
+                .unwrap_or_default(),
         };
-        cam.validate().map_err(|e| self.bad(sigmas.0, 0, e.to_string()))?;
+        cam.validate()
+            .map_err(|e| self.bad(sigmas.0, 0, e.to_string()))?;
         Ok(cam)
     }
 }
@@ -179,9 +200,14 @@ impl CalibratedRig {
             rms_px: p.real("avg_reprojection_error", &r.avg_reprojection_error)?,
             num_views: p.count("nr_of_frames", &r.nr_of_frames)?,
             rectification,
-            provenance: r.provenance.as_ref().map(|p| p.value.clone()).unwrap_or_default(),
+            provenance: r
+                .provenance
+                .as_ref()
+                .map(|p| p.value.clone())
+                .unwrap_or_default(),
         };
-        out.validate().map_err(|e| p.bad("pose_sigmas", 0, e.to_string()))?;
+        out.validate()
+            .map_err(|e| p.bad("pose_sigmas", 0, e.to_string()))?;
         Ok(out)
     }
 }

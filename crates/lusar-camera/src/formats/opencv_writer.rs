@@ -78,7 +78,10 @@ impl Emitter {
     }
 
     fn data(&mut self, key: &str, rows: usize, cols: usize, data: &[f64]) {
-        let _ = writeln!(self.out, "{key}: !!opencv-matrix\n   rows: {rows}\n   cols: {cols}\n   dt: d");
+        let _ = writeln!(
+            self.out,
+            "{key}: !!opencv-matrix\n   rows: {rows}\n   cols: {cols}\n   dt: d"
+        );
         let lines: Vec<String> = data
             .chunks(VALUES_PER_LINE)
             .map(|c| c.iter().map(|v| real(*v)).collect::<Vec<_>>().join(", "))
@@ -124,7 +127,11 @@ impl CalibratedCamera {
 
     /// Writes the camera as an OpenCV FileStorage YAML file, atomically; never replaces a file unless `overwrite`.
     pub fn write_opencv_yaml(&self, path: impl AsRef<Path>, overwrite: bool) -> Result<()> {
-        write_atomic(path.as_ref(), self.to_opencv_yaml_string()?.as_bytes(), overwrite)
+        write_atomic(
+            path.as_ref(),
+            self.to_opencv_yaml_string()?.as_bytes(),
+            overwrite,
+        )
     }
 }
 
@@ -148,7 +155,10 @@ impl CalibratedRig {
         e.data("D1", 1, 5, &l.distortion().to_array());
         e.matrix("M2", &r.k_matrix());
         e.data("D2", 1, 5, &r.distortion().to_array());
-        e.matrix("R", self.right_from_left.rotation.to_rotation_matrix().matrix());
+        e.matrix(
+            "R",
+            self.right_from_left.rotation.to_rotation_matrix().matrix(),
+        );
         e.matrix("T", &self.right_from_left.translation.vector);
         e.matrix("E", &rig.essential());
         e.matrix("F", &rig.fundamental());
@@ -182,6 +192,10 @@ impl CalibratedRig {
 
     /// Writes the rig as an OpenCV FileStorage YAML file, atomically; never replaces a file unless `overwrite`.
     pub fn write_opencv_yaml(&self, path: impl AsRef<Path>, overwrite: bool) -> Result<()> {
-        write_atomic(path.as_ref(), self.to_opencv_yaml_string()?.as_bytes(), overwrite)
+        write_atomic(
+            path.as_ref(),
+            self.to_opencv_yaml_string()?.as_bytes(),
+            overwrite,
+        )
     }
 }

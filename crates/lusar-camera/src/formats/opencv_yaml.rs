@@ -168,7 +168,6 @@ pub(crate) struct Matrix<'a> {
     pub(crate) data: &'a [f64],
 }
 
-
 pub(crate) fn parse(text: &str, source: &Path) -> Result<Parsed> {
     // Keep the header's line break so that the parser's line numbers match the file's.
     let body = text.strip_prefix(OPENCV_YAML_HEADER).unwrap_or(text);

@@ -110,7 +110,12 @@ struct PointsFile {
     views: Vec<PointView>,
 }
 
-fn record_error(path: &Path, line: u64, what: impl Into<String>, reason: impl Into<String>) -> CameraError {
+fn record_error(
+    path: &Path,
+    line: u64,
+    what: impl Into<String>,
+    reason: impl Into<String>,
+) -> CameraError {
     CameraError::BadRecord {
         path: path.to_path_buf(),
         line,
@@ -130,30 +135,53 @@ impl PointViews {
         if let Some((w, h)) = self.image_size
             && (w == 0 || h == 0)
         {
-            return Err(record_error(source, 0, "image_size", format!("{w}x{h} is empty")));
+            return Err(record_error(
+                source,
+                0,
+                "image_size",
+                format!("{w}x{h} is empty"),
+            ));
         }
         let mut names = HashSet::new();
         for (vi, view) in self.views.iter().enumerate() {
             let first = line(vi, 0);
             if !names.insert(view.name.as_str()) {
-                return Err(record_error(source, first, format!("view '{}'", view.name), "view name used twice"));
+                return Err(record_error(
+                    source,
+                    first,
+                    format!("view '{}'", view.name),
+                    "view name used twice",
+                ));
             }
             if view.points.len() < MIN_POINTS_PER_VIEW {
                 return Err(record_error(
                     source,
                     first,
                     format!("view '{}'", view.name),
-                    format!("{} points; a view needs at least {MIN_POINTS_PER_VIEW}", view.points.len()),
+                    format!(
+                        "{} points; a view needs at least {MIN_POINTS_PER_VIEW}",
+                        view.points.len()
+                    ),
                 ));
             }
             let mut ids = HashMap::new();
             for (pi, p) in view.points.iter().enumerate() {
                 let what = || format!("view '{}' point {pi} (id {})", view.name, p.id);
                 if let Some(prev) = ids.insert(p.id, pi) {
-                    return Err(record_error(source, line(vi, pi), what(), format!("id {} already used by point {prev}", p.id)));
+                    return Err(record_error(
+                        source,
+                        line(vi, pi),
+                        what(),
+                        format!("id {} already used by point {prev}", p.id),
+                    ));
                 }
                 if p.board.iter().chain(p.image.iter()).any(|v| !v.is_finite()) {
-                    return Err(record_error(source, line(vi, pi), what(), "non-finite coordinate"));
+                    return Err(record_error(
+                        source,
+                        line(vi, pi),
+                        what(),
+                        "non-finite coordinate",
+                    ));
                 }
             }
         }
@@ -175,10 +203,20 @@ impl PointViews {
             message: e.to_string(),
         })?;
         if f.format != POINTS_FORMAT {
-            return Err(record_error(source, 0, "format", format!("'{}' is not '{POINTS_FORMAT}'", f.format)));
+            return Err(record_error(
+                source,
+                0,
+                "format",
+                format!("'{}' is not '{POINTS_FORMAT}'", f.format),
+            ));
         }
         if f.version != POINTS_VERSION {
-            return Err(record_error(source, 0, "version", format!("{} is not supported ({POINTS_VERSION} is)", f.version)));
+            return Err(record_error(
+                source,
+                0,
+                "version",
+                format!("{} is not supported ({POINTS_VERSION} is)", f.version),
+            ));
         }
         let out = PointViews {
             image_size: f.image_size.map(|s| (s[0], s[1])),
@@ -238,7 +276,14 @@ impl PointViews {
                         [w, h] => w.parse::<u32>().ok().zip(h.parse::<u32>().ok()),
                         _ => None,
                     };
-                    image_size = Some(parsed.ok_or_else(|| record_error(source, ln, "image_size comment", format!("'{}' is not 'W H'", size.trim())))?);
+                    image_size = Some(parsed.ok_or_else(|| {
+                        record_error(
+                            source,
+                            ln,
+                            "image_size comment",
+                            format!("'{}' is not 'W H'", size.trim()),
+                        )
+                    })?);
                 }
                 continue;
             }
@@ -247,7 +292,15 @@ impl PointViews {
                 let mut idx = [0usize; 7];
                 for (k, name) in CSV_HEADER.iter().enumerate() {
                     idx[k] = fields.iter().position(|f| f == name).ok_or_else(|| {
-                        record_error(source, ln, "header", format!("missing column '{name}' (expected {})", CSV_HEADER.join(",")))
+                        record_error(
+                            source,
+                            ln,
+                            "header",
+                            format!(
+                                "missing column '{name}' (expected {})",
+                                CSV_HEADER.join(",")
+                            ),
+                        )
                     })?;
                 }
                 columns = Some(idx);
@@ -255,18 +308,45 @@ impl PointViews {
                 continue;
             };
             if fields.len() != n_fields {
-                return Err(record_error(source, ln, "row", format!("{} fields, the header has {n_fields} (truncated or extra column?)", fields.len())));
+                return Err(record_error(
+                    source,
+                    ln,
+                    "row",
+                    format!(
+                        "{} fields, the header has {n_fields} (truncated or extra column?)",
+                        fields.len()
+                    ),
+                ));
             }
             let num = |k: usize| -> Result<f64> {
                 let text = fields[cols[k]];
-                let v: f64 = text.parse().map_err(|_| record_error(source, ln, format!("column {}", CSV_HEADER[k]), format!("'{text}' is not a number")))?;
+                let v: f64 = text.parse().map_err(|_| {
+                    record_error(
+                        source,
+                        ln,
+                        format!("column {}", CSV_HEADER[k]),
+                        format!("'{text}' is not a number"),
+                    )
+                })?;
                 if !v.is_finite() {
-                    return Err(record_error(source, ln, format!("column {}", CSV_HEADER[k]), format!("'{text}' is not finite")));
+                    return Err(record_error(
+                        source,
+                        ln,
+                        format!("column {}", CSV_HEADER[k]),
+                        format!("'{text}' is not finite"),
+                    ));
                 }
                 Ok(v)
             };
             let id_text = fields[cols[1]];
-            let id: u32 = id_text.parse().map_err(|_| record_error(source, ln, "column id", format!("'{id_text}' is not a non-negative integer")))?;
+            let id: u32 = id_text.parse().map_err(|_| {
+                record_error(
+                    source,
+                    ln,
+                    "column id",
+                    format!("'{id_text}' is not a non-negative integer"),
+                )
+            })?;
             let name = fields[cols[0]];
             if name.is_empty() {
                 return Err(record_error(source, ln, "column view", "empty view name"));
@@ -277,7 +357,10 @@ impl PointViews {
                 image: [num(5)?, num(6)?],
             };
             let v = *index.entry(name.to_string()).or_insert_with(|| {
-                views.push(PointView { name: name.to_string(), points: Vec::new() });
+                views.push(PointView {
+                    name: name.to_string(),
+                    points: Vec::new(),
+                });
                 lines.push(Vec::new());
                 views.len() - 1
             });
@@ -291,10 +374,20 @@ impl PointViews {
             && !text.ends_with('\n')
             && !all[last].trim_start().starts_with('#')
         {
-            return Err(record_error(source, last as u64 + 1, "row", "the last line has no line break: the file may be truncated"));
+            return Err(record_error(
+                source,
+                last as u64 + 1,
+                "row",
+                "the last line has no line break: the file may be truncated",
+            ));
         }
         if columns.is_none() {
-            return Err(record_error(source, 0, "header", format!("no header line '{}' (empty file?)", CSV_HEADER.join(","))));
+            return Err(record_error(
+                source,
+                0,
+                "header",
+                format!("no header line '{}' (empty file?)", CSV_HEADER.join(",")),
+            ));
         }
         let out = PointViews { image_size, views };
         out.check(source, Some(&lines))?;
@@ -311,7 +404,9 @@ impl PointViews {
     pub fn to_csv_string(&self) -> Result<String> {
         let src = Path::new("<points>");
         self.check(src, None)?;
-        let mut s = String::from("# lusar points: board in mm (or board units), pixels with (0,0) the centre of the top-left pixel\n");
+        let mut s = String::from(
+            "# lusar points: board in mm (or board units), pixels with (0,0) the centre of the top-left pixel\n",
+        );
         if let Some((w, h)) = self.image_size {
             let _ = writeln!(s, "# {CSV_SIZE_COMMENT} {w} {h}");
         }
@@ -319,7 +414,12 @@ impl PointViews {
         for view in &self.views {
             let n = &view.name;
             if n.contains([',', '\n', '\r']) || n.trim() != n || n.starts_with('#') {
-                return Err(record_error(src, 0, format!("view '{n}'"), "a CSV view name may not hold ',' or line breaks, start with '#' or have outer spaces"));
+                return Err(record_error(
+                    src,
+                    0,
+                    format!("view '{n}'"),
+                    "a CSV view name may not hold ',' or line breaks, start with '#' or have outer spaces",
+                ));
             }
             for p in &view.points {
                 let _ = writeln!(
@@ -344,10 +444,23 @@ impl PointViews {
 
     /// Reads one OpenCV-style text file (`x y` per line) as a view named `name`; `source` names it in errors. The
     /// file must hold exactly `board.num_points()` corners.
-    pub fn view_from_opencv_txt_str(text: &str, source: impl AsRef<Path>, name: &str, board: &BoardSpec) -> Result<PointView> {
+    pub fn view_from_opencv_txt_str(
+        text: &str,
+        source: impl AsRef<Path>,
+        name: &str,
+        board: &BoardSpec,
+    ) -> Result<PointView> {
         let source = source.as_ref();
-        if !(board.square_size.is_finite() && board.square_size > 0.0) || board.cols == 0 || board.rows == 0 {
-            return Err(record_error(source, 0, "board", format!("{board:?} is not a usable board")));
+        if !(board.square_size.is_finite() && board.square_size > 0.0)
+            || board.cols == 0
+            || board.rows == 0
+        {
+            return Err(record_error(
+                source,
+                0,
+                "board",
+                format!("{board:?} is not a usable board"),
+            ));
         }
         let mut points = Vec::new();
         let mut lines = Vec::new();
@@ -357,15 +470,38 @@ impl PointViews {
             if line.is_empty() || line.starts_with('#') {
                 continue;
             }
-            let f: Vec<&str> = line.split(|c: char| c.is_whitespace() || c == ',').filter(|s| !s.is_empty()).collect();
+            let f: Vec<&str> = line
+                .split(|c: char| c.is_whitespace() || c == ',')
+                .filter(|s| !s.is_empty())
+                .collect();
             let [x, y] = f.as_slice() else {
-                return Err(record_error(source, ln, "corner", format!("expected 'x y', got {} fields", f.len())));
+                return Err(record_error(
+                    source,
+                    ln,
+                    "corner",
+                    format!("expected 'x y', got {} fields", f.len()),
+                ));
             };
             let parse = |t: &str| -> Result<f64> {
-                t.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| record_error(source, ln, "corner", format!("'{t}' is not a finite number")))
+                t.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| {
+                        record_error(
+                            source,
+                            ln,
+                            "corner",
+                            format!("'{t}' is not a finite number"),
+                        )
+                    })
             };
-            let id = u32::try_from(points.len()).map_err(|_| record_error(source, ln, "corner", "too many corners"))?;
-            points.push(ViewPoint { id, board: board.point(id), image: [parse(x)?, parse(y)?] });
+            let id = u32::try_from(points.len())
+                .map_err(|_| record_error(source, ln, "corner", "too many corners"))?;
+            points.push(ViewPoint {
+                id,
+                board: board.point(id),
+                image: [parse(x)?, parse(y)?],
+            });
             lines.push(ln);
         }
         if points.len() != board.num_points() {
@@ -373,23 +509,51 @@ impl PointViews {
                 source,
                 lines.last().copied().unwrap_or(0),
                 "file",
-                format!("{} corners, the {}x{} board has {}", points.len(), board.cols, board.rows, board.num_points()),
+                format!(
+                    "{} corners, the {}x{} board has {}",
+                    points.len(),
+                    board.cols,
+                    board.rows,
+                    board.num_points()
+                ),
             ));
         }
-        let view = PointView { name: name.to_string(), points };
-        PointViews { image_size: None, views: vec![view.clone()] }.check(source, Some(&[lines]))?;
+        let view = PointView {
+            name: name.to_string(),
+            points,
+        };
+        PointViews {
+            image_size: None,
+            views: vec![view.clone()],
+        }
+        .check(source, Some(&[lines]))?;
         Ok(view)
     }
 
     /// Reads OpenCV-style text files, one view per file, named after the file stem.
-    pub fn read_opencv_txt(paths: &[PathBuf], board: &BoardSpec, image_size: Option<(u32, u32)>) -> Result<Self> {
+    pub fn read_opencv_txt(
+        paths: &[PathBuf],
+        board: &BoardSpec,
+        image_size: Option<(u32, u32)>,
+    ) -> Result<Self> {
         let mut views = Vec::with_capacity(paths.len());
         for p in paths {
-            let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-            views.push(Self::view_from_opencv_txt_str(&read_text(p)?, p, &name, board)?);
+            let name = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            views.push(Self::view_from_opencv_txt_str(
+                &read_text(p)?,
+                p,
+                &name,
+                board,
+            )?);
         }
         let out = PointViews { image_size, views };
-        out.check(paths.first().map_or(Path::new("<none>"), |p| p.as_path()), None)?;
+        out.check(
+            paths.first().map_or(Path::new("<none>"), |p| p.as_path()),
+            None,
+        )?;
         Ok(out)
     }
 }

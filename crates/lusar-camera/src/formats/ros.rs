@@ -70,7 +70,10 @@ fn real(v: f64) -> String {
 
 fn matrix_text(rows: usize, cols: usize, data: &[f64]) -> String {
     let d: Vec<String> = data.iter().map(|v| real(*v)).collect();
-    format!("\n  rows: {rows}\n  cols: {cols}\n  data: [{}]", d.join(", "))
+    format!(
+        "\n  rows: {rows}\n  cols: {cols}\n  data: [{}]",
+        d.join(", ")
+    )
 }
 
 impl RosCameraInfo {
@@ -122,22 +125,48 @@ impl RosCameraInfo {
         if !name_ok || self.camera_name.is_empty() {
             return Err(CameraError::InvalidMatrix {
                 what: "camera_name",
-                reason: format!("'{}' must be a non-empty word of letters, digits, _ - . /", self.camera_name),
+                reason: format!(
+                    "'{}' must be a non-empty word of letters, digits, _ - . /",
+                    self.camera_name
+                ),
             });
         }
-        if self.rectification.iter().chain(self.projection.iter()).any(|v| !v.is_finite()) {
-            return Err(CameraError::NonFiniteInput { what: "camera_info R or P" });
+        if self
+            .rectification
+            .iter()
+            .chain(self.projection.iter())
+            .any(|v| !v.is_finite())
+        {
+            return Err(CameraError::NonFiniteInput {
+                what: "camera_info R or P",
+            });
         }
         let m = &self.model;
         let mut s = String::new();
         let _ = writeln!(s, "image_width: {}", m.width());
         let _ = writeln!(s, "image_height: {}", m.height());
         let _ = writeln!(s, "camera_name: {}", self.camera_name);
-        let _ = writeln!(s, "camera_matrix:{}", matrix_text(3, 3, &row_major(&m.k_matrix())));
+        let _ = writeln!(
+            s,
+            "camera_matrix:{}",
+            matrix_text(3, 3, &row_major(&m.k_matrix()))
+        );
         let _ = writeln!(s, "distortion_model: {DISTORTION_MODEL}");
-        let _ = writeln!(s, "distortion_coefficients:{}", matrix_text(1, 5, &m.distortion().to_array()));
-        let _ = writeln!(s, "rectification_matrix:{}", matrix_text(3, 3, &row_major(&self.rectification)));
-        let _ = writeln!(s, "projection_matrix:{}", matrix_text(3, 4, &row_major(&self.projection)));
+        let _ = writeln!(
+            s,
+            "distortion_coefficients:{}",
+            matrix_text(1, 5, &m.distortion().to_array())
+        );
+        let _ = writeln!(
+            s,
+            "rectification_matrix:{}",
+            matrix_text(3, 3, &row_major(&self.rectification))
+        );
+        let _ = writeln!(
+            s,
+            "projection_matrix:{}",
+            matrix_text(3, 4, &row_major(&self.projection))
+        );
         Ok(s)
     }
 
@@ -169,7 +198,17 @@ impl RosCameraInfo {
             let line = m.referenced.line();
             let v = &m.value;
             if v.rows != rows || v.cols != cols || v.data.len() != rows * cols {
-                return Err(bad(key, line, format!("expected {rows}x{cols} with {} values, got {}x{} with {}", rows * cols, v.rows, v.cols, v.data.len())));
+                return Err(bad(
+                    key,
+                    line,
+                    format!(
+                        "expected {rows}x{cols} with {} values, got {}x{} with {}",
+                        rows * cols,
+                        v.rows,
+                        v.cols,
+                        v.data.len()
+                    ),
+                ));
             }
             if let Some(i) = v.data.iter().position(|x| !x.is_finite()) {
                 return Err(bad(key, line, format!("non-finite element at index {i}")));
@@ -177,26 +216,69 @@ impl RosCameraInfo {
             Ok(v.data.clone())
         };
         if raw.distortion_model.value != DISTORTION_MODEL {
-            return Err(bad("distortion_model", raw.distortion_model.referenced.line(), format!("'{}' is not supported (only {DISTORTION_MODEL})", raw.distortion_model.value)));
+            return Err(bad(
+                "distortion_model",
+                raw.distortion_model.referenced.line(),
+                format!(
+                    "'{}' is not supported (only {DISTORTION_MODEL})",
+                    raw.distortion_model.value
+                ),
+            ));
         }
         let size = |key: &str, n: &Spanned<i64>| {
-            u32::try_from(n.value).ok().filter(|v| *v > 0).ok_or_else(|| bad(key, n.referenced.line(), format!("{} is not a positive pixel count", n.value)))
+            u32::try_from(n.value)
+                .ok()
+                .filter(|v| *v > 0)
+                .ok_or_else(|| {
+                    bad(
+                        key,
+                        n.referenced.line(),
+                        format!("{} is not a positive pixel count", n.value),
+                    )
+                })
         };
-        let (w, h) = (size("image_width", &raw.image_width)?, size("image_height", &raw.image_height)?);
+        let (w, h) = (
+            size("image_width", &raw.image_width)?,
+            size("image_height", &raw.image_height)?,
+        );
         let k = Matrix3::from_row_slice(&mat("camera_matrix", &raw.camera_matrix, 3, 3)?);
         let dm = &raw.distortion_coefficients;
         let d = &dm.value.data;
         let line = dm.referenced.line();
         let dist = match d.len() {
-            5 if dm.value.rows * dm.value.cols == 5 && d.iter().all(|x| x.is_finite()) => Distortion::from_array([d[0], d[1], d[2], d[3], d[4]]),
-            n => return Err(bad("distortion_coefficients", line, format!("expected 5 finite plumb_bob terms, got {n}"))),
+            5 if dm.value.rows * dm.value.cols == 5 && d.iter().all(|x| x.is_finite()) => {
+                Distortion::from_array([d[0], d[1], d[2], d[3], d[4]])
+            }
+            n => {
+                return Err(bad(
+                    "distortion_coefficients",
+                    line,
+                    format!("expected 5 finite plumb_bob terms, got {n}"),
+                ));
+            }
         };
-        let model = CameraModel::from_k(w, h, &k, dist).map_err(|e| bad("camera_matrix", raw.camera_matrix.referenced.line(), e.to_string()))?;
+        let model = CameraModel::from_k(w, h, &k, dist).map_err(|e| {
+            bad(
+                "camera_matrix",
+                raw.camera_matrix.referenced.line(),
+                e.to_string(),
+            )
+        })?;
         Ok(RosCameraInfo {
             camera_name: raw.camera_name,
             model,
-            rectification: Matrix3::from_row_slice(&mat("rectification_matrix", &raw.rectification_matrix, 3, 3)?),
-            projection: Matrix3x4::from_row_slice(&mat("projection_matrix", &raw.projection_matrix, 3, 4)?),
+            rectification: Matrix3::from_row_slice(&mat(
+                "rectification_matrix",
+                &raw.rectification_matrix,
+                3,
+                3,
+            )?),
+            projection: Matrix3x4::from_row_slice(&mat(
+                "projection_matrix",
+                &raw.projection_matrix,
+                3,
+                4,
+            )?),
         })
     }
 }

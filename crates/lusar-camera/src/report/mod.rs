@@ -94,7 +94,15 @@ impl CalibrationReportData {
         for v in &self.views {
             let n = v.corners.len();
             if v.residuals.len() != n || v.kept.len() != n {
-                return Err(bad(dir, format!("view '{}'", v.name), format!("{n} corners, {} residuals, {} kept flags", v.residuals.len(), v.kept.len())));
+                return Err(bad(
+                    dir,
+                    format!("view '{}'", v.name),
+                    format!(
+                        "{n} corners, {} residuals, {} kept flags",
+                        v.residuals.len(),
+                        v.kept.len()
+                    ),
+                ));
             }
         }
         Ok(())
@@ -105,34 +113,71 @@ impl CalibrationReportData {
         self.views
             .iter()
             .map(|v| {
-                let (sum, n) = v.residuals.iter().zip(&v.kept).filter(|(_, k)| **k).fold((0.0, 0usize), |(s, n), (r, _)| (s + r[0] * r[0] + r[1] * r[1], n + 1));
-                if n == 0 { f64::NAN } else { (sum / n as f64).sqrt() }
+                let (sum, n) = v
+                    .residuals
+                    .iter()
+                    .zip(&v.kept)
+                    .filter(|(_, k)| **k)
+                    .fold((0.0, 0usize), |(s, n), (r, _)| {
+                        (s + r[0] * r[0] + r[1] * r[1], n + 1)
+                    });
+                if n == 0 {
+                    f64::NAN
+                } else {
+                    (sum / n as f64).sqrt()
+                }
             })
             .collect()
     }
 
     /// RMS (px) of all kept residuals.
     pub fn overall_rms_px(&self) -> f64 {
-        let (sum, n) = self.views.iter().flat_map(|v| v.residuals.iter().zip(&v.kept)).filter(|(_, k)| **k).fold((0.0, 0usize), |(s, n), (r, _)| (s + r[0] * r[0] + r[1] * r[1], n + 1));
-        if n == 0 { f64::NAN } else { (sum / n as f64).sqrt() }
+        let (sum, n) = self
+            .views
+            .iter()
+            .flat_map(|v| v.residuals.iter().zip(&v.kept))
+            .filter(|(_, k)| **k)
+            .fold((0.0, 0usize), |(s, n), (r, _)| {
+                (s + r[0] * r[0] + r[1] * r[1], n + 1)
+            });
+        if n == 0 {
+            f64::NAN
+        } else {
+            (sum / n as f64).sqrt()
+        }
     }
 }
 
 /// Writes the report's PNGs into `dir` (created if missing) and returns their paths. Refuses to replace existing
 /// files unless `overwrite`; each file is written atomically.
-pub fn write_report(dir: impl AsRef<Path>, data: &CalibrationReportData, overwrite: bool) -> Result<Vec<PathBuf>> {
+pub fn write_report(
+    dir: impl AsRef<Path>,
+    data: &CalibrationReportData,
+    overwrite: bool,
+) -> Result<Vec<PathBuf>> {
     let dir = dir.as_ref();
     data.check(dir)?;
-    std::fs::create_dir_all(dir).map_err(|e| CameraError::Write { path: dir.to_path_buf(), message: e.to_string() })?;
+    std::fs::create_dir_all(dir).map_err(|e| CameraError::Write {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
     let mut written = Vec::new();
-    let mut save = |name: &str, img: std::result::Result<lusar_plot::RgbImage, lusar_plot::PlotError>| -> Result<()> {
+    let mut save = |name: &str,
+                    img: std::result::Result<lusar_plot::RgbImage, lusar_plot::PlotError>|
+     -> Result<()> {
         let path = dir.join(name);
         let img = img.map_err(|e| plot_error(&path, e))?;
         lusar_plot::write_png(&path, &img, overwrite).map_err(|e| plot_error(&path, e))?;
         written.push(path);
         Ok(())
     };
-    let t = |s: &str| if data.title.is_empty() { s.to_string() } else { format!("{}: {s}", data.title) };
+    let t = |s: &str| {
+        if data.title.is_empty() {
+            s.to_string()
+        } else {
+            format!("{}: {s}", data.title)
+        }
+    };
 
     // Residuals
     let (mut kept, mut rejected) = (Vec::new(), Vec::new());
@@ -144,21 +189,56 @@ pub fn write_report(dir: impl AsRef<Path>, data: &CalibrationReportData, overwri
     let n_rej = rejected.len();
     let series = vec![
         Series::points(format!("kept ({})", kept.len()), kept).with_colour(INLIER_COLOUR),
-        Series::points(format!("rejected ({n_rej})"), rejected).with_colour(OUTLIER_COLOUR).with_marker(Marker::Cross),
+        Series::points(format!("rejected ({n_rej})"), rejected)
+            .with_colour(OUTLIER_COLOUR)
+            .with_marker(Marker::Cross),
     ];
-    let chart = Chart::new(t(&format!("residuals, RMS {:.3} px", data.overall_rms_px())), "du (px)", "dv (px)").with_size(RESIDUAL_CHART_PX, RESIDUAL_CHART_PX);
+    let chart = Chart::new(
+        t(&format!("residuals, RMS {:.3} px", data.overall_rms_px())),
+        "du (px)",
+        "dv (px)",
+    )
+    .with_size(RESIDUAL_CHART_PX, RESIDUAL_CHART_PX);
     save("residuals.png", lusar_plot::scatter(&chart, &series, true))?;
 
     // Per-view RMS
     let rms = data.view_rms_px();
-    let bars: Vec<Bar> = data.views.iter().zip(&rms).map(|(v, r)| Bar::new(v.name.clone(), if r.is_finite() { *r } else { 0.0 })).collect();
+    let bars: Vec<Bar> = data
+        .views
+        .iter()
+        .zip(&rms)
+        .map(|(v, r)| Bar::new(v.name.clone(), if r.is_finite() { *r } else { 0.0 }))
+        .collect();
     let overall = data.overall_rms_px();
-    save("view_rms.png", lusar_plot::bar_chart(&Chart::new(t("RMS per view (kept corners)"), "view", "RMS (px)"), &bars, overall.is_finite().then_some(overall)))?;
+    save(
+        "view_rms.png",
+        lusar_plot::bar_chart(
+            &Chart::new(t("RMS per view (kept corners)"), "view", "RMS (px)"),
+            &bars,
+            overall.is_finite().then_some(overall),
+        ),
+    )?;
 
     // Coverage
-    let series: Vec<Series> = data.views.iter().map(|v| Series::points(String::new(), v.corners.clone())).collect();
+    let series: Vec<Series> = data
+        .views
+        .iter()
+        .map(|v| Series::points(String::new(), v.corners.clone()))
+        .collect();
     let (w, h) = data.image_size;
-    save("coverage.png", lusar_plot::coverage(&Chart::new(t(&format!("corner coverage ({} views)", data.views.len())), "u (px)", "v (px)"), w, h, &series))?;
+    save(
+        "coverage.png",
+        lusar_plot::coverage(
+            &Chart::new(
+                t(&format!("corner coverage ({} views)", data.views.len())),
+                "u (px)",
+                "v (px)",
+            ),
+            w,
+            h,
+            &series,
+        ),
+    )?;
 
     // Uncertainty
     if let Some(g) = &data.uncertainty {
@@ -172,7 +252,13 @@ pub fn write_report(dir: impl AsRef<Path>, data: &CalibrationReportData, overwri
             colour_bar_label: "projection uncertainty (px)".into(),
             value_range: None,
         };
-        save("uncertainty.png", lusar_plot::heat_map(&Chart::new(t("projection uncertainty"), "u (px)", "v (px)"), &map))?;
+        save(
+            "uncertainty.png",
+            lusar_plot::heat_map(
+                &Chart::new(t("projection uncertainty"), "u (px)", "v (px)"),
+                &map,
+            ),
+        )?;
     }
 
     // Epipolar errors
@@ -180,8 +266,22 @@ pub fn write_report(dir: impl AsRef<Path>, data: &CalibrationReportData, overwri
         let mut sorted: Vec<f64> = e.clone();
         sorted.sort_by(f64::total_cmp);
         let n = sorted.len().max(1) as f64;
-        let pts: Vec<[f64; 2]> = sorted.iter().enumerate().map(|(i, v)| [*v, (i as f64 + 1.0) / n]).collect();
-        save("epipolar.png", lusar_plot::line_plot(&Chart::new(t("epipolar errors (cumulative)"), "symmetric epipolar distance (px)", "fraction of points"), &[Series::line("", pts)]))?;
+        let pts: Vec<[f64; 2]> = sorted
+            .iter()
+            .enumerate()
+            .map(|(i, v)| [*v, (i as f64 + 1.0) / n])
+            .collect();
+        save(
+            "epipolar.png",
+            lusar_plot::line_plot(
+                &Chart::new(
+                    t("epipolar errors (cumulative)"),
+                    "symmetric epipolar distance (px)",
+                    "fraction of points",
+                ),
+                &[Series::line("", pts)],
+            ),
+        )?;
     }
     Ok(written)
 }
