@@ -82,6 +82,45 @@ pub enum CameraError {
     /// The stereo configuration is degenerate (zero baseline, ...).
     #[error("degenerate stereo rig: {0}")]
     DegenerateRig(String),
+    /// Calibration: fewer views than the method needs (given, or left after dropping outlier views).
+    #[error("calibration needs at least {needed} views, got {got}")]
+    TooFewViews {
+        /// Views needed.
+        needed: usize,
+        /// Views available.
+        got: usize,
+    },
+    /// Calibration: a view has too few points to fit its board-to-image homography.
+    #[error("view {view}: {got} points, at least {needed} are needed for a homography")]
+    TooFewPoints {
+        /// The view's name.
+        view: String,
+        /// Points needed.
+        needed: usize,
+        /// Points given (or left after dropping outlier corners).
+        got: usize,
+    },
+    /// Calibration: a NaN or infinite coordinate in a view's points.
+    #[error("view {view}: non-finite {what} at point {index}")]
+    NonFinitePoint {
+        /// The view's name.
+        view: String,
+        /// `"board point"` or `"image point"`.
+        what: &'static str,
+        /// 0-based index of the point in the view.
+        index: usize,
+    },
+    /// Calibration: inconsistent input (lengths that differ, a board that is not planar, left and right views that do
+    /// not pair up, an invalid option); the message names the view.
+    #[error("calibration input: {0}")]
+    CalibrationInput(String),
+    /// Calibration: the data do not determine the parameters (e.g. every view nearly parallel to the image plane
+    /// leaves the focal length unknown); the message names the parameter and the measured figure.
+    #[error("calibration is ill-conditioned: {0}")]
+    IllConditioned(String),
+    /// Calibration: the least-squares solver or its covariance failed.
+    #[error("calibration solver: {0}")]
+    CalibrationSolver(String),
     /// A file could not be read.
     #[error("cannot read {path}: {message}")]
     Io {

@@ -3,7 +3,7 @@
 //! The camera model of lusar: a pinhole camera with skew and 5-term Brown-Conrady distortion (the Caltech toolbox's
 //! and OpenCV's default model), projection with analytic Jacobians, iterative undistortion, undistortion and
 //! rectification maps, stereo rigs (epipolar geometry, Bouguet rectification) and OpenCV FileStorage YAML reading.
-//! Calibration (estimating these parameters) builds on this crate and lives elsewhere.
+//! Mono and stereo calibration from planar boards, with covariance and projection uncertainty: [`calibration`].
 //!
 //! ## Mathematics
 //! A point `p = (X, Y, Z)` in the camera frame maps to the pixel `(u, v)` by
@@ -31,13 +31,15 @@
 //!
 //! ## Modules
 //! [`intrinsics`] (the model and its parameters), [`distortion`], [`projection`] (with Jacobians), [`undistort`]
-//! (Newton inversion and maps), [`posed`] (the `View` for triangulation), [`stereo`], [`rectify`], [`opencv_yaml`].
+//! (Newton inversion and maps), [`posed`] (the `View` for triangulation), [`stereo`], [`rectify`], [`opencv_yaml`],
+//! [`calibration`].
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+pub mod calibration;
 pub mod distortion;
 pub mod error;
 pub mod intrinsics;
@@ -48,6 +50,10 @@ pub mod rectify;
 pub mod stereo;
 pub mod undistort;
 
+pub use calibration::{
+    CalibrationView, MonoCalibration, MonoOptions, StereoCalibration, StereoOptions,
+    calibrate_mono, calibrate_stereo, refine_stereo,
+};
 pub use distortion::Distortion;
 pub use error::{CameraError, Result};
 pub use intrinsics::{CameraModel, INTRINSIC_NAMES, IntrinsicParams, NUM_INTRINSICS};
