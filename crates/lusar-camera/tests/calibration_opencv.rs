@@ -26,14 +26,19 @@ fn reference_dir() -> Option<PathBuf> {
     if dir.join("results_opencv-4.10.0.yml").is_file() {
         Some(dir)
     } else {
-        println!("SKIP: OpenCV 4.10 reference not found at {} (set LUSAR_DATA)", dir.display());
+        println!(
+            "SKIP: OpenCV 4.10 reference not found at {} (set LUSAR_DATA)",
+            dir.display()
+        );
         None
     }
 }
 
 /// The 9x6 board in squares, OpenCV's row-major order.
 fn board() -> Vec<Point3<f64>> {
-    (0..6).flat_map(|r| (0..9).map(move |c| Point3::new(c as f64, r as f64, 0.0))).collect()
+    (0..6)
+        .flat_map(|r| (0..9).map(move |c| Point3::new(c as f64, r as f64, 0.0)))
+        .collect()
 }
 
 fn views(dir: &Path, side: &str) -> Vec<CalibrationView> {
@@ -55,7 +60,10 @@ fn yaml_numbers(text: &str, key: &str) -> Vec<f64> {
     }
     let open = data.find("data: [").unwrap();
     let close = data[open..].find(']').unwrap() + open;
-    data[open + 7..close].split(',').map(|s| s.trim().parse().unwrap()).collect()
+    data[open + 7..close]
+        .split(',')
+        .map(|s| s.trim().parse().unwrap())
+        .collect()
 }
 
 fn opencv_like() -> MonoOptions {
@@ -94,9 +102,21 @@ fn mono_and_stereo_match_opencv_on_its_corners() {
             cal.summary,
             cal.init_method
         );
-        assert!((cal.rms_px - rms_cv).abs() < RMS_TOLERANCE_PX, "{side} rms {}", cal.rms_px);
-        for (ours, theirs) in [(c.fx(), k_cv[0]), (c.fy(), k_cv[4]), (c.cx(), k_cv[2]), (c.cy(), k_cv[5])] {
-            assert!((ours - theirs).abs() < K_TOLERANCE_PX, "{side}: {ours} vs OpenCV {theirs}");
+        assert!(
+            (cal.rms_px - rms_cv).abs() < RMS_TOLERANCE_PX,
+            "{side} rms {}",
+            cal.rms_px
+        );
+        for (ours, theirs) in [
+            (c.fx(), k_cv[0]),
+            (c.fy(), k_cv[4]),
+            (c.cx(), k_cv[2]),
+            (c.cy(), k_cv[5]),
+        ] {
+            assert!(
+                (ours - theirs).abs() < K_TOLERANCE_PX,
+                "{side}: {ours} vs OpenCV {theirs}"
+            );
         }
         assert_eq!(c.skew(), 0.0);
         assert!(cal.summary.is_converged(), "{}", cal.summary);
@@ -112,7 +132,8 @@ fn mono_and_stereo_match_opencv_on_its_corners() {
     let t_cv = yaml_numbers(&text, "T");
     let r_cv = Rotation3::from_matrix_unchecked(Matrix3::from_row_slice(&yaml_numbers(&text, "R")));
     let t = st.right_from_left.translation.vector;
-    let dr = vector_from_rotation(&(r_cv.inverse() * st.right_from_left.rotation.to_rotation_matrix()));
+    let dr =
+        vector_from_rotation(&(r_cv.inverse() * st.right_from_left.rotation.to_rotation_matrix()));
     println!(
         "stereo (fixed intrinsics): rms {:.6} (OpenCV {rms_cv:.6}); T {:?} (OpenCV {t_cv:?}); R differs by {:.2e} rad; \
          σ_R {:?} rad, σ_T {:?}; epipolar {:?}; {}",
@@ -124,13 +145,32 @@ fn mono_and_stereo_match_opencv_on_its_corners() {
         st.epipolar,
         st.summary
     );
-    assert!((st.rms_px - rms_cv).abs() < RMS_TOLERANCE_PX, "stereo rms {}", st.rms_px);
-    assert!((t - Vector3::from_column_slice(&t_cv)).amax() < T_TOLERANCE, "T {t:?}");
+    assert!(
+        (st.rms_px - rms_cv).abs() < RMS_TOLERANCE_PX,
+        "stereo rms {}",
+        st.rms_px
+    );
+    assert!(
+        (t - Vector3::from_column_slice(&t_cv)).amax() < T_TOLERANCE,
+        "T {t:?}"
+    );
     assert!(dr.norm() < 1e-4, "R differs by {} rad", dr.norm());
-    assert!(st.translation_std.iter().all(|s| *s > 0.0) && st.rotation_std.iter().all(|s| *s > 0.0));
-    assert!(st.left_std.iter().all(|s| *s == 0.0), "fixed intrinsics have zero σ");
+    assert!(
+        st.translation_std.iter().all(|s| *s > 0.0) && st.rotation_std.iter().all(|s| *s > 0.0)
+    );
+    assert!(
+        st.left_std.iter().all(|s| *s == 0.0),
+        "fixed intrinsics have zero σ"
+    );
     // All free: the joint optimum can only be lower.
-    let free = refine_stereo(&left, &right, &monos[0], &monos[1], &StereoOptions::default()).unwrap();
+    let free = refine_stereo(
+        &left,
+        &right,
+        &monos[0],
+        &monos[1],
+        &StereoOptions::default(),
+    )
+    .unwrap();
     let tf = free.right_from_left.translation.vector;
     println!(
         "stereo (all free): rms {:.6}; T {:?} σ_T {:?}; σ_R {:?}; epipolar {:?}; {}",
@@ -141,7 +181,12 @@ fn mono_and_stereo_match_opencv_on_its_corners() {
         free.epipolar,
         free.summary
     );
-    assert!(free.rms_px <= st.rms_px, "joint rms {} > fixed {}", free.rms_px, st.rms_px);
+    assert!(
+        free.rms_px <= st.rms_px,
+        "joint rms {} > fixed {}",
+        free.rms_px,
+        st.rms_px
+    );
     assert!(free.left_std[0] > 0.0 && free.right_std[0] > 0.0);
     assert!(free.summary.is_converged(), "{}", free.summary);
 }

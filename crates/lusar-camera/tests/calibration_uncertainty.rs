@@ -24,7 +24,10 @@ const MIN_COVERAGE: f64 = 0.99;
 fn coverage(trials: usize) -> Vec<(String, f64, f64)> {
     let poses = syn::poses(7, VIEWS, MAX_TILT_RAD);
     let right_poses: Vec<_> = poses.iter().map(|p| syn::right_from_left() * p).collect();
-    let (lt, rt) = (syn::left_camera().to_params(), syn::right_camera().to_params());
+    let (lt, rt) = (
+        syn::left_camera().to_params(),
+        syn::right_camera().to_params(),
+    );
     let rl = syn::right_from_left();
     // 9 intrinsics per camera (skew fixed), from the mono and from the joint stereo solve, + 3 rotation + 3
     // translation components.
@@ -61,7 +64,9 @@ fn coverage(trials: usize) -> Vec<(String, f64, f64)> {
                 k += 1;
             }
         }
-        let dr = vector_from_rotation(&(rl.rotation.inverse() * st.right_from_left.rotation).to_rotation_matrix());
+        let dr = vector_from_rotation(
+            &(rl.rotation.inverse() * st.right_from_left.rotation).to_rotation_matrix(),
+        );
         let dt = st.right_from_left.translation.vector - rl.translation.vector;
         for i in 0..3 {
             // Small rotation differences: the rotation-vector error is the difference of rotation vectors to first
@@ -90,12 +95,22 @@ fn check(trials: usize) {
     let cov = coverage(trials);
     println!("{trials} trials in {:.1} s", start.elapsed().as_secs_f64());
     for (name, frac, mean_z) in &cov {
-        println!("{name:>12}: within 3σ in {:.1} % of trials, mean |error|/σ = {mean_z:.3}", 100.0 * frac);
+        println!(
+            "{name:>12}: within 3σ in {:.1} % of trials, mean |error|/σ = {mean_z:.3}",
+            100.0 * frac
+        );
     }
     for (name, frac, mean_z) in &cov {
-        assert!(*frac >= MIN_COVERAGE, "{name}: only {:.1} % within 3σ", 100.0 * frac);
+        assert!(
+            *frac >= MIN_COVERAGE,
+            "{name}: only {:.1} % within 3σ",
+            100.0 * frac
+        );
         // An honest σ gives mean |z| = √(2/π) ≈ 0.80; a σ twice too large would give 0.4.
-        assert!(*mean_z > 0.6 && *mean_z < 1.0, "{name}: mean |error|/σ = {mean_z}");
+        assert!(
+            *mean_z > 0.6 && *mean_z < 1.0,
+            "{name}: mean |error|/σ = {mean_z}"
+        );
     }
 }
 

@@ -8,6 +8,9 @@
 //! - **views:** with each view's RMS `ρ_v` over its corners in use, a view is an outlier when
 //!   `ρ_v > median(ρ) + k_v · MAD(ρ)` (one-sided: a view that fits better than the others is not suspicious).
 //!
+//! Corners are flagged first; the view RMS values are computed over the corners that are not flagged, so that one
+//! bad corner does not cost its whole view. Both robust σ's are floored at [`MIN_ROBUST_SIGMA_PX`].
+//!
 //! The calibration drops what is flagged, re-solves from the current values, and repeats up to
 //! `OutlierOptions::max_rounds` times or until nothing is flagged; each drop is recorded with its reason
 //! ([`Dropped`]).
@@ -15,6 +18,11 @@
 use lusar_geometry::stats::{mad, median};
 
 use crate::error::{CameraError, Result};
+
+/// Floor of the robust standard deviations of the rule (px). Without it, residuals at round-off level (exact
+/// synthetic corners) or a set of near-identical view RMS values would make any difference an "outlier"; no corner
+/// detector localises to better than ~0.01 px, so differences below `k ×` this are not evidence of anything.
+pub const MIN_ROBUST_SIGMA_PX: f64 = 0.01;
 
 /// Why something was dropped.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,49 +78,51 @@ pub(crate) fn flag_outliers(
         CameraError::CalibrationSolver(format!("outlier statistics: {e}"))
     };
     let mut components = Vec::new();
+    for (v, (res, act)) in residuals.iter().zip(active).enumerate() {
+        if view_active[v] {
+            for (e, _) in res.iter().zip(act).filter(|(_, a)| **a) {
+                components.extend_from_slice(e);
+            }
+        }
+    }
+    let mut flags = Flags::default();
+    if components.is_empty() {
+        return Ok(flags);
+    }
+    let threshold = corner_k * mad(&components).map_err(stat)?.max(MIN_ROBUST_SIGMA_PX);
     let mut view_rms = Vec::new();
     for (v, (res, act)) in residuals.iter().zip(active).enumerate() {
         if !view_active[v] {
             continue;
         }
         let (mut s, mut n) = (0.0, 0usize);
-        for (e, &a) in res.iter().zip(act) {
-            if a {
-                components.extend_from_slice(e);
-                s += e[0] * e[0] + e[1] * e[1];
+        for (p, (e, &a)) in res.iter().zip(act).enumerate() {
+            if !a {
+                continue;
+            }
+            let norm = e[0].hypot(e[1]);
+            if norm > threshold {
+                flags.corners.push((v, p, norm, threshold));
+            } else {
+                s += norm * norm;
                 n += 1;
             }
         }
-        view_rms.push((v, (s / n.max(1) as f64).sqrt()));
+        view_rms.push((
+            v,
+            if n > 0 {
+                (s / n as f64).sqrt()
+            } else {
+                f64::INFINITY
+            },
+        ));
     }
-    let mut flags = Flags::default();
-    if components.is_empty() {
-        return Ok(flags);
-    }
-    let sigma = mad(&components).map_err(stat)?;
-    let threshold = corner_k * sigma;
-    if sigma > 0.0 {
-        for (v, (res, act)) in residuals.iter().zip(active).enumerate() {
-            if !view_active[v] {
-                continue;
-            }
-            for (p, (e, &a)) in res.iter().zip(act).enumerate() {
-                let norm = e[0].hypot(e[1]);
-                if a && norm > threshold {
-                    flags.corners.push((v, p, norm, threshold));
-                }
-            }
-        }
-    }
-    let values: Vec<f64> = view_rms.iter().map(|x| x.1).collect();
-    let vm = median(&values).map_err(stat)?;
-    let vs = mad(&values).map_err(stat)?;
-    if vs > 0.0 {
-        let vt = vm + view_k * vs;
-        for &(v, rms) in &view_rms {
-            if rms > vt {
-                flags.views.push((v, rms, vt));
-            }
+    let values: Vec<f64> = view_rms.iter().map(|x| x.1.min(f64::MAX)).collect();
+    let vt = median(&values).map_err(stat)?
+        + view_k * mad(&values).map_err(stat)?.max(MIN_ROBUST_SIGMA_PX);
+    for &(v, rms) in &view_rms {
+        if rms > vt {
+            flags.views.push((v, rms, vt));
         }
     }
     // A corner of a dropped view is recorded with the view, not on its own.

@@ -51,7 +51,9 @@ pub fn right_from_left() -> Isometry3<f64> {
 
 pub fn board() -> Vec<Point3<f64>> {
     (0..ROWS)
-        .flat_map(|r| (0..COLS).map(move |c| Point3::new(c as f64 * SQUARE_MM, r as f64 * SQUARE_MM, 0.0)))
+        .flat_map(|r| {
+            (0..COLS).map(move |c| Point3::new(c as f64 * SQUARE_MM, r as f64 * SQUARE_MM, 0.0))
+        })
         .collect()
 }
 
@@ -69,7 +71,11 @@ pub fn poses(seed: u64, n: usize, max_tilt: f64) -> Vec<Isometry3<f64>> {
             rng.random_range(-0.4..0.4),
         );
         let rot = lusar_geometry::rotation::rotation_from_vector(&w);
-        let c = Vector3::new(rng.random_range(-6.0..6.0), rng.random_range(-5.0..5.0), rng.random_range(40.0..70.0));
+        let c = Vector3::new(
+            rng.random_range(-6.0..6.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(40.0..70.0),
+        );
         let t = c - rot * centre;
         let pose = isometry_from_params(&Vector6::new(w.x, w.y, w.z, t.x, t.y, t.z));
         let visible = board().iter().all(|b| {
