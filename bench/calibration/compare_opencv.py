@@ -1,4 +1,5 @@
-"""cv2.stereoCalibrate on OpenCV's 13 real pairs (corners given), all parameters free, one thread.
+"""cv2.stereoCalibrate on OpenCV's 13 real pairs (corners given), all parameters free (flags=0, default
+criteria: COUNT+EPS 30 iterations / 1e-6), one thread.
 
 Prints the median time (ms) over repeated runs and the RMS, in a form run.sh reads:
     opencv_median_ms <value>
@@ -30,13 +31,11 @@ def main():
     board[:, :2] = np.mgrid[0:9, 0:6].T.reshape(-1, 2)
     obj = [board] * len(PAIRS)
     left, right = load(a.ref, "left"), load(a.ref, "right")
-    criteria = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-5)
     times = []
     rms = None
     for _ in range(a.repeats):
         t = time.perf_counter()
-        rms, *_ = cv2.stereoCalibrate(obj, left, right, None, None, None, None, (640, 480), flags=0,
-                                      criteria=criteria)
+        rms, *_ = cv2.stereoCalibrate(obj, left, right, None, None, None, None, (640, 480), flags=0)
         times.append(time.perf_counter() - t)
     print(f"opencv_median_ms {1e3 * statistics.median(times):.3f}")
     print(f"opencv_rms {rms:.6f}")

@@ -16,13 +16,16 @@ const PAIRS: [u32; 13] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14];
 fn reference_dir() -> PathBuf {
     std::env::var_os("LUSAR_DATA")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")))
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
+        })
         .join("opencv-stereo/opencv-4.10-reference")
 }
 
 fn views(side: &str) -> Option<Vec<CalibrationView>> {
-    let board: Vec<Point3<f64>> =
-        (0..6).flat_map(|r| (0..9).map(move |c| Point3::new(c as f64, r as f64, 0.0))).collect();
+    let board: Vec<Point3<f64>> = (0..6)
+        .flat_map(|r| (0..9).map(move |c| Point3::new(c as f64, r as f64, 0.0)))
+        .collect();
     PAIRS
         .iter()
         .map(|i| {
@@ -32,7 +35,10 @@ fn views(side: &str) -> Option<Vec<CalibrationView>> {
                 .lines()
                 .filter(|l| !l.trim().is_empty())
                 .map(|l| {
-                    let v: Vec<f64> = l.split_whitespace().filter_map(|s| s.parse().ok()).collect();
+                    let v: Vec<f64> = l
+                        .split_whitespace()
+                        .filter_map(|s| s.parse().ok())
+                        .collect();
                     Point2::new(v[0], v[1])
                 })
                 .collect();
@@ -43,11 +49,15 @@ fn views(side: &str) -> Option<Vec<CalibrationView>> {
 
 fn bench(c: &mut Criterion) {
     let (Some(left), Some(right)) = (views("left"), views("right")) else {
-        println!("SKIP: OpenCV reference corners not found under {} (set LUSAR_DATA)", reference_dir().display());
+        println!(
+            "SKIP: OpenCV reference corners not found under {} (set LUSAR_DATA)",
+            reference_dir().display()
+        );
         return;
     };
     let (mono, stereo) = (MonoOptions::default(), StereoOptions::default());
-    let once = calibrate_stereo(&left, &right, 640, 480, &mono, &stereo).unwrap_or_else(|e| panic!("{e}"));
+    let once =
+        calibrate_stereo(&left, &right, 640, 480, &mono, &stereo).unwrap_or_else(|e| panic!("{e}"));
     println!(
         "lusar stereo (all free): rms {:.6} px, T {:?}, {} iterations in the joint solve",
         once.rms_px,
@@ -55,7 +65,16 @@ fn bench(c: &mut Criterion) {
         once.summary.iterations
     );
     c.bench_function("stereo_calibration_13_pairs_all_free", |b| {
-        b.iter(|| calibrate_stereo(black_box(&left), black_box(&right), 640, 480, &mono, &stereo))
+        b.iter(|| {
+            calibrate_stereo(
+                black_box(&left),
+                black_box(&right),
+                640,
+                480,
+                &mono,
+                &stereo,
+            )
+        })
     });
 }
 

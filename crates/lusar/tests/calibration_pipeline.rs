@@ -19,7 +19,13 @@ const PAIRS: [u32; 13] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14];
 /// OpenCV's regression RMS on the left images (upstream `test_calibration.py`).
 const OPENCV_RMS: f64 = 0.196334638034;
 const OPENCV_K: [f64; 4] = [532.80992189, 532.93346422, 342.4952186, 233.8879292];
-const OPENCV_DIST: [f64; 5] = [-0.281325576, 0.0291130406, 0.0012123433, -0.000140825372, 0.154865844];
+const OPENCV_DIST: [f64; 5] = [
+    -0.281325576,
+    0.0291130406,
+    0.0012123433,
+    -0.000140825372,
+    0.154865844,
+];
 /// Upstream tolerances: L1 norm of the K difference (px) and of the distortion difference.
 const K_L1_TOLERANCE: f64 = 10.0;
 const DIST_L1_TOLERANCE: f64 = 0.05;
@@ -34,7 +40,10 @@ fn data_dir() -> Option<PathBuf> {
     if dir.join("left01.jpg").is_file() {
         Some(dir)
     } else {
-        println!("SKIP: OpenCV stereo sample not found at {} (set LUSAR_DATA)", dir.display());
+        println!(
+            "SKIP: OpenCV stereo sample not found at {} (set LUSAR_DATA)",
+            dir.display()
+        );
         None
     }
 }
@@ -47,12 +56,21 @@ fn detect(dir: &Path, side: &str) -> Vec<CalibrationView> {
         .map(|i| {
             let name = format!("{side}{i:02}.jpg");
             let image = GreyImage::load(dir.join(&name)).unwrap();
-            let d = detector.detect(&image, &board).unwrap().unwrap_or_else(|| panic!("{name}: no board"));
+            let d = detector
+                .detect(&image, &board)
+                .unwrap()
+                .unwrap_or_else(|| panic!("{name}: no board"));
             assert!(d.is_complete(), "{name}: {} corners", d.corners.len());
             CalibrationView::with_ids(
                 format!("{i:02}"),
-                d.corners.iter().map(|c| Point3::new(f64::from(c.col), f64::from(c.row), 0.0)).collect(),
-                d.corners.iter().map(|c| Point2::new(c.xy[0], c.xy[1])).collect(),
+                d.corners
+                    .iter()
+                    .map(|c| Point3::new(f64::from(c.col), f64::from(c.row), 0.0))
+                    .collect(),
+                d.corners
+                    .iter()
+                    .map(|c| Point2::new(c.xy[0], c.xy[1]))
+                    .collect(),
                 d.corners.iter().map(|c| c.id).collect(),
             )
         })
@@ -70,8 +88,16 @@ fn upstream_distortion_tolerance() {
         outliers: OutlierOptions::disabled(),
         ..Default::default()
     };
-    let c = calibrate_mono(&left, 640, 480, &opencv_like).unwrap().camera;
-    let dist_l1: f64 = c.distortion().to_array().iter().zip(OPENCV_DIST).map(|(a, b)| (a - b).abs()).sum();
+    let c = calibrate_mono(&left, 640, 480, &opencv_like)
+        .unwrap()
+        .camera;
+    let dist_l1: f64 = c
+        .distortion()
+        .to_array()
+        .iter()
+        .zip(OPENCV_DIST)
+        .map(|(a, b)| (a - b).abs())
+        .sum();
     assert!(dist_l1 < DIST_L1_TOLERANCE, "dist L1 {dist_l1}");
 }
 
@@ -91,7 +117,13 @@ fn images_to_calibration_to_triangulated_board() {
         + (c.fy() - OPENCV_K[1]).abs()
         + (c.cx() - OPENCV_K[2]).abs()
         + (c.cy() - OPENCV_K[3]).abs();
-    let dist_l1: f64 = c.distortion().to_array().iter().zip(OPENCV_DIST).map(|(a, b)| (a - b).abs()).sum();
+    let dist_l1: f64 = c
+        .distortion()
+        .to_array()
+        .iter()
+        .zip(OPENCV_DIST)
+        .map(|(a, b)| (a - b).abs())
+        .sum();
     println!(
         "left from our corners: rms {:.5} px (OpenCV {OPENCV_RMS:.5}); fx {:.3} fy {:.3} cx {:.3} cy {:.3}; dist {:?}; \
          K L1 {k_l1:.3}, dist L1 {dist_l1:.4}; σ {:?}",
@@ -109,15 +141,35 @@ fn images_to_calibration_to_triangulated_board() {
     // (σ_k2 ≈ 0.04, σ_k3 ≈ 0.08, strongly correlated): with our corners (0.07 px from OpenCV's) k2 and k3 move by
     // ~1σ and the L1 is 0.13. That target is asserted, and fails, in the ignored test below; here each coefficient
     // must agree with OpenCV's within 3 of its own σ.
-    for (i, (ours, theirs)) in c.distortion().to_array().iter().zip(OPENCV_DIST).enumerate() {
+    for (i, (ours, theirs)) in c
+        .distortion()
+        .to_array()
+        .iter()
+        .zip(OPENCV_DIST)
+        .enumerate()
+    {
         let sd = mono.intrinsics_std[5 + i];
-        assert!((ours - theirs).abs() < 3.0 * sd, "dist {i}: {ours} vs OpenCV {theirs} (σ {sd})");
+        assert!(
+            (ours - theirs).abs() < 3.0 * sd,
+            "dist {i}: {ours} vs OpenCV {theirs} (σ {sd})"
+        );
     }
     let default = calibrate_mono(&left, 640, 480, &MonoOptions::default()).unwrap();
-    println!("left with the default outlier rule: rms {:.5} px, dropped {:?}", default.rms_px, default.dropped);
+    println!(
+        "left with the default outlier rule: rms {:.5} px, dropped {:?}",
+        default.rms_px, default.dropped
+    );
 
     // Stereo from both sides' own corners, all parameters free, default options.
-    let st = calibrate_stereo(&left, &right, 640, 480, &MonoOptions::default(), &StereoOptions::default()).unwrap();
+    let st = calibrate_stereo(
+        &left,
+        &right,
+        640,
+        480,
+        &MonoOptions::default(),
+        &StereoOptions::default(),
+    )
+    .unwrap();
     let t = st.right_from_left.translation.vector;
     println!(
         "stereo: rms {:.5} px; T {:?} ± {:?}; R angle {:.4}°; epipolar {:?}",
@@ -136,7 +188,11 @@ fn images_to_calibration_to_triangulated_board() {
             .image_points
             .iter()
             .zip(&r.image_points)
-            .map(|(ql, qr)| triangulate(&views, &[*ql, *qr], Method::Refined, 0.2).unwrap().point)
+            .map(|(ql, qr)| {
+                triangulate(&views, &[*ql, *qr], Method::Refined, 0.2)
+                    .unwrap()
+                    .point
+            })
             .collect();
         let mut spacings = Vec::new();
         for row in 0..6 {
@@ -151,12 +207,24 @@ fn images_to_calibration_to_triangulated_board() {
             }
         }
         let mean = spacings.iter().sum::<f64>() / spacings.len() as f64;
-        let sd = (spacings.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (spacings.len() - 1) as f64).sqrt();
-        println!("pair {}: mean neighbour spacing {mean:.5} squares (sd {sd:.4}, depth {:.1})", l.name, points[22].z);
-        assert!((mean - 1.0).abs() < SPACING_TOLERANCE, "pair {}: spacing {mean}", l.name);
+        let sd = (spacings.iter().map(|s| (s - mean).powi(2)).sum::<f64>()
+            / (spacings.len() - 1) as f64)
+            .sqrt();
+        println!(
+            "pair {}: mean neighbour spacing {mean:.5} squares (sd {sd:.4}, depth {:.1})",
+            l.name, points[22].z
+        );
+        assert!(
+            (mean - 1.0).abs() < SPACING_TOLERANCE,
+            "pair {}: spacing {mean}",
+            l.name
+        );
         all.extend(spacings);
     }
     let mean = all.iter().sum::<f64>() / all.len() as f64;
-    println!("all pairs: mean spacing {mean:.5} squares over {} neighbours", all.len());
+    println!(
+        "all pairs: mean spacing {mean:.5} squares over {} neighbours",
+        all.len()
+    );
     assert!((mean - 1.0).abs() < SPACING_TOLERANCE);
 }
