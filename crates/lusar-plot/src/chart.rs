@@ -161,3 +161,49 @@ pub(crate) fn check_finite(points: &[[f64; 2]], what: &str) -> Result<()> {
     }
     Ok(())
 }
+
+/// Plotters places about this many ticks on an axis; the label precision follows from the tick step it implies.
+const TICKS_PER_AXIS: f64 = 10.0;
+
+/// Most decimals a tick label gets.
+const MAX_TICK_DECIMALS: usize = 15;
+/// A label may differ from its tick by this fraction of the tick step (rounding error, not a different tick).
+const TICK_ROUNDING: f64 = 1e-6;
+
+/// A tick label for `v` on an axis spanning `span`: as many decimals as the tick step needs and no more (plotters'
+/// ticks are round numbers, but `{}` prints their rounding error: `0.19999999999999998`), and no sign on zero.
+pub(crate) fn tick_label(v: f64, span: f64) -> String {
+    let step = (span.abs() / TICKS_PER_AXIS).max(f64::MIN_POSITIVE);
+    let mut decimals = (-step.log10().floor()).clamp(0.0, 12.0) as usize;
+    // A tick between the decimal steps (0.025 on a 0.01 grid) gets the extra digits it needs.
+    while decimals < MAX_TICK_DECIMALS {
+        let scale = 10f64.powi(decimals as i32);
+        if ((v * scale).round() / scale - v).abs() <= step * TICK_ROUNDING {
+            break;
+        }
+        decimals += 1;
+    }
+    let s = format!("{v:.decimals$}");
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        s.trim_start_matches('-').to_string()
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod tick_tests {
+    use super::tick_label;
+
+    #[test]
+    fn tick_labels_are_short_and_unsigned_at_zero() {
+        assert_eq!(tick_label(0.19999999999999998, 1.0), "0.2");
+        assert_eq!(tick_label(-0.39999999999999997, 1.0), "-0.4");
+        assert_eq!(tick_label(-0.0, 1.0), "0.0");
+        assert_eq!(tick_label(100.0, 640.0), "100");
+        assert_eq!(tick_label(0.025, 0.1), "0.025");
+    }
+}

@@ -125,10 +125,9 @@ pub fn heat_map(chart: &Chart, map: &HeatMap) -> Result<RgbImage> {
             .y_label_area_size(Y_AXIS_PX)
             .build_cartesian_2d(x0..x1, cy0..cy1)
             .map_err(drawing)?;
-        let y_fmt = |y: &f64| {
-            let v = flip(*y);
-            format!("{}", if v == 0.0 { 0.0 } else { v })
-        };
+        let (x_span, y_span) = (x1 - x0, y1 - y0);
+        let y_fmt = |y: &f64| crate::chart::tick_label(flip(*y), y_span);
+        let x_fmt = |x: &f64| crate::chart::tick_label(*x, x_span);
         let (dx, dy) = ((x1 - x0) / map.cols as f64, (y1 - y0) / map.rows as f64);
         ctx.draw_series(
             (0..map.rows)
@@ -154,6 +153,7 @@ pub fn heat_map(chart: &Chart, map: &HeatMap) -> Result<RgbImage> {
             .axis_desc_style((FONT, LABEL_PX))
             .label_style((FONT, TICK_PX))
             .y_label_formatter(&y_fmt)
+            .x_label_formatter(&x_fmt)
             .draw()
             .map_err(drawing)?;
 
@@ -176,10 +176,13 @@ pub fn heat_map(chart: &Chart, map: &HeatMap) -> Result<RgbImage> {
             )
         }))
         .map_err(drawing)?;
+        let v_span = vhi - vlo;
+        let v_fmt = |v: &f64| crate::chart::tick_label(*v, v_span);
         bar.configure_secondary_axes()
             .y_desc(&map.colour_bar_label)
             .axis_desc_style((FONT, LABEL_PX))
             .label_style((FONT, TICK_PX))
+            .y_label_formatter(&v_fmt)
             .x_labels(0)
             .draw()
             .map_err(drawing)?;

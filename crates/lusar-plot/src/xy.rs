@@ -119,17 +119,20 @@ fn draw_xy(
             .y_label_area_size(Y_AXIS_PX)
             .build_cartesian_2d(axes.x.0..axes.x.1, y0..y1)
             .map_err(drawing)?;
+        let y_span = y1 - y0;
+        let x_span = axes.x.1 - axes.x.0;
         let y_fmt = |y: &f64| {
             let v = if axes.y_down { -*y } else { *y };
-            // -0 prints as "-0"; ticks never need the sign of zero.
-            format!("{}", if v == 0.0 { 0.0 } else { v })
+            crate::chart::tick_label(v, y_span)
         };
+        let x_fmt = |x: &f64| crate::chart::tick_label(*x, x_span);
         ctx.configure_mesh()
             .x_desc(&chart.x_label)
             .y_desc(&chart.y_label)
             .axis_desc_style((FONT, LABEL_PX))
             .label_style((FONT, TICK_PX))
             .y_label_formatter(&y_fmt)
+            .x_label_formatter(&x_fmt)
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(drawing)?;

@@ -32,6 +32,11 @@ pub enum Command {
 /// What to calibrate.
 #[derive(Debug, Subcommand)]
 pub enum CalibrateCommand {
+    /// Camera calibration from checkerboard images (or a point file): intrinsics with their standard deviations,
+    /// per-view and per-corner residuals, outliers dropped and reported.
+    Camera(CameraCalibrationArgs),
+    /// Stereo calibration: both cameras' intrinsics and right_from_left refined jointly, with standard deviations.
+    Stereo(StereoCalibrationArgs),
     /// N-wire ultrasound calibration from PLUS files: segments the wire echoes, solves `probe_from_image` with its
     /// uncertainty, and reports PLUS's 3D reprojection error on the calibration and validation sequences.
     Ultrasound(UltrasoundArgs),
@@ -193,4 +198,107 @@ pub struct TriangulateArgs {
     /// Output options.
     #[command(flatten)]
     pub out: OutputArgs,
+}
+
+/// Board, solver and report options shared by `calibrate camera` and `calibrate stereo`.
+#[derive(Debug, Args)]
+pub struct BoardCalibrationArgs {
+    /// Inner-corner counts COLSxROWS (OpenCV's patternSize, e.g. 9x6). Needed with images.
+    #[arg(long, value_name = "COLSxROWS")]
+    pub board: Option<String>,
+    /// Side of one square (mm, or any unit: the extrinsics come out in it).
+    #[arg(long, value_name = "MM", default_value_t = 1.0)]
+    pub square: f64,
+    /// Estimate the skew (K[0][1]); by default it is held at 0, as OpenCV and the Caltech toolbox do.
+    #[arg(long)]
+    pub free_skew: bool,
+    /// Hold k3 at 0.
+    #[arg(long)]
+    pub fix_k3: bool,
+    /// Hold p1 and p2 at 0.
+    #[arg(long)]
+    pub fix_tangential: bool,
+    /// Hold fx/fy at its initial value.
+    #[arg(long)]
+    pub fix_aspect_ratio: bool,
+    /// Hold the principal point at the image centre.
+    #[arg(long)]
+    pub fix_principal_point: bool,
+    /// k of the k-sigma outlier rule on corners and views; 0 turns it off.
+    #[arg(long, value_name = "K", default_value_t = 5.0)]
+    pub reject_k: f64,
+    /// Write PNG charts (residuals, per-view RMS, coverage, projection uncertainty) into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
+    /// Distance along the rays (board units) at which the report's projection uncertainty is mapped; default: the
+    /// median distance of the boards.
+    #[arg(long, value_name = "D")]
+    pub uncertainty_distance: Option<f64>,
+    /// Also write ROS camera_info YAML (PREFIX.yaml; for a rig PREFIX_left.yaml and PREFIX_right.yaml).
+    #[arg(long, value_name = "PREFIX")]
+    pub ros: Option<PathBuf>,
+    /// Output options: -o FILE writes the calibration, as the project's JSON (.json) or OpenCV FileStorage YAML
+    /// (.yml, .yaml), chosen by the extension.
+    #[command(flatten)]
+    pub out: OutputArgs,
+}
+
+/// Arguments of `lusar calibrate camera`.
+#[derive(Debug, Args)]
+pub struct CameraCalibrationArgs {
+    /// Board images (PNG, JPEG), one view each.
+    #[arg(
+        value_name = "IMAGES",
+        required_unless_present = "points",
+        conflicts_with = "points"
+    )]
+    pub images: Vec<PathBuf>,
+    /// Corners found elsewhere: a point file (.json or .csv, docs/formats.md) instead of images.
+    #[arg(long, value_name = "FILE")]
+    pub points: Option<PathBuf>,
+    /// Image size WxH (with --points when the file does not give it).
+    #[arg(long, value_name = "WxH")]
+    pub image_size: Option<String>,
+    /// Board, solver, report and output options.
+    #[command(flatten)]
+    pub common: BoardCalibrationArgs,
+}
+
+/// Arguments of `lusar calibrate stereo`.
+#[derive(Debug, Args)]
+pub struct StereoCalibrationArgs {
+    /// Left images, one per view.
+    #[arg(long, value_name = "IMAGES", num_args = 1.., required_unless_present = "left_points")]
+    pub left: Vec<PathBuf>,
+    /// Right images, paired with --left in order.
+    #[arg(long, value_name = "IMAGES", num_args = 1.., required_unless_present = "right_points")]
+    pub right: Vec<PathBuf>,
+    /// Left corners from a point file instead of images (views paired with --right-points by name order).
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "right_points",
+        conflicts_with = "left"
+    )]
+    pub left_points: Option<PathBuf>,
+    /// Right corners from a point file.
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "left_points",
+        conflicts_with = "right"
+    )]
+    pub right_points: Option<PathBuf>,
+    /// Image size WxH (with point files that do not give it).
+    #[arg(long, value_name = "WxH")]
+    pub image_size: Option<String>,
+    /// Hold both cameras' intrinsics at their mono calibrations (OpenCV's CALIB_FIX_INTRINSIC).
+    #[arg(long)]
+    pub fix_intrinsics: bool,
+    /// Do not compute and store the rectification (R1 R2 P1 P2 Q).
+    #[arg(long)]
+    pub no_rectify: bool,
+    /// Board, solver, report and output options.
+    #[command(flatten)]
+    pub common: BoardCalibrationArgs,
 }

@@ -71,6 +71,7 @@
 //! Calibration Toolbox for Matlab; OpenCV `calib3d` (`calibrateCamera`, `stereoCalibrate`, `initCameraMatrix2D`);
 //! mrcal's formulation and uncertainty documents (D. Kogan), whose layout this documentation follows.
 
+pub mod export;
 pub mod homography;
 pub mod input;
 pub mod mono;
@@ -81,6 +82,7 @@ pub mod stereo;
 pub mod uncertainty;
 pub mod zhang;
 
+pub use export::{UncertaintyMapSpec, views_from_points};
 pub use input::{
     CalibrationView, MIN_POINTS_PER_VIEW, MIN_VIEWS, check_stereo_pairing, validate_views,
 };

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+mod calibrate_camera;
 mod calibrate_ultrasound;
 mod detect;
 mod register;
@@ -15,6 +16,8 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Register(args) => register::run(&args),
         Command::Triangulate(args) => triangulate::run(&args),
         Command::Calibrate(CalibrateCommand::Ultrasound(args)) => calibrate_ultrasound::run(&args),
+        Command::Calibrate(CalibrateCommand::Camera(args)) => calibrate_camera::run_camera(&args),
+        Command::Calibrate(CalibrateCommand::Stereo(args)) => calibrate_camera::run_stereo(&args),
     }
 }
 

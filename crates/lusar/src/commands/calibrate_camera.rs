@@ -1,0 +1,684 @@
+//! `lusar calibrate camera` and `lusar calibrate stereo`: corners from images (the project's detector) or from point
+//! files, the calibration with its uncertainty (lusar-camera), the files and the report.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use indicatif::{ProgressBar, ProgressStyle};
+use lusar_camera::calibration::{
+    CalibrationView, MonoCalibration, MonoOptions, OutlierOptions, StereoCalibration,
+    StereoOptions, UncertaintyMapSpec, calibrate_mono, calibrate_stereo, views_from_points,
+};
+use lusar_camera::formats::points::PointViews;
+use lusar_camera::report::write_report;
+use lusar_camera::{CalibratedCamera, CalibratedRig, CameraError, RosCameraInfo};
+use lusar_vision::GreyImage;
+use lusar_vision::detector::{BoardDetector, CheckerboardDetector};
+use nalgebra::{Point2, Point3};
+use serde::Serialize;
+
+use crate::cli::{BoardCalibrationArgs, CameraCalibrationArgs, StereoCalibrationArgs};
+use crate::commands::parse_board;
+use crate::failure::{BadInput, Failure, JobFailed};
+use crate::io::check_output;
+
+/// Cells across the report's uncertainty map (rows follow the image's aspect ratio).
+const UNCERTAINTY_MAP_COLS: usize = 64;
+
+/// Where an image's corners came from, for messages.
+struct Detected {
+    view: Option<CalibrationView>,
+    size: (u32, u32),
+}
+
+fn progress(len: usize, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} ({eta})") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// A note beside the progress bar (on stderr even when the bar is hidden).
+fn note(bar: &ProgressBar, message: String) {
+    if bar.is_hidden() {
+        eprintln!("{message}");
+    } else {
+        bar.println(message);
+    }
+}
+
+fn view_name(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string())
+}
+
+/// Detects the board in one image; `None` when it is not there (complete or partial boards are both kept).
+fn detect(path: &Path, cols: u32, rows: u32, square: f64) -> Result<Detected, Failure> {
+    let board = lusar_vision::BoardSpec::new(cols, rows)
+        .map_err(|e| anyhow!("--board {cols}x{rows}: {e}"))
+        .bad_input()?;
+    let image = GreyImage::load(path)
+        .map_err(|e| anyhow!("{e}"))
+        .bad_input()?;
+    let size = (image.width(), image.height());
+    let detection = CheckerboardDetector::default()
+        .detect(&image, &board)
+        .map_err(|e| anyhow!("{}: {e}", path.display()))
+        .bad_input()?;
+    let view = detection.map(|d| {
+        CalibrationView::with_ids(
+            view_name(path),
+            d.corners
+                .iter()
+                .map(|c| Point3::new(square * f64::from(c.col), square * f64::from(c.row), 0.0))
+                .collect(),
+            d.corners
+                .iter()
+                .map(|c| Point2::new(c.xy[0], c.xy[1]))
+                .collect(),
+            d.corners.iter().map(|c| c.id).collect(),
+        )
+    });
+    Ok(Detected { view, size })
+}
+
+fn board_of(common: &BoardCalibrationArgs) -> Result<(u32, u32), Failure> {
+    let board = common
+        .board
+        .as_deref()
+        .ok_or_else(|| anyhow!("--board COLSxROWS is needed to detect corners in images"))
+        .bad_input()?;
+    let (c, r) = parse_board(board).bad_input()?;
+    if !(common.square > 0.0 && common.square.is_finite()) {
+        return Err(Failure::BadInput(anyhow!(
+            "--square must be a positive length, got {}",
+            common.square
+        )));
+    }
+    Ok((c as u32, r as u32))
+}
+
+fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| anyhow!("--image-size must be WxH (e.g. 640x480), got {s:?}"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| anyhow!("--image-size: bad width in {s:?}"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| anyhow!("--image-size: bad height in {s:?}"))?;
+    if w == 0 || h == 0 {
+        anyhow::bail!("--image-size must be positive, got {s:?}");
+    }
+    Ok((w, h))
+}
+
+fn read_points(path: &Path) -> Result<PointViews, Failure> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let read = match ext.as_str() {
+        "csv" => PointViews::read_csv(path),
+        "json" => PointViews::read_json(path),
+        _ => {
+            return Err(Failure::BadInput(anyhow!(
+                "{}: a point file must be .json or .csv",
+                path.display()
+            )));
+        }
+    };
+    read.map_err(|e| anyhow!("{e}")).bad_input()
+}
+
+fn image_size_of(
+    points: &PointViews,
+    given: Option<&str>,
+    path: &Path,
+) -> Result<(u32, u32), Failure> {
+    match (given, points.image_size) {
+        (Some(s), _) => parse_size(s).bad_input(),
+        (None, Some(size)) => Ok(size),
+        (None, None) => Err(Failure::BadInput(anyhow!(
+            "{}: the point file gives no image_size; pass --image-size WxH",
+            path.display()
+        ))),
+    }
+}
+
+fn mono_options(common: &BoardCalibrationArgs) -> Result<MonoOptions, Failure> {
+    if !(common.reject_k >= 0.0 && common.reject_k.is_finite()) {
+        return Err(Failure::BadInput(anyhow!(
+            "--reject-k must be 0 (off) or positive, got {}",
+            common.reject_k
+        )));
+    }
+    let outliers = if common.reject_k == 0.0 {
+        OutlierOptions::disabled()
+    } else {
+        OutlierOptions {
+            corner_k: common.reject_k,
+            view_k: common.reject_k,
+            ..OutlierOptions::default()
+        }
+    };
+    Ok(MonoOptions {
+        fix_skew: !common.free_skew,
+        fix_k3: common.fix_k3,
+        fix_tangential: common.fix_tangential,
+        fix_aspect_ratio: common.fix_aspect_ratio,
+        fix_principal_point: common.fix_principal_point,
+        outliers,
+        ..MonoOptions::default()
+    })
+}
+
+/// Calibration errors caused by the data (too few views, degenerate geometry) are bad input; the rest job failures.
+fn calibration_failure(e: CameraError) -> Failure {
+    match e {
+        CameraError::CalibrationSolver(_) => Failure::Job(anyhow!("calibration failed: {e}")),
+        other => Failure::BadInput(anyhow!("calibration refused: {other}")),
+    }
+}
+
+/// Output format chosen by the extension of -o.
+enum OutputFormat {
+    Json,
+    OpenCvYaml,
+}
+
+fn output_format(path: &Path) -> Result<OutputFormat, Failure> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "json" => Ok(OutputFormat::Json),
+        "yml" | "yaml" => Ok(OutputFormat::OpenCvYaml),
+        _ => Err(Failure::BadInput(anyhow!(
+            "-o {}: the extension says the format: .json (lusar) or .yml/.yaml (OpenCV FileStorage)",
+            path.display()
+        ))),
+    }
+}
+
+fn ros_path(prefix: &Path, suffix: &str) -> PathBuf {
+    let mut name = prefix
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "camera".into());
+    name.push_str(suffix);
+    name.push_str(".yaml");
+    prefix.with_file_name(name)
+}
+
+/// Checks every output up front, so that a refused overwrite costs no computation and leaves nothing half-written.
+fn check_outputs(common: &BoardCalibrationArgs, ros_suffixes: &[&str]) -> Result<(), Failure> {
+    if let Some(o) = &common.out.output {
+        output_format(o)?;
+        check_output(o, common.out.force).bad_input()?;
+    }
+    if let Some(prefix) = &common.ros {
+        for s in ros_suffixes {
+            check_output(&ros_path(prefix, s), common.out.force).bad_input()?;
+        }
+    }
+    Ok(())
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.retain(|x| x.is_finite());
+    v.sort_by(f64::total_cmp);
+    (!v.is_empty()).then(|| v[v.len() / 2])
+}
+
+fn uncertainty_spec(
+    calibration: &MonoCalibration,
+    given: Option<f64>,
+) -> Result<UncertaintyMapSpec, Failure> {
+    let distance = match given {
+        Some(d) if d > 0.0 && d.is_finite() => d,
+        Some(d) => {
+            return Err(Failure::BadInput(anyhow!(
+                "--uncertainty-distance must be positive, got {d}"
+            )));
+        }
+        None => median(
+            calibration
+                .views
+                .iter()
+                .filter(|v| v.view_used)
+                .map(|v| v.camera_from_board.translation.vector.norm())
+                .collect(),
+        )
+        .ok_or_else(|| Failure::Job(anyhow!("no view to take the board distance from")))?,
+    };
+    let (w, h) = (calibration.camera.width(), calibration.camera.height());
+    let rows = ((UNCERTAINTY_MAP_COLS as f64) * f64::from(h) / f64::from(w))
+        .round()
+        .max(2.0) as usize;
+    Ok(UncertaintyMapSpec {
+        distance,
+        cols: UNCERTAINTY_MAP_COLS,
+        rows,
+    })
+}
+
+#[derive(Serialize)]
+struct IntrinsicsOut {
+    rms_px: Option<f64>,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    skew: f64,
+    dist: [f64; 5],
+    sigma: Option<SigmaOut>,
+}
+
+#[derive(Serialize)]
+struct SigmaOut {
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    skew: f64,
+    dist: [f64; 5],
+}
+
+fn intrinsics_out(record: &CalibratedCamera) -> IntrinsicsOut {
+    let p = record.model.to_params();
+    IntrinsicsOut {
+        rms_px: record.rms_px,
+        fx: p[0],
+        fy: p[1],
+        cx: p[2],
+        cy: p[3],
+        skew: p[4],
+        dist: [p[5], p[6], p[7], p[8], p[9]],
+        sigma: record.intrinsic_sigmas.map(|s| SigmaOut {
+            fx: s[0],
+            fy: s[1],
+            cx: s[2],
+            cy: s[3],
+            skew: s[4],
+            dist: [s[5], s[6], s[7], s[8], s[9]],
+        }),
+    }
+}
+
+#[derive(Serialize)]
+struct DroppedOut {
+    view: String,
+    point_id: Option<u32>,
+    reason: String,
+}
+
+#[derive(Serialize)]
+struct CameraSummary {
+    views_used: usize,
+    views_given: usize,
+    points: usize,
+    #[serde(flatten)]
+    intrinsics: IntrinsicsOut,
+    dropped: Vec<DroppedOut>,
+}
+
+fn write_camera(record: &CalibratedCamera, path: &Path, force: bool) -> Result<(), Failure> {
+    let written = match output_format(path)? {
+        OutputFormat::Json => record.write_json(path, force),
+        OutputFormat::OpenCvYaml => record.write_opencv_yaml(path, force),
+    };
+    written.map_err(|e| anyhow!("{e}")).bad_input()
+}
+
+/// The views, the image size and how many views were given.
+type MonoInput = (Vec<CalibrationView>, (u32, u32), usize);
+
+fn camera_views(args: &CameraCalibrationArgs) -> Result<MonoInput, Failure> {
+    if let Some(points) = &args.points {
+        let file = read_points(points)?;
+        let size = image_size_of(&file, args.image_size.as_deref(), points)?;
+        let views = views_from_points(&file);
+        let n = views.len();
+        return Ok((views, size, n));
+    }
+    let (cols, rows) = board_of(&args.common)?;
+    let bar = progress(args.images.len(), "detecting");
+    let mut views = Vec::new();
+    let mut size: Option<((u32, u32), &PathBuf)> = None;
+    for path in &args.images {
+        let d = detect(path, cols, rows, args.common.square)?;
+        bar.inc(1);
+        match size {
+            Some((s, first)) if s != d.size => {
+                bar.finish_and_clear();
+                return Err(Failure::BadInput(anyhow!(
+                    "{}: {}x{} pixels, but {} is {}x{}: one camera's images have one size",
+                    path.display(),
+                    d.size.0,
+                    d.size.1,
+                    first.display(),
+                    s.0,
+                    s.1
+                )));
+            }
+            None => size = Some((d.size, path)),
+            _ => {}
+        }
+        match d.view {
+            Some(v) => views.push(v),
+            None => note(&bar, format!("{}: no board, view left out", path.display())),
+        }
+    }
+    bar.finish_and_clear();
+    let size = size.map(|(s, _)| s).unwrap_or((0, 0));
+    Ok((views, size, args.images.len()))
+}
+
+/// `lusar calibrate camera`.
+pub fn run_camera(args: &CameraCalibrationArgs) -> Result<(), Failure> {
+    let common = &args.common;
+    check_outputs(common, &[""])?;
+    let options = mono_options(common)?;
+    let (views, (w, h), given) = camera_views(args)?;
+    let calibration = calibrate_mono(&views, w, h, &options).map_err(calibration_failure)?;
+    let provenance = format!(
+        "lusar {} calibrate camera: {} of {} views, {} corners",
+        env!("CARGO_PKG_VERSION"),
+        calibration.views.iter().filter(|v| v.view_used).count(),
+        given,
+        calibration.num_points
+    );
+    let record = calibration.to_record(provenance);
+    if let Some(dir) = &common.report {
+        let spec = uncertainty_spec(&calibration, common.uncertainty_distance)?;
+        let data = calibration
+            .report_data("camera", &views, Some(spec))
+            .map_err(|e| anyhow!("report: {e}"))
+            .job_failed()?;
+        write_report(dir, &data, common.out.force)
+            .map_err(|e| anyhow!("{e}"))
+            .bad_input()?;
+    }
+    if let Some(o) = &common.out.output {
+        write_camera(&record, o, common.out.force)?;
+    }
+    if let Some(prefix) = &common.ros {
+        RosCameraInfo::mono(view_name(prefix), &record.model)
+            .write_yaml(ros_path(prefix, ""), common.out.force)
+            .map_err(|e| anyhow!("{e}"))
+            .bad_input()?;
+    }
+    let summary = CameraSummary {
+        views_used: calibration.views.iter().filter(|v| v.view_used).count(),
+        views_given: given,
+        points: calibration.num_points,
+        intrinsics: intrinsics_out(&record),
+        dropped: calibration
+            .dropped
+            .iter()
+            .map(|d| DroppedOut {
+                view: d.view.clone(),
+                point_id: d.point_id,
+                reason: format!("{:?}", d.reason),
+            })
+            .collect(),
+    };
+    if common.out.json {
+        say!(
+            "{}",
+            serde_json::to_string(&summary).map_err(|e| Failure::Job(e.into()))?
+        );
+    } else {
+        print_camera("camera", &summary.intrinsics);
+        say!(
+            "{} of {} views, {} corners; {} dropped as outliers",
+            summary.views_used,
+            summary.views_given,
+            summary.points,
+            summary.dropped.len()
+        );
+    }
+    Ok(())
+}
+
+fn print_camera(name: &str, c: &IntrinsicsOut) {
+    let s = c.sigma.as_ref();
+    let pm = |v: f64, sd: Option<f64>| match sd {
+        Some(sd) => format!("{v:.4} ± {sd:.4}"),
+        None => format!("{v:.4}"),
+    };
+    if let Some(rms) = c.rms_px {
+        say!("{name}: RMS {rms:.5} px");
+    }
+    say!(
+        "{name}: fx {}  fy {}  cx {}  cy {}  skew {}",
+        pm(c.fx, s.map(|s| s.fx)),
+        pm(c.fy, s.map(|s| s.fy)),
+        pm(c.cx, s.map(|s| s.cx)),
+        pm(c.cy, s.map(|s| s.cy)),
+        pm(c.skew, s.map(|s| s.skew)),
+    );
+    let names = ["k1", "k2", "p1", "p2", "k3"];
+    let dist: Vec<String> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| format!("{n} {}", pm(c.dist[i], s.map(|s| s.dist[i]))))
+        .collect();
+    say!("{name}: {}", dist.join("  "));
+}
+
+#[derive(Serialize)]
+struct StereoSummary {
+    views_used: usize,
+    views_given: usize,
+    rms_px: Option<f64>,
+    left: IntrinsicsOut,
+    right: IntrinsicsOut,
+    /// Rotation of right_from_left as a rotation vector (rad).
+    r_rvec: [f64; 3],
+    /// Rotation matrix of right_from_left, row-major.
+    r: [[f64; 3]; 3],
+    t: [f64; 3],
+    sigma_r_rvec: Option<[f64; 3]>,
+    sigma_t: Option<[f64; 3]>,
+    epipolar_median_px: f64,
+    epipolar_max_px: f64,
+}
+
+type StereoInput = (
+    Vec<CalibrationView>,
+    Vec<CalibrationView>,
+    (u32, u32),
+    usize,
+);
+
+fn stereo_views(args: &StereoCalibrationArgs) -> Result<StereoInput, Failure> {
+    if let (Some(lp), Some(rp)) = (&args.left_points, &args.right_points) {
+        let (lf, rf) = (read_points(lp)?, read_points(rp)?);
+        let size = image_size_of(&lf, args.image_size.as_deref(), lp)?;
+        let (l, r) = (views_from_points(&lf), views_from_points(&rf));
+        let n = l.len();
+        return Ok((l, r, size, n));
+    }
+    if args.left.len() != args.right.len() {
+        return Err(Failure::BadInput(anyhow!(
+            "{} left images but {} right images: they pair up in order",
+            args.left.len(),
+            args.right.len()
+        )));
+    }
+    let (cols, rows) = board_of(&args.common)?;
+    let bar = progress(args.left.len(), "detecting");
+    let (mut left, mut right) = (Vec::new(), Vec::new());
+    let mut size: Option<(u32, u32)> = None;
+    for (lp, rp) in args.left.iter().zip(&args.right) {
+        let l = detect(lp, cols, rows, args.common.square)?;
+        let r = detect(rp, cols, rows, args.common.square)?;
+        bar.inc(1);
+        for (d, p) in [(&l, lp), (&r, rp)] {
+            match size {
+                Some(s) if s != d.size => {
+                    bar.finish_and_clear();
+                    return Err(Failure::BadInput(anyhow!(
+                        "{}: {}x{} pixels, but the first image is {}x{} (both cameras must have one size)",
+                        p.display(),
+                        d.size.0,
+                        d.size.1,
+                        s.0,
+                        s.1
+                    )));
+                }
+                None => size = Some(d.size),
+                _ => {}
+            }
+        }
+        match (l.view, r.view) {
+            (Some(mut lv), Some(mut rv)) => {
+                // One name per pair, so that the solver pairs them and reports them by pair.
+                let name = format!("{}+{}", lv.name, rv.name);
+                lv.name = name.clone();
+                rv.name = name;
+                left.push(lv);
+                right.push(rv);
+            }
+            _ => note(
+                &bar,
+                format!(
+                    "{} / {}: board not found in both, pair left out",
+                    lp.display(),
+                    rp.display()
+                ),
+            ),
+        }
+    }
+    bar.finish_and_clear();
+    Ok((left, right, size.unwrap_or((0, 0)), args.left.len()))
+}
+
+/// `lusar calibrate stereo`.
+pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
+    let common = &args.common;
+    if common.ros.is_some() && args.no_rectify {
+        return Err(Failure::BadInput(anyhow!(
+            "--ros needs the rectification (its R and P matrices); drop --no-rectify"
+        )));
+    }
+    check_outputs(common, &["_left", "_right"])?;
+    let mono = mono_options(common)?;
+    let (left, right, (w, h), given) = stereo_views(args)?;
+    let options = StereoOptions {
+        fix_intrinsics: args.fix_intrinsics,
+        ..StereoOptions::default()
+    };
+    let calibration: StereoCalibration =
+        calibrate_stereo(&left, &right, w, h, &mono, &options).map_err(calibration_failure)?;
+    let used = calibration.views.iter().filter(|v| v.used).count();
+    let provenance = format!(
+        "lusar {} calibrate stereo: {used} of {given} pairs",
+        env!("CARGO_PKG_VERSION")
+    );
+    let record: CalibratedRig = calibration
+        .to_record(provenance, !args.no_rectify)
+        .map_err(|e| anyhow!("rectification: {e}"))
+        .job_failed()?;
+    if let Some(dir) = &common.report {
+        let (l, r) = calibration
+            .report_data("stereo", &left, &right)
+            .map_err(|e| anyhow!("report: {e}"))
+            .job_failed()?;
+        for (data, sub) in [(l, "left"), (r, "right")] {
+            write_report(dir.join(sub), &data, common.out.force)
+                .map_err(|e| anyhow!("{e}"))
+                .bad_input()?;
+        }
+    }
+    if let Some(o) = &common.out.output {
+        let written = match output_format(o)? {
+            OutputFormat::Json => record.write_json(o, common.out.force),
+            OutputFormat::OpenCvYaml => record.write_opencv_yaml(o, common.out.force),
+        };
+        written.map_err(|e| anyhow!("{e}")).bad_input()?;
+    }
+    if let Some(prefix) = &common.ros {
+        let (l, r) = RosCameraInfo::stereo_pair(&record, "left", "right")
+            .map_err(|e| anyhow!("{e}"))
+            .job_failed()?;
+        for (info, suffix) in [(l, "_left"), (r, "_right")] {
+            info.write_yaml(ros_path(prefix, suffix), common.out.force)
+                .map_err(|e| anyhow!("{e}"))
+                .bad_input()?;
+        }
+    }
+    let rot = calibration.right_from_left.rotation.to_rotation_matrix();
+    let m = rot.matrix();
+    let rvec = calibration.right_from_left.rotation.scaled_axis();
+    let t = calibration.right_from_left.translation.vector;
+    let mut left_out = intrinsics_out(&record.left);
+    let mut right_out = intrinsics_out(&record.right);
+    left_out.rms_px = None;
+    right_out.rms_px = None;
+    let summary = StereoSummary {
+        views_used: used,
+        views_given: given,
+        rms_px: record.rms_px,
+        left: left_out,
+        right: right_out,
+        r_rvec: [rvec.x, rvec.y, rvec.z],
+        r: [
+            [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+            [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+            [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+        ],
+        t: [t.x, t.y, t.z],
+        sigma_r_rvec: record.pose_sigmas.map(|s| [s[0], s[1], s[2]]),
+        sigma_t: record.pose_sigmas.map(|s| [s[3], s[4], s[5]]),
+        epipolar_median_px: calibration.epipolar.median_px,
+        epipolar_max_px: calibration.epipolar.max_px,
+    };
+    if common.out.json {
+        say!(
+            "{}",
+            serde_json::to_string(&summary).map_err(|e| Failure::Job(e.into()))?
+        );
+    } else {
+        if let Some(rms) = summary.rms_px {
+            say!("stereo: RMS {rms:.5} px over {used} of {given} pairs");
+        }
+        print_camera("left", &summary.left);
+        print_camera("right", &summary.right);
+        let st = summary.sigma_t.unwrap_or([f64::NAN; 3]);
+        let sr = summary.sigma_r_rvec.unwrap_or([f64::NAN; 3]);
+        say!(
+            "right_from_left: T [{:.5} ± {:.5}, {:.5} ± {:.5}, {:.5} ± {:.5}]",
+            t.x,
+            st[0],
+            t.y,
+            st[1],
+            t.z,
+            st[2]
+        );
+        say!(
+            "right_from_left: rvec [{:.6} ± {:.6}, {:.6} ± {:.6}, {:.6} ± {:.6}] rad",
+            rvec.x,
+            sr[0],
+            rvec.y,
+            sr[1],
+            rvec.z,
+            sr[2]
+        );
+        say!(
+            "epipolar distance: median {:.3} px, max {:.3} px",
+            summary.epipolar_median_px,
+            summary.epipolar_max_px
+        );
+    }
+    Ok(())
+}
