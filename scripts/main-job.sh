@@ -5,6 +5,9 @@
 #     validation sequence; results in target/main-job/ (JSON, and PLUS's ImageToProbe XML).
 #  2. Triangulation of every corner of OpenCV's real stereo sample (13 pairs) through OpenCV 4.10's stereo
 #     calibration, with covariances: neighbouring corners come out 1 square apart when everything is right.
+#  3. Stereo calibration of the same sample from the images, with the project's own corners: both cameras and
+#     right_from_left with their standard deviations, the PNG report, and the triangulation of step 2 repeated
+#     through this calibration instead of OpenCV's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA="${LUSAR_DATA:-../shared/data}"
@@ -36,3 +39,16 @@ echo "== 2. stereo triangulation (OpenCV stereo sample, real data)"
   --left "$REF"/corners_left/left*.txt \
   --right "$REF"/corners_right/right*.txt \
   --board 9x6 -o "$OUT/triangulated.json" --force
+
+echo
+echo "== 3. stereo calibration from the images (OpenCV stereo sample, own corners)"
+STEREO="$DATA/opencv-stereo"
+"$LUSAR" calibrate stereo --board 9x6 --square 1 \
+  --left "$STEREO"/left*.jpg --right "$STEREO"/right*.jpg \
+  -o "$OUT/stereo-rig.yml" --report "$OUT/stereo-report" --force
+echo "   (OpenCV 4.10 on OpenCV's corners, intrinsics fixed: RMS 0.21755 px, T = [-3.32812, 0.03736, 0.01481] squares)"
+"$LUSAR" triangulate \
+  --rig "$OUT/stereo-rig.yml" \
+  --left "$REF"/corners_left/left*.txt \
+  --right "$REF"/corners_right/right*.txt \
+  --board 9x6 -o "$OUT/triangulated-own-rig.json" --force
