@@ -1,0 +1,158 @@
+//! Planar patterns (checkerboards on a surround on a background) and their exact box-filtered means.
+//!
+//! ## Mathematics
+//! A pattern on a plane with coordinates `(x, y)` (mm) is
+//!
+//! ```text
+//! f(x, y) = outside + (surround − outside) · 1_S(x, y) + (m − surround) · 1_R(x, y) + a · 1_R(x, y) · q(x) q(y)
+//! ```
+//!
+//! with `R` the squares' rectangle, `S` the surround's (tape, margin), `m = (dark + bright)/2`, `a = (dark −
+//! bright)/2` and the square wave `q(t) = +1` where `floor(t / s)` is even, `−1` elsewhere, so that square
+//! `(floor(x/s), floor(y/s))` is dark when the sum of its indices is even (the convention of
+//! `lusar_vision::board` and `lusar_vision::strip`: square (0, 0) dark). Every term is a product of a function of
+//! `x` and one of `y`, so its mean over an axis-aligned box `[x ± hx] × [y ± hy]` is exact: the mean of an
+//! indicator is its overlap length over the box's, and `∫ q = Q(b) − Q(a)` with the triangle wave
+//! `Q(t) = r` for `r = t mod 2s ≤ s`, `2s − r` beyond.
+//!
+//! The renderer chooses the box so that its per-axis variance (`h² / 3`) is that of the pixel footprint (plus the
+//! defocus and in-focus blur) mapped onto the plane: exact area sampling for an axis-aligned footprint, a
+//! variance-matched approximation for a sheared one.
+
+/// A checkerboard: squares of `square` filling `rect = [x0, x1, y0, y1]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Checker {
+    /// The squares' rectangle `[x0, x1, y0, y1]` (mm).
+    pub rect: [f64; 4],
+    /// Square side (mm).
+    pub square: f64,
+    /// Value of the dark squares.
+    pub dark: f64,
+    /// Value of the bright squares.
+    pub bright: f64,
+}
+
+/// A planar pattern (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanarPattern {
+    /// The checkerboard, if any.
+    pub checker: Option<Checker>,
+    /// The surround's rectangle and value (tape, white margin), if any.
+    pub surround: Option<([f64; 4], f64)>,
+    /// Value beyond the surround.
+    pub outside: f64,
+}
+
+/// Smallest half-width (mm) of a box: keeps the means finite for a degenerate footprint.
+const MIN_HALF_WIDTH: f64 = 1e-9;
+
+#[inline]
+fn overlap(a: f64, b: f64, lo: f64, hi: f64) -> f64 {
+    (b.min(hi) - a.max(lo)).max(0.0)
+}
+
+/// `∫₀ᵗ q`, the triangle wave of period `2s`.
+#[inline]
+fn tri(t: f64, s: f64) -> f64 {
+    let p = 2.0 * s;
+    let r = t - p * (t / p).floor();
+    if r <= s { r } else { p - r }
+}
+
+/// `∫ q` over `[a, b] ∩ [lo, hi]`.
+#[inline]
+fn wave_integral(a: f64, b: f64, lo: f64, hi: f64, s: f64) -> f64 {
+    let (a, b) = (a.max(lo), b.min(hi));
+    if b <= a { 0.0 } else { tri(b, s) - tri(a, s) }
+}
+
+impl PlanarPattern {
+    /// The mean of the pattern over the box `[x − hx, x + hx] × [y − hy, y + hy]`.
+    #[inline]
+    pub fn box_mean(&self, x: f64, y: f64, hx: f64, hy: f64) -> f64 {
+        let hx = hx.max(MIN_HALF_WIDTH);
+        let hy = hy.max(MIN_HALF_WIDTH);
+        let (ax, bx, ay, by) = (x - hx, x + hx, y - hy, y + hy);
+        let (wx, wy) = (2.0 * hx, 2.0 * hy);
+        let mut v = self.outside;
+        let mut base = self.outside;
+        if let Some((r, s)) = self.surround {
+            let f = overlap(ax, bx, r[0], r[1]) / wx * overlap(ay, by, r[2], r[3]) / wy;
+            v += (s - self.outside) * f;
+            base = s;
+        }
+        if let Some(c) = &self.checker {
+            let r = c.rect;
+            let ox = overlap(ax, bx, r[0], r[1]) / wx;
+            if ox > 0.0 {
+                let oy = overlap(ay, by, r[2], r[3]) / wy;
+                if oy > 0.0 {
+                    let m = 0.5 * (c.dark + c.bright);
+                    let a = 0.5 * (c.dark - c.bright);
+                    let qx = wave_integral(ax, bx, r[0], r[1], c.square) / wx;
+                    let qy = wave_integral(ay, by, r[2], r[3], c.square) / wy;
+                    v += (m - base) * ox * oy + a * qx * qy;
+                }
+            }
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn board() -> PlanarPattern {
+        PlanarPattern {
+            checker: Some(Checker {
+                rect: [-1.0, 3.0, -1.0, 2.0],
+                square: 1.0,
+                dark: 0.0,
+                bright: 1.0,
+            }),
+            surround: Some(([-2.0, 4.0, -2.0, 3.0], 0.9)),
+            outside: 0.3,
+        }
+    }
+
+    /// Brute-force mean on a fine grid.
+    fn brute(p: &PlanarPattern, x: f64, y: f64, hx: f64, hy: f64) -> f64 {
+        let n = 400;
+        let mut s = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let px = x - hx + (i as f64 + 0.5) / n as f64 * 2.0 * hx;
+                let py = y - hy + (j as f64 + 0.5) / n as f64 * 2.0 * hy;
+                s += p.box_mean(px, py, 0.0, 0.0);
+            }
+        }
+        s / (n * n) as f64
+    }
+
+    #[test]
+    fn point_values_follow_the_colouring() {
+        let p = board();
+        assert_eq!(p.box_mean(0.5, 0.5, 0.0, 0.0), 0.0); // square (0, 0): dark
+        assert_eq!(p.box_mean(1.5, 0.5, 0.0, 0.0), 1.0);
+        assert_eq!(p.box_mean(-0.5, -0.5, 0.0, 0.0), 0.0); // square (-1, -1): dark
+        assert_eq!(p.box_mean(3.5, 0.5, 0.0, 0.0), 0.9); // surround
+        assert_eq!(p.box_mean(5.0, 0.5, 0.0, 0.0), 0.3); // outside
+    }
+
+    #[test]
+    fn box_means_are_exact() {
+        let p = board();
+        for &(x, y, hx, hy) in &[
+            (0.0, 0.0, 0.3, 0.2),
+            (0.9, 1.1, 0.5, 0.7),
+            (2.9, 1.9, 0.4, 0.4),
+            (3.1, -1.2, 1.3, 0.6),
+            (-0.37, 0.81, 0.05, 2.0),
+        ] {
+            let e = p.box_mean(x, y, hx, hy);
+            let b = brute(&p, x, y, hx, hy);
+            assert!((e - b).abs() < 5e-3, "{x} {y}: {e} vs {b}");
+        }
+    }
+}

@@ -1,0 +1,457 @@
+//! Stereo rigs of the apparatus: camera intrinsics, the focus model and the geometry of the pair.
+//!
+//! ## Rig geometry
+//! The left camera is the rig's frame (x right, y down, z forward). The right camera's centre is `baseline_mm` to
+//! the right. With `convergence_mm = D > 0` both cameras are toed in by `θ = atan(b / 2D)` so that their axes meet
+//! at `D` in front of the baseline's middle (`rig_from_left = R_y(θ)`, `rig_from_right = (b, 0, 0) · R_y(−θ) · M`
+//! with `M` the right camera's small misalignment, `R_y` a rotation about the cameras' y axis); with `D = 0` the
+//! axes are parallel (`θ = 0`). Then `right_from_left = rig_from_right⁻¹ · rig_from_left` (OpenCV's `R, T`).
+//!
+//! ## Focus model (how the paper preset's two narrow focus settings differ)
+//! A focus change moves the lens (unit focusing of a thin lens of focal length `f`): the image distance is
+//! `v(u) = f u / (u − f)` for an object in focus at `u`, and the focal length in pixels scales with `v`:
+//! `fx(u₂) = fx(u₁) · v(u₂) / v(u₁)` (the same for `fy`). The focusing group is assumed to decentre slightly as it
+//! travels, moving the principal point by a fixed few pixels between the presets, and the distortion coefficients
+//! change by a few percent with the magnification (see `docs/virtual-lab.md` for the figures and why).
+
+use lusar_camera::{CameraModel, Distortion, StereoRig};
+use lusar_geometry::rotation::{EulerOrder, rotation_from_euler};
+use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, invalid};
+
+/// The ten intrinsics in lusar's order (`fx, fy, cx, cy, skew, k1, k2, p1, p2, k3`), pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Intrinsics {
+    /// Focal length along x (pixels).
+    pub fx: f64,
+    /// Focal length along y (pixels).
+    pub fy: f64,
+    /// Principal point x (pixels, (0, 0) the centre of the top-left pixel).
+    pub cx: f64,
+    /// Principal point y (pixels).
+    pub cy: f64,
+    /// Skew `K[0][1]` (pixels).
+    #[serde(default)]
+    pub skew: f64,
+    /// Radial k1.
+    pub k1: f64,
+    /// Radial k2.
+    pub k2: f64,
+    /// Tangential p1.
+    #[serde(default)]
+    pub p1: f64,
+    /// Tangential p2.
+    #[serde(default)]
+    pub p2: f64,
+    /// Radial k3.
+    #[serde(default)]
+    pub k3: f64,
+}
+
+impl Intrinsics {
+    /// The camera model of an image `width x height`.
+    pub fn camera(&self, width: u32, height: u32) -> Result<CameraModel> {
+        Ok(CameraModel::new(
+            width,
+            height,
+            self.fx,
+            self.fy,
+            self.cx,
+            self.cy,
+            self.skew,
+            Distortion {
+                k1: self.k1,
+                k2: self.k2,
+                p1: self.p1,
+                p2: self.p2,
+                k3: self.k3,
+            },
+        )?)
+    }
+
+    /// The ten values in lusar's order.
+    pub fn to_array(&self) -> [f64; 10] {
+        [
+            self.fx, self.fy, self.cx, self.cy, self.skew, self.k1, self.k2, self.p1, self.p2, self.k3,
+        ]
+    }
+
+    /// These intrinsics refocused from `from_mm` to `to_mm` (see the module doc): focal lengths scaled by
+    /// `v(to) / v(from)` for a thin lens of `lens_focal_mm`, the principal point moved by `shift_px`, the radial
+    /// coefficients scaled by `distortion_scale`.
+    pub fn refocused(
+        &self,
+        lens_focal_mm: f64,
+        from_mm: f64,
+        to_mm: f64,
+        shift_px: [f64; 2],
+        distortion_scale: f64,
+    ) -> Self {
+        let v = |u: f64| lens_focal_mm * u / (u - lens_focal_mm);
+        let m = v(to_mm) / v(from_mm);
+        Self {
+            fx: self.fx * m,
+            fy: self.fy * m,
+            cx: self.cx + shift_px[0],
+            cy: self.cy + shift_px[1],
+            k1: self.k1 * distortion_scale,
+            k2: self.k2 * distortion_scale,
+            k3: self.k3 * distortion_scale,
+            ..*self
+        }
+    }
+}
+
+/// A stereo rig and its optics.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigSpec {
+    /// Name, used as the dataset folder (`narrow-100`).
+    pub name: String,
+    /// Image width (pixels).
+    pub width: u32,
+    /// Image height (pixels).
+    pub height: u32,
+    /// Distance between the optical centres (mm).
+    pub baseline_mm: f64,
+    /// Distance at which toed-in optical axes meet (mm); 0 for parallel axes.
+    pub convergence_mm: f64,
+    /// Small extra rotation of the right camera (degrees, x-y-z Euler angles): real rigs are never perfectly aligned.
+    pub right_misalignment_deg: [f64; 3],
+    /// Distance in focus (mm).
+    pub focus_mm: f64,
+    /// Range of distances the lens can focus on (mm); `focus_mm` must lie inside.
+    pub focus_range_mm: [f64; 2],
+    /// Entrance-pupil diameter (mm): sets the defocus blur, `b_px = aperture · fx · |1/z − 1/z_focus|`.
+    pub aperture_mm: f64,
+    /// Standard deviation (pixels) of the in-focus point-spread function (diffraction, aberrations, sensor).
+    pub optical_blur_px: f64,
+    /// Relative brightness lost at the image corners (0 = none); the fall-off is quadratic in the radius.
+    pub vignetting: f64,
+    /// Nominal distance (mm) from the left camera to the probe's marker (and to the board's centre).
+    pub working_distance_mm: f64,
+    /// Viewing direction's tilt from straight above the probe (degrees): about the probe's y axis (along the
+    /// wires), then about its x axis (along the array).
+    pub view_tilt_deg: [f64; 2],
+    /// The left camera.
+    pub left: Intrinsics,
+    /// The right camera.
+    pub right: Intrinsics,
+}
+
+/// Focal length (mm) of the narrow rig's lens, for the focus model: a 1/3-inch sensor 720 px wide (6.7 µm
+/// pixels) at `fx = 550 px` (see `docs/virtual-lab.md`).
+pub const NARROW_LENS_FOCAL_MM: f64 = 3.7;
+/// Principal point shift (pixels) of the narrow rig between its 100 mm and 160 mm focus (assumed decentring of
+/// the focusing group; the paper gives no figure).
+pub const NARROW_FOCUS_SHIFT_PX: [f64; 2] = [2.5, -1.5];
+/// Scale of the narrow rig's radial distortion coefficients at 160 mm focus relative to 100 mm (assumed).
+pub const NARROW_FOCUS_DISTORTION_SCALE: f64 = 1.03;
+
+/// The narrow (laparoscope-like) rig's left camera at 100 mm focus: 720x486, ~75° horizontal field of view,
+/// barrel distortion, non-square pixels of NTSC D1 (4:3 display of 720x486: `fy = 0.9 fx`).
+pub const NARROW_LEFT_100: Intrinsics = Intrinsics {
+    fx: 550.0,
+    fy: 495.0,
+    cx: 362.5,
+    cy: 240.0,
+    skew: 0.0,
+    k1: -0.30,
+    k2: 0.08,
+    p1: 0.0005,
+    p2: -0.0003,
+    k3: 0.0,
+};
+
+/// The narrow rig's right camera at 100 mm focus (a little different from the left, as two real cameras are).
+pub const NARROW_RIGHT_100: Intrinsics = Intrinsics {
+    fx: 552.2,
+    fy: 497.1,
+    cx: 359.4,
+    cy: 242.3,
+    skew: 0.0,
+    k1: -0.31,
+    k2: 0.085,
+    p1: -0.0004,
+    p2: 0.0002,
+    k3: 0.0,
+};
+
+impl RigSpec {
+    /// The narrow rig focused at `focus_mm` (100 mm: the base intrinsics; another distance: refocused).
+    pub fn narrow(focus_mm: f64) -> Self {
+        let refocus = |i: &Intrinsics| {
+            if focus_mm == 100.0 {
+                *i
+            } else {
+                // The shift is per 60 mm of focus travel (100 -> 160 mm), scaled linearly to other distances.
+                let s = (focus_mm - 100.0) / 60.0;
+                i.refocused(
+                    NARROW_LENS_FOCAL_MM,
+                    100.0,
+                    focus_mm,
+                    [NARROW_FOCUS_SHIFT_PX[0] * s, NARROW_FOCUS_SHIFT_PX[1] * s],
+                    1.0 + (NARROW_FOCUS_DISTORTION_SCALE - 1.0) * s,
+                )
+            }
+        };
+        Self {
+            name: format!("narrow-{focus_mm:.0}"),
+            width: 720,
+            height: 486,
+            baseline_mm: 5.0,
+            convergence_mm: 0.0,
+            right_misalignment_deg: [0.15, -0.3, 0.1],
+            focus_mm,
+            focus_range_mm: [30.0, 300.0],
+            aperture_mm: 0.5,
+            optical_blur_px: 0.6,
+            vignetting: 0.35,
+            working_distance_mm: focus_mm,
+            view_tilt_deg: [20.0, 10.0],
+            left: refocus(&NARROW_LEFT_100),
+            right: refocus(&NARROW_RIGHT_100),
+        }
+    }
+
+    /// The wide rig: two 1280x960 cameras 75 mm apart, toed in to meet at 150 mm, focused there.
+    pub fn wide() -> Self {
+        Self {
+            name: "wide".into(),
+            width: 1280,
+            height: 960,
+            baseline_mm: 75.0,
+            convergence_mm: 150.0,
+            right_misalignment_deg: [0.2, 0.1, -0.15],
+            focus_mm: 150.0,
+            focus_range_mm: [100.0, 1000.0],
+            aperture_mm: 1.0,
+            optical_blur_px: 0.7,
+            vignetting: 0.25,
+            working_distance_mm: 150.0,
+            view_tilt_deg: [15.0, 5.0],
+            left: Intrinsics {
+                fx: 1400.0,
+                fy: 1400.0,
+                cx: 641.3,
+                cy: 478.2,
+                skew: 0.0,
+                k1: -0.08,
+                k2: 0.06,
+                p1: 0.0002,
+                p2: 0.0001,
+                k3: 0.0,
+            },
+            right: Intrinsics {
+                fx: 1396.0,
+                fy: 1395.2,
+                cx: 636.9,
+                cy: 482.5,
+                skew: 0.0,
+                k1: -0.075,
+                k2: 0.055,
+                p1: -0.0001,
+                p2: 0.0003,
+                k3: 0.0,
+            },
+        }
+    }
+
+    /// The left camera model.
+    pub fn left_camera(&self) -> Result<CameraModel> {
+        self.left.camera(self.width, self.height)
+    }
+
+    /// The right camera model.
+    pub fn right_camera(&self) -> Result<CameraModel> {
+        self.right.camera(self.width, self.height)
+    }
+
+    /// `right_from_left` (see the module doc).
+    pub fn right_from_left(&self) -> Isometry3<f64> {
+        let theta = if self.convergence_mm > 0.0 {
+            (0.5 * self.baseline_mm / self.convergence_mm).atan()
+        } else {
+            0.0
+        };
+        let ry = |a: f64| Rotation3::from_axis_angle(&Vector3::y_axis(), a);
+        let m = rotation_from_euler(
+            EulerOrder::Xyz,
+            self.right_misalignment_deg.map(f64::to_radians),
+        );
+        let rig_from_left = Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_rotation_matrix(&ry(theta)),
+        );
+        let rig_from_right = Isometry3::from_parts(
+            Translation3::new(self.baseline_mm, 0.0, 0.0),
+            UnitQuaternion::from_rotation_matrix(&(ry(-theta) * m)),
+        );
+        rig_from_right.inverse() * rig_from_left
+    }
+
+    /// The stereo rig.
+    pub fn stereo(&self) -> Result<StereoRig> {
+        Ok(StereoRig::new(
+            self.left_camera()?,
+            self.right_camera()?,
+            self.right_from_left(),
+        )?)
+    }
+
+    /// Checks every field; `at` is the rig's path in the apparatus (`rigs[1]`).
+    pub fn validate(&self, at: &str) -> Result<()> {
+        let f = |name: &str| format!("{at}.{name}");
+        if self.name.is_empty()
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err(invalid(
+                f("name"),
+                format!(
+                    "{:?} must be a non-empty folder name of letters, digits, - and _",
+                    self.name
+                ),
+            ));
+        }
+        if !(16..=16384).contains(&self.width) || !(16..=16384).contains(&self.height) {
+            return Err(invalid(
+                f("width"),
+                format!(
+                    "{}x{} pixels is not an image size in 16..=16384",
+                    self.width, self.height
+                ),
+            ));
+        }
+        positive(&f("baseline_mm"), self.baseline_mm)?;
+        non_negative(&f("convergence_mm"), self.convergence_mm)?;
+        if self.convergence_mm > 0.0 && self.convergence_mm < self.baseline_mm {
+            return Err(invalid(
+                f("convergence_mm"),
+                format!(
+                    "{} mm is nearer than the baseline ({} mm): the cameras would squint",
+                    self.convergence_mm, self.baseline_mm
+                ),
+            ));
+        }
+        for (i, a) in self.right_misalignment_deg.iter().enumerate() {
+            if !(a.is_finite() && a.abs() <= 10.0) {
+                return Err(invalid(
+                    format!("{at}.right_misalignment_deg[{i}]"),
+                    format!("{a} is not within ±10°"),
+                ));
+            }
+        }
+        let [near, far] = self.focus_range_mm;
+        if !(near > 0.0 && near < far && far.is_finite()) {
+            return Err(invalid(
+                f("focus_range_mm"),
+                format!("[{near}, {far}] is not a range of positive distances"),
+            ));
+        }
+        positive(&f("focus_mm"), self.focus_mm)?;
+        if !(near..=far).contains(&self.focus_mm) {
+            return Err(invalid(
+                f("focus_mm"),
+                format!(
+                    "{} mm is outside the lens's focus range [{near}, {far}] mm",
+                    self.focus_mm
+                ),
+            ));
+        }
+        non_negative(&f("aperture_mm"), self.aperture_mm)?;
+        non_negative(&f("optical_blur_px"), self.optical_blur_px)?;
+        if !(0.0..1.0).contains(&self.vignetting) {
+            return Err(invalid(
+                f("vignetting"),
+                format!("{} is not in [0, 1)", self.vignetting),
+            ));
+        }
+        positive(&f("working_distance_mm"), self.working_distance_mm)?;
+        for (i, a) in self.view_tilt_deg.iter().enumerate() {
+            if !(a.is_finite() && a.abs() < 80.0) {
+                return Err(invalid(
+                    format!("{at}.view_tilt_deg[{i}]"),
+                    format!("{a} is not within ±80°"),
+                ));
+            }
+        }
+        for (side, i) in [("left", &self.left), ("right", &self.right)] {
+            i.camera(self.width, self.height).map_err(|e| {
+                invalid(format!("{at}.{side}"), e.to_string())
+            })?;
+            if !(0.0..=f64::from(self.width)).contains(&i.cx)
+                || !(0.0..=f64::from(self.height)).contains(&i.cy)
+            {
+                return Err(invalid(
+                    format!("{at}.{side}.cx"),
+                    format!(
+                        "principal point ({}, {}) is outside the {}x{} image",
+                        i.cx, i.cy, self.width, self.height
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks that a value is finite and > 0.
+pub(crate) fn positive(field: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && v > 0.0) {
+        return Err(invalid(field, format!("{v} must be positive")));
+    }
+    Ok(())
+}
+
+/// Checks that a value is finite and >= 0.
+pub(crate) fn non_negative(field: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(invalid(field, format!("{v} must not be negative")));
+    }
+    Ok(())
+}
+
+/// Checks that a value is finite and in `[lo, hi]`.
+pub(crate) fn in_range(field: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if !(v.is_finite() && v >= lo && v <= hi) {
+        return Err(invalid(field, format!("{v} is not in [{lo}, {hi}]")));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn narrow_focus_presets_differ_as_the_model_says() {
+        let a = RigSpec::narrow(100.0);
+        let b = RigSpec::narrow(160.0);
+        let r = b.left.fx / a.left.fx;
+        assert!(r < 1.0 && r > 0.97, "{r}");
+        assert!((b.left.cx - a.left.cx - 2.5).abs() < 1e-12);
+        a.validate("rigs[0]").unwrap();
+        b.validate("rigs[1]").unwrap();
+        RigSpec::wide().validate("rigs[2]").unwrap();
+    }
+
+    #[test]
+    fn baselines_and_toe_in() {
+        let n = RigSpec::narrow(100.0).right_from_left();
+        assert!((n.translation.vector.norm() - 5.0).abs() < 1e-9);
+        let w = RigSpec::wide();
+        let t = w.right_from_left();
+        assert!((t.translation.vector.norm() - 75.0).abs() < 1e-9);
+        // Both optical axes pass near the convergence point (0.5° misalignment allowed).
+        let theta = (37.5f64 / 150.0).atan();
+        let p_left = Vector3::new(0.0, 0.0, 150.0 / theta.cos());
+        let p_right = t * nalgebra::Point3::from(p_left);
+        assert!(p_right.x.abs() / p_right.z < 0.01, "{p_right}");
+    }
+}
