@@ -77,8 +77,9 @@ pub struct ProbeBody {
     pub tape_mm: [f64; 2],
     /// Reflectance of the body (dark plastic). Default 0.12.
     pub body: f64,
-    /// Reflectance of the tape around the strips. Default 0.45: a mid grey that contrasts with both square colours
-    /// (the paper: "contrasting tape").
+    /// Reflectance of the tape around the strips. Default 0.65: a light grey that contrasts with both square
+    /// colours (the paper: "contrasting tape") and is not the squares' mean grey, where edge crossings between a
+    /// square and the tape are ill-defined.
     pub tape: f64,
     /// Reflectance of the strips' dark squares. Default 0.08.
     pub dark: f64,
@@ -94,7 +95,7 @@ impl Default for ProbeBody {
             height_mm: lusar_tracking::marker::PAPER_BODY_HEIGHT_MM,
             tape_mm: lusar_tracking::marker::PAPER_FACE_SIZE_MM,
             body: 0.12,
-            tape: 0.45,
+            tape: 0.65,
             dark: 0.08,
             bright: 0.85,
         }
