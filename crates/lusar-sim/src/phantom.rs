@@ -39,7 +39,7 @@ pub fn phantom_definition(
         };
         let n = 3 * k;
         let wire = |i: usize, xf: f64, xb: f64| Wire {
-            id: Some((n + i) as u32),
+            id: None,
             name: format!("{}:F{xf:.1}_B{xb:.1}_Z{z:.1}", n + i),
             front: Point3::new(xf, y0, z),
             back: Point3::new(xb, y1, z),

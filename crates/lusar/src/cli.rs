@@ -27,6 +27,44 @@ pub enum Command {
     /// Calibrate a sensor (ultrasound: `probe_from_image` from N-wire phantom sequences).
     #[command(subcommand)]
     Calibrate(CalibrateCommand),
+    /// Render the virtual lab's dataset (stereo images, ultrasound sequences, ground truth) of an apparatus.
+    Simulate(SimulateArgs),
+}
+
+/// Dataset parts `lusar simulate --only` selects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SimKind {
+    /// Board views for stereo calibration.
+    Board,
+    /// N-wire ultrasound calibration sweeps.
+    Calibration,
+    /// Pinhead reconstruction sweeps.
+    Reconstruction,
+    /// The focus study.
+    Focus,
+}
+
+/// Arguments of `lusar simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The apparatus: `paper` (the paper's preset) or an apparatus TOML file (missing fields keep the preset's).
+    #[arg(value_name = "APPARATUS")]
+    pub apparatus: String,
+    /// Output folder (created; see docs/virtual-lab.md for the layout).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Seed of every random draw: the same seed gives the same bytes.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Replace existing files.
+    #[arg(long)]
+    pub force: bool,
+    /// Only these parts (repeatable).
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub only: Vec<SimKind>,
+    /// At most this many frames per part (a quick subset; the poses are the full run's).
+    #[arg(long, value_name = "N")]
+    pub max_frames: Option<usize>,
 }
 
 /// What to calibrate.

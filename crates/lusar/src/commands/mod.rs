@@ -3,6 +3,7 @@
 mod calibrate_ultrasound;
 mod detect;
 mod register;
+mod simulate;
 mod triangulate;
 
 use crate::cli::{CalibrateCommand, Cli, Command};
@@ -15,6 +16,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Register(args) => register::run(&args),
         Command::Triangulate(args) => triangulate::run(&args),
         Command::Calibrate(CalibrateCommand::Ultrasound(args)) => calibrate_ultrasound::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
     }
 }
 

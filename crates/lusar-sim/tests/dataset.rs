@@ -1,0 +1,171 @@
+//! The dataset on disk: same seed, same bytes; no overwriting without `force`; bad parameters give clear errors.
+
+use std::path::{Path, PathBuf};
+
+use lusar_sim::apparatus::{Apparatus, Job, Kind};
+use lusar_sim::truth::PartTruth;
+use lusar_sim::{DatasetOptions, Lab, Models, SimError, write_dataset};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lusar-sim-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn small() -> (Lab, DatasetOptions) {
+    let mut a = Apparatus::paper();
+    a.jobs = vec![
+        Job {
+            rig: "narrow-100".into(),
+            kind: Kind::Board,
+        },
+        Job {
+            rig: "narrow-100".into(),
+            kind: Kind::Calibration,
+        },
+    ];
+    let opts = DatasetOptions {
+        max_frames: Some(2),
+        ..Default::default()
+    };
+    (Lab::new(a, Models::paper()).unwrap(), opts)
+}
+
+#[test]
+fn same_seed_same_bytes_and_no_silent_overwrite() {
+    let (lab, opts) = small();
+    let (a, b, c) = (tmp("a"), tmp("b"), tmp("c"));
+    write_dataset(&lab, &a, 5, &opts, &mut |_, _, _| {}).unwrap();
+    write_dataset(&lab, &b, 5, &opts, &mut |_, _, _| {}).unwrap();
+    write_dataset(&lab, &c, 6, &opts, &mut |_, _, _| {}).unwrap();
+    let (fa, fb, fc) = (files(&a), files(&b), files(&c));
+    assert!(fa.len() >= 5 + 2 * 4 + 1 + 2, "{}", fa.len());
+    assert_eq!(fa, fb, "the same seed gives the same bytes");
+    let differ = fa.iter().zip(&fc).filter(|(x, y)| x.1 != y.1).count();
+    assert!(differ > 0 && fa.iter().any(|(p, _)| p.ends_with("us.mha")));
+    // The truth reads back and names the files next to it.
+    let t = PartTruth::read(&a.join("narrow-100/calibration/truth.json")).unwrap();
+    assert_eq!(t.frames.len(), 2);
+    assert!(a.join("narrow-100/calibration").join(&t.frames[1].left_image).exists());
+    assert_eq!(t.frames[0].echoes.len(), 9);
+    // Writing again without force is refused before anything is written; with force it replaces.
+    let e = write_dataset(&lab, &a, 5, &opts, &mut |_, _, _| {}).unwrap_err();
+    assert!(matches!(e, SimError::Exists { .. }), "{e}");
+    assert!(e.to_string().contains("--force"));
+    let forced = DatasetOptions {
+        force: true,
+        ..opts.clone()
+    };
+    write_dataset(&lab, &a, 5, &forced, &mut |_, _, _| {}).unwrap();
+    assert_eq!(files(&a), fb);
+    for d in [a, b, c] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn the_written_sequences_and_config_read_back() {
+    let (lab, opts) = small();
+    let d = tmp("read");
+    write_dataset(&lab, &d, 3, &opts, &mut |_, _, _| {}).unwrap();
+    let seq = lusar_ultrasound::read_sequence(d.join("narrow-100/calibration/us.mha")).unwrap();
+    assert_eq!(seq.frame_count(), 2);
+    let f = seq.frame(0).unwrap();
+    f.rigid_transform("ProbeToTracker").unwrap();
+    f.rigid_transform("ReferenceToTracker").unwrap();
+    let ds = lusar_ultrasound::read_device_set(d.join("plus-config.xml")).unwrap();
+    assert_eq!(ds.phantom.unwrap().patterns.len(), 3);
+    assert!(ds.segmentation.is_some());
+    let ph = lusar_ultrasound::config::phantom_toml::read_phantom_toml(d.join("phantom.toml")).unwrap();
+    assert_eq!(ph.patterns, lab.phantom.patterns);
+    lusar_tracking::marker_toml::read_probe_marker(d.join("probe.toml")).unwrap();
+    lusar_tracking::marker_toml::read_phantom_fiducials(d.join("fiducials.toml")).unwrap();
+    let again = Apparatus::read_toml(d.join("apparatus.toml")).unwrap();
+    assert_eq!(again, lab.apparatus);
+    let _ = std::fs::remove_dir_all(d);
+}
+
+fn refused(a: Apparatus, needle: &str) {
+    let e = Lab::new(a, Models::paper())
+        .and_then(|lab| {
+            let jobs = lab.apparatus.jobs.clone();
+            for j in &jobs {
+                lab.plan(j, 1)?;
+            }
+            Ok(())
+        })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(needle), "expected {needle:?} in: {e}");
+    println!("{e}");
+}
+
+#[test]
+fn bad_parameters_give_clear_errors() {
+    let mut a = Apparatus::paper();
+    a.rigs[0].baseline_mm = -5.0;
+    refused(a, "rigs[0].baseline_mm: -5 must be positive");
+
+    let mut a = Apparatus::paper();
+    a.board.squares = [2, 10];
+    refused(a, "board.squares");
+
+    let mut a = Apparatus::paper();
+    a.board.square_mm = 30.0;
+    refused(a, "board is too large for the view");
+
+    let mut a = Apparatus::paper();
+    a.rigs[1].focus_mm = 400.0;
+    refused(a, "outside the lens's focus range");
+
+    let mut a = Apparatus::paper();
+    a.rigs[0].working_distance_mm = 10.0;
+    a.jobs.retain(|j| j.rig == "narrow-100" && j.kind == Kind::Calibration);
+    refused(a, "outside every view");
+
+
+    let mut a = Apparatus::paper();
+    a.phantom.n_width_mm = 2.0;
+    refused(a, "phantom.diagonal_inset_mm");
+
+    let mut a = Apparatus::paper();
+    a.probe.tape_mm = [40.0, 9.0];
+    refused(a, "outside the");
+
+    let mut a = Apparatus::paper();
+    a.jobs.push(Job {
+        rig: "nowhere".into(),
+        kind: Kind::Board,
+    });
+    refused(a, "no rig is named \"nowhere\"");
+
+    let e = Apparatus::from_toml_str("[board]\nsquare_mm = 5.0\ncolour = 3\n", Path::new("lab.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("lab.toml:3:"), "{e}");
+    let e = Apparatus::from_toml_str("[ultrasound]\ndepth_mm = -20.0\n", Path::new("lab.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ultrasound.depth_mm"), "{e}");
+    // A partial file keeps the preset's other values.
+    let a = Apparatus::from_toml_str("[board]\nviews = 12\n", Path::new("lab.toml")).unwrap();
+    assert_eq!(a.board.views, 12);
+    assert_eq!(a.rigs, Apparatus::paper().rigs);
+}
