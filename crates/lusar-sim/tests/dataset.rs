@@ -146,7 +146,7 @@ fn bad_parameters_give_clear_errors() {
     refused(a, "phantom.diagonal_inset_mm");
 
     let mut a = Apparatus::paper();
-    a.probe.tape_mm = [40.0, 9.0];
+    a.probe.tape_mm = [45.0, 9.0];
     refused(a, "outside the");
 
     let mut a = Apparatus::paper();
