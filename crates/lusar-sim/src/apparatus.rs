@@ -576,7 +576,12 @@ impl Apparatus {
             ));
         }
         for (k, a) in u.mount_rotation_deg.iter().enumerate() {
-            in_range(&format!("ultrasound.mount_rotation_deg[{k}]"), *a, -30.0, 30.0)?;
+            in_range(
+                &format!("ultrasound.mount_rotation_deg[{k}]"),
+                *a,
+                -30.0,
+                30.0,
+            )?;
         }
         for (k, a) in u.mount_offset_mm.iter().enumerate() {
             in_range(&format!("ultrasound.mount_offset_mm[{k}]"), *a, -10.0, 10.0)?;
@@ -588,7 +593,12 @@ impl Apparatus {
         in_range("ultrasound.tgc_fraction", u.tgc_fraction, 0.0, 1.0)?;
         in_range("ultrasound.speckle_db", u.speckle_db, -120.0, 0.0)?;
         in_range("ultrasound.noise_db", u.noise_db, -120.0, 0.0)?;
-        in_range("ultrasound.dynamic_range_db", u.dynamic_range_db, 10.0, 120.0)?;
+        in_range(
+            "ultrasound.dynamic_range_db",
+            u.dynamic_range_db,
+            10.0,
+            120.0,
+        )?;
         non_negative("ultrasound.specular_exponent", u.specular_exponent)?;
         Ok(())
     }
@@ -607,7 +617,10 @@ impl Apparatus {
             ));
         }
         if p.depths_mm.is_empty() {
-            return Err(invalid("phantom.depths_mm", "the phantom needs at least one N"));
+            return Err(invalid(
+                "phantom.depths_mm",
+                "the phantom needs at least one N",
+            ));
         }
         for (k, d) in p.depths_mm.iter().enumerate() {
             positive(&format!("phantom.depths_mm[{k}]"), *d)?;

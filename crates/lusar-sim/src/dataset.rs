@@ -166,8 +166,16 @@ pub fn write_dataset(
         Ok(())
     };
     let a = &lab.apparatus;
-    put(out.join("apparatus.toml"), a.to_toml()?.as_bytes(), &mut summary)?;
-    put(out.join("phantom.toml"), phantom_to_toml(&lab.phantom).as_bytes(), &mut summary)?;
+    put(
+        out.join("apparatus.toml"),
+        a.to_toml()?.as_bytes(),
+        &mut summary,
+    )?;
+    put(
+        out.join("phantom.toml"),
+        phantom_to_toml(&lab.phantom).as_bytes(),
+        &mut summary,
+    )?;
     put(
         out.join("probe.toml"),
         probe_marker_to_toml(&lab.models.marker).as_bytes(),
@@ -188,10 +196,12 @@ pub fn write_dataset(
         if !rays_cache.contains_key(&plan.rig.name) {
             rays_cache.insert(plan.rig.name.clone(), RigRays::new(&plan.cams)?);
         }
-        let rays = rays_cache.get(&plan.rig.name).ok_or_else(|| SimError::Encode {
-            what: name.clone(),
-            message: "rays missing".into(),
-        })?;
+        let rays = rays_cache
+            .get(&plan.rig.name)
+            .ok_or_else(|| SimError::Encode {
+                what: name.clone(),
+                message: "rays missing".into(),
+            })?;
         let mut truth = lab.part_truth(plan, seed);
         let [uw, uh] = a.ultrasound.image_size();
         let mut seq = Sequence::new(uw, uh, PixelType::U8);
@@ -201,8 +211,16 @@ pub fn write_dataset(
             .insert("UltrasoundImageType".into(), "BRIGHTNESS".into());
         for i in 0..*n {
             let f = lab.render_frame(plan, rays, i)?;
-            put(dir.join(&f.truth.left_image), &f.left.to_png()?, &mut summary)?;
-            put(dir.join(&f.truth.right_image), &f.right.to_png()?, &mut summary)?;
+            put(
+                dir.join(&f.truth.left_image),
+                &f.left.to_png()?,
+                &mut summary,
+            )?;
+            put(
+                dir.join(&f.truth.right_image),
+                &f.right.to_png()?,
+                &mut summary,
+            )?;
             if let (Some(us), Some(cp), Some(cph)) =
                 (&f.us, f.truth.camera_from_probe, plan.camera_from_phantom)
             {
@@ -238,7 +256,11 @@ pub fn write_dataset(
             summary.files += 1;
             summary.bytes += std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
         }
-        put(dir.join("truth.json"), &json("truth", &truth)?, &mut summary)?;
+        put(
+            dir.join("truth.json"),
+            &json("truth", &truth)?,
+            &mut summary,
+        )?;
         summary.frames.insert(name, *n);
     }
     Ok(summary)

@@ -291,7 +291,12 @@ impl Lab {
     }
 
     /// Renders frame `index` of a plan.
-    pub fn render_frame(&self, plan: &PartPlan, rays: &RigRays, index: usize) -> Result<RenderedFrame> {
+    pub fn render_frame(
+        &self,
+        plan: &PartPlan,
+        rays: &RigRays,
+        index: usize,
+    ) -> Result<RenderedFrame> {
         let a = &self.apparatus;
         let exposure = self.exposure(&plan.rig);
         let frame_seed = |what: &str| seed_for(plan.seed, &format!("{what}_{index:02}"));
@@ -327,11 +332,29 @@ impl Lab {
                 .board_poses
                 .get(index)
                 .ok_or_else(|| invalid("frame", format!("no board view {index}")))?;
-            let scenes = [board_scene(&a.board, pose), board_scene(&a.board, &(rl * pose))];
-            let left = render(&scenes[0], &plan.cams.left, &rays.left, &exposure, frame_seed("left"))?;
-            let right = render(&scenes[1], &plan.cams.right, &rays.right, &exposure, frame_seed("right"))?;
+            let scenes = [
+                board_scene(&a.board, pose),
+                board_scene(&a.board, &(rl * pose)),
+            ];
+            let left = render(
+                &scenes[0],
+                &plan.cams.left,
+                &rays.left,
+                &exposure,
+                frame_seed("left"),
+            )?;
+            let right = render(
+                &scenes[1],
+                &plan.cams.right,
+                &rays.right,
+                &exposure,
+                frame_seed("right"),
+            )?;
             let corners = board_corners(&a.board);
-            for (side, cam, from) in [(0, &plan.cams.left, *pose), (1, &plan.cams.right, rl * pose)] {
+            for (side, cam, from) in [
+                (0, &plan.cams.left, *pose),
+                (1, &plan.cams.right, rl * pose),
+            ] {
                 let pts: Vec<PointTruth> = corners
                     .iter()
                     .enumerate()
@@ -369,7 +392,9 @@ impl Lab {
             message: "a probe part without camera_from_phantom".into(),
         })?;
         let m = &self.models;
-        let scene_for = |camera_from_probe: &Isometry3<f64>, camera_from_phantom: &Isometry3<f64>| -> CameraScene {
+        let scene_for = |camera_from_probe: &Isometry3<f64>,
+                         camera_from_phantom: &Isometry3<f64>|
+         -> CameraScene {
             probe_scene(
                 &a.probe,
                 &m.marker,
@@ -383,9 +408,24 @@ impl Lab {
             scene_for(&cp, &camera_from_phantom),
             scene_for(&(rl * cp), &(rl * camera_from_phantom)),
         ];
-        let left = render(&scenes[0], &plan.cams.left, &rays.left, &exposure, frame_seed("left"))?;
-        let right = render(&scenes[1], &plan.cams.right, &rays.right, &exposure, frame_seed("right"))?;
-        for (side, cam, from) in [(0usize, &plan.cams.left, cp), (1, &plan.cams.right, rl * cp)] {
+        let left = render(
+            &scenes[0],
+            &plan.cams.left,
+            &rays.left,
+            &exposure,
+            frame_seed("left"),
+        )?;
+        let right = render(
+            &scenes[1],
+            &plan.cams.right,
+            &rays.right,
+            &exposure,
+            frame_seed("right"),
+        )?;
+        for (side, cam, from) in [
+            (0usize, &plan.cams.left, cp),
+            (1, &plan.cams.right, rl * cp),
+        ] {
             let eye = from.inverse() * Point3::origin();
             let pts: Vec<PointTruth> = m
                 .marker
@@ -411,7 +451,8 @@ impl Lab {
             }
         }
         let us = &a.ultrasound;
-        let image_from_phantom = self.probe_from_image.inverse() * pose.phantom_from_probe.inverse();
+        let image_from_phantom =
+            self.probe_from_image.inverse() * pose.phantom_from_probe.inverse();
         let [w, h] = us.image_size();
         let inside_us = |px: &[f64; 2]| {
             px[0] >= -0.5 && px[1] >= -0.5 && px[0] <= w as f64 - 0.5 && px[1] <= h as f64 - 0.5
@@ -438,7 +479,10 @@ impl Lab {
             camera_mm: [pc.x, pc.y, pc.z],
             image_mm: [pi.x, pi.y, pi.z],
             px: [pi.x / sx, pi.y / sy],
-            top_px: [pi.x / sx, (pi.y - (radius * radius - pi.z * pi.z).max(0.0).sqrt()) / sy],
+            top_px: [
+                pi.x / sx,
+                (pi.y - (radius * radius - pi.z * pi.z).max(0.0).sqrt()) / sy,
+            ],
         });
         let us_frame = render_us(
             us,

@@ -39,12 +39,12 @@ pub mod poses;
 pub mod render;
 pub mod rig;
 pub mod scene;
-pub mod truth;
 mod toml_out;
+pub mod truth;
 
 pub use apparatus::{Apparatus, Job, Kind};
-pub use error::{Result, SimError};
 pub use dataset::{DatasetOptions, DatasetSummary, write_dataset};
+pub use error::{Result, SimError};
 pub use frame::GreyFrame;
 pub use lab::{Lab, Models};
 pub use rig::{Intrinsics, RigSpec};

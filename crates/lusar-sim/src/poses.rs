@@ -90,7 +90,8 @@ impl RigCameras {
 
     /// Whether a left-camera point is inside both images by `margin` pixels.
     pub fn sees(&self, p_left: &Point3<f64>, margin: f64) -> bool {
-        inside(&self.left, p_left, margin) && inside(&self.right, &(self.right_from_left * p_left), margin)
+        inside(&self.left, p_left, margin)
+            && inside(&self.right, &(self.right_from_left * p_left), margin)
     }
 }
 
@@ -202,9 +203,14 @@ pub struct ProbePose {
 }
 
 /// Whether the marker is seen: at least one face wholly inside both images and facing the cameras.
-pub fn marker_seen(cams: &RigCameras, marker: &ProbeMarker, camera_from_probe: &Isometry3<f64>) -> bool {
+pub fn marker_seen(
+    cams: &RigCameras,
+    marker: &ProbeMarker,
+    camera_from_probe: &Isometry3<f64>,
+) -> bool {
     let eye_probe = camera_from_probe.inverse() * Point3::origin();
-    let eye_right = camera_from_probe.inverse() * (cams.right_from_left.inverse() * Point3::origin());
+    let eye_right =
+        camera_from_probe.inverse() * (cams.right_from_left.inverse() * Point3::origin());
     let cos_max = MAX_FACE_VIEW_ANGLE_DEG.to_radians().cos();
     marker.faces.iter().any(|f| {
         let n = f.outward_normal();
@@ -213,7 +219,9 @@ pub fn marker_seen(cams: &RigCameras, marker: &ProbeMarker, camera_from_probe: &
                 return false;
             };
             let faces = |eye: &Point3<f64>| n.dot(&(eye - p).normalize()) > cos_max;
-            faces(&eye_probe) && faces(&eye_right) && cams.sees(&(camera_from_probe * p), MARKER_MARGIN_PX)
+            faces(&eye_probe)
+                && faces(&eye_right)
+                && cams.sees(&(camera_from_probe * p), MARKER_MARGIN_PX)
         })
     })
 }
@@ -234,7 +242,8 @@ fn us_ok(
     match req {
         UsRequirement::AllWires(ph) => {
             let c = wire_crossings(ph, &image_from_phantom, us);
-            c.len() == 3 * ph.patterns.len() && c.iter().all(|w| within(w.image_mm[0], w.image_mm[1]))
+            c.len() == 3 * ph.patterns.len()
+                && c.iter().all(|w| within(w.image_mm[0], w.image_mm[1]))
         }
         UsRequirement::Pinhead(p) => {
             let q = image_from_phantom * p;
@@ -289,9 +298,10 @@ pub fn sample_probe_sweep(
             let phantom_from_image = phantom_from_probe * probe_from_image;
             let e = (phantom_from_image.inverse() * p).z;
             let normal = phantom_from_image.rotation * Vector3::z();
-            phantom_from_probe =
-                Isometry3::from_parts(Translation3::from(normal * (e - jitter)), UnitQuaternion::identity())
-                    * phantom_from_probe;
+            phantom_from_probe = Isometry3::from_parts(
+                Translation3::from(normal * (e - jitter)),
+                UnitQuaternion::identity(),
+            ) * phantom_from_probe;
         }
         let camera_from_probe = camera_from_phantom * phantom_from_probe;
         if marker_seen(cams, marker, &camera_from_probe)

@@ -75,7 +75,8 @@ impl Intrinsics {
     /// The ten values in lusar's order.
     pub fn to_array(&self) -> [f64; 10] {
         [
-            self.fx, self.fy, self.cx, self.cy, self.skew, self.k1, self.k2, self.p1, self.p2, self.k3,
+            self.fx, self.fy, self.cx, self.cy, self.skew, self.k1, self.k2, self.p1, self.p2,
+            self.k3,
         ]
     }
 
@@ -382,9 +383,8 @@ impl RigSpec {
             }
         }
         for (side, i) in [("left", &self.left), ("right", &self.right)] {
-            i.camera(self.width, self.height).map_err(|e| {
-                invalid(format!("{at}.{side}"), e.to_string())
-            })?;
+            i.camera(self.width, self.height)
+                .map_err(|e| invalid(format!("{at}.{side}"), e.to_string()))?;
             if !(0.0..=f64::from(self.width)).contains(&i.cx)
                 || !(0.0..=f64::from(self.height)).contains(&i.cy)
             {

@@ -26,7 +26,10 @@ fn run(rig: &str) -> (usize, usize, f64, f64) {
     let (mut found, mut total, mut sq, mut worst, mut n) = (0, 0, 0.0, 0.0f64, 0usize);
     for i in 0..Lab::frame_count(&plan) {
         let f = lab.render_frame(&plan, &rays, i).unwrap();
-        for (img, truth) in [(&f.left, &f.truth.left_points), (&f.right, &f.truth.right_points)] {
+        for (img, truth) in [
+            (&f.left, &f.truth.left_points),
+            (&f.right, &f.truth.right_points),
+        ] {
             total += 1;
             let g = GreyImage::from_raw(img.width(), img.height(), img.data().to_vec()).unwrap();
             let Some(det) = detect_board(&g, &spec, &DetectorConfig::default()).unwrap() else {
@@ -38,7 +41,11 @@ fn run(rig: &str) -> (usize, usize, f64, f64) {
             for corner in &det.corners {
                 let t = truth.iter().find(|p| p.id == corner.id).unwrap();
                 let e = (corner.xy[0] - t.xy[0]).hypot(corner.xy[1] - t.xy[1]);
-                assert!(e < WRONG_ID_PX, "{rig} view {i}: corner {} is {e:.2} px from its truth", corner.id);
+                assert!(
+                    e < WRONG_ID_PX,
+                    "{rig} view {i}: corner {} is {e:.2} px from its truth",
+                    corner.id
+                );
                 sq += e * e;
                 worst = worst.max(e);
                 n += 1;
@@ -46,7 +53,9 @@ fn run(rig: &str) -> (usize, usize, f64, f64) {
         }
     }
     let rms = (sq / n.max(1) as f64).sqrt();
-    println!("{rig}: complete boards {found}/{total}, {n} corners, RMS {rms:.4} px, worst {worst:.3} px");
+    println!(
+        "{rig}: complete boards {found}/{total}, {n} corners, RMS {rms:.4} px, worst {worst:.3} px"
+    );
     (found, total, rms, worst)
 }
 

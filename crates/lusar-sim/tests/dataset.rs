@@ -21,7 +21,10 @@ fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
             if p.is_dir() {
                 stack.push(p);
             } else {
-                out.push((p.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&p).unwrap()));
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
             }
         }
     }
@@ -63,7 +66,11 @@ fn same_seed_same_bytes_and_no_silent_overwrite() {
     // The truth reads back and names the files next to it.
     let t = PartTruth::read(&a.join("narrow-100/calibration/truth.json")).unwrap();
     assert_eq!(t.frames.len(), 2);
-    assert!(a.join("narrow-100/calibration").join(&t.frames[1].left_image).exists());
+    assert!(
+        a.join("narrow-100/calibration")
+            .join(&t.frames[1].left_image)
+            .exists()
+    );
     assert_eq!(t.frames[0].echoes.len(), 9);
     // Writing again without force is refused before anything is written; with force it replaces.
     let e = write_dataset(&lab, &a, 5, &opts, &mut |_, _, _| {}).unwrap_err();
@@ -93,7 +100,8 @@ fn the_written_sequences_and_config_read_back() {
     let ds = lusar_ultrasound::read_device_set(d.join("plus-config.xml")).unwrap();
     assert_eq!(ds.phantom.unwrap().patterns.len(), 3);
     assert!(ds.segmentation.is_some());
-    let ph = lusar_ultrasound::config::phantom_toml::read_phantom_toml(d.join("phantom.toml")).unwrap();
+    let ph =
+        lusar_ultrasound::config::phantom_toml::read_phantom_toml(d.join("phantom.toml")).unwrap();
     assert_eq!(ph.patterns, lab.phantom.patterns);
     lusar_tracking::marker_toml::read_probe_marker(d.join("probe.toml")).unwrap();
     lusar_tracking::marker_toml::read_phantom_fiducials(d.join("fiducials.toml")).unwrap();
@@ -137,9 +145,9 @@ fn bad_parameters_give_clear_errors() {
 
     let mut a = Apparatus::paper();
     a.rigs[0].working_distance_mm = 10.0;
-    a.jobs.retain(|j| j.rig == "narrow-100" && j.kind == Kind::Calibration);
+    a.jobs
+        .retain(|j| j.rig == "narrow-100" && j.kind == Kind::Calibration);
     refused(a, "outside every view");
-
 
     let mut a = Apparatus::paper();
     a.phantom.n_width_mm = 2.0;
@@ -156,9 +164,12 @@ fn bad_parameters_give_clear_errors() {
     });
     refused(a, "no rig is named \"nowhere\"");
 
-    let e = Apparatus::from_toml_str("[board]\nsquare_mm = 5.0\ncolour = 3\n", Path::new("lab.toml"))
-        .unwrap_err()
-        .to_string();
+    let e = Apparatus::from_toml_str(
+        "[board]\nsquare_mm = 5.0\ncolour = 3\n",
+        Path::new("lab.toml"),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.starts_with("lab.toml:3:"), "{e}");
     let e = Apparatus::from_toml_str("[ultrasound]\ndepth_mm = -20.0\n", Path::new("lab.toml"))
         .unwrap_err()

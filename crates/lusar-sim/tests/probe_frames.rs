@@ -32,7 +32,9 @@ fn frames(rig: &str, kind: Kind, n: usize) -> (Lab, Vec<lusar_sim::lab::Rendered
         .unwrap();
     let rays = RigRays::new(&plan.cams).unwrap();
     let n = n.min(Lab::frame_count(&plan));
-    let f = (0..n).map(|i| lab.render_frame(&plan, &rays, i).unwrap()).collect();
+    let f = (0..n)
+        .map(|i| lab.render_frame(&plan, &rays, i).unwrap())
+        .collect();
     (lab, f)
 }
 
@@ -61,14 +63,24 @@ fn crop(img: &lusar_sim::GreyFrame, pts: &[[f64; 2]]) -> (GreyImage, [u32; 2]) {
 fn strips(rig: &str) {
     let (lab, frames) = frames(rig, Kind::Calibration, 12);
     if let Some(f) = frames.first() {
-        std::fs::write(format!("{}/sim_probe_{rig}.png", std::env::temp_dir().display()), f.left.to_png().unwrap()).unwrap();
+        std::fs::write(
+            format!("{}/sim_probe_{rig}.png", std::env::temp_dir().display()),
+            f.left.to_png().unwrap(),
+        )
+        .unwrap();
     }
     let (mut seen, mut found, mut sq, mut n, mut turned) = (0, 0, 0.0, 0usize, 0);
     let (mut bsq, mut bn, mut bworst) = (0.0, 0usize, 0.0f64);
     for f in &frames {
-        for (img, truth) in [(&f.left, &f.truth.left_points), (&f.right, &f.truth.right_points)] {
+        for (img, truth) in [
+            (&f.left, &f.truth.left_points),
+            (&f.right, &f.truth.right_points),
+        ] {
             for face in &lab.models.marker.faces {
-                let pts: Vec<_> = truth.iter().filter(|p| p.face.as_deref() == Some(&face.name)).collect();
+                let pts: Vec<_> = truth
+                    .iter()
+                    .filter(|p| p.face.as_deref() == Some(&face.name))
+                    .collect();
                 if !pts.iter().all(|p| p.visible) {
                     continue;
                 }
@@ -77,7 +89,8 @@ fn strips(rig: &str) {
                 // otherwise pass for a partial view of this one, a documented limit of detect_strip).
                 let (g, [ox, oy]) = crop(img, &pts.iter().map(|p| p.xy).collect::<Vec<_>>());
                 let spec = StripSpec::new(face.squares_long, face.square_mm).unwrap();
-                let Some(mut det) = detect_strip(&g, &spec, &DetectorConfig::default()).unwrap() else {
+                let Some(mut det) = detect_strip(&g, &spec, &DetectorConfig::default()).unwrap()
+                else {
                     continue;
                 };
                 for p in &mut det.points {
@@ -93,7 +106,11 @@ fn strips(rig: &str) {
                         .iter()
                         .map(|p| {
                             let (c, r) = (p.id % cols, p.id / cols);
-                            let local = if turn { (2 - r) * cols + (face.squares_long - c) } else { p.id };
+                            let local = if turn {
+                                (2 - r) * cols + (face.squares_long - c)
+                            } else {
+                                p.id
+                            };
                             let t = pts.iter().find(|q| q.id == face.id_offset + local).unwrap();
                             (p.xy[0] - t.xy[0]).hypot(p.xy[1] - t.xy[1])
                         })
@@ -107,7 +124,10 @@ fn strips(rig: &str) {
                 };
                 let mut e = err(false);
                 let wrong = |e: &[f64]| {
-                    det.points.iter().zip(e).any(|(p, x)| inner(p.id) && *x > WRONG_ID_PX)
+                    det.points
+                        .iter()
+                        .zip(e)
+                        .any(|(p, x)| inner(p.id) && *x > WRONG_ID_PX)
                 };
                 if face.squares_long % 2 == 0 && wrong(&e) {
                     e = err(true);
@@ -115,7 +135,12 @@ fn strips(rig: &str) {
                 }
                 for (p, x) in det.points.iter().zip(e) {
                     if inner(p.id) {
-                        assert!(x < WRONG_ID_PX, "{rig} frame {}: strip {} inner point {x:.2} px off", f.truth.index, face.name);
+                        assert!(
+                            x < WRONG_ID_PX,
+                            "{rig} frame {}: strip {} inner point {x:.2} px off",
+                            f.truth.index,
+                            face.name
+                        );
                         sq += x * x;
                         n += 1;
                     } else {
@@ -155,13 +180,19 @@ fn segmentation_finds_the_rendered_wires() {
     let us = &lab.apparatus.ultrasound;
     if let Some(f) = frames.first() {
         let u = f.us.as_ref().unwrap();
-        std::fs::write(format!("{}/sim_us.png", std::env::temp_dir().display()), u.to_png().unwrap()).unwrap();
+        std::fs::write(
+            format!("{}/sim_us.png", std::env::temp_dir().display()),
+            u.to_png().unwrap(),
+        )
+        .unwrap();
     }
     let mut seg = Segmenter::new(&segmentation_parameters(us), &lab.phantom).unwrap();
     let (mut ok, mut sq, mut n, mut worst) = (0, 0.0, 0usize, 0.0f64);
     for f in &frames {
         let u = f.us.as_ref().unwrap();
-        let r = seg.segment(u.data(), u.width() as usize, u.height() as usize).unwrap();
+        let r = seg
+            .segment(u.data(), u.width() as usize, u.height() as usize)
+            .unwrap();
         if let Some(why) = r.failure() {
             println!("frame {}: {why}", f.truth.index);
             continue;
@@ -169,7 +200,12 @@ fn segmentation_finds_the_rendered_wires() {
         ok += 1;
         for p in r.patterns() {
             for (w, xy) in p.points_px.iter().enumerate() {
-                let t = f.truth.echoes.iter().find(|e| e.pattern == p.pattern && e.wire == w).unwrap();
+                let t = f
+                    .truth
+                    .echoes
+                    .iter()
+                    .find(|e| e.pattern == p.pattern && e.wire == w)
+                    .unwrap();
                 let e = (xy[0] - t.px[0]).hypot(xy[1] - t.px[1]);
                 sq += e * e;
                 n += 1;

@@ -202,7 +202,11 @@ impl Ctx<'_> {
         let k = self.shade((nr / rn).abs(), t * rn);
         let mut pat = *pattern;
         if blend_background {
-            pat.outside = if k > 0.0 { self.e.background_dn / k } else { 0.0 };
+            pat.outside = if k > 0.0 {
+                self.e.background_dn / k
+            } else {
+                0.0
+            };
         }
         k * pat.box_mean(q.x, q.y, hx, hy)
     }

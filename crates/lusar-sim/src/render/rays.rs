@@ -29,20 +29,20 @@ impl RayMap {
         let a = Matrix2::new(camera.fx(), camera.skew(), 0.0, camera.fy());
         let mut xy = vec![[0.0; 2]; w * h];
         let mut jac = vec![[0.0; 4]; w * h];
-        let mut cells: Vec<(&mut [[f64; 2]], &mut [[f64; 4]])> = xy
-            .chunks_mut(w)
-            .zip(jac.chunks_mut(w))
-            .collect();
+        let mut cells: Vec<(&mut [[f64; 2]], &mut [[f64; 4]])> =
+            xy.chunks_mut(w).zip(jac.chunks_mut(w)).collect();
         let failures = for_each_row_chunk(&mut cells, |row, (xy_row, jac_row)| {
             for u in 0..w {
                 let n = camera
                     .undistort(&Point2::new(u as f64, row as f64))
                     .map_err(SimError::from)?;
                 let (_, d) = camera.distortion().distort_with_point_jacobian(&n.coords);
-                let j = (a * d).try_inverse().ok_or_else(|| SimError::InvalidParameter {
-                    field: "camera".into(),
-                    message: format!("the distortion is singular at pixel ({u}, {row})"),
-                })?;
+                let j = (a * d)
+                    .try_inverse()
+                    .ok_or_else(|| SimError::InvalidParameter {
+                        field: "camera".into(),
+                        message: format!("the distortion is singular at pixel ({u}, {row})"),
+                    })?;
                 xy_row[u] = [n.x, n.y];
                 jac_row[u] = [j[(0, 0)], j[(0, 1)], j[(1, 0)], j[(1, 1)]];
             }

@@ -28,8 +28,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::apparatus::Transducer;
-use crate::frame::GreyFrame;
 use crate::error::Result;
+use crate::frame::GreyFrame;
 
 /// FWHM of a Gaussian over its standard deviation: `2 sqrt(2 ln 2)`.
 const FWHM_PER_SIGMA: f64 = 2.354_820_045_030_949;
@@ -208,7 +208,9 @@ pub fn render_us(t: &Transducer, scene: &UsScene<'_>, seed: u64) -> Result<GreyF
     };
     let sig_z = t.elevation_fwhm_mm / FWHM_PER_SIGMA;
     // Uncompensated round-trip attenuation (amplitude, per mm of depth).
-    let alpha = t.attenuation_db_cm_mhz * t.frequency_mhz / 10.0 * 2.0 * (1.0 - t.tgc_fraction)
+    let alpha = t.attenuation_db_cm_mhz * t.frequency_mhz / 10.0
+        * 2.0
+        * (1.0 - t.tgc_fraction)
         * std::f64::consts::LN_10
         / 20.0;
     let atten = |y: f64| (-alpha * y.max(0.0)).exp();
@@ -285,7 +287,12 @@ pub fn render_us(t: &Transducer, scene: &UsScene<'_>, seed: u64) -> Result<GreyF
         // Normalised so that a flat reflector under the whole PSF would echo PINHEAD_AMPLITUDE.
         let per_mm = PINHEAD_STEP_MM / (psf.sig_x * (2.0 * std::f64::consts::PI).sqrt());
         for (x, y, wgt) in samples {
-            psf.splat(&mut re, x, y, PINHEAD_AMPLITUDE * wgt / norm * per_mm * atten(y));
+            psf.splat(
+                &mut re,
+                x,
+                y,
+                PINHEAD_AMPLITUDE * wgt / norm * per_mm * atten(y),
+            );
         }
     }
     // Envelope, noise, log compression.

@@ -46,7 +46,11 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
     bar.finish_and_clear();
     let summary = match summary {
         Ok(s) => s,
-        Err(e @ (SimError::Exists { .. } | SimError::InvalidParameter { .. } | SimError::Config { .. })) => {
+        Err(
+            e @ (SimError::Exists { .. }
+            | SimError::InvalidParameter { .. }
+            | SimError::Config { .. }),
+        ) => {
             return Err(e).bad_input();
         }
         Err(e) => return Err(e).job_failed(),
