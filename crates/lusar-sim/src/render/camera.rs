@@ -408,6 +408,9 @@ fn gaussian_blur(img: &mut [f32], w: usize, h: usize, sigma: f64) {
     }
 }
 
+/// A sub-pixel ray and what it meets.
+type SubRay = (Vector3<f64>, Option<(f64, Hit)>);
+
 /// Sub-pixel rays at most (`supersampling` is at most 8 per side).
 const MAX_SUBSAMPLES: usize = 64;
 
@@ -490,9 +493,8 @@ pub fn render(
                         );
                         hits[k] = Some((r, ctx.nearest(&r)));
                         if k > 0 {
-                            let id = |h: &Option<(Vector3<f64>, Option<(f64, Hit)>)>| {
-                                h.and_then(|(_, n)| n.map(|(_, hit)| hit))
-                            };
+                            let id =
+                                |h: &Option<SubRay>| h.and_then(|(_, n)| n.map(|(_, hit)| hit));
                             same &= id(&hits[k]) == id(&hits[0]);
                         }
                         k += 1;

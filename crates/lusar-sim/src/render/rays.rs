@@ -11,6 +11,9 @@ use nalgebra::{Matrix2, Point2};
 use crate::error::{Result, SimError};
 use crate::render::threads::for_each_row_chunk;
 
+/// One row's rays and Jacobians, for the row-parallel loop.
+type RowCells<'a> = (&'a mut [[f64; 2]], &'a mut [[f64; 4]]);
+
 /// The rays of every pixel of a camera.
 #[derive(Clone, Debug)]
 pub struct RayMap {
@@ -29,8 +32,7 @@ impl RayMap {
         let a = Matrix2::new(camera.fx(), camera.skew(), 0.0, camera.fy());
         let mut xy = vec![[0.0; 2]; w * h];
         let mut jac = vec![[0.0; 4]; w * h];
-        let mut cells: Vec<(&mut [[f64; 2]], &mut [[f64; 4]])> =
-            xy.chunks_mut(w).zip(jac.chunks_mut(w)).collect();
+        let mut cells: Vec<RowCells<'_>> = xy.chunks_mut(w).zip(jac.chunks_mut(w)).collect();
         let failures = for_each_row_chunk(&mut cells, |row, (xy_row, jac_row)| {
             for u in 0..w {
                 let n = camera
