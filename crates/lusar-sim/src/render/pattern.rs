@@ -133,11 +133,11 @@ mod tests {
     #[test]
     fn point_values_follow_the_colouring() {
         let p = board();
-        assert_eq!(p.box_mean(0.5, 0.5, 0.0, 0.0), 0.0); // square (0, 0): dark
-        assert_eq!(p.box_mean(1.5, 0.5, 0.0, 0.0), 1.0);
-        assert_eq!(p.box_mean(-0.5, -0.5, 0.0, 0.0), 0.0); // square (-1, -1): dark
-        assert_eq!(p.box_mean(3.5, 0.5, 0.0, 0.0), 0.9); // surround
-        assert_eq!(p.box_mean(5.0, 0.5, 0.0, 0.0), 0.3); // outside
+        assert!((p.box_mean(0.5, 0.5, 1e-6, 1e-6) - 0.0).abs() < 1e-9); // square (0, 0): dark
+        assert!((p.box_mean(1.5, 0.5, 1e-6, 1e-6) - 1.0).abs() < 1e-9);
+        assert!((p.box_mean(-0.5, -0.5, 1e-6, 1e-6) - 0.0).abs() < 1e-9); // square (-1, -1): dark
+        assert!((p.box_mean(3.5, 0.5, 1e-6, 1e-6) - 0.9).abs() < 1e-9); // surround
+        assert!((p.box_mean(5.0, 0.5, 1e-6, 1e-6) - 0.3).abs() < 1e-9); // outside
     }
 
     #[test]
