@@ -4,6 +4,7 @@ mod calibrate_camera;
 mod calibrate_ultrasound;
 mod detect;
 mod register;
+mod simulate;
 mod triangulate;
 
 use crate::cli::{CalibrateCommand, Cli, Command};
@@ -18,6 +19,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Calibrate(CalibrateCommand::Ultrasound(args)) => calibrate_ultrasound::run(&args),
         Command::Calibrate(CalibrateCommand::Camera(args)) => calibrate_camera::run_camera(&args),
         Command::Calibrate(CalibrateCommand::Stereo(args)) => calibrate_camera::run_stereo(&args),
+        Command::Simulate(args) => simulate::run(&args),
     }
 }
 
