@@ -36,6 +36,29 @@ pub enum TrackingError {
     /// A refusal from the geometry layer (registration, triangulation, least squares).
     #[error(transparent)]
     Geometry(#[from] lusar_geometry::GeometryError),
+    /// A refusal from the camera model (projection, undistortion, rig files).
+    #[error(transparent)]
+    Camera(#[from] lusar_camera::CameraError),
+    /// A refusal from the detector (bad image, impossible strip specification).
+    #[error(transparent)]
+    Vision(#[from] lusar_vision::VisionError),
+    /// An image does not have the size of its camera in the rig.
+    #[error("{view} image is {width}x{height}, but the rig's {view} camera is {expected_width}x{expected_height}")]
+    ImageSize {
+        /// `"left"` or `"right"`.
+        view: &'static str,
+        /// The image's width.
+        width: u32,
+        /// The image's height.
+        height: u32,
+        /// The camera's width.
+        expected_width: u32,
+        /// The camera's height.
+        expected_height: u32,
+    },
+    /// An input value is unusable (non-finite pixel, bad configuration value, unknown fiducial name, ...).
+    #[error("{0}")]
+    InvalidInput(String),
     /// The output file exists and overwriting was not asked for.
     #[error("{path}: exists (not overwritten)", path = .path.display())]
     Exists {

@@ -16,20 +16,43 @@
 //!   `(squares_long + 1) x 3` vertex grid); the marker's id of a point is `face.id_offset + local id`, unique over
 //!   the marker.
 //!
+//! - **Poses:** `camera_from_probe` and `camera_from_phantom`, `camera` = the rig's left camera; covariances are
+//!   6x6 in `[rvec, tvec]` (rad, mm) of that transform, for the stated pixel noise σ.
+//! - **Never a wrong id:** ids come from the detector's own identification; a predicted region of interest can
+//!   only veto a detection ([`detect`]).
+//!
 //! ## Modules
 //! [`marker`] (probe marker model), [`fiducials`] (phantom fiducials), [`marker_toml`] (the TOML files),
-//! [`error`].
+//! [`observation`] (what a frame shows), [`detect`] (strip search in a stereo pair, ROI), [`pose`] (methods,
+//! results, "not tracked"), [`paper`] (triangulate + register), [`optimal`] (stereo reprojection minimisation,
+//! Cramér-Rao bound), [`planar_pose`] (single-camera start), [`tracker`] (video), [`phantom`] (fiducials,
+//! `camera_from_phantom`), [`rig`] (rig files), [`error`].
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+pub mod detect;
 pub mod error;
 pub mod fiducials;
 pub mod marker;
 pub mod marker_toml;
+pub mod observation;
+pub mod optimal;
+pub mod paper;
+pub mod phantom;
+pub mod planar_pose;
+pub mod pose;
+pub mod rig;
+pub mod tracker;
 
 pub use error::{Result, TrackingError};
 pub use fiducials::{Fiducial, PhantomFiducials};
 pub use marker::{FaceColour, MarkerFace, MarkerPoint, ProbeMarker};
+pub use observation::{MarkerObservations, PointObservation, Side};
+pub use pose::{
+    NotTracked, PoseConfig, PoseEstimate, PoseMethod, PoseOutcome, SigmaSource, estimate_pose,
+};
+pub use rig::read_rig;
+pub use tracker::{FrameResult, Prediction, Tracker, TrackerConfig, track_frame};

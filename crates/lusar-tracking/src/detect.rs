@@ -1,0 +1,356 @@
+//! Finding the marker's faces in a stereo pair: one `lusar_vision::strip` search per face and image, optionally in
+//! a predicted region of interest first.
+//!
+//! ## Method
+//! - Faces are searched longest first. `detect_strip` takes the longest run of saddles in the image, so with the
+//!   7x2 in view a 6x2 search would find the 7x2's row and give nothing: each found face is therefore painted out
+//!   (its board plus half a square, filled with the grey of its surroundings) before the next face is searched.
+//! - Ids: `face.id_offset + strip id` (the strip's ids are the face's local ids, `crate::marker`).
+//! - With a predicted pose, each face is first searched in the bounding box of its predicted vertices in that image,
+//!   grown by [`DetectConfig::roi_margin_squares`] squares. A detection there is accepted only if every one of its
+//!   points is nearer the predicted pixel of its own id than to that of any other marker point: the ids still come
+//!   from the detector's own identification, the prediction can only veto them. A veto or a miss falls back to
+//!   the whole image, so a wrong prediction costs time, never an id.
+//!
+//! ## Limits (from `lusar_vision::strip`)
+//! A partial view of one strip's end can be taken for the other strip when that one is not in view; the ROI check
+//! catches it when a prediction exists, the full-image search cannot.
+
+use lusar_camera::{CameraModel, StereoRig};
+use lusar_vision::{DetectorConfig, GreyImage, SquareColour, StripDetection, StripSpec, detect_strip};
+use nalgebra::{Isometry3, Point2, Vector3};
+
+use crate::error::{Result, TrackingError};
+use crate::marker::{FaceColour, MarkerFace, ProbeMarker};
+use crate::observation::{MarkerObservations, Side};
+use crate::planar_pose::homography;
+
+/// Default ROI margin (squares) around a face's predicted vertices: room for the strip's tape end (which the
+/// detector needs to see) and for a prediction off by about a square.
+pub const DEFAULT_ROI_MARGIN_SQUARES: f64 = 1.5;
+/// Margin (squares) painted out around a found face: covers its border vertices' surroundings, short of the other
+/// face's board on the paper probe (whose boards are ~1.4 squares apart at their nearest).
+pub const MASK_MARGIN_SQUARES: f64 = 0.5;
+
+/// Options of the marker search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetectConfig {
+    /// The strip detector's options. Default `DetectorConfig::default()` (lusar-vision's defaults).
+    pub detector: DetectorConfig,
+    /// ROI margin around a predicted face (squares). Default [`DEFAULT_ROI_MARGIN_SQUARES`].
+    pub roi_margin_squares: f64,
+}
+
+impl Default for DetectConfig {
+    fn default() -> Self {
+        DetectConfig {
+            detector: DetectorConfig::default(),
+            roi_margin_squares: DEFAULT_ROI_MARGIN_SQUARES,
+        }
+    }
+}
+
+/// How a frame was searched.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct SearchReport {
+    /// Face searches done in a predicted ROI (per face and image).
+    pub roi_searches: usize,
+    /// ROI searches whose detection was accepted.
+    pub roi_hits: usize,
+    /// ROI detections vetoed because their ids disagreed with the prediction.
+    pub roi_vetoes: usize,
+    /// Face searches done in the whole image (first choice or fallback).
+    pub full_searches: usize,
+}
+
+/// A rectangle of pixels `[x0, x1) x [y0, y1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Roi {
+    /// First column.
+    pub x0: u32,
+    /// First row.
+    pub y0: u32,
+    /// One past the last column.
+    pub x1: u32,
+    /// One past the last row.
+    pub y1: u32,
+}
+
+/// The strip specification of a face (`lusar_vision::strip` detects 2-square-wide strips only).
+pub fn strip_spec(face: &MarkerFace) -> Result<StripSpec> {
+    let spec = StripSpec {
+        squares_long: face.squares_long,
+        squares_short: face.squares_short,
+        square_mm: face.square_mm,
+        first_square: match face.first_square {
+            FaceColour::Dark => SquareColour::Dark,
+            FaceColour::Light => SquareColour::Bright,
+        },
+    };
+    spec.validate().map_err(|e| {
+        TrackingError::InvalidInput(format!(
+            "face `{}` cannot be detected as a strip: {e}",
+            face.name
+        ))
+    })?;
+    Ok(spec)
+}
+
+/// Checks that both images have their camera's size.
+pub fn check_image_sizes(rig: &StereoRig, left: &GreyImage, right: &GreyImage) -> Result<()> {
+    for (view, img, cam) in [("left", left, &rig.left), ("right", right, &rig.right)] {
+        if img.width() != cam.width() || img.height() != cam.height() {
+            return Err(TrackingError::ImageSize {
+                view,
+                width: img.width(),
+                height: img.height(),
+                expected_width: cam.width(),
+                expected_height: cam.height(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The sub-image of `roi` (clamped to the image); `None` if empty.
+pub fn crop(img: &GreyImage, roi: &Roi) -> Option<GreyImage> {
+    let (x1, y1) = (roi.x1.min(img.width()), roi.y1.min(img.height()));
+    if roi.x0 >= x1 || roi.y0 >= y1 {
+        return None;
+    }
+    let w = img.width() as usize;
+    let mut data = Vec::with_capacity(((x1 - roi.x0) * (y1 - roi.y0)) as usize);
+    for y in roi.y0..y1 {
+        let row = y as usize * w;
+        data.extend_from_slice(&img.data()[row + roi.x0 as usize..row + x1 as usize]);
+    }
+    GreyImage::from_raw(x1 - roi.x0, y1 - roi.y0, data).ok()
+}
+
+/// Face order of the search: longest first (see the module documentation).
+fn search_order(marker: &ProbeMarker) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..marker.faces.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(marker.faces[i].squares_long));
+    order
+}
+
+/// Predicted pixels of every marker point (id, pixel) in one camera; points that cannot be projected are left out.
+fn predicted_pixels(
+    camera: &CameraModel,
+    camera_from_probe: &Isometry3<f64>,
+    marker: &ProbeMarker,
+) -> Vec<(u32, Point2<f64>)> {
+    marker
+        .points()
+        .iter()
+        .filter_map(|p| {
+            camera
+                .project(&(camera_from_probe * p.position))
+                .ok()
+                .map(|q| (p.id, q))
+        })
+        .collect()
+}
+
+/// Whether every detected point is nearer the prediction of its own id than of any other id.
+fn agrees(points: &[(u32, Point2<f64>)], predicted: &[(u32, Point2<f64>)]) -> bool {
+    points.iter().all(|(id, q)| {
+        predicted
+            .iter()
+            .min_by(|a, b| (a.1 - q).norm_squared().total_cmp(&(b.1 - q).norm_squared()))
+            .is_some_and(|(nearest, _)| nearest == id)
+    })
+}
+
+/// Paints a found face out of `img` (see the module documentation).
+fn mask_face(img: &mut GreyImage, face: &MarkerFace, points: &[(u32, Point2<f64>)]) {
+    let mut f = Vec::new();
+    let mut px = Vec::new();
+    for (id, q) in points {
+        if let Some(p) = face.local_id(*id).and_then(|l| face.face_point(l)) {
+            f.push(p);
+            px.push(*q);
+        }
+    }
+    let Some(h) = homography(&f, &px) else {
+        return;
+    };
+    let m = MASK_MARGIN_SQUARES * face.square_mm;
+    let [l, s] = face.size_mm();
+    let corners: Vec<Point2<f64>> = [(-m, -m), (l + m, -m), (l + m, s + m), (-m, s + m)]
+        .iter()
+        .filter_map(|&(x, y)| {
+            let q: Vector3<f64> = h * Vector3::new(x, y, 1.0);
+            (q.z.abs() > 0.0).then(|| Point2::new(q.x / q.z, q.y / q.z))
+        })
+        .collect();
+    if corners.len() != 4 {
+        return;
+    }
+    fill_quad(img, &corners);
+}
+
+/// Fills the convex quadrilateral `corners` with the median grey of its outline.
+fn fill_quad(img: &mut GreyImage, corners: &[Point2<f64>]) {
+    let (w, hgt) = (img.width() as i64, img.height() as i64);
+    let mut outline = Vec::new();
+    for k in 0..4 {
+        let (a, b) = (corners[k], corners[(k + 1) % 4]);
+        let n = ((b - a).norm().ceil() as usize).max(1);
+        for i in 0..n {
+            let p = a + (b - a) * (i as f64 / n as f64);
+            if let Some(v) = img.get(p.x.round() as u32, p.y.round() as u32)
+                && p.x >= 0.0
+                && p.y >= 0.0
+            {
+                outline.push(v);
+            }
+        }
+    }
+    if outline.is_empty() {
+        return;
+    }
+    outline.sort_unstable();
+    let fill = outline[outline.len() / 2];
+    let area2: f64 = (0..4)
+        .map(|k| {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            a.x * b.y - a.y * b.x
+        })
+        .sum();
+    let sign = area2.signum();
+    let inside = |x: f64, y: f64| {
+        (0..4).all(|k| {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            sign * ((b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x)) >= 0.0
+        })
+    };
+    let x0 = corners.iter().map(|c| c.x).fold(f64::MAX, f64::min).floor().max(0.0) as i64;
+    let x1 = corners.iter().map(|c| c.x).fold(f64::MIN, f64::max).ceil().min((w - 1) as f64) as i64;
+    let y0 = corners.iter().map(|c| c.y).fold(f64::MAX, f64::min).floor().max(0.0) as i64;
+    let y1 = corners.iter().map(|c| c.y).fold(f64::MIN, f64::max).ceil().min((hgt - 1) as f64) as i64;
+    let mut data = img.data().to_vec();
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            if inside(x as f64, y as f64) {
+                data[(y * w + x) as usize] = fill;
+            }
+        }
+    }
+    if let Ok(out) = GreyImage::from_raw(img.width(), img.height(), data) {
+        *img = out;
+    }
+}
+
+/// The ROI of a face from its predicted pixels; `None` when fewer than two of its vertices are predicted inside.
+fn face_roi(
+    face: &MarkerFace,
+    predicted: &[(u32, Point2<f64>)],
+    camera: &CameraModel,
+    margin_squares: f64,
+) -> Option<Roi> {
+    let pts: Vec<Point2<f64>> = predicted
+        .iter()
+        .filter(|(id, _)| face.local_id(*id).is_some())
+        .map(|(_, p)| *p)
+        .collect();
+    if pts.iter().filter(|p| camera.contains_pixel(p.x, p.y)).count() < 2 {
+        return None;
+    }
+    let xmin = pts.iter().map(|p| p.x).fold(f64::MAX, f64::min);
+    let xmax = pts.iter().map(|p| p.x).fold(f64::MIN, f64::max);
+    let ymin = pts.iter().map(|p| p.y).fold(f64::MAX, f64::min);
+    let ymax = pts.iter().map(|p| p.y).fold(f64::MIN, f64::max);
+    // Square size in pixels: the face's extent over its squares along.
+    let square_px = ((xmax - xmin).hypot(ymax - ymin)) / f64::from(face.squares_long).max(1.0);
+    let m = margin_squares * square_px;
+    let clamp = |v: f64, hi: u32| v.clamp(0.0, f64::from(hi)) as u32;
+    let roi = Roi {
+        x0: clamp((xmin - m).floor(), camera.width()),
+        y0: clamp((ymin - m).floor(), camera.height()),
+        x1: clamp((xmax + m).ceil() + 1.0, camera.width()),
+        y1: clamp((ymax + m).ceil() + 1.0, camera.height()),
+    };
+    (roi.x1 > roi.x0 && roi.y1 > roi.y0).then_some(roi)
+}
+
+fn to_points(det: &StripDetection, face: &MarkerFace, dx: f64, dy: f64) -> Vec<(u32, Point2<f64>)> {
+    det.points
+        .iter()
+        .map(|p| (face.id_offset + p.id, Point2::new(p.xy[0] + dx, p.xy[1] + dy)))
+        .collect()
+}
+
+/// The identified points of every face in one image, with an optional prediction (`camera_from_probe` mapped into
+/// this camera's frame already).
+fn detect_image(
+    img: &GreyImage,
+    camera: &CameraModel,
+    marker: &ProbeMarker,
+    predicted_camera_from_probe: Option<&Isometry3<f64>>,
+    config: &DetectConfig,
+    report: &mut SearchReport,
+) -> Result<Vec<(u32, Point2<f64>)>> {
+    let mut work = img.clone();
+    let predicted = predicted_camera_from_probe.map(|t| predicted_pixels(camera, t, marker));
+    let mut out = Vec::new();
+    for fi in search_order(marker) {
+        let face = &marker.faces[fi];
+        let spec = strip_spec(face)?;
+        let mut found = None;
+        if let Some(pred) = &predicted
+            && let Some(roi) = face_roi(face, pred, camera, config.roi_margin_squares)
+            && let Some(sub) = crop(&work, &roi)
+        {
+            report.roi_searches += 1;
+            if let Some(det) = detect_strip(&sub, &spec, &config.detector)? {
+                let pts = to_points(&det, face, f64::from(roi.x0), f64::from(roi.y0));
+                if agrees(&pts, pred) {
+                    report.roi_hits += 1;
+                    found = Some(pts);
+                } else {
+                    report.roi_vetoes += 1;
+                }
+            }
+        }
+        if found.is_none() {
+            report.full_searches += 1;
+            found = detect_strip(&work, &spec, &config.detector)?.map(|d| to_points(&d, face, 0.0, 0.0));
+        }
+        if let Some(pts) = found {
+            mask_face(&mut work, face, &pts);
+            out.extend(pts);
+        }
+    }
+    Ok(out)
+}
+
+/// Detects the marker's faces in a stereo pair (see the module documentation). `prediction` is a predicted
+/// `camera_from_probe` (left camera) whose ROIs are searched first.
+pub fn detect_marker(
+    rig: &StereoRig,
+    marker: &ProbeMarker,
+    left: &GreyImage,
+    right: &GreyImage,
+    prediction: Option<&Isometry3<f64>>,
+    config: &DetectConfig,
+) -> Result<(MarkerObservations, SearchReport)> {
+    check_image_sizes(rig, left, right)?;
+    if !(config.roi_margin_squares.is_finite() && config.roi_margin_squares >= 0.0) {
+        return Err(TrackingError::InvalidInput(format!(
+            "roi_margin_squares must be finite and >= 0, got {}",
+            config.roi_margin_squares
+        )));
+    }
+    let mut report = SearchReport::default();
+    let right_pred = prediction.map(|p| rig.right_from_left * p);
+    let l = detect_image(left, &rig.left, marker, prediction, config, &mut report)?;
+    let r = detect_image(right, &rig.right, marker, right_pred.as_ref(), config, &mut report)?;
+    let mut obs = MarkerObservations::new();
+    for (side, pts) in [(Side::Left, l), (Side::Right, r)] {
+        for (id, q) in pts {
+            obs.set(id, side, q);
+        }
+    }
+    Ok((obs, report))
+}
