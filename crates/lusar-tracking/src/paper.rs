@@ -96,6 +96,95 @@ pub fn stereo_points(
     out
 }
 
+/// A rigid fit of model points to measured points with its covariance per unit pixel variance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RigidFit {
+    /// `[rvec, tvec]` of `measured_from_model`.
+    pub params: Vector6<f64>,
+    /// Its 6x6 covariance per unit pixel variance (multiply by σ²).
+    pub unit_covariance: Matrix6<f64>,
+    /// RMS of `|measured_i − T model_i|` (mm).
+    pub fre_mm: f64,
+}
+
+/// Absolute orientation of `model` onto `measured` (unweighted, or weighted by the inverse `unit_covariances`) with
+/// the first-order covariance (steps 2-3 of the module documentation); `Err` says why there is no pose.
+pub fn fit_rigid(
+    model: &[Point3<f64>],
+    measured: &[Point3<f64>],
+    unit_covariances: &[Matrix3<f64>],
+    weighted: bool,
+) -> std::result::Result<RigidFit, NotTracked> {
+    if model.len() < MIN_STEREO_POINTS || measured.len() != model.len() {
+        return Err(NotTracked::TooFewPoints {
+            what: "stereo points",
+            got: model.len().min(measured.len()),
+            needed: MIN_STEREO_POINTS,
+        });
+    }
+    let spread_mm = line_spread_mm(model);
+    if spread_mm < MIN_POINT_SPREAD_MM {
+        return Err(NotTracked::Collinear { spread_mm });
+    }
+    let closed = register_rigid(model, measured).map_err(|e| NotTracked::IllConditioned {
+        detail: e.to_string(),
+    })?;
+    let mut x = params_from_isometry(&closed.a_from_b);
+    let jacobian = |x: &Vector6<f64>, b: &Point3<f64>| -> (Point3<f64>, Matrix3x6<f64>) {
+        let (p, j, _) = transform_point_with_jacobians(x, b);
+        (p, j)
+    };
+    let mut weights = Vec::with_capacity(model.len());
+    if weighted {
+        for (i, c) in unit_covariances.iter().enumerate() {
+            weights.push(c.try_inverse().ok_or_else(|| NotTracked::IllConditioned {
+                detail: format!("point {i} has a singular triangulation covariance"),
+            })?);
+        }
+        for _ in 0..WEIGHTED_ITERATIONS {
+            let mut h = Matrix6::zeros();
+            let mut g = Vector6::zeros();
+            for ((b, a), w) in model.iter().zip(measured).zip(&weights) {
+                let (q, j) = jacobian(&x, b);
+                h += j.transpose() * w * j;
+                g += j.transpose() * w * (a - q);
+            }
+            let step = h
+                .cholesky()
+                .map(|c| c.solve(&g))
+                .ok_or_else(|| NotTracked::IllConditioned {
+                    detail: "weighted registration: singular normal equations".into(),
+                })?;
+            x += step;
+            if step.amax() < WEIGHTED_STEP_TOLERANCE {
+                break;
+            }
+        }
+    }
+    let mut a = Matrix6::zeros();
+    let mut bsum = Matrix6::zeros();
+    let mut sum_sq_mm = 0.0;
+    for (k, (b, m)) in model.iter().zip(measured).enumerate() {
+        let (q, j) = jacobian(&x, b);
+        sum_sq_mm += (m - q).norm_squared();
+        if weighted {
+            a += j.transpose() * weights[k] * j;
+        } else {
+            a += j.transpose() * j;
+            bsum += j.transpose() * unit_covariances[k] * j;
+        }
+    }
+    let a_inv = a.try_inverse().ok_or_else(|| NotTracked::IllConditioned {
+        detail: "registration normal equations are singular".into(),
+    })?;
+    let unit_covariance = if weighted { a_inv } else { a_inv * bsum * a_inv };
+    Ok(RigidFit {
+        params: x,
+        unit_covariance,
+        fre_mm: (sum_sq_mm / model.len() as f64).sqrt(),
+    })
+}
+
 /// The paper's method on a frame's observations (see the module documentation).
 pub fn estimate(
     rig: &StereoRig,
@@ -127,79 +216,12 @@ pub fn register_points(
     }
     let model: Vec<Point3<f64>> = points.iter().map(|p| p.model).collect();
     let measured: Vec<Point3<f64>> = points.iter().map(|p| p.measured).collect();
-    let spread_mm = line_spread_mm(&model);
-    if spread_mm < MIN_POINT_SPREAD_MM {
-        return Ok(PoseOutcome::NotTracked(NotTracked::Collinear { spread_mm }));
-    }
-    let closed = match register_rigid(&model, &measured) {
-        Ok(r) => r,
-        Err(e) => {
-            return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
-                detail: e.to_string(),
-            }));
-        }
+    let covs: Vec<Matrix3<f64>> = points.iter().map(|p| p.unit_covariance).collect();
+    let fit = match fit_rigid(&model, &measured, &covs, config.weighted_registration) {
+        Ok(f) => f,
+        Err(reason) => return Ok(PoseOutcome::NotTracked(reason)),
     };
-    let mut x = params_from_isometry(&closed.a_from_b);
-    let jacobian = |x: &Vector6<f64>, b: &Point3<f64>| -> (Point3<f64>, Matrix3x6<f64>) {
-        let (p, j, _) = transform_point_with_jacobians(x, b);
-        (p, j)
-    };
-    let mut weights = Vec::with_capacity(points.len());
-    if config.weighted_registration {
-        for p in points {
-            match p.unit_covariance.try_inverse() {
-                Some(w) => weights.push(w),
-                None => {
-                    return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
-                        detail: format!("point {} has a singular triangulation covariance", p.id),
-                    }));
-                }
-            }
-        }
-        for _ in 0..WEIGHTED_ITERATIONS {
-            let mut h = Matrix6::zeros();
-            let mut g = Vector6::zeros();
-            for (p, w) in points.iter().zip(&weights) {
-                let (q, j) = jacobian(&x, &p.model);
-                let r = p.measured - q;
-                h += j.transpose() * w * j;
-                g += j.transpose() * w * r;
-            }
-            let Some(step) = h.cholesky().map(|c| c.solve(&g)) else {
-                return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
-                    detail: "weighted registration: singular normal equations".into(),
-                }));
-            };
-            x += step;
-            if step.amax() < WEIGHTED_STEP_TOLERANCE {
-                break;
-            }
-        }
-    }
-    // Covariance per unit pixel variance.
-    let mut a = Matrix6::zeros();
-    let mut b = Matrix6::zeros();
-    let mut sum_sq_mm = 0.0;
-    for (k, p) in points.iter().enumerate() {
-        let (q, j) = jacobian(&x, &p.model);
-        sum_sq_mm += (p.measured - q).norm_squared();
-        if config.weighted_registration {
-            a += j.transpose() * weights[k] * j;
-        } else {
-            a += j.transpose() * j;
-            b += j.transpose() * p.unit_covariance * j;
-        }
-    }
-    let Some(a_inv) = a.try_inverse() else {
-        return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
-            detail: "registration normal equations are singular".into(),
-        }));
-    };
-    let unit_cov = if config.weighted_registration {
-        a_inv
-    } else {
-        a_inv * b * a_inv
-    };
+    let (x, unit_cov) = (fit.params, fit.unit_covariance);
     let (sigma_px, sigma_source) = match config.sigma {
         SigmaSource::Known => (config.corner_sigma_px, SigmaSource::Known),
         SigmaSource::Estimated => {
@@ -221,7 +243,7 @@ pub fn register_points(
         covariance,
         sigma_px,
         sigma_source,
-        fre_mm: Some((sum_sq_mm / points.len() as f64).sqrt()),
+        fre_mm: Some(fit.fre_mm),
         reprojection_rms_px: rms,
         points_used: points.len(),
         observations_used: 2 * points.len(),

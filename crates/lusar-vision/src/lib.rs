@@ -39,6 +39,7 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+pub mod blob;
 pub mod board;
 pub mod detector;
 pub mod draw;
@@ -50,6 +51,7 @@ pub mod refine;
 pub mod saddle;
 pub mod strip;
 
+pub use blob::{Blob, BlobConfig, detect_blobs};
 pub use board::{BoardSpec, SquareColour};
 pub use detector::{
     BoardDetection, BoardDetector, CheckerboardDetector, Corner, DetectorConfig, detect_board,

@@ -24,6 +24,9 @@ pub enum Command {
     Register(RegisterArgs),
     /// Triangulate corresponding pixels from a calibrated stereo rig.
     Triangulate(TriangulateArgs),
+    /// Track the probe's strip marker in stereo frames (`camera_from_probe` with its covariance per frame), or
+    /// register the phantom's fiducials (`lusar track phantom`).
+    Track(TrackArgs),
     /// Calibrate a sensor (ultrasound: `probe_from_image` from N-wire phantom sequences).
     #[command(subcommand)]
     Calibrate(CalibrateCommand),
@@ -190,6 +193,101 @@ pub struct TriangulateArgs {
     /// Checkerboard inner-corner counts COLSxROWS: also report the spacing of neighbouring corners.
     #[arg(long, value_name = "COLSxROWS")]
     pub board: Option<String>,
+    /// Output options.
+    #[command(flatten)]
+    pub out: OutputArgs,
+}
+
+/// Pose estimator of `lusar track`.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum TrackMethodArg {
+    /// The paper's: triangulate the corners seen by both cameras, register the marker model to them.
+    Paper,
+    /// Minimise the reprojection error of the model in both images at once (stereo pose bundle adjustment).
+    Optimal,
+}
+
+/// Motion model of `lusar track` over frames.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum PredictionArg {
+    /// Search every frame in the whole image.
+    None,
+    /// Search first around the last pose.
+    ConstantPosition,
+    /// Search first around the last pose moved by the last motion.
+    ConstantVelocity,
+}
+
+/// Arguments of `lusar track`.
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct TrackArgs {
+    /// Register the phantom instead of tracking the probe.
+    #[command(subcommand)]
+    pub phantom: Option<TrackCommand>,
+    /// Stereo rig as OpenCV FileStorage YAML (camera matrices, distortion, R and T of right_from_left).
+    #[arg(long, value_name = "FILE", required = true)]
+    pub rig: Option<PathBuf>,
+    /// Probe marker model (TOML, kind = "probe-marker").
+    #[arg(long, value_name = "FILE", required = true)]
+    pub marker: Option<PathBuf>,
+    /// Left images (PNG, JPEG), one per frame, in time order.
+    #[arg(long, value_name = "IMAGES", num_args = 1.., required = true)]
+    pub left: Vec<PathBuf>,
+    /// Right images, paired with --left in order.
+    #[arg(long, value_name = "IMAGES", num_args = 1.., required = true)]
+    pub right: Vec<PathBuf>,
+    /// Pose estimator.
+    #[arg(long, value_enum, default_value = "optimal")]
+    pub method: TrackMethodArg,
+    /// Corner noise (px per axis) the covariances are scaled by.
+    #[arg(long, default_value_t = 0.1, value_name = "PX")]
+    pub sigma: f64,
+    /// Estimate the corner noise from each frame's residuals instead of using --sigma.
+    #[arg(long)]
+    pub estimate_sigma: bool,
+    /// Optimal method: Huber loss with threshold K * sigma.
+    #[arg(long, value_name = "K")]
+    pub huber: Option<f64>,
+    /// Paper's method: weight the registration by the triangulation covariances.
+    #[arg(long)]
+    pub weighted: bool,
+    /// Motion model used to search each frame near the predicted marker first.
+    #[arg(long, value_enum, default_value = "constant-velocity")]
+    pub prediction: PredictionArg,
+    /// Output options.
+    #[command(flatten)]
+    pub out: OutputArgs,
+}
+
+/// Subcommands of `lusar track`.
+#[derive(Debug, Subcommand)]
+pub enum TrackCommand {
+    /// Register the phantom's fiducials: `camera_from_phantom`, its FRE and covariance.
+    Phantom(PhantomArgs),
+}
+
+/// Arguments of `lusar track phantom`.
+#[derive(Debug, Args)]
+pub struct PhantomArgs {
+    /// Stereo rig as OpenCV FileStorage YAML.
+    #[arg(long, value_name = "FILE")]
+    pub rig: PathBuf,
+    /// Phantom fiducial model (TOML, kind = "phantom-fiducials").
+    #[arg(long, value_name = "FILE")]
+    pub fiducials: PathBuf,
+    /// Picked fiducial centres: CSV "name,left_u,left_v,right_u,right_v" or JSON (by extension .json).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["left", "right"], required_unless_present_all = ["left", "right"])]
+    pub picked: Option<PathBuf>,
+    /// Left image: fiducials detected as bright round blobs.
+    #[arg(long, value_name = "IMG", requires = "right")]
+    pub left: Option<PathBuf>,
+    /// Right image.
+    #[arg(long, value_name = "IMG", requires = "left")]
+    pub right: Option<PathBuf>,
+    /// Fiducial-centre noise (px per axis) the covariance is scaled by.
+    #[arg(long, default_value_t = 0.3, value_name = "PX")]
+    pub sigma: f64,
     /// Output options.
     #[command(flatten)]
     pub out: OutputArgs,

@@ -3,6 +3,7 @@
 mod calibrate_ultrasound;
 mod detect;
 mod register;
+mod track;
 mod triangulate;
 
 use crate::cli::{CalibrateCommand, Cli, Command};
@@ -14,6 +15,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Detect(args) => detect::run(&args),
         Command::Register(args) => register::run(&args),
         Command::Triangulate(args) => triangulate::run(&args),
+        Command::Track(args) => track::run(&args),
         Command::Calibrate(CalibrateCommand::Ultrasound(args)) => calibrate_ultrasound::run(&args),
     }
 }
