@@ -1,1 +1,112 @@
-fn main() {}
+//! Detection + pose for one 720x486 stereo pair of the narrow rig (rendered), split into detection (whole image and
+//! predicted ROI) and pose (paper and optimal methods).
+//!
+//! `cargo bench -p lusar-tracking --bench track`
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use lusar_camera::{CameraModel, Distortion, StereoRig};
+use lusar_tracking::detect::{DetectConfig, detect_marker};
+use lusar_tracking::{PoseConfig, PoseMethod, ProbeMarker, estimate_pose};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+#[allow(dead_code)]
+#[path = "../tests/common/render.rs"]
+mod render;
+
+fn rig() -> StereoRig {
+    let cam = |fx: f64, k1: f64| {
+        CameraModel::new(
+            720,
+            486,
+            fx,
+            fx,
+            359.5,
+            242.5,
+            0.0,
+            Distortion::from_array([k1, 0.12, 0.0, 0.0, 0.0]),
+        )
+        .unwrap()
+    };
+    StereoRig::new(
+        cam(430.0, -0.30),
+        cam(429.0, -0.29),
+        Isometry3::from_parts(
+            Translation3::new(-5.0, 0.02, 0.05),
+            UnitQuaternion::identity(),
+        ),
+    )
+    .unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let rig = rig();
+    let marker = ProbeMarker::paper();
+    let truth = Isometry3::from_parts(
+        Translation3::new(1.0, -1.5, 108.0),
+        UnitQuaternion::from_scaled_axis(Vector3::new(0.15, -0.1, 0.3)),
+    );
+    let (l, r) = render::render_stereo(&rig, &marker, &truth, 1.0, 3);
+    let cfg = DetectConfig::default();
+    let (obs, _) = detect_marker(&rig, &marker, &l, &r, None, &cfg).unwrap();
+    assert!(
+        obs.num_stereo() > 30,
+        "only {} stereo points",
+        obs.num_stereo()
+    );
+    // A prediction 0.5 mm / 1 degree off, as a constant-velocity model at video rate gives.
+    let predicted = truth
+        * Isometry3::from_parts(
+            Translation3::new(0.5, 0.0, 0.0),
+            UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, 0.017)),
+        );
+    let (_, report) = detect_marker(&rig, &marker, &l, &r, Some(&predicted), &cfg).unwrap();
+    assert_eq!(report.roi_hits, 4, "{report:?}");
+    let paper = PoseConfig {
+        method: PoseMethod::Paper,
+        ..PoseConfig::default()
+    };
+    let optimal = PoseConfig::default();
+    let mut g = c.benchmark_group("stereo pair 720x486");
+    g.bench_function("detect (whole images)", |b| {
+        b.iter(|| detect_marker(&rig, &marker, black_box(&l), black_box(&r), None, &cfg).unwrap())
+    });
+    g.bench_function("detect (predicted ROI)", |b| {
+        b.iter(|| {
+            detect_marker(
+                &rig,
+                &marker,
+                black_box(&l),
+                black_box(&r),
+                Some(&predicted),
+                &cfg,
+            )
+            .unwrap()
+        })
+    });
+    g.bench_function("pose paper", |b| {
+        b.iter(|| estimate_pose(&rig, &marker, black_box(&obs), &paper).unwrap())
+    });
+    g.bench_function("pose optimal", |b| {
+        b.iter(|| estimate_pose(&rig, &marker, black_box(&obs), &optimal).unwrap())
+    });
+    g.bench_function("detect (ROI) + pose optimal", |b| {
+        b.iter(|| {
+            let (o, _) = detect_marker(
+                &rig,
+                &marker,
+                black_box(&l),
+                black_box(&r),
+                Some(&predicted),
+                &cfg,
+            )
+            .unwrap();
+            estimate_pose(&rig, &marker, &o, &optimal).unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

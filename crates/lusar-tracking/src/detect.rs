@@ -23,7 +23,9 @@
 //! catches it when a prediction exists, the full-image search cannot.
 
 use lusar_camera::{CameraModel, StereoRig};
-use lusar_vision::{DetectorConfig, GreyImage, SquareColour, StripDetection, StripSpec, detect_strip};
+use lusar_vision::{
+    DetectorConfig, GreyImage, SquareColour, StripDetection, StripSpec, detect_strip,
+};
 use nalgebra::{Isometry3, Point2, Vector3};
 
 use crate::error::{Result, TrackingError};
@@ -34,6 +36,9 @@ use crate::planar_pose::homography;
 /// A symmetric face's labelling (or its half turn) is accepted when its RMS distance to the reference prediction
 /// is this many times smaller than the other's.
 pub const SYMMETRY_MARGIN: f64 = 3.0;
+/// Smallest ROI side (px): `lusar_vision::strip` searches images under 64 px at full resolution only, which misses
+/// larger squares' corners; a little more leaves room for its borders.
+pub const MIN_ROI_SIDE_PX: f64 = 80.0;
 /// Default ROI margin (squares) around a face's predicted vertices: room for the strip's tape end (which the
 /// detector needs to see) and for a prediction off by about a square.
 pub const DEFAULT_ROI_MARGIN_SQUARES: f64 = 1.5;
@@ -168,7 +173,11 @@ fn agrees(points: &[(u32, Point2<f64>)], predicted: &[(u32, Point2<f64>)]) -> bo
     points.iter().all(|(id, q)| {
         predicted
             .iter()
-            .min_by(|a, b| (a.1 - q).norm_squared().total_cmp(&(b.1 - q).norm_squared()))
+            .min_by(|a, b| {
+                (a.1 - q)
+                    .norm_squared()
+                    .total_cmp(&(b.1 - q).norm_squared())
+            })
             .is_some_and(|(nearest, _)| nearest == id)
     })
 }
@@ -195,7 +204,12 @@ fn mask_face(img: &mut GreyImage, face: &MarkerFace, points: &[(u32, Point2<f64>
             (q.z.abs() > 0.0).then(|| Point2::new(q.x / q.z, q.y / q.z))
         })
         .collect();
-    if corners.len() != 4 {
+    // A homography from a few nearly collinear points can throw corners far away: then nothing is painted.
+    let (w, h) = (f64::from(img.width()), f64::from(img.height()));
+    let sane = |c: &Point2<f64>| {
+        c.x.is_finite() && c.y.is_finite() && c.x.abs() < 2.0 * w && c.y.abs() < 2.0 * h
+    };
+    if corners.len() != 4 || !corners.iter().all(sane) {
         return;
     }
     fill_quad(img, &corners);
@@ -236,10 +250,30 @@ fn fill_quad(img: &mut GreyImage, corners: &[Point2<f64>]) {
             sign * ((b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x)) >= 0.0
         })
     };
-    let x0 = corners.iter().map(|c| c.x).fold(f64::MAX, f64::min).floor().max(0.0) as i64;
-    let x1 = corners.iter().map(|c| c.x).fold(f64::MIN, f64::max).ceil().min((w - 1) as f64) as i64;
-    let y0 = corners.iter().map(|c| c.y).fold(f64::MAX, f64::min).floor().max(0.0) as i64;
-    let y1 = corners.iter().map(|c| c.y).fold(f64::MIN, f64::max).ceil().min((hgt - 1) as f64) as i64;
+    let x0 = corners
+        .iter()
+        .map(|c| c.x)
+        .fold(f64::MAX, f64::min)
+        .floor()
+        .max(0.0) as i64;
+    let x1 = corners
+        .iter()
+        .map(|c| c.x)
+        .fold(f64::MIN, f64::max)
+        .ceil()
+        .min((w - 1) as f64) as i64;
+    let y0 = corners
+        .iter()
+        .map(|c| c.y)
+        .fold(f64::MAX, f64::min)
+        .floor()
+        .max(0.0) as i64;
+    let y1 = corners
+        .iter()
+        .map(|c| c.y)
+        .fold(f64::MIN, f64::max)
+        .ceil()
+        .min((hgt - 1) as f64) as i64;
     let mut data = img.data().to_vec();
     for y in y0..=y1 {
         for x in x0..=x1 {
@@ -265,7 +299,12 @@ fn face_roi(
         .filter(|(id, _)| face.local_id(*id).is_some())
         .map(|(_, p)| *p)
         .collect();
-    if pts.iter().filter(|p| camera.contains_pixel(p.x, p.y)).count() < 2 {
+    if pts
+        .iter()
+        .filter(|p| camera.contains_pixel(p.x, p.y))
+        .count()
+        < 2
+    {
         return None;
     }
     let xmin = pts.iter().map(|p| p.x).fold(f64::MAX, f64::min);
@@ -275,12 +314,19 @@ fn face_roi(
     // Square size in pixels: the face's extent over its squares along.
     let square_px = ((xmax - xmin).hypot(ymax - ymin)) / f64::from(face.squares_long).max(1.0);
     let m = margin_squares * square_px;
+    // At least MIN_ROI_SIDE_PX on each side, so that the strip detector also searches at half resolution.
+    let grow = |lo: f64, hi: f64| {
+        let extra = 0.5 * (MIN_ROI_SIDE_PX - (hi - lo)).max(0.0);
+        (lo - extra, hi + extra)
+    };
+    let (xa, xb) = grow(xmin - m, xmax + m);
+    let (ya, yb) = grow(ymin - m, ymax + m);
     let clamp = |v: f64, hi: u32| v.clamp(0.0, f64::from(hi)) as u32;
     let roi = Roi {
-        x0: clamp((xmin - m).floor(), camera.width()),
-        y0: clamp((ymin - m).floor(), camera.height()),
-        x1: clamp((xmax + m).ceil() + 1.0, camera.width()),
-        y1: clamp((ymax + m).ceil() + 1.0, camera.height()),
+        x0: clamp(xa.floor(), camera.width()),
+        y0: clamp(ya.floor(), camera.height()),
+        x1: clamp(xb.ceil() + 1.0, camera.width()),
+        y1: clamp(yb.ceil() + 1.0, camera.height()),
     };
     (roi.x1 > roi.x0 && roi.y1 > roi.y0).then_some(roi)
 }
@@ -288,7 +334,12 @@ fn face_roi(
 fn to_points(det: &StripDetection, face: &MarkerFace, dx: f64, dy: f64) -> Vec<(u32, Point2<f64>)> {
     det.points
         .iter()
-        .map(|p| (face.id_offset + p.id, Point2::new(p.xy[0] + dx, p.xy[1] + dy)))
+        .map(|p| {
+            (
+                face.id_offset + p.id,
+                Point2::new(p.xy[0] + dx, p.xy[1] + dy),
+            )
+        })
         .collect()
 }
 
@@ -331,7 +382,8 @@ fn detect_image(
         }
         if found.is_none() {
             report.full_searches += 1;
-            found = detect_strip(&work, &spec, &config.detector)?.map(|d| to_points(&d, face, 0.0, 0.0));
+            found = detect_strip(&work, &spec, &config.detector)?
+                .map(|d| to_points(&d, face, 0.0, 0.0));
         }
         if let Some(pts) = found {
             mask_face(&mut work, face, &pts);
@@ -401,49 +453,53 @@ fn resolve_symmetric(
         }
     }
     let reference = best.map(|b| b.1);
-    let mut resolve = |pts: Vec<(u32, Point2<f64>)>, camera: &CameraModel, c_from_left: Isometry3<f64>| {
-        let mut out = Vec::new();
-        for (fi, face) in marker.faces.iter().enumerate() {
-            let mine: Vec<(u32, Point2<f64>)> =
-                pts.iter().copied().filter(|(id, _)| face_of(*id) == Some(fi)).collect();
-            if mine.is_empty() {
-                continue;
-            }
-            if !is_symmetric(face) {
-                out.extend(mine);
-                continue;
-            }
-            let Some(reference) = reference else {
-                report.symmetric_dropped += 1;
-                continue;
-            };
-            let pose = c_from_left * reference;
-            let err = |turn: bool| -> f64 {
-                let mut s = 0.0;
-                for (id, q) in &mine {
-                    let local = face.local_id(*id).unwrap_or(0);
-                    let local = if turn { half_turn(face, local) } else { local };
-                    match face.probe_point(local).map(|p| camera.project(&(pose * p))) {
-                        Some(Ok(pr)) => s += (pr - q).norm_squared(),
-                        _ => return f64::INFINITY,
-                    }
+    let mut resolve =
+        |pts: Vec<(u32, Point2<f64>)>, camera: &CameraModel, c_from_left: Isometry3<f64>| {
+            let mut out = Vec::new();
+            for (fi, face) in marker.faces.iter().enumerate() {
+                let mine: Vec<(u32, Point2<f64>)> = pts
+                    .iter()
+                    .copied()
+                    .filter(|(id, _)| face_of(*id) == Some(fi))
+                    .collect();
+                if mine.is_empty() {
+                    continue;
                 }
-                s
-            };
-            let (keep, turn) = (err(false), err(true));
-            if keep * SYMMETRY_MARGIN * SYMMETRY_MARGIN < turn {
-                out.extend(mine);
-            } else if turn * SYMMETRY_MARGIN * SYMMETRY_MARGIN < keep {
-                out.extend(mine.into_iter().map(|(id, q)| {
-                    let local = face.local_id(id).unwrap_or(0);
-                    (face.id_offset + half_turn(face, local), q)
-                }));
-            } else {
-                report.symmetric_dropped += 1;
+                if !is_symmetric(face) {
+                    out.extend(mine);
+                    continue;
+                }
+                let Some(reference) = reference else {
+                    report.symmetric_dropped += 1;
+                    continue;
+                };
+                let pose = c_from_left * reference;
+                let err = |turn: bool| -> f64 {
+                    let mut s = 0.0;
+                    for (id, q) in &mine {
+                        let local = face.local_id(*id).unwrap_or(0);
+                        let local = if turn { half_turn(face, local) } else { local };
+                        match face.probe_point(local).map(|p| camera.project(&(pose * p))) {
+                            Some(Ok(pr)) => s += (pr - q).norm_squared(),
+                            _ => return f64::INFINITY,
+                        }
+                    }
+                    s
+                };
+                let (keep, turn) = (err(false), err(true));
+                if keep * SYMMETRY_MARGIN * SYMMETRY_MARGIN < turn {
+                    out.extend(mine);
+                } else if turn * SYMMETRY_MARGIN * SYMMETRY_MARGIN < keep {
+                    out.extend(mine.into_iter().map(|(id, q)| {
+                        let local = face.local_id(id).unwrap_or(0);
+                        (face.id_offset + half_turn(face, local), q)
+                    }));
+                } else {
+                    report.symmetric_dropped += 1;
+                }
             }
-        }
-        out
-    };
+            out
+        };
     let l = resolve(left, &rig.left, Isometry3::identity());
     let r = resolve(right, &rig.right, rig.right_from_left);
     (l, r)
@@ -469,7 +525,14 @@ pub fn detect_marker(
     let mut report = SearchReport::default();
     let right_pred = prediction.map(|p| rig.right_from_left * p);
     let l = detect_image(left, &rig.left, marker, prediction, config, &mut report)?;
-    let r = detect_image(right, &rig.right, marker, right_pred.as_ref(), config, &mut report)?;
+    let r = detect_image(
+        right,
+        &rig.right,
+        marker,
+        right_pred.as_ref(),
+        config,
+        &mut report,
+    )?;
     let (l, r) = resolve_symmetric(rig, marker, l, r, &mut report);
     let mut obs = MarkerObservations::new();
     for (side, pts) in [(Side::Left, l), (Side::Right, r)] {

@@ -43,7 +43,9 @@ pub enum TrackingError {
     #[error(transparent)]
     Vision(#[from] lusar_vision::VisionError),
     /// An image does not have the size of its camera in the rig.
-    #[error("{view} image is {width}x{height}, but the rig's {view} camera is {expected_width}x{expected_height}")]
+    #[error(
+        "{view} image is {width}x{height}, but the rig's {view} camera is {expected_width}x{expected_height}"
+    )]
     ImageSize {
         /// `"left"` or `"right"`.
         view: &'static str,

@@ -152,7 +152,11 @@ pub fn reprojection_rms(
             n += 1;
         }
     }
-    if n == 0 { f64::NAN } else { (sum / n as f64).sqrt() }
+    if n == 0 {
+        f64::NAN
+    } else {
+        (sum / n as f64).sqrt()
+    }
 }
 
 /// The Cramér-Rao bound of `[rvec, tvec]` of `camera_from_probe` for the given observations (which ids on which
@@ -362,13 +366,7 @@ pub fn refine(
         sigma_px: cov.variance_factor().sqrt(),
         sigma_source,
         fre_mm: None,
-        reprojection_rms_px: reprojection_rms(
-            rig,
-            marker,
-            observations,
-            ids,
-            &camera_from_probe,
-        ),
+        reprojection_rms_px: reprojection_rms(rig, marker, observations, ids, &camera_from_probe),
         points_used: ids.len(),
         observations_used: residuals.len(),
         ids: ids.to_vec(),

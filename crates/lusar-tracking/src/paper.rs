@@ -149,12 +149,12 @@ pub fn fit_rigid(
                 h += j.transpose() * w * j;
                 g += j.transpose() * w * (a - q);
             }
-            let step = h
-                .cholesky()
-                .map(|c| c.solve(&g))
-                .ok_or_else(|| NotTracked::IllConditioned {
-                    detail: "weighted registration: singular normal equations".into(),
-                })?;
+            let step =
+                h.cholesky()
+                    .map(|c| c.solve(&g))
+                    .ok_or_else(|| NotTracked::IllConditioned {
+                        detail: "weighted registration: singular normal equations".into(),
+                    })?;
             x += step;
             if step.amax() < WEIGHTED_STEP_TOLERANCE {
                 break;
@@ -177,7 +177,11 @@ pub fn fit_rigid(
     let a_inv = a.try_inverse().ok_or_else(|| NotTracked::IllConditioned {
         detail: "registration normal equations are singular".into(),
     })?;
-    let unit_covariance = if weighted { a_inv } else { a_inv * bsum * a_inv };
+    let unit_covariance = if weighted {
+        a_inv
+    } else {
+        a_inv * bsum * a_inv
+    };
     Ok(RigidFit {
         params: x,
         unit_covariance,

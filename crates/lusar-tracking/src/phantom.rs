@@ -147,7 +147,10 @@ pub fn parse_picked_csv(text: &str, source: &Path) -> Result<Vec<PickedFiducial>
             return Err(config_error(
                 source,
                 Some(i + 1),
-                format!("expected name,left_u,left_v,right_u,right_v, got {} fields", fields.len()),
+                format!(
+                    "expected name,left_u,left_v,right_u,right_v, got {} fields",
+                    fields.len()
+                ),
             ));
         }
         let mut v = [0.0; 4];
@@ -156,7 +159,9 @@ pub fn parse_picked_csv(text: &str, source: &Path) -> Result<Vec<PickedFiducial>
                 .parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite())
-                .ok_or_else(|| config_error(source, Some(i + 1), format!("{f:?} is not a finite number")))?;
+                .ok_or_else(|| {
+                    config_error(source, Some(i + 1), format!("{f:?} is not a finite number"))
+                })?;
         }
         out.push(PickedFiducial {
             name: fields[0].to_string(),
@@ -182,7 +187,11 @@ pub fn parse_picked_json(text: &str, source: &Path) -> Result<Vec<PickedFiducial
                     right: Point2::new(f.right[0], f.right[1]),
                 })
             } else {
-                Err(config_error(source, None, format!("fiducial `{}` has a non-finite pixel", f.name)))
+                Err(config_error(
+                    source,
+                    None,
+                    format!("fiducial `{}` has a non-finite pixel", f.name),
+                ))
             }
         })
         .collect()
@@ -197,10 +206,17 @@ pub fn read_picked(path: impl AsRef<Path>) -> Result<Vec<PickedFiducial>> {
     };
     let len = std::fs::metadata(path).map_err(io)?.len();
     if len > MAX_PICKED_BYTES {
-        return Err(config_error(path, None, format!("{len} bytes: not a picked-fiducial file")));
+        return Err(config_error(
+            path,
+            None,
+            format!("{len} bytes: not a picked-fiducial file"),
+        ));
     }
     let text = std::fs::read_to_string(path).map_err(io)?;
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
         parse_picked_json(&text, path)
     } else {
         parse_picked_csv(&text, path)
@@ -208,7 +224,11 @@ pub fn read_picked(path: impl AsRef<Path>) -> Result<Vec<PickedFiducial>> {
 }
 
 /// A triangulated pair: point, covariance per unit pixel variance.
-fn triangulate_pair(rig: &StereoRig, l: Point2<f64>, r: Point2<f64>) -> Option<(Point3<f64>, Matrix3<f64>)> {
+fn triangulate_pair(
+    rig: &StereoRig,
+    l: Point2<f64>,
+    r: Point2<f64>,
+) -> Option<(Point3<f64>, Matrix3<f64>)> {
     let (lv, rv) = (rig.left_view(), rig.right_view());
     let views: [&dyn View; 2] = [&lv, &rv];
     let t = triangulate(&views, &[l, r], Method::Refined, 1.0).ok()?;
@@ -229,7 +249,8 @@ pub fn phantom_from_picked(
             config.sigma_px
         )));
     }
-    let (mut model, mut measured, mut covs, mut used) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut model, mut measured, mut covs, mut used) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (i, p) in picked.iter().enumerate() {
         let Some(f) = fiducials.fiducials.iter().find(|f| f.name == p.name) else {
             return Err(TrackingError::InvalidInput(format!(
@@ -238,7 +259,10 @@ pub fn phantom_from_picked(
             )));
         };
         if picked[..i].iter().any(|q| q.name == p.name) {
-            return Err(TrackingError::InvalidInput(format!("fiducial `{}` is picked twice", p.name)));
+            return Err(TrackingError::InvalidInput(format!(
+                "fiducial `{}` is picked twice",
+                p.name
+            )));
         }
         let Some((x, c)) = triangulate_pair(rig, p.left, p.right) else {
             continue;
@@ -356,10 +380,16 @@ pub fn phantom_from_images(
     for (i, a) in bl.iter().enumerate() {
         for (j, b) in br.iter().enumerate() {
             let (l, r) = (Point2::new(a.xy[0], a.xy[1]), Point2::new(b.xy[0], b.xy[1]));
-            if rig.epipolar_distance(&l, &r).is_ok_and(|d| d <= config.max_epipolar_px)
+            if rig
+                .epipolar_distance(&l, &r)
+                .is_ok_and(|d| d <= config.max_epipolar_px)
                 && let Some((point, _)) = triangulate_pair(rig, l, r)
             {
-                cands.push(Candidate { left: i, right: j, point });
+                cands.push(Candidate {
+                    left: i,
+                    right: j,
+                    point,
+                });
             }
         }
     }

@@ -19,9 +19,10 @@ pub const MIN_HOMOGRAPHY_POINTS: usize = 4;
 /// Hartley's normalisation: centroid to the origin, mean distance √2.
 fn normaliser(points: &[Point2<f64>]) -> Option<Matrix3<f64>> {
     let n = points.len() as f64;
-    let c = points.iter().fold(Vector3::zeros(), |s, p| {
-        s + Vector3::new(p.x, p.y, 0.0)
-    }) / n;
+    let c = points
+        .iter()
+        .fold(Vector3::zeros(), |s, p| s + Vector3::new(p.x, p.y, 0.0))
+        / n;
     let d = points
         .iter()
         .map(|p| (p.x - c.x).hypot(p.y - c.y))
@@ -31,7 +32,17 @@ fn normaliser(points: &[Point2<f64>]) -> Option<Matrix3<f64>> {
         return None;
     }
     let s = std::f64::consts::SQRT_2 / d;
-    Some(Matrix3::new(s, 0.0, -s * c.x, 0.0, s, -s * c.y, 0.0, 0.0, 1.0))
+    Some(Matrix3::new(
+        s,
+        0.0,
+        -s * c.x,
+        0.0,
+        s,
+        -s * c.y,
+        0.0,
+        0.0,
+        1.0,
+    ))
 }
 
 /// The homography mapping `face` points (mm) to `image` points (normalised), `None` when degenerate.

@@ -247,14 +247,14 @@ pub fn line_spread_mm(points: &[Point3<f64>]) -> f64 {
         return 0.0;
     }
     let n = points.len() as f64;
-    let c = points.iter().fold(Point3::origin().coords, |s, p| s + p.coords) / n;
-    let scatter = points
+    let c = points
         .iter()
-        .fold(nalgebra::Matrix3::zeros(), |s, p| {
-            let d = p.coords - c;
-            s + d * d.transpose()
-        })
+        .fold(Point3::origin().coords, |s, p| s + p.coords)
         / n;
+    let scatter = points.iter().fold(nalgebra::Matrix3::zeros(), |s, p| {
+        let d = p.coords - c;
+        s + d * d.transpose()
+    }) / n;
     let mut e = scatter.symmetric_eigenvalues();
     e.as_mut_slice().sort_by(|a, b| b.total_cmp(a));
     e[1].max(0.0).sqrt()

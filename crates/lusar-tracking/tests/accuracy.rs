@@ -52,8 +52,10 @@ fn optimal_beats_paper_and_reaches_the_crb() {
         let crb = cramer_rao_bound(&rig, &marker, &exact, truth, SIGMA_PX).unwrap();
         crb_sum += crb;
         let x_true = params_from_isometry(truth);
-        let mut per: Vec<(Matrix6<f64>, Matrix6<f64>)> =
-            methods.iter().map(|_| (Matrix6::zeros(), Matrix6::zeros())).collect();
+        let mut per: Vec<(Matrix6<f64>, Matrix6<f64>)> = methods
+            .iter()
+            .map(|_| (Matrix6::zeros(), Matrix6::zeros()))
+            .collect();
         for seed in 0..SEEDS {
             let mut rng = ChaCha8Rng::seed_from_u64(1000 * k as u64 + seed);
             let obs = noisy(&exact, SIGMA_PX, &mut rng);
@@ -65,7 +67,9 @@ fn optimal_beats_paper_and_reaches_the_crb() {
                     ..PoseConfig::default()
                 };
                 let out = estimate_pose(&rig, &marker, &obs, &cfg).unwrap();
-                let p = out.pose().unwrap_or_else(|| panic!("pose {k} seed {seed}: {out:?}"));
+                let p = out
+                    .pose()
+                    .unwrap_or_else(|| panic!("pose {k} seed {seed}: {out:?}"));
                 let d: Vector6<f64> = params_from_isometry(&p.camera_from_probe) - x_true;
                 let (rerr, terr) =
                     lusar_geometry::transform::difference(&p.camera_from_probe, truth);

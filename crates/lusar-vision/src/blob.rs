@@ -59,12 +59,22 @@ impl Default for BlobConfig {
 impl BlobConfig {
     /// Checks the values.
     pub fn validate(&self) -> Result<()> {
-        let bad = |field, value, reason| Err(VisionError::InvalidConfig { field, value, reason });
+        let bad = |field, value, reason| {
+            Err(VisionError::InvalidConfig {
+                field,
+                value,
+                reason,
+            })
+        };
         if !(self.min_radius_px > 0.0 && self.min_radius_px.is_finite()) {
             return bad("min_radius_px", self.min_radius_px, "must be positive");
         }
         if !(self.max_radius_px >= self.min_radius_px && self.max_radius_px.is_finite()) {
-            return bad("max_radius_px", self.max_radius_px, "must be >= min_radius_px");
+            return bad(
+                "max_radius_px",
+                self.max_radius_px,
+                "must be >= min_radius_px",
+            );
         }
         if !(self.min_contrast > 0.0 && self.min_contrast.is_finite()) {
             return bad("min_contrast", self.min_contrast, "must be positive");
@@ -180,7 +190,11 @@ pub fn detect_blobs(img: &GreyImage, config: &BlobConfig) -> Result<Vec<Blob>> {
             continue;
         }
         let (mx, my) = (sx / area, sy / area);
-        let (cxx, cyy, cxy) = (sxx / area - mx * mx, syy / area - my * my, sxy / area - mx * my);
+        let (cxx, cyy, cxy) = (
+            sxx / area - mx * mx,
+            syy / area - my * my,
+            sxy / area - mx * my,
+        );
         let tr = cxx + cyy;
         let disc = ((cxx - cyy) * (cxx - cyy) / 4.0 + cxy * cxy).sqrt();
         let (l1, l2) = (tr / 2.0 + disc, (tr / 2.0 - disc).max(0.0));
@@ -305,7 +319,11 @@ mod tests {
         assert!(blobs.is_empty(), "{blobs:?}");
         // Uniform image: nothing.
         let flat = GreyImage::filled(50, 40, 128).unwrap();
-        assert!(detect_blobs(&flat, &BlobConfig::default()).unwrap().is_empty());
+        assert!(
+            detect_blobs(&flat, &BlobConfig::default())
+                .unwrap()
+                .is_empty()
+        );
         let bad = BlobConfig {
             min_radius_px: -1.0,
             ..BlobConfig::default()

@@ -53,7 +53,10 @@ pub fn narrow_rig() -> StereoRig {
 
 /// The pose around which the 22 poses are drawn: the probe's top towards the camera, the marker ~100 mm away.
 pub fn base_pose() -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(0.0, 0.0, 110.0), UnitQuaternion::identity())
+    Isometry3::from_parts(
+        Translation3::new(0.0, 0.0, 110.0),
+        UnitQuaternion::identity(),
+    )
 }
 
 /// The 22 reconstruction-like poses: position jitter within 6 x 8 x 10 mm, rotations within ±22/16/28 degrees

@@ -187,7 +187,11 @@ pub fn render_view(
     let n = Normal::new(0.0, noise.max(1e-9)).unwrap();
     let data = img
         .iter()
-        .map(|&g| (g + if noise > 0.0 { n.sample(&mut rng) } else { 0.0 }).round().clamp(0.0, 255.0) as u8)
+        .map(|&g| {
+            (g + if noise > 0.0 { n.sample(&mut rng) } else { 0.0 })
+                .round()
+                .clamp(0.0, 255.0) as u8
+        })
         .collect();
     GreyImage::from_raw(w as u32, h as u32, data).unwrap()
 }

@@ -11,8 +11,7 @@ use lusar_tracking::phantom::{
     PhantomConfig, PhantomOutcome, phantom_from_images, phantom_from_picked, read_picked,
 };
 use lusar_tracking::{
-    PoseConfig, PoseMethod, PoseOutcome, Prediction, SigmaSource, Tracker, TrackerConfig,
-    read_rig,
+    PoseConfig, PoseMethod, PoseOutcome, Prediction, SigmaSource, Tracker, TrackerConfig, read_rig,
 };
 use lusar_vision::GreyImage;
 use nalgebra::{Isometry3, Matrix6};
@@ -141,7 +140,11 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
             frame: i,
             left: lp.display().to_string(),
             right: rp.display().to_string(),
-            status: if p.is_some() { "tracked" } else { "not tracked" },
+            status: if p.is_some() {
+                "tracked"
+            } else {
+                "not tracked"
+            },
             reason: match &f.outcome {
                 PoseOutcome::NotTracked(why) => Some(why.to_string()),
                 PoseOutcome::Tracked(_) => None,
@@ -161,7 +164,10 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
             full_searches: f.search.full_searches,
         });
     }
-    let tracked = frames.iter().filter(|f| f.camera_from_probe.is_some()).count();
+    let tracked = frames
+        .iter()
+        .filter(|f| f.camera_from_probe.is_some())
+        .count();
     let out = TrackOut {
         units: UNITS,
         conventions: CONVENTIONS,
@@ -172,7 +178,11 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
         frames,
     };
     let json = serde_json::to_string_pretty(&out).map_err(|e| Failure::Job(e.into()))?;
-    let summary = format!("{tracked} of {} frames tracked ({})", out.frames.len(), method.name());
+    let summary = format!(
+        "{tracked} of {} frames tracked ({})",
+        out.frames.len(),
+        method.name()
+    );
     finish(&args.out, json, summary)?;
     if tracked == 0 {
         return Err(Failure::Job(anyhow::anyhow!(
@@ -275,7 +285,10 @@ fn run_phantom(args: &PhantomArgs) -> Result<(), Failure> {
                 t.translation.z
             )
         }
-        None => format!("phantom not registered: {}", reason.clone().unwrap_or_default()),
+        None => format!(
+            "phantom not registered: {}",
+            reason.clone().unwrap_or_default()
+        ),
     };
     finish(&args.out, json, summary)?;
     if pose.is_none() {
