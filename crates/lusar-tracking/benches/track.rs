@@ -11,7 +11,6 @@ use lusar_tracking::detect::{DetectConfig, detect_marker};
 use lusar_tracking::{PoseConfig, PoseMethod, ProbeMarker, estimate_pose};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-#[allow(dead_code)]
 #[path = "../tests/common/render.rs"]
 mod render;
 

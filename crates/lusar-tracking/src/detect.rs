@@ -33,6 +33,9 @@ use crate::marker::{FaceColour, MarkerFace, ProbeMarker};
 use crate::observation::{MarkerObservations, Side};
 use crate::planar_pose::homography;
 
+/// Identified points of one image: (marker id, pixel).
+type IdPixels = Vec<(u32, Point2<f64>)>;
+
 /// A symmetric face's labelling (or its half turn) is accepted when its RMS distance to the reference prediction
 /// is this many times smaller than the other's.
 pub const SYMMETRY_MARGIN: f64 = 3.0;
@@ -396,7 +399,7 @@ fn detect_image(
 /// Whether a face's pattern is unchanged by a half turn (`squares_long + squares_short` even): its detected ids
 /// are then known only up to that turn.
 pub fn is_symmetric(face: &MarkerFace) -> bool {
-    (face.squares_long + face.squares_short) % 2 == 0
+    (face.squares_long + face.squares_short).is_multiple_of(2)
 }
 
 /// The local id of vertex `(c, r)` after a half turn: `(L − c, S − r)`.
@@ -416,7 +419,7 @@ fn resolve_symmetric(
     left: Vec<(u32, Point2<f64>)>,
     right: Vec<(u32, Point2<f64>)>,
     report: &mut SearchReport,
-) -> (Vec<(u32, Point2<f64>)>, Vec<(u32, Point2<f64>)>) {
+) -> (IdPixels, IdPixels) {
     let face_of = |id: u32| marker.faces.iter().position(|f| f.local_id(id).is_some());
     if !marker.faces.iter().any(is_symmetric) {
         return (left, right);

@@ -24,6 +24,11 @@
 //! stereo pairs) the homography of the face with the most points in the camera with the most observations
 //! ([`crate::planar_pose`]), mapped to the left frame.
 //!
+//! ## Outliers
+//! After the fit, observations farther than `max(OUTLIER_PX, OUTLIER_SIGMAS σ)` from their reprojection are dropped
+//! and the pose is refitted once from the first solution (stereo pairs are already filtered by their epipolar
+//! distance; this also catches a misplaced corner seen by one camera only).
+//!
 //! ## σ
 //! [`crate::SigmaSource::Known`]: the configured corner noise. [`crate::SigmaSource::Estimated`]: `σ̂² = 2F/(m − 6)`
 //! from the `m` scalar residuals (needs `m > 6`).
@@ -47,6 +52,12 @@ use crate::pose::{
     MIN_POINT_SPREAD_MM, MIN_POSE_POINTS, NotTracked, PoseConfig, PoseEstimate, PoseMethod,
     PoseOutcome, SigmaSource, conditioning_failure, line_spread_mm,
 };
+
+/// An observation farther than this (px) from its reprojection at the fitted pose is a misplaced or misidentified
+/// corner (a square is ~10 px on the narrow rig): it is dropped and the pose refitted once.
+pub const OUTLIER_PX: f64 = 1.0;
+/// ... or farther than this many corner-noise σ, when that is larger.
+pub const OUTLIER_SIGMAS: f64 = 6.0;
 
 /// Reprojection residual of one model point in one camera of the rig, for `lsq` (2 residuals, one 6-parameter
 /// block: `[rvec, tvec]` of `camera_from_probe`).
@@ -207,7 +218,8 @@ fn start_pose(
     } else {
         Side::Right
     };
-    let mut best: Option<(usize, Vec<Point2<f64>>, Vec<Point2<f64>>)> = None;
+    type FacePoints = (usize, Vec<Point2<f64>>, Vec<Point2<f64>>);
+    let mut best: Option<FacePoints> = None;
     for (fi, face) in marker.faces.iter().enumerate() {
         let (mut f, mut px) = (Vec::new(), Vec::new());
         for o in observations.points() {
@@ -294,7 +306,49 @@ pub fn estimate(
             detail: "no starting pose (degenerate points)".into(),
         }));
     };
-    refine(rig, marker, &obs, &ids, start, config)
+    let first = refine(rig, marker, &obs, &ids, start, config)?;
+    let PoseOutcome::Tracked(pose) = &first else {
+        return Ok(first);
+    };
+    // One round of outlier rejection: observations far from their reprojection are dropped and the pose refitted.
+    let x = params_from_isometry(&pose.camera_from_probe);
+    let limit = OUTLIER_PX.max(OUTLIER_SIGMAS * config.corner_sigma_px);
+    let mut cleaned = obs.clone();
+    let mut dropped = 0;
+    for o in obs.points() {
+        let Some(mp) = marker.point(o.id) else {
+            continue;
+        };
+        for (side, camera, c_from_l) in [
+            (Side::Left, &rig.left, Isometry3::identity()),
+            (Side::Right, &rig.right, rig.right_from_left),
+        ] {
+            if let Some(px) = o.pixel(side) {
+                let r = ReprojectionResidual {
+                    camera: camera.clone(),
+                    camera_from_left: c_from_l,
+                    point: mp.position,
+                    observed: px,
+                };
+                if r.project(&x).is_none_or(|(q, _)| (q - px).norm() > limit) {
+                    cleaned.clear(o.id, side);
+                    dropped += 1;
+                }
+            }
+        }
+    }
+    if dropped == 0 {
+        return Ok(first);
+    }
+    let ids: Vec<u32> = cleaned.points().iter().map(|p| p.id).collect();
+    if ids.len() < needed {
+        return Ok(PoseOutcome::NotTracked(NotTracked::TooFewPoints {
+            what: "points after outlier rejection",
+            got: ids.len(),
+            needed,
+        }));
+    }
+    refine(rig, marker, &cleaned, &ids, pose.camera_from_probe, config)
 }
 
 /// Minimises the reprojection error of `ids` from `start` and reports the pose with its covariance.
@@ -359,6 +413,14 @@ pub fn refine(
     }
     let x = Vector6::from_column_slice(problem.values(block)?);
     let camera_from_probe = isometry_from_params(&x);
+    let rms = reprojection_rms(rig, marker, observations, ids, &camera_from_probe);
+    if !(rms <= OUTLIER_PX.max(OUTLIER_SIGMAS * config.corner_sigma_px)) {
+        return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
+            detail: format!(
+                "reprojection RMS {rms:.2} px: no pose fits the observations (a wrong start or ids)"
+            ),
+        }));
+    }
     Ok(PoseOutcome::Tracked(PoseEstimate {
         method: PoseMethod::Optimal,
         camera_from_probe,

@@ -104,6 +104,7 @@ pub struct PhantomPose {
 }
 
 /// The outcome of a phantom registration.
+#[allow(clippy::large_enum_variant)] // one per call: boxing would only add an allocation
 #[derive(Clone, Debug, PartialEq)]
 pub enum PhantomOutcome {
     /// A pose.

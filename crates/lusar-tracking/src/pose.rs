@@ -203,6 +203,7 @@ impl PoseEstimate {
 }
 
 /// The result of one frame.
+#[allow(clippy::large_enum_variant)] // one per frame: boxing would only add an allocation
 #[derive(Clone, Debug, PartialEq)]
 pub enum PoseOutcome {
     /// A pose.

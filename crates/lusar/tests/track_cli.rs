@@ -9,7 +9,6 @@ use lusar_tracking::ProbeMarker;
 use lusar_tracking::marker_toml::{phantom_fiducials_to_toml, probe_marker_to_toml};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-#[allow(dead_code)]
 #[path = "../../lusar-tracking/tests/common/render.rs"]
 mod render;
 
