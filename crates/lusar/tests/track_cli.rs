@@ -181,7 +181,14 @@ fn track_rendered_frames_writes_poses() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["method"], "paper");
-    assert!(v["frames"][0]["fre_mm"].as_f64().unwrap() > 0.0);
+    // The paper's method may refuse a frame as too uncertain (a reason is given); its tracked frames have an FRE.
+    assert!(v["frames_tracked"].as_u64().unwrap() >= 1);
+    for f in v["frames"].as_array().unwrap() {
+        match f["status"].as_str().unwrap() {
+            "tracked" => assert!(f["fre_mm"].as_f64().unwrap() > 0.0),
+            _ => assert!(f["reason"].as_str().unwrap().len() > 5),
+        }
+    }
 }
 
 #[test]
