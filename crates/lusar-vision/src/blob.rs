@@ -303,7 +303,7 @@ mod tests {
     #[test]
     fn rejects_non_round_and_border_blobs() {
         let (w, h) = (100, 80);
-        let mut v = vec![60.0; (w * h) as usize];
+        let mut v: Vec<f64> = vec![60.0; (w * h) as usize];
         // A bar 30 x 4 px (axis ratio ~0.13).
         for y in 20..24 {
             for x in 10..40 {
@@ -313,7 +313,7 @@ mod tests {
         // A disc cut by the left border.
         let d = disc(w, h, 1.0, 60.0, 6.0, 230.0, 60.0);
         for (a, b) in v.iter_mut().zip(d) {
-            *a = a.max(b);
+            *a = f64::max(*a, b);
         }
         let blobs = detect_blobs(&image(&v, w, h), &BlobConfig::default()).unwrap();
         assert!(blobs.is_empty(), "{blobs:?}");
