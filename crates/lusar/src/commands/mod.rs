@@ -5,6 +5,7 @@ mod calibrate_ultrasound;
 mod detect;
 mod register;
 mod simulate;
+mod track;
 mod triangulate;
 
 use crate::cli::{CalibrateCommand, Cli, Command};
@@ -16,6 +17,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Detect(args) => detect::run(&args),
         Command::Register(args) => register::run(&args),
         Command::Triangulate(args) => triangulate::run(&args),
+        Command::Track(args) => track::run(&args),
         Command::Calibrate(CalibrateCommand::Ultrasound(args)) => calibrate_ultrasound::run(&args),
         Command::Calibrate(CalibrateCommand::Camera(args)) => calibrate_camera::run_camera(&args),
         Command::Calibrate(CalibrateCommand::Stereo(args)) => calibrate_camera::run_stereo(&args),
