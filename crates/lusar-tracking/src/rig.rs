@@ -1,8 +1,8 @@
 //! Reading a stereo rig for tracking: the one place that knows rig file formats.
 //!
-//! Today: OpenCV FileStorage YAML (`lusar_camera::StereoRig::from_opencv_yaml`: camera matrices, distortion, `R`,
-//! `T` of `right_from_left`, image size). A JSON rig format is being added to `lusar-camera`; it belongs here, chosen
-//! by the file's extension, so every caller (the CLI, the experiments) gains it at once.
+//! The format follows the extension (`lusar_camera::formats::read_rig`): `.json` is the project's calibration JSON
+//! (`lusar calibrate stereo -o rig.json`), anything else OpenCV FileStorage YAML (camera matrices, distortion, `R`,
+//! `T` of `right_from_left`, image size), as `cv2.FileStorage` writes it.
 
 use std::path::Path;
 
@@ -12,5 +12,5 @@ use crate::error::Result;
 
 /// Reads a stereo rig from a file (see the module documentation for the formats).
 pub fn read_rig(path: impl AsRef<Path>) -> Result<StereoRig> {
-    Ok(StereoRig::from_opencv_yaml(path.as_ref())?)
+    Ok(lusar_camera::formats::read_rig(path.as_ref())?.stereo_rig()?)
 }

@@ -218,7 +218,8 @@ pub enum MethodArg {
 /// Arguments of `lusar triangulate`.
 #[derive(Debug, Args)]
 pub struct TriangulateArgs {
-    /// Stereo rig as OpenCV FileStorage YAML (camera matrices, distortion, R and T of right_from_left).
+    /// Stereo rig: the project's JSON (.json) or OpenCV FileStorage YAML (camera matrices, distortion, R and T of
+    /// right_from_left).
     #[arg(long, value_name = "FILE")]
     pub rig: PathBuf,
     /// Pixel files of the left camera, one per frame, one "x y" per line.
@@ -371,7 +372,8 @@ pub struct TrackArgs {
     /// Register the phantom instead of tracking the probe.
     #[command(subcommand)]
     pub phantom: Option<TrackCommand>,
-    /// Stereo rig as OpenCV FileStorage YAML (camera matrices, distortion, R and T of right_from_left).
+    /// Stereo rig: the project's JSON (.json) or OpenCV FileStorage YAML (camera matrices, distortion, R and T of
+    /// right_from_left).
     #[arg(long, value_name = "FILE", required = true)]
     pub rig: Option<PathBuf>,
     /// Probe marker model (TOML, kind = "probe-marker").

@@ -25,3 +25,18 @@ pub use record::{
     PoseCovariance,
 };
 pub use ros::RosCameraInfo;
+
+/// Reads a calibrated stereo rig from a file whose extension says the format: `.json` the project's JSON
+/// ([`CalibratedRig::read_json`]), anything else OpenCV FileStorage YAML ([`CalibratedRig::read_opencv_yaml`]:
+/// `M1 D1 M2 D2 R T` or the other key names [`opencv_yaml`] knows).
+pub fn read_rig(path: impl AsRef<std::path::Path>) -> crate::error::Result<CalibratedRig> {
+    let path = path.as_ref();
+    let is_json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    if is_json {
+        CalibratedRig::read_json(path)
+    } else {
+        CalibratedRig::read_opencv_yaml(path)
+    }
+}

@@ -2,7 +2,6 @@
 
 use std::path::Path;
 
-use lusar_camera::StereoRig;
 use lusar_geometry::stats::{mean_sd, median};
 use lusar_geometry::triangulation::{Method, triangulate};
 use lusar_geometry::view::View;
@@ -90,7 +89,9 @@ pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
         .map(parse_board)
         .transpose()
         .bad_input()?;
-    let rig = StereoRig::from_opencv_yaml(&args.rig).bad_input()?;
+    let rig = lusar_camera::formats::read_rig(&args.rig)
+        .and_then(|r| r.stereo_rig())
+        .bad_input()?;
     let (left_view, right_view) = (rig.left_view(), rig.right_view());
     let views: [&dyn View; 2] = [&left_view, &right_view];
     let method = match args.method {
