@@ -16,6 +16,8 @@ cv2.setNumThreads(1)
 ap = argparse.ArgumentParser()
 ap.add_argument("--bin", required=True)
 ap.add_argument("--repeats", type=int, default=30)
+ap.add_argument("--rounds", type=int, default=3, help="passes over the images, ours and OpenCV interleaved per image")
+ap.add_argument("--speed-only", action="store_true", help="skip the accuracy comparison")
 ap.add_argument("--data", default=os.environ.get("LUSAR_DATA", os.path.join(os.path.dirname(__file__), "../../../shared/data")))
 args = ap.parse_args()
 root = os.path.abspath(os.path.join(os.path.dirname(__file__), "../.."))
@@ -49,15 +51,23 @@ def ours_times(paths, repeats):
     return [json.loads(l) for l in out.splitlines() if l.strip()]
 
 
+print("load average (1, 5, 15 min): %.2f %.2f %.2f" % os.getloadavg())
 if images:
     print(f"== speed on {len(images)} real 640x480 images (median of {args.repeats} runs each, one thread)")
-    rows = []
-    ours = {r["image"]: r for r in ours_times(images, args.repeats)}
-    for p in images:
-        g = cv2.imread(p, cv2.IMREAD_GRAYSCALE)
-        t_classic = med_time(lambda: classic(g), args.repeats)
-        t_sb = med_time(lambda: sb(g), max(3, args.repeats // 6))
-        rows.append((os.path.basename(p), ours[p]["median_ms"], ours[p]["corners"], t_classic, t_sb))
+    # Ours and OpenCV alternate image by image, in several rounds, so that the shared machine's load hits both
+    # alike; each figure is the median over the rounds of per-round medians.
+    per = {p: ([], [], []) for p in images}
+    corners = {}
+    for _ in range(args.rounds):
+        for p in images:
+            g = cv2.imread(p, cv2.IMREAD_GRAYSCALE)
+            o = ours_times([p], args.repeats)[0]
+            corners[p] = o["corners"]
+            per[p][0].append(o["median_ms"])
+            per[p][1].append(med_time(lambda: classic(g), args.repeats))
+            per[p][2].append(med_time(lambda: sb(g), max(3, args.repeats // 6)))
+    rows = [(os.path.basename(p), statistics.median(per[p][0]), corners[p], statistics.median(per[p][1]),
+             statistics.median(per[p][2])) for p in images]
     for name, o, n, c, s in rows:
         print(f"{name:12s} ours {o:7.3f} ms ({n} corners)  classic+subpix {c:7.3f} ms  SB {s:8.3f} ms  ratios {c / o:5.1f}x {s / o:6.1f}x")
     mo, mc, ms = (statistics.median(r[i] for r in rows) for i in (1, 3, 4))
@@ -79,6 +89,9 @@ for name, g in (("blank", blank), ("noise", noise)):
     c = med_time(lambda: classic(g), 3)
     print(f"{name:6s} ours {o['median_ms']:.3f} ms ({o['corners']} corners)  findChessboardCorners {c:.3f} ms")
 
+print("load average (1, 5, 15 min): %.2f %.2f %.2f" % os.getloadavg())
+if args.speed_only:
+    raise SystemExit(0)
 gt = os.path.join(root, "target", "vision-gt")
 print(f"== accuracy on rendered boards ({gt}): RMS vs truth (px), corners found")
 out = subprocess.run([args.bin, "gt", gt], check=True, capture_output=True, text=True).stdout

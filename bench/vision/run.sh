@@ -5,7 +5,8 @@
 #   bash bench/vision/run.sh            (LUSAR_DATA defaults to ../shared/data beside the repository)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
-venv="$root/target/venv"
+# LUSAR_VENV: an existing venv with opencv-python-headless 4.10 and numpy (default: one created under target/).
+venv="${LUSAR_VENV:-$root/target/venv}"
 if [ ! -x "$venv/bin/python" ]; then python3 -m venv "$venv"; fi
 "$venv/bin/python" -c "import cv2, numpy" 2>/dev/null || "$venv/bin/pip" install -q opencv-python-headless==4.10.0.84 numpy
 cd "$root"

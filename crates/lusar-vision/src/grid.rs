@@ -148,22 +148,27 @@ impl Buckets {
         let mut found: Vec<(f32, usize)> = Vec::new();
         let max_ring = (max_dist / BUCKET_PX).ceil() as i64 + 1;
         for ring in 0..=max_ring {
-            for y in cy - ring..=cy + ring {
-                if y < 0 || y >= self.ny {
-                    continue;
-                }
-                for x in cx - ring..=cx + ring {
-                    if x < 0 || x >= self.nx || ((y - cy).abs() != ring && (x - cx).abs() != ring) {
-                        continue;
-                    }
-                    for &q in &self.cells[(y * self.nx + x) as usize] {
-                        if q != at {
-                            let d = norm(sub(points[q], p));
-                            if d <= max_dist {
-                                found.push((d, q));
+            // Only the cells on the ring's border: the top and bottom rows whole, the side columns between them.
+            for y in (cy - ring).max(0)..=(cy + ring).min(self.ny - 1) {
+                let edge_row = (y - cy).abs() == ring;
+                let step = if edge_row || ring == 0 {
+                    1
+                } else {
+                    2 * ring
+                };
+                let mut x = cx - ring;
+                while x <= cx + ring {
+                    if x >= 0 && x < self.nx {
+                        for &q in &self.cells[(y * self.nx + x) as usize] {
+                            if q != at {
+                                let d = norm(sub(points[q], p));
+                                if d <= max_dist {
+                                    found.push((d, q));
+                                }
                             }
                         }
                     }
+                    x += step;
                 }
             }
             if !found.is_empty() {
@@ -213,7 +218,8 @@ pub fn edge_between(map: &ResponseMap, a: [f32; 2], b: [f32; 2], min_step: f32) 
 /// Links candidates to their edge neighbours (see the module documentation); `max_link_px` bounds the square size.
 pub fn link(map: &ResponseMap, cands: &[Saddle], max_link_px: f32) -> Links {
     let pts: Vec<[f32; 2]> = cands.iter().map(|c| [c.x, c.y]).collect();
-    let buckets = Buckets::new(&pts, map.width * map.scale, map.height * map.scale);
+    let [_, _, x1, y1] = map.full_bounds();
+    let buckets = Buckets::new(&pts, x1.max(0.0) as usize + 1, y1.max(0.0) as usize + 1);
     let cos_tol = LINK_ANGLE_TOLERANCE_RAD.cos();
     let mut chosen: Vec<Vec<usize>> = vec![Vec::new(); cands.len()];
     for (ci, c) in cands.iter().enumerate() {

@@ -160,15 +160,16 @@ impl GreyImage {
         }
         let sw = self.width as usize;
         let mut data = vec![0u8; w * h];
+        // Vertical pair sums first (a plain zipped loop, which vectorises), then horizontal pairs.
+        let mut col = vec![0u16; 2 * w];
         for (y, out) in data.chunks_exact_mut(w).enumerate() {
             let r0 = &self.data[2 * y * sw..2 * y * sw + 2 * w];
             let r1 = &self.data[(2 * y + 1) * sw..(2 * y + 1) * sw + 2 * w];
-            for (x, o) in out.iter_mut().enumerate() {
-                let s = r0[2 * x] as u16
-                    + r0[2 * x + 1] as u16
-                    + r1[2 * x] as u16
-                    + r1[2 * x + 1] as u16;
-                *o = ((s + 2) >> 2) as u8;
+            for ((c, &a), &b) in col.iter_mut().zip(r0).zip(r1) {
+                *c = a as u16 + b as u16;
+            }
+            for (o, pair) in out.iter_mut().zip(col.chunks_exact(2)) {
+                *o = ((pair[0] + pair[1] + 2) >> 2) as u8;
             }
         }
         GreyImage::from_raw(w as u32, h as u32, data).ok()
@@ -181,5 +182,80 @@ impl GreyImage {
             && y >= margin
             && x <= self.width as f32 - 1.0 - margin
             && y <= self.height as f32 - 1.0 - margin
+    }
+}
+
+/// A rectangle of pixels: columns `x..x + width`, rows `y..y + height` (pixel indices, so pixel `(x, y)` is the
+/// rectangle's top-left pixel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Roi {
+    /// First column.
+    pub x: u32,
+    /// First row.
+    pub y: u32,
+    /// Columns (at least 1 in a clipped region).
+    pub width: u32,
+    /// Rows (at least 1 in a clipped region).
+    pub height: u32,
+}
+
+impl Roi {
+    /// The whole of `image`.
+    pub fn full(image: &GreyImage) -> Self {
+        Roi {
+            x: 0,
+            y: 0,
+            width: image.width(),
+            height: image.height(),
+        }
+    }
+
+    /// The part inside a `width x height` image, `None` if nothing is left.
+    pub fn clipped(&self, width: u32, height: u32) -> Option<Roi> {
+        let x1 = self.x.saturating_add(self.width).min(width);
+        let y1 = self.y.saturating_add(self.height).min(height);
+        (self.x < x1 && self.y < y1).then_some(Roi {
+            x: self.x,
+            y: self.y,
+            width: x1 - self.x,
+            height: y1 - self.y,
+        })
+    }
+
+    /// The pixels within `margin` of the box `[x0, x1] x [y0, y1]` (pixel positions), clipped to a `width x height`
+    /// image; `None` if that is empty or a bound is not finite.
+    pub fn around([x0, y0, x1, y1]: [f32; 4], margin: f32, width: u32, height: u32) -> Option<Roi> {
+        if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite()) {
+            return None;
+        }
+        let lo = |v: f32| (v - margin).floor().max(0.0) as u32;
+        let hi = |v: f32, n: u32| ((v + margin).ceil().max(-1.0) + 1.0).min(n as f32) as u32;
+        let (ax, ay, bx, by) = (lo(x0), lo(y0), hi(x1, width), hi(y1, height));
+        (ax < bx && ay < by)
+            .then_some(Roi {
+                x: ax,
+                y: ay,
+                width: bx - ax,
+                height: by - ay,
+            })
+            .and_then(|r| r.clipped(width, height))
+    }
+
+    /// The region at half resolution ([`GreyImage::half`]): every half pixel whose 2x2 block meets this one.
+    pub fn half(&self) -> Roi {
+        let (x0, y0) = (self.x / 2, self.y / 2);
+        let x1 = (self.x + self.width).div_ceil(2);
+        let y1 = (self.y + self.height).div_ceil(2);
+        Roi {
+            x: x0,
+            y: y0,
+            width: (x1 - x0).max(1),
+            height: (y1 - y0).max(1),
+        }
+    }
+
+    /// Number of pixels.
+    pub fn area(&self) -> usize {
+        self.width as usize * self.height as usize
     }
 }

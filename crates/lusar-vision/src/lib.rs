@@ -48,6 +48,7 @@ pub mod identify;
 pub mod image;
 pub mod refine;
 pub mod saddle;
+pub mod scratch;
 pub mod strip;
 
 pub use board::{BoardSpec, SquareColour};
@@ -56,6 +57,6 @@ pub use detector::{
     find_grid,
 };
 pub use error::{Result, VisionError};
-pub use image::GreyImage;
+pub use image::{GreyImage, Roi};
 pub use refine::RefineMethod;
 pub use strip::{StripDetection, StripPoint, StripSpec, detect_strip};

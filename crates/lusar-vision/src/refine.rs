@@ -76,65 +76,91 @@ fn gradient_orthogonality(image: &GreyImage, x0: f64, y0: f64, half: f64) -> Opt
     let inv_h2 = 1.0 / (half * half);
     let at = |x: i64, y: i64| image.get_clamped(x, y) as f64;
     let (mut qx, mut qy) = (x0, y0);
-    // Per-pixel terms of the window around the integer centre (structure tensor entries and their moments about
-    // the centre), recomputed only when the centre moves; stored by field so the weighted sums vectorise.
+    // Per-pixel structure tensor entries of the window around the integer centre, recomputed only when the centre
+    // moves; row-major, so the weighted sums vectorise.
     let mut centre = (i64::MIN, i64::MIN);
     let n = side * side;
-    let (mut txx, mut txy, mut tyy, mut tbx, mut tby) = (
-        vec![0.0f64; n],
-        vec![0.0f64; n],
-        vec![0.0f64; n],
-        vec![0.0f64; n],
-        vec![0.0f64; n],
-    );
-    let (mut wx, mut wy) = (vec![0.0f64; side], vec![0.0f64; side]);
+    let (mut txx, mut txy, mut tyy) = (vec![0.0f64; n], vec![0.0f64; n], vec![0.0f64; n]);
+    // Offsets from the window centre, and the Gaussian exp(-d² / h²) of each.
+    let rel: Vec<f64> = (0..side).map(|k| (k as i64 - hw) as f64).collect();
+    let gauss: Vec<f64> = rel.iter().map(|d| (-d * d * inv_h2).exp()).collect();
+    let (mut wx, mut wy, mut wxr) = (vec![0.0f64; side], vec![0.0f64; side], vec![0.0f64; side]);
+    let (iw, ih) = (image.width() as i64, image.height() as i64);
+    let d = image.data();
+    let stride = iw as usize;
     for it in 0..MAX_ITERATIONS {
         let (cx, cy) = (qx.round() as i64, qy.round() as i64);
         if (cx, cy) != centre {
             centre = (cx, cy);
-            let (iw, ih) = (image.width() as i64, image.height() as i64);
             let interior = cx - hw >= 1 && cy - hw >= 1 && cx + hw < iw - 1 && cy + hw < ih - 1;
-            let d = image.data();
-            let stride = iw as usize;
-            for k in 0..n {
-                let (i, j) = (k % side, k / side);
-                let (px, py) = (cx - hw + i as i64, cy - hw + j as i64);
-                let (gx, gy) = if interior {
-                    let o = py as usize * stride + px as usize;
-                    (
-                        0.5 * (d[o + 1] as f64 - d[o - 1] as f64),
-                        0.5 * (d[o + stride] as f64 - d[o - stride] as f64),
-                    )
+            for j in 0..side {
+                let py = cy - hw + j as i64;
+                let r = j * side..(j + 1) * side;
+                let (rxx, rxy, ryy) = (&mut txx[r.clone()], &mut txy[r.clone()], &mut tyy[r]);
+                if interior {
+                    let o = py as usize * stride + (cx - hw) as usize;
+                    let (left, right) = (&d[o - 1..o - 1 + side], &d[o + 1..o + 1 + side]);
+                    let (up, down) = (
+                        &d[o - stride..o - stride + side],
+                        &d[o + stride..o + stride + side],
+                    );
+                    for i in 0..side {
+                        let gx = 0.5 * (right[i] as f64 - left[i] as f64);
+                        let gy = 0.5 * (down[i] as f64 - up[i] as f64);
+                        rxx[i] = gx * gx;
+                        rxy[i] = gx * gy;
+                        ryy[i] = gy * gy;
+                    }
                 } else {
-                    (
-                        0.5 * (at(px + 1, py) - at(px - 1, py)),
-                        0.5 * (at(px, py + 1) - at(px, py - 1)),
-                    )
-                };
-                // Positions relative to the window centre keep the sums well conditioned.
-                let (rx, ry) = ((i as i64 - hw) as f64, (j as i64 - hw) as f64);
-                txx[k] = gx * gx;
-                txy[k] = gx * gy;
-                tyy[k] = gy * gy;
-                tbx[k] = gx * gx * rx + gx * gy * ry;
-                tby[k] = gx * gy * rx + gy * gy * ry;
+                    for i in 0..side {
+                        let px = cx - hw + i as i64;
+                        let gx = 0.5 * (at(px + 1, py) - at(px - 1, py));
+                        let gy = 0.5 * (at(px, py + 1) - at(px, py - 1));
+                        rxx[i] = gx * gx;
+                        rxy[i] = gx * gy;
+                        ryy[i] = gy * gy;
+                    }
+                }
             }
         }
-        // The Gaussian weight exp(-|p - q|² / h²) factors into x and y parts.
-        for (k, (a, b)) in wx.iter_mut().zip(wy.iter_mut()).enumerate() {
-            let d = (k as i64 - hw) as f64;
-            *a = (-(cx as f64 + d - qx).powi(2) * inv_h2).exp();
-            *b = (-(cy as f64 + d - qy).powi(2) * inv_h2).exp();
+        // The weight exp(-|p - q|² / h²) factors into x and y parts, and each part, with f = q - centre, into
+        // exp(-d² / h²) exp(2 d f / h²) exp(-f² / h²): the last factor is common to every pixel and cancels in the
+        // solution (and in the conditioning test), the middle one is a power of one exponential.
+        let weights = |f: f64, w: &mut [f64]| {
+            let r = (2.0 * f * inv_h2).exp();
+            let c = hw as usize;
+            w[c] = gauss[c];
+            let (mut up, mut dn) = (1.0, 1.0);
+            for k in 1..=c {
+                up *= r;
+                dn /= r;
+                w[c + k] = gauss[c + k] * up;
+                w[c - k] = gauss[c - k] * dn;
+            }
+        };
+        weights(qx - cx as f64, &mut wx);
+        weights(qy - cy as f64, &mut wy);
+        for ((a, w), r) in wxr.iter_mut().zip(&wx).zip(&rel) {
+            *a = w * r;
         }
+        // Σ w g gᵀ (p - c) with p - c = (rel_i, rel_j): the x part through wxr, the y part by the row's offset.
         let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for (j, &w) in wy.iter().enumerate() {
+        for (j, (&w, &ry)) in wy.iter().zip(&rel).enumerate() {
             let r = j * side..(j + 1) * side;
-            let dotw = |t: &[f64]| t.iter().zip(&wx).map(|(a, b)| a * b).sum::<f64>();
-            a11 += w * dotw(&txx[r.clone()]);
-            a12 += w * dotw(&txy[r.clone()]);
-            a22 += w * dotw(&tyy[r.clone()]);
-            b1 += w * dotw(&tbx[r.clone()]);
-            b2 += w * dotw(&tby[r]);
+            let (rxx, rxy, ryy) = (&txx[r.clone()], &txy[r.clone()], &tyy[r]);
+            let (mut sxx, mut sxy, mut syy, mut sxxr, mut sxyr) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for i in 0..side {
+                sxx += wx[i] * rxx[i];
+                sxy += wx[i] * rxy[i];
+                syy += wx[i] * ryy[i];
+                sxxr += wxr[i] * rxx[i];
+                sxyr += wxr[i] * rxy[i];
+            }
+            a11 += w * sxx;
+            a12 += w * sxy;
+            a22 += w * syy;
+            b1 += w * (sxxr + ry * sxy);
+            b2 += w * (sxyr + ry * syy);
         }
         let det = a11 * a22 - a12 * a12;
         let trace = a11 + a22;

@@ -21,7 +21,8 @@
 //! Positions are pixels with `(0, 0)` the centre of the top-left pixel, x right, y down. Edge directions are unit
 //! vectors defined up to sign.
 
-use crate::image::GreyImage;
+use crate::image::{GreyImage, Roi};
+use crate::scratch;
 
 /// Radius of the validation ring (pixels). 3 px keeps the bisector samples (at 2.1 px from each edge of a right-angled
 /// corner) inside squares as small as 8 px, and clear of the edge blur (σ up to 1.5 px) of larger ones.
@@ -78,46 +79,90 @@ pub struct Saddle {
     pub contrast: f32,
 }
 
-/// The smoothed image and the saddle response of every pixel, at full or half resolution.
+/// The smoothed image and the saddle response of every pixel of a region, at full or half resolution.
 ///
 /// All positions taken and returned are in the **full-resolution** image's pixels; at half resolution (`scale` 2)
-/// pixel `(x, y)` of the map is centred at `(2x + 0.5, 2y + 0.5)`.
-#[derive(Debug, Clone)]
+/// pixel `(x, y)` of the level is centred at `(2x + 0.5, 2y + 0.5)`. The map covers the level's pixels
+/// `x0..x0 + width`, `y0..y0 + height` (the whole level unless made by [`ResponseMap::compute_roi`]); its buffers are
+/// indexed from that origin. The smoothing reads the image beyond the region (edges repeated only at the image's
+/// border), so a region's map equals the whole image's map inside it.
+#[derive(Debug)]
 pub struct ResponseMap {
-    /// Width in pixels (of the map's level).
+    /// Width in pixels of the region (at the map's level).
     pub width: usize,
-    /// Height in pixels (of the map's level).
+    /// Height in pixels of the region (at the map's level).
     pub height: usize,
+    /// First column of the region (level pixels).
+    pub x0: usize,
+    /// First row of the region (level pixels).
+    pub y0: usize,
     /// 1 (full resolution) or 2 (half).
     pub scale: usize,
-    /// The binomially smoothed image `B`, row-major.
+    /// The binomially smoothed image `B`, row-major over the region.
     pub smoothed: Vec<f32>,
-    /// The saddle response `R`, row-major (0 on the one-pixel border).
+    /// The saddle response `R`, row-major over the region (0 on its one-pixel border).
     pub response: Vec<f32>,
     /// The largest response.
     pub max_response: f32,
 }
 
-/// Binomial smoothing of one row with edge pixels repeated.
-fn smooth_row(src: &[f32], dst: &mut [f32]) {
-    let n = src.len();
-    if n >= 5 {
-        // Five shifted views of the row: the compiler vectorises the zipped loop.
-        let taps = src[..n - 4]
-            .iter()
-            .zip(&src[1..n - 3])
-            .zip(&src[2..n - 2])
-            .zip(&src[3..n - 1])
-            .zip(&src[4..]);
-        for (d, ((((a, b), c), e), f)) in dst[2..n - 2].iter_mut().zip(taps) {
-            *d = (a + f + 4.0 * (b + e) + 6.0 * c) * (1.0 / 16.0);
+impl Clone for ResponseMap {
+    fn clone(&self) -> Self {
+        let copy = |v: &Vec<f32>| {
+            let mut c = scratch::take(v.len());
+            c.copy_from_slice(v);
+            c
+        };
+        ResponseMap {
+            smoothed: copy(&self.smoothed),
+            response: copy(&self.response),
+            width: self.width,
+            height: self.height,
+            x0: self.x0,
+            y0: self.y0,
+            scale: self.scale,
+            max_response: self.max_response,
         }
     }
-    let at = |i: isize| src[i.clamp(0, n as isize - 1) as usize];
-    for i in (0..n.min(2)).chain(n.saturating_sub(2).max(2)..n) {
-        let i = i as isize;
-        dst[i as usize] =
-            (at(i - 2) + at(i + 2) + 4.0 * (at(i - 1) + at(i + 1)) + 6.0 * at(i)) * (1.0 / 16.0);
+}
+
+impl Drop for ResponseMap {
+    fn drop(&mut self) {
+        scratch::give(std::mem::take(&mut self.smoothed));
+        scratch::give(std::mem::take(&mut self.response));
+    }
+}
+
+/// Binomial weights `[1 4 6 4 1]` applied to five values (sum of weights 16; exact in integers).
+#[inline(always)]
+fn binomial5(a: u16, b: u16, c: u16, d: u16, e: u16) -> u16 {
+    a + e + 4 * (b + d) + 6 * c
+}
+
+/// Horizontal binomial pass of one image row over the columns `x0..x0 + out.len()` (columns beyond the image
+/// repeat its edge pixels); `pad` is scratch of `out.len() + 4` values. Results are 16 times the smoothed value
+/// (at most 4080).
+fn smooth_row(row: &[u8], x0: usize, pad: &mut [u16], out: &mut [u16]) {
+    let n = out.len();
+    let iw = row.len() as isize;
+    let (first, last) = (row[0] as u16, row[row.len() - 1] as u16);
+    // pad[i] is the pixel at column x0 + i - 2, clamped into the image.
+    let lo = (2 - x0 as isize).clamp(0, n as isize + 4) as usize;
+    let hi = (iw + 2 - x0 as isize).clamp(lo as isize, n as isize + 4) as usize;
+    pad[..lo].fill(first);
+    let src0 = (x0 + lo) - 2;
+    for (p, &v) in pad[lo..hi].iter_mut().zip(&row[src0..src0 + (hi - lo)]) {
+        *p = v as u16;
+    }
+    pad[hi..].fill(last);
+    let taps = pad[..n]
+        .iter()
+        .zip(&pad[1..n + 1])
+        .zip(&pad[2..n + 2])
+        .zip(&pad[3..n + 3])
+        .zip(&pad[4..n + 4]);
+    for (o, ((((&a, &b), &c), &d), &e)) in out.iter_mut().zip(taps) {
+        *o = binomial5(a, b, c, d, e);
     }
 }
 
@@ -129,40 +174,65 @@ impl ResponseMap {
 
     /// As [`ResponseMap::compute`] on an image already reduced by `scale` (1 or 2) from the full-resolution one.
     pub fn compute_level(image: &GreyImage, scale: usize) -> Self {
-        let w = image.width() as usize;
-        let h = image.height() as usize;
-        // Row by row: a ring of the five horizontally smoothed rows that the vertical pass needs, so that only the
-        // two outputs are full-size buffers (fewer page faults and less memory traffic).
-        let mut row = vec![0.0f32; w];
-        let mut ring = vec![vec![0.0f32; w]; 5];
-        let mut ring_row = [usize::MAX; 5];
-        let mut smoothed = vec![0.0f32; w * h];
-        for (y, out) in smoothed.chunks_exact_mut(w).enumerate() {
-            for dy in 0..5 {
-                let yy = (y as isize + dy as isize - 2).clamp(0, h as isize - 1) as usize;
-                let slot = yy % 5;
-                if ring_row[slot] != yy {
-                    for (r, &p) in row.iter_mut().zip(&image.data()[yy * w..(yy + 1) * w]) {
-                        *r = p as f32;
+        Self::compute_roi(image, scale, Roi::full(image))
+    }
+
+    /// As [`ResponseMap::compute_level`], over the region `roi` of `image` only (pixels of `image`, i.e. of the
+    /// level); a region reaching beyond the image is clipped to it (an empty one gives an empty map).
+    pub fn compute_roi(image: &GreyImage, scale: usize, roi: Roi) -> Self {
+        let roi = roi.clipped(image.width(), image.height()).unwrap_or(Roi {
+            x: 0,
+            y: 0,
+            width: 0,
+            height: 0,
+        });
+        let (w, h) = (roi.width as usize, roi.height as usize);
+        let (x0, y0) = (roi.x as usize, roi.y as usize);
+        let (iw, ih) = (image.width() as usize, image.height() as usize);
+        let mut smoothed = scratch::take(w * h);
+        let mut response = scratch::take(w * h);
+        let mut max_response = 0.0f32;
+        if w > 0 && h > 0 {
+            // Row by row: a ring of the five horizontally smoothed rows that the vertical pass needs, in integers
+            // (16 x and 256 x the smoothed values fit in u16: the binomial smoothing is exact).
+            let mut pad = vec![0u16; w + 4];
+            let mut ring = vec![vec![0u16; w]; 5];
+            let mut ring_row = [usize::MAX; 5];
+            let data = image.data();
+            for (y, out) in smoothed.chunks_exact_mut(w).enumerate() {
+                let yy =
+                    |dy: isize| (y0 as isize + y as isize + dy).clamp(0, ih as isize - 1) as usize;
+                for dy in -2..=2 {
+                    let src = yy(dy);
+                    let slot = src % 5;
+                    if ring_row[slot] != src {
+                        smooth_row(
+                            &data[src * iw..(src + 1) * iw],
+                            x0,
+                            &mut pad,
+                            &mut ring[slot],
+                        );
+                        ring_row[slot] = src;
                     }
-                    smooth_row(&row, &mut ring[slot]);
-                    ring_row[slot] = yy;
+                }
+                let r = |dy: isize| &ring[yy(dy) % 5];
+                let taps = r(-2).iter().zip(r(-1)).zip(r(0)).zip(r(1)).zip(r(2));
+                for (o, ((((&a, &b), &c), &d), &e)) in out.iter_mut().zip(taps) {
+                    *o = binomial5(a, b, c, d, e) as f32 * (1.0 / 256.0);
                 }
             }
-            let r = |dy: isize| &ring[((y as isize + dy).clamp(0, h as isize - 1) as usize) % 5];
-            let taps = r(-2).iter().zip(r(-1)).zip(r(0)).zip(r(1)).zip(r(2));
-            for (o, ((((a, b), c), d), e)) in out.iter_mut().zip(taps) {
-                *o = (a + e + 4.0 * (b + d) + 6.0 * c) * (1.0 / 16.0);
-            }
+            response[..w].fill(0.0);
+            response[(h - 1) * w..].fill(0.0);
         }
-        let mut response = vec![0.0f32; w * h];
-        let mut max_response = 0.0f32;
         if w >= 3 && h >= 3 {
             for y in 1..h - 1 {
                 let a = &smoothed[(y - 1) * w..y * w];
                 let c = &smoothed[y * w..(y + 1) * w];
                 let b = &smoothed[(y + 1) * w..(y + 2) * w];
-                let out = &mut response[y * w + 1..(y + 1) * w - 1];
+                let row = &mut response[y * w..(y + 1) * w];
+                row[0] = 0.0;
+                row[w - 1] = 0.0;
+                let out = &mut row[1..w - 1];
                 let m = w - 2;
                 // Shifted views: left (x-1), centre (x), right (x+1) of the rows above, at and below.
                 let (al, ac, ar) = (&a[..m], &a[1..m + 1], &a[2..]);
@@ -174,23 +244,16 @@ impl ResponseMap {
                     let ixy = (br[k] - bl[k] - ar[k] + al[k]) * 0.25;
                     out[k] = ixy * ixy - ixx * iyy;
                 }
-                // Lane-wise maximum (vectorises, unlike a serial `f32::max` chain).
-                let mut lanes = [0.0f32; 8];
-                let chunks = out.chunks_exact(8);
-                let rest = chunks.remainder();
-                for c in chunks {
-                    for (l, &v) in lanes.iter_mut().zip(c) {
-                        *l = if v > *l { v } else { *l };
-                    }
-                }
-                for &v in rest.iter().chain(&lanes) {
-                    max_response = if v > max_response { v } else { max_response };
-                }
+                max_response = max_response.max(lane_max(out));
             }
+        } else {
+            response.fill(0.0);
         }
         ResponseMap {
             width: w,
             height: h,
+            x0,
+            y0,
             scale: scale.max(1),
             smoothed,
             response,
@@ -198,28 +261,47 @@ impl ResponseMap {
         }
     }
 
-    /// Full-resolution position of the map pixel `(x, y)`.
+    /// Full-resolution position of the map pixel `(x, y)` (indices into the region).
     #[inline]
     pub fn to_full(&self, x: f32, y: f32) -> (f32, f32) {
         let s = self.scale as f32;
-        (s * x + 0.5 * (s - 1.0), s * y + 0.5 * (s - 1.0))
+        (
+            s * (x + self.x0 as f32) + 0.5 * (s - 1.0),
+            s * (y + self.y0 as f32) + 0.5 * (s - 1.0),
+        )
     }
 
-    /// Bilinear sample of the smoothed image at a full-resolution position (edges repeated).
+    /// The full-resolution box `[x0, y0, x1, y1]` (pixel positions) that the map's region covers.
+    pub fn full_bounds(&self) -> [f32; 4] {
+        let s = self.scale as f32;
+        let (x0, y0) = (s * self.x0 as f32, s * self.y0 as f32);
+        [
+            x0,
+            y0,
+            x0 + s * self.width as f32 - 1.0,
+            y0 + s * self.height as f32 - 1.0,
+        ]
+    }
+
+    /// Bilinear sample of the smoothed image at a full-resolution position (edges of the region repeated).
     #[inline]
     pub fn sample(&self, x: f32, y: f32) -> f32 {
         let s = self.scale as f32;
+        let off = 0.5 * (s - 1.0);
         let x = if x.is_finite() {
-            (x - 0.5 * (s - 1.0)) / s
+            (x - off) / s - self.x0 as f32
         } else {
             0.0
         };
         let y = if y.is_finite() {
-            (y - 0.5 * (s - 1.0)) / s
+            (y - off) / s - self.y0 as f32
         } else {
             0.0
         };
         let (w, h) = (self.width as i64, self.height as i64);
+        if w == 0 || h == 0 {
+            return 0.0;
+        }
         // Floor without a libm call (the x86-64 baseline has no rounding instruction); NaN and huge values saturate.
         let (xi, yi) = (
             x as i64 - (x < 0.0 && x != (x as i64) as f32) as i64,
@@ -227,15 +309,22 @@ impl ResponseMap {
         );
         let fx = x - xi as f32;
         let fy = y - yi as f32;
-        let at = |xi: i64, yi: i64| {
-            self.smoothed[(yi.clamp(0, h - 1) * w + xi.clamp(0, w - 1)) as usize]
-        };
+        let sm = &self.smoothed;
+        if xi >= 0 && yi >= 0 && xi + 1 < w && yi + 1 < h {
+            let o = (yi * w + xi) as usize;
+            let (p00, p10) = (sm[o], sm[o + 1]);
+            let (p01, p11) = (sm[o + w as usize], sm[o + w as usize + 1]);
+            let top = p00 + fx * (p10 - p00);
+            let bot = p01 + fx * (p11 - p01);
+            return top + fy * (bot - top);
+        }
+        let at = |xi: i64, yi: i64| sm[(yi.clamp(0, h - 1) * w + xi.clamp(0, w - 1)) as usize];
         let top = at(xi, yi) + fx * (at(xi + 1, yi) - at(xi, yi));
         let bot = at(xi, yi + 1) + fx * (at(xi + 1, yi + 1) - at(xi, yi + 1));
         top + fy * (bot - top)
     }
 
-    /// The Hessian `(Bxx, Byy, Bxy)` at an interior pixel.
+    /// The Hessian `(Bxx, Byy, Bxy)` at an interior pixel of the region.
     fn hessian(&self, x: usize, y: usize) -> (f32, f32, f32) {
         let w = self.width;
         let s = &self.smoothed;
@@ -246,6 +335,22 @@ impl ResponseMap {
         let ixy = (c(1, 1) - c(1, -1) - c(-1, 1) + c(-1, -1)) * 0.25;
         (ixx, iyy, ixy)
     }
+}
+
+/// The largest value of a slice (0 for an empty one), lane-wise so that it vectorises (a serial `f32::max` chain
+/// does not).
+fn lane_max(v: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let chunks = v.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (l, &x) in lanes.iter_mut().zip(c) {
+            *l = if x > *l { x } else { *l };
+        }
+    }
+    rest.iter()
+        .chain(&lanes)
+        .fold(0.0f32, |m, &x| if x > m { x } else { m })
 }
 
 /// The two asymptotic directions of the quadratic form `[[a, b], [b, c]]` (unit vectors), `None` unless `b² > ac`.
@@ -342,11 +447,38 @@ pub fn find_saddles_counted(
     relative_threshold: f32,
     min_contrast: f32,
 ) -> (Vec<Saddle>, usize) {
+    let s = search_saddles(map, relative_threshold, min_contrast);
+    (s.saddles, s.prechecked)
+}
+
+/// What [`search_saddles`] found.
+#[derive(Debug, Clone, Default)]
+pub struct SaddleSearch {
+    /// The candidates, strongest first (at most [`MAX_CANDIDATES`]).
+    pub saddles: Vec<Saddle>,
+    /// How many response peaks passed the direction-free pre-check.
+    pub prechecked: usize,
+    /// The full-resolution box `[x0, y0, x1, y1]` of those peaks (`None` if there were none): where X-junction-like
+    /// structure is, for a finer search restricted to it.
+    pub prechecked_bounds: Option<[f32; 4]>,
+}
+
+/// Pixels scanned per block for a response above the threshold before looking at any one of them (most blocks of
+/// an image have none, and the block test vectorises).
+const SCAN_BLOCK: usize = 16;
+
+/// As [`find_saddles_counted`], with the box of the pre-checked peaks.
+pub fn search_saddles(
+    map: &ResponseMap,
+    relative_threshold: f32,
+    min_contrast: f32,
+) -> SaddleSearch {
     let (w, h) = (map.width, map.height);
     let mut out = Vec::new();
     let mut prechecked = 0;
+    let mut bounds = [f32::MAX, f32::MAX, f32::MIN, f32::MIN];
     if w < 5 || h < 5 {
-        return (out, 0);
+        return SaddleSearch::default();
     }
     // A corner of contrast C blurred to σ² = 5 px² (σ = 2 px) has R = (C / 5π)² ≈ C² / 250.
     let floor = RESPONSE_FLOOR.max(min_contrast * min_contrast / 250.0);
@@ -354,95 +486,117 @@ pub fn find_saddles_counted(
     let r = &map.response;
     for y in 2..h - 2 {
         let row = &r[y * w..(y + 1) * w];
-        for x in 2..w - 2 {
-            let v = row[x];
-            if v <= thr {
-                continue;
-            }
-            // 3x3 non-maximum suppression; ties go to the first pixel in raster order.
-            let up = &r[(y - 1) * w + x - 1..(y - 1) * w + x + 2];
-            let dn = &r[(y + 1) * w + x - 1..(y + 1) * w + x + 2];
-            if up.iter().any(|&q| q >= v)
-                || row[x - 1] >= v
-                || row[x + 1] > v
-                || dn.iter().any(|&q| q > v)
-            {
-                continue;
-            }
-            // Direction-free pre-check on the smoothed map (cheap, rejects most noise and texture): on a ring of
-            // radius 2 the opposite samples of an X-junction lie in opposite, equally coloured squares.
-            let sm = &map.smoothed;
-            let ring = PRECHECK_OFFSETS
-                .map(|(dx, dy)| sm[((y as isize + dy) as usize) * w + (x as isize + dx) as usize]);
-            let mut pairs = [0.0f32; 4];
-            let mut asym = 0.0f32;
-            for k in 0..4 {
-                pairs[k] = ring[k] + ring[k + 4];
-                asym = asym.max((ring[k] - ring[k + 4]).abs());
-            }
-            let (lo, hi) = pairs
+        let mut x = 2;
+        while x < w - 2 {
+            let end = (x + SCAN_BLOCK).min(w - 2);
+            let start = x;
+            x = end;
+            // Bit k set: pixel start + k is above the threshold (a compare-and-pack the compiler vectorises).
+            let mut mask = row[start..end]
                 .iter()
-                .fold((f32::MAX, f32::MIN), |(a, b), &p| (a.min(p), b.max(p)));
-            let spread = 0.5 * (hi - lo);
-            if spread < PRECHECK_CONTRAST_FRACTION * min_contrast
-                || asym > PRECHECK_ASYMMETRY * spread
-            {
-                continue;
-            }
-            prechecked += 1;
-            // Parabolic peak interpolation on each axis.
-            let px = {
-                let (l, c, rr) = (row[x - 1], v, row[x + 1]);
-                let d = l - 2.0 * c + rr;
-                if d < 0.0 {
-                    (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
-                } else {
-                    0.0
+                .enumerate()
+                .fold(0u32, |m, (k, &v)| m | (((v > thr) as u32) << k));
+            while mask != 0 {
+                let x = start + mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let v = row[x];
+                // 3x3 non-maximum suppression; ties go to the first pixel in raster order.
+                let up = &r[(y - 1) * w + x - 1..(y - 1) * w + x + 2];
+                let dn = &r[(y + 1) * w + x - 1..(y + 1) * w + x + 2];
+                if up.iter().any(|&q| q >= v)
+                    || row[x - 1] >= v
+                    || row[x + 1] > v
+                    || dn.iter().any(|&q| q > v)
+                {
+                    continue;
                 }
-            };
-            let py = {
-                let (l, c, rr) = (r[(y - 1) * w + x], v, r[(y + 1) * w + x]);
-                let d = l - 2.0 * c + rr;
-                if d < 0.0 {
-                    (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
-                } else {
-                    0.0
+                // Direction-free pre-check on the smoothed map (cheap, rejects most noise and texture): on a ring of
+                // radius 2 the opposite samples of an X-junction lie in opposite, equally coloured squares.
+                let sm = &map.smoothed;
+                let ring = PRECHECK_OFFSETS.map(|(dx, dy)| {
+                    sm[((y as isize + dy) as usize) * w + (x as isize + dx) as usize]
+                });
+                let mut pairs = [0.0f32; 4];
+                let mut asym = 0.0f32;
+                for k in 0..4 {
+                    pairs[k] = ring[k] + ring[k + 4];
+                    asym = asym.max((ring[k] - ring[k + 4]).abs());
                 }
-            };
-            // Hessian summed over 3x3 for stable edge directions.
-            let (mut a, mut c, mut b) = (0.0, 0.0, 0.0);
-            for yy in y - 1..=y + 1 {
-                for xx in x - 1..=x + 1 {
-                    let (hxx, hyy, hxy) = map.hessian(xx, yy);
-                    a += hxx;
-                    c += hyy;
-                    b += hxy;
+                let (lo, hi) = pairs
+                    .iter()
+                    .fold((f32::MAX, f32::MIN), |(a, b), &p| (a.min(p), b.max(p)));
+                let spread = 0.5 * (hi - lo);
+                if spread < PRECHECK_CONTRAST_FRACTION * min_contrast
+                    || asym > PRECHECK_ASYMMETRY * spread
+                {
+                    continue;
                 }
+                prechecked += 1;
+                let (fx, fy) = map.to_full(x as f32, y as f32);
+                bounds = [
+                    bounds[0].min(fx),
+                    bounds[1].min(fy),
+                    bounds[2].max(fx),
+                    bounds[3].max(fy),
+                ];
+                // Parabolic peak interpolation on each axis.
+                let px = {
+                    let (l, c, rr) = (row[x - 1], v, row[x + 1]);
+                    let d = l - 2.0 * c + rr;
+                    if d < 0.0 {
+                        (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
+                    } else {
+                        0.0
+                    }
+                };
+                let py = {
+                    let (l, c, rr) = (r[(y - 1) * w + x], v, r[(y + 1) * w + x]);
+                    let d = l - 2.0 * c + rr;
+                    if d < 0.0 {
+                        (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
+                    } else {
+                        0.0
+                    }
+                };
+                // Hessian summed over 3x3 for stable edge directions.
+                let (mut a, mut c, mut b) = (0.0, 0.0, 0.0);
+                for yy in y - 1..=y + 1 {
+                    for xx in x - 1..=x + 1 {
+                        let (hxx, hyy, hxy) = map.hessian(xx, yy);
+                        a += hxx;
+                        c += hyy;
+                        b += hxy;
+                    }
+                }
+                let Some(edges) = asymptotes(a, c, b) else {
+                    continue;
+                };
+                let (sx, sy) = map.to_full(x as f32 + px, y as f32 + py);
+                let Some(contrast) =
+                    ring_contrast(map, sx, sy, &edges, RING_RADIUS_PX * map.scale as f32)
+                else {
+                    continue;
+                };
+                if contrast < min_contrast {
+                    continue;
+                }
+                out.push(Saddle {
+                    x: sx,
+                    y: sy,
+                    response: v,
+                    edges,
+                    contrast,
+                });
             }
-            let Some(edges) = asymptotes(a, c, b) else {
-                continue;
-            };
-            let (sx, sy) = map.to_full(x as f32 + px, y as f32 + py);
-            let Some(contrast) =
-                ring_contrast(map, sx, sy, &edges, RING_RADIUS_PX * map.scale as f32)
-            else {
-                continue;
-            };
-            if contrast < min_contrast {
-                continue;
-            }
-            out.push(Saddle {
-                x: sx,
-                y: sy,
-                response: v,
-                edges,
-                contrast,
-            });
         }
     }
     out.sort_by(|p, q| q.response.total_cmp(&p.response));
     out.truncate(MAX_CANDIDATES);
-    (out, prechecked)
+    SaddleSearch {
+        saddles: out,
+        prechecked,
+        prechecked_bounds: (prechecked > 0).then_some(bounds),
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,70 @@
+//! Strip-marker detection time per 720x486 frame (the da Vinci's SD frame size): the probe's 6x2 and 7x2 strips
+//! rendered through a distorted camera (10-20 px squares, blur 0.7 px, noise 2 grey levels; the poses of
+//! `tests/strip_render.rs`), full views and views cut by the image edge, and a frame with no strip.
+//!
+//! `cargo bench -p lusar-vision --bench strip`. The target (issue 3) is under 1 ms per frame.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use lusar_vision::{DetectorConfig, GreyImage, StripSpec, detect_strip};
+
+#[allow(dead_code, clippy::all)]
+#[path = "../tests/common/render.rs"]
+mod render;
+
+use render::{Scene, render};
+
+fn scene(n: u32, sq: f64, tilt: [f64; 2], roll: f64, shift: [f64; 2], seed: u64) -> Scene {
+    Scene {
+        width: 720,
+        height: 486,
+        cols: n - 1,
+        rows: 1,
+        square_px: sq,
+        tilt_deg: tilt,
+        roll_deg: roll,
+        shift_px: shift,
+        margin_squares: 1.0,
+        blur: 0.7,
+        noise: 2.0,
+        seed,
+        ..Scene::default()
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let cfg = DetectorConfig::default();
+    let mut g = c.benchmark_group("strip_720x486");
+    g.sample_size(30)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(1));
+    let views: [(&str, u32, f64, [f64; 2], f64, [f64; 2]); 6] = [
+        ("6x2_sq12", 6, 12.0, [10.0, -8.0], 15.0, [0.0, 0.0]),
+        ("6x2_sq20", 6, 20.0, [20.0, 5.0], 60.0, [40.0, -30.0]),
+        ("7x2_sq10", 7, 10.0, [5.0, 15.0], -10.0, [-80.0, 50.0]),
+        ("7x2_sq16", 7, 16.0, [-15.0, 12.0], -30.0, [0.0, 0.0]),
+        ("7x2_cut", 7, 16.0, [8.0, 6.0], 0.0, [-300.0, 0.0]),
+        ("6x2_cut", 6, 14.0, [8.0, 6.0], 180.0, [330.0, 0.0]),
+    ];
+    for (k, (name, n, sq, tilt, roll, shift)) in views.into_iter().enumerate() {
+        let img = render(&scene(n, sq, tilt, roll, shift, 100 + k as u64)).image;
+        let spec = StripSpec::new(n, 3.175).unwrap_or_else(|_| unreachable!());
+        g.bench_function(name, |b| {
+            b.iter(|| detect_strip(black_box(&img), &spec, &cfg))
+        });
+    }
+    let blank = GreyImage::filled(720, 486, 128).unwrap_or_else(|_| unreachable!());
+    let empty = render(&scene(7, 15.0, [0.0, 0.0], 0.0, [5000.0, 5000.0], 9)).image;
+    let spec = StripSpec::new(7, 3.175).unwrap_or_else(|_| unreachable!());
+    for (name, img) in [("blank", &blank), ("no_strip_noise2", &empty)] {
+        g.bench_function(name, |b| {
+            b.iter(|| detect_strip(black_box(img), &spec, &cfg))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
