@@ -17,6 +17,7 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--bin", required=True)
 ap.add_argument("--repeats", type=int, default=30)
 ap.add_argument("--rounds", type=int, default=3, help="passes over the images, ours and OpenCV interleaved per image")
+ap.add_argument("--baseline-bin", help="an earlier build of vision_bench, timed alongside (before/after in one run)")
 ap.add_argument("--speed-only", action="store_true", help="skip the accuracy comparison")
 ap.add_argument("--data", default=os.environ.get("LUSAR_DATA", os.path.join(os.path.dirname(__file__), "../../../shared/data")))
 args = ap.parse_args()
@@ -46,8 +47,8 @@ def sb(g, size=(9, 6)):
     return cv2.findChessboardCornersSB(g, size)
 
 
-def ours_times(paths, repeats):
-    out = subprocess.run([args.bin, "time", str(repeats), "9", "6", *paths], check=True, capture_output=True, text=True).stdout
+def ours_times(paths, repeats, binary=None):
+    out = subprocess.run([binary or args.bin, "time", str(repeats), "9", "6", *paths], check=True, capture_output=True, text=True).stdout
     return [json.loads(l) for l in out.splitlines() if l.strip()]
 
 
@@ -56,7 +57,7 @@ if images:
     print(f"== speed on {len(images)} real 640x480 images (median of {args.repeats} runs each, one thread)")
     # Ours and OpenCV alternate image by image, in several rounds, so that the shared machine's load hits both
     # alike; each figure is the median over the rounds of per-round medians.
-    per = {p: ([], [], []) for p in images}
+    per = {p: ([], [], [], []) for p in images}
     corners = {}
     for _ in range(args.rounds):
         for p in images:
@@ -66,6 +67,8 @@ if images:
             per[p][0].append(o["median_ms"])
             per[p][1].append(med_time(lambda: classic(g), args.repeats))
             per[p][2].append(med_time(lambda: sb(g), max(3, args.repeats // 6)))
+            if args.baseline_bin:
+                per[p][3].append(ours_times([p], args.repeats, args.baseline_bin)[0]["median_ms"])
     rows = [(os.path.basename(p), statistics.median(per[p][0]), corners[p], statistics.median(per[p][1]),
              statistics.median(per[p][2])) for p in images]
     for name, o, n, c, s in rows:
@@ -73,6 +76,12 @@ if images:
     mo, mc, ms = (statistics.median(r[i] for r in rows) for i in (1, 3, 4))
     print(f"MEDIAN per image: ours {mo:.3f} ms, findChessboardCorners+cornerSubPix {mc:.3f} ms ({mc / mo:.1f}x), "
           f"findChessboardCornersSB {ms:.3f} ms ({ms / mo:.1f}x)")
+    print(f"MEDIAN of per-image ratios: classic {statistics.median(r[3] / r[1] for r in rows):.1f}x, "
+          f"SB {statistics.median(r[4] / r[1] for r in rows):.1f}x")
+    if args.baseline_bin:
+        mb = statistics.median(statistics.median(per[p][3]) for p in images)
+        print(f"baseline build {args.baseline_bin}: {mb:.3f} ms per image ({mb / mo:.2f}x ours' time), "
+              f"against classic {mc / mb:.1f}x")
 else:
     print(f"SKIP: no real images under {stereo} (set LUSAR_DATA)")
 

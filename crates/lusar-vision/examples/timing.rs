@@ -68,6 +68,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         print!("{name} {:.3} ms  ", median(v));
     }
     println!("\nmedian candidates at half resolution {}", median(counts));
-    println!("{full_res} of {} images used the full-resolution grid", args.len() - 3);
+    println!(
+        "{full_res} of {} images used the full-resolution grid",
+        args.len() - 3
+    );
     Ok(())
 }

@@ -66,6 +66,24 @@ pub enum VisionError {
         /// What is required.
         reason: &'static str,
     },
+    /// A region of interest has no pixel inside the image.
+    #[error(
+        "region of interest {width}x{height} at ({x}, {y}) has no pixel inside the {image_width}x{image_height} image"
+    )]
+    EmptyRoi {
+        /// First column of the region.
+        x: u32,
+        /// First row of the region.
+        y: u32,
+        /// Width of the region.
+        width: u32,
+        /// Height of the region.
+        height: u32,
+        /// Width of the image.
+        image_width: u32,
+        /// Height of the image.
+        image_height: u32,
+    },
     /// Writing a diagnostic image failed.
     #[error("cannot write image file {path}: {reason}")]
     Encode {

@@ -151,11 +151,7 @@ impl Buckets {
             // Only the cells on the ring's border: the top and bottom rows whole, the side columns between them.
             for y in (cy - ring).max(0)..=(cy + ring).min(self.ny - 1) {
                 let edge_row = (y - cy).abs() == ring;
-                let step = if edge_row || ring == 0 {
-                    1
-                } else {
-                    2 * ring
-                };
+                let step = if edge_row || ring == 0 { 1 } else { 2 * ring };
                 let mut x = cx - ring;
                 while x <= cx + ring {
                     if x >= 0 && x < self.nx {

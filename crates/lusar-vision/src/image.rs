@@ -175,6 +175,18 @@ impl GreyImage {
         GreyImage::from_raw(w as u32, h as u32, data).ok()
     }
 
+    /// A copy of the pixels in `roi` (clipped to the image); `None` if nothing of it is inside.
+    pub fn crop(&self, roi: Roi) -> Option<GreyImage> {
+        let r = roi.clipped(self.width, self.height)?;
+        let (x0, w) = (r.x as usize, r.width as usize);
+        let sw = self.width as usize;
+        let mut data = Vec::with_capacity(r.area());
+        for y in r.y as usize..(r.y + r.height) as usize {
+            data.extend_from_slice(&self.data[y * sw + x0..y * sw + x0 + w]);
+        }
+        GreyImage::from_raw(r.width, r.height, data).ok()
+    }
+
     /// Whether `(x, y)` lies at least `margin` pixels inside the image's pixel centres.
     #[inline]
     pub fn contains(&self, x: f32, y: f32, margin: f32) -> bool {

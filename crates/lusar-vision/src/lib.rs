@@ -59,4 +59,4 @@ pub use detector::{
 pub use error::{Result, VisionError};
 pub use image::{GreyImage, Roi};
 pub use refine::RefineMethod;
-pub use strip::{StripDetection, StripPoint, StripSpec, detect_strip};
+pub use strip::{StripDetection, StripPoint, StripSpec, detect_strip, detect_strip_in};

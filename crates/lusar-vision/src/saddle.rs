@@ -510,11 +510,33 @@ pub fn search_saddles(
                 {
                     continue;
                 }
+                // Parabolic peak interpolation on each axis.
+                let px = {
+                    let (l, c, rr) = (row[x - 1], v, row[x + 1]);
+                    let d = l - 2.0 * c + rr;
+                    if d < 0.0 {
+                        (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
+                    } else {
+                        0.0
+                    }
+                };
+                let py = {
+                    let (l, c, rr) = (r[(y - 1) * w + x], v, r[(y + 1) * w + x]);
+                    let d = l - 2.0 * c + rr;
+                    if d < 0.0 {
+                        (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
+                    } else {
+                        0.0
+                    }
+                };
                 // Direction-free pre-check on the smoothed map (cheap, rejects most noise and texture): on a ring of
-                // radius 2 the opposite samples of an X-junction lie in opposite, equally coloured squares.
-                let sm = &map.smoothed;
+                // radius 2 the opposite samples of an X-junction lie in opposite, equally coloured squares. The
+                // ring is centred on the interpolated peak: centred on the pixel, a junction half a pixel away (an
+                // axis-aligned corner between pixel centres) puts opposite samples on either side of an edge.
+                let (cx, cy) = (x as f32 + px, y as f32 + py);
                 let ring = PRECHECK_OFFSETS.map(|(dx, dy)| {
-                    sm[((y as isize + dy) as usize) * w + (x as isize + dx) as usize]
+                    let (fx, fy) = map.to_full(cx + dx as f32, cy + dy as f32);
+                    map.sample(fx, fy)
                 });
                 let mut pairs = [0.0f32; 4];
                 let mut asym = 0.0f32;
@@ -539,25 +561,6 @@ pub fn search_saddles(
                     bounds[2].max(fx),
                     bounds[3].max(fy),
                 ];
-                // Parabolic peak interpolation on each axis.
-                let px = {
-                    let (l, c, rr) = (row[x - 1], v, row[x + 1]);
-                    let d = l - 2.0 * c + rr;
-                    if d < 0.0 {
-                        (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
-                    } else {
-                        0.0
-                    }
-                };
-                let py = {
-                    let (l, c, rr) = (r[(y - 1) * w + x], v, r[(y + 1) * w + x]);
-                    let d = l - 2.0 * c + rr;
-                    if d < 0.0 {
-                        (0.5 * (l - rr) / d).clamp(-0.5, 0.5)
-                    } else {
-                        0.0
-                    }
-                };
                 // Hessian summed over 3x3 for stable edge directions.
                 let (mut a, mut c, mut b) = (0.0, 0.0, 0.0);
                 for yy in y - 1..=y + 1 {

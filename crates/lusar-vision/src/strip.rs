@@ -48,7 +48,7 @@ use crate::board::SquareColour;
 use crate::detector::DetectorConfig;
 use crate::error::{Result, VisionError};
 use crate::grid::edge_between;
-use crate::image::GreyImage;
+use crate::image::{GreyImage, Roi};
 use crate::refine::{self, RefineMethod};
 use crate::saddle::{self, ResponseMap};
 
@@ -62,6 +62,10 @@ const MAX_TURN_RAD: f64 = 0.15;
 const MIN_LINK_PX: f32 = 3.5;
 /// Images smaller than this (either side) are searched at full resolution only.
 const MIN_HALF_SIDE: u32 = 64;
+/// The full-resolution search covers the half resolution's pre-checked saddle peaks with this margin (pixels): a
+/// strip's inner corners are 10-20 px apart, and the half resolution's pre-check (radius 2 half-resolution pixels)
+/// passes on most of them, so every missed one lies within two squares of a seen one.
+pub const FULL_RES_MARGIN_PX: f32 = 40.0;
 /// A candidate two steps beyond a run's end closes a one-saddle gap if within this fraction of the step of its
 /// prediction.
 const GAP_TOLERANCE: f64 = 0.15;
@@ -89,6 +93,9 @@ const V_SIDE_OFFSET: f64 = 0.3;
 const MAX_V_RATIO: f64 = 1.5;
 /// Fewest inner corners accepted (fewer give no reliable square vector or parity).
 const MIN_INNER: usize = 3;
+/// Fewest inner corners whose four squares are all in the image, for the colour parity (each gives it alone; two
+/// that agree guard against one misread).
+const MIN_COLOURED: usize = 2;
 /// Half window of the inner-corner refinement as a fraction of the spacing (as the detector's default).
 const INNER_WINDOW_RATIO: f64 = 0.4;
 /// Half window of the border-vertex refinement as a fraction of the spacing: a third of a square reaches no other
@@ -104,6 +111,12 @@ const MAX_BORDER_SHIFT: f64 = 0.3;
 const TAPE_UNIFORMITY: f32 = 0.35;
 /// A square "contrasts" with the tape when they differ by at least this fraction of the square contrast.
 const TAPE_CONTRAST: f32 = 0.35;
+/// Where an end is classified (squares beyond the last inner corner) when the next square's centre (1.5) is out of
+/// the image: past the end column's edge (1.0) by more than its blur, with [`NEAR_BEYOND_RADIUS`] keeping the
+/// samples clear of it (1.15-1.35 squares).
+const NEAR_BEYOND_SQUARES: f64 = 1.25;
+/// Sample radius (fraction of a square) of the samples at [`NEAR_BEYOND_SQUARES`].
+const NEAR_BEYOND_RADIUS: f64 = 0.1;
 /// Sample radius (fraction of the spacing) around a square's centre for its mean grey level.
 const SAMPLE_RADIUS: f64 = 0.2;
 
@@ -336,10 +349,17 @@ fn classify_end(img: &GreyImage, q: P, w: P, v: P, s: f64, contrast: f32) -> End
         sample(img, add(q, add(mul(w, 0.5), mul(v, -0.5))), r),
         sample(img, add(q, add(mul(w, 0.5), mul(v, 0.5))), r),
     ];
-    let out = [
-        sample(img, add(q, add(mul(w, 1.5), mul(v, -0.5))), r),
-        sample(img, add(q, add(mul(w, 1.5), mul(v, 0.5))), r),
-    ];
+    let beyond = |at: f64, r: f64| {
+        [
+            sample(img, add(q, add(mul(w, at), mul(v, -0.5))), r),
+            sample(img, add(q, add(mul(w, at), mul(v, 0.5))), r),
+        ]
+    };
+    let mut out = beyond(1.5, r);
+    if out.iter().any(Option::is_none) {
+        // The next square's centre is out of the image: look just past the end's edge instead.
+        out = beyond(NEAR_BEYOND_SQUARES, NEAR_BEYOND_RADIUS * s);
+    }
     let ([Some(s0), Some(s1)], [Some(o0), Some(o1)]) = (sq, out) else {
         return End::Unknown;
     };
@@ -359,6 +379,10 @@ fn classify_end(img: &GreyImage, q: P, w: P, v: P, s: f64, contrast: f32) -> End
 }
 
 /// Detects and identifies a strip marker; `Ok(None)` when there is none or its ids are ambiguous.
+///
+/// The search runs at half resolution first; only if that finds no complete inner row does it run at full
+/// resolution, and then only within [`FULL_RES_MARGIN_PX`] of the X-junction-like structure the half resolution saw
+/// (none: no strip). For video, [`detect_strip_in`] restricts the whole search to a predicted region.
 pub fn detect_strip(
     img: &GreyImage,
     spec: &StripSpec,
@@ -367,35 +391,103 @@ pub fn detect_strip(
     spec.validate()?;
     cfg.validate()?;
     let n_sq = spec.squares_long as i64;
-    let noise = saddle::noise_level(img);
-    let min_contrast = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
-    // Both levels (half resolution sees the larger squares' corners whose full-resolution ring meets the tape).
-    let mut coarse: Vec<P> = Vec::new();
     let half = img
         .half()
         .filter(|_| img.width() >= MIN_HALF_SIDE && img.height() >= MIN_HALF_SIDE);
-    let maps = [
-        half.map(|h| ResponseMap::compute_level(&h, 2)),
-        Some(ResponseMap::compute(img)),
-    ];
-    for map in maps.into_iter().flatten() {
-        let mc = if map.scale > 1 {
-            0.5 * min_contrast
-        } else {
-            min_contrast
-        };
-        let cands = saddle::find_saddles(&map, cfg.relative_threshold, mc);
-        if cands.len() < MIN_INNER {
-            continue;
-        }
-        let row = find_row(&map, &cands, cfg.max_square_px, 0.5 * mc);
-        if row.len() > coarse.len() {
-            coarse = row;
-        }
-    }
-    if coarse.len() < MIN_INNER || coarse.len() as i64 > n_sq - 1 {
+    // The half image's noise is half the full one's (2x2 means of independent noise).
+    let noise = half.as_ref().map_or_else(
+        || saddle::noise_level(img),
+        |h| 2.0 * saddle::noise_level(h),
+    );
+    let min_contrast = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
+    let Some(coarse) = inner_row(img, half.as_ref(), n_sq, min_contrast, cfg) else {
         return Ok(None);
+    };
+    identify_strip(img, spec, cfg, min_contrast, coarse)
+}
+
+/// As [`detect_strip`], searching only the pixels of `roi` (e.g. around the pose predicted from the previous
+/// frame): the strip, with a margin of about a square, must lie inside it, and what lies outside counts as unseen.
+/// Points are in the whole image's pixels. Errors as [`detect_strip`], and [`VisionError::EmptyRoi`] if `roi` has
+/// no pixel in the image.
+pub fn detect_strip_in(
+    img: &GreyImage,
+    spec: &StripSpec,
+    cfg: &DetectorConfig,
+    roi: Roi,
+) -> Result<Option<StripDetection>> {
+    let crop = img.crop(roi).ok_or(VisionError::EmptyRoi {
+        x: roi.x,
+        y: roi.y,
+        width: roi.width,
+        height: roi.height,
+        image_width: img.width(),
+        image_height: img.height(),
+    })?;
+    let mut det = detect_strip(&crop, spec, cfg)?;
+    if let Some(d) = det.as_mut() {
+        for p in &mut d.points {
+            p.xy = [p.xy[0] + roi.x as f64, p.xy[1] + roi.y as f64];
+        }
     }
+    Ok(det)
+}
+
+/// The coarse inner row (saddle positions, in order along the strip), searched at half resolution and then, if
+/// that is incomplete, at full resolution near the half resolution's X-junction-like structure; `None` when no row
+/// of the right length range is found.
+fn inner_row(
+    img: &GreyImage,
+    half: Option<&GreyImage>,
+    n_sq: i64,
+    min_contrast: f32,
+    cfg: &DetectorConfig,
+) -> Option<Vec<P>> {
+    let mut coarse: Vec<P> = Vec::new();
+    let mut region = Some(Roi::full(img));
+    if let Some(h) = half {
+        // Half resolution sees the larger squares' corners, whose full-resolution ring meets the tape; its
+        // smoothing (σ = 2 full-resolution pixels) lowers the contrast, hence the halved threshold.
+        let mc = 0.5 * min_contrast;
+        let map = ResponseMap::compute_level(h, 2);
+        let search = saddle::search_saddles(&map, cfg.relative_threshold, mc);
+        if search.saddles.len() >= MIN_INNER {
+            coarse = find_row(&map, &search.saddles, cfg.max_square_px, 0.5 * mc);
+        }
+        if coarse.len() as i64 >= n_sq - 1 {
+            // Complete (or too long: the wrong strip, which full resolution cannot shorten).
+            return (coarse.len() as i64 == n_sq - 1).then_some(coarse);
+        }
+        region = if search.prechecked < MIN_INNER {
+            None
+        } else {
+            search
+                .prechecked_bounds
+                .and_then(|b| Roi::around(b, FULL_RES_MARGIN_PX, img.width(), img.height()))
+        };
+    }
+    if let Some(region) = region {
+        let map = ResponseMap::compute_roi(img, 1, region);
+        let cands = saddle::find_saddles(&map, cfg.relative_threshold, min_contrast);
+        if cands.len() >= MIN_INNER {
+            let row = find_row(&map, &cands, cfg.max_square_px, 0.5 * min_contrast);
+            if row.len() > coarse.len() {
+                coarse = row;
+            }
+        }
+    }
+    (coarse.len() >= MIN_INNER && coarse.len() as i64 <= n_sq - 1).then_some(coarse)
+}
+
+/// Steps 2-5 of [`detect_strip`] on the coarse inner row.
+fn identify_strip(
+    img: &GreyImage,
+    spec: &StripSpec,
+    cfg: &DetectorConfig,
+    min_contrast: f32,
+    mut coarse: Vec<P>,
+) -> Result<Option<StripDetection>> {
+    let n_sq = spec.squares_long as i64;
     // A saddle missed at an end of the row (the pattern visibly continues): predicted, refined, kept if it moved
     // little (its colours are checked below with every other corner).
     for _ in 0..n_sq {
@@ -464,15 +556,17 @@ pub fn detect_strip(
     let mut v: Vec<P> = u.iter().map(|&x| perp(x)).collect();
     // Parity: D_k = (diag q±(u+v)/2) - (anti-diagonal); sign alternates with k.
     let mut contrast_sum = 0.0f32;
+    let mut coloured = 0;
     let mut parity: Option<bool> = None; // true: observed square (k = 0 side, -v side) of corner 0 is dark... see below
     for k in 0..m {
         let s = norm(u[k]);
         let r = SAMPLE_RADIUS * s;
         let at = |a: f64, b: f64| sample(img, add(q[k], add(mul(u[k], a), mul(v[k], b))), r);
+        // A corner whose squares reach out of the image gives no colour evidence (the others still do).
         let (Some(pp), Some(mm), Some(pm), Some(mp)) =
             (at(0.5, 0.5), at(-0.5, -0.5), at(0.5, -0.5), at(-0.5, 0.5))
         else {
-            return Ok(None);
+            continue;
         };
         let d = 0.5 * (pp + mm - pm - mp);
         if d.abs() < min_contrast {
@@ -487,11 +581,12 @@ pub fn detect_strip(
         }
         parity = Some(p0);
         contrast_sum += d.abs();
+        coloured += 1;
     }
-    let Some(dark00) = parity else {
+    let Some(dark00) = parity.filter(|_| coloured >= MIN_COLOURED) else {
         return Ok(None);
     };
-    let contrast = contrast_sum / m as f32; // bright minus dark
+    let contrast = contrast_sum / coloured as f32; // bright minus dark
     // Measure v: the direction of the edge between the two squares across the row, its length where that edge ends
     // at the tape on either side (perspective foreshortens across and along the strip differently).
     for k in 0..m {

@@ -288,3 +288,37 @@ fn random_partial_never_wrong() {
     );
     assert!(reported >= 30, "only {reported} of {views} views reported");
 }
+
+/// A 7x2 strip pushed out of the image step by step: once its far end is cut, the part left can look like a whole
+/// 6x2 whose tape lies just past the image edge. Searched as a 6x2 it must give nothing at every step (the end
+/// beyond the last inner corner is then out of the image or shows the pattern continuing, never tape); searched as
+/// a 7x2, every id it gives must be right.
+#[test]
+fn cut_longer_strip_is_not_a_shorter_one() {
+    let (mut as_seven, mut steps) = (0, 0);
+    for (roll, sign) in [(0.0, 1.0), (180.0, 1.0), (0.0, -1.0), (90.0, 1.0)] {
+        for k in 0..12 {
+            let along = 250.0 + 8.0 * k as f64;
+            let mut s = scene(7, 16.0, [6.0, -4.0], roll, 1.0, 50 + k);
+            s.shift_px = if roll == 90.0 {
+                [0.0, sign * (along - 80.0)]
+            } else {
+                [sign * along, 0.0]
+            };
+            let r = render(&s);
+            let det = detect_strip(&r.image, &spec(6), &DetectorConfig::default()).unwrap();
+            assert!(
+                det.is_none(),
+                "cut 7x2 (roll {roll}, shift {:?}) reported as a 6x2 with {} points",
+                s.shift_px,
+                det.map_or(0, |d| d.points.len())
+            );
+            let name = format!("cut 7x2 roll {roll} shift {:?}", s.shift_px);
+            if check(&name, &r.image, &vertex_truth(&s), &spec(7)).is_some() {
+                as_seven += 1;
+            }
+            steps += 1;
+        }
+    }
+    println!("cut 7x2: {as_seven} of {steps} steps identified as 7x2, none as 6x2");
+}
