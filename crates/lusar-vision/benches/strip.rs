@@ -45,12 +45,18 @@ fn bench(c: &mut Criterion) {
         ("6x2_sq20", 6, 20.0, [20.0, 5.0], 60.0, [40.0, -30.0]),
         ("7x2_sq10", 7, 10.0, [5.0, 15.0], -10.0, [-80.0, 50.0]),
         ("7x2_sq16", 7, 16.0, [-15.0, 12.0], -30.0, [0.0, 0.0]),
-        ("7x2_cut", 7, 16.0, [8.0, 6.0], 0.0, [-300.0, 0.0]),
-        ("6x2_cut", 6, 14.0, [8.0, 6.0], 180.0, [330.0, 0.0]),
+        ("7x2_cut", 7, 16.0, [8.0, 6.0], 0.0, [-345.0, 0.0]),
+        ("6x2_cut", 6, 14.0, [8.0, 6.0], 180.0, [0.0, 236.0]),
     ];
     for (k, (name, n, sq, tilt, roll, shift)) in views.into_iter().enumerate() {
         let img = render(&scene(n, sq, tilt, roll, shift, 100 + k as u64)).image;
         let spec = StripSpec::new(n, 3.175).unwrap_or_else(|_| unreachable!());
+        let found = detect_strip(&img, &spec, &cfg).ok().flatten();
+        println!(
+            "{name}: {} of {} points",
+            found.map_or(0, |d| d.points.len()),
+            spec.len()
+        );
         g.bench_function(name, |b| {
             b.iter(|| detect_strip(black_box(&img), &spec, &cfg))
         });

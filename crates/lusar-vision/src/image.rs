@@ -136,15 +136,33 @@ impl GreyImage {
     pub fn bilinear(&self, x: f32, y: f32) -> f32 {
         let x = if x.is_finite() { x } else { 0.0 };
         let y = if y.is_finite() { y } else { 0.0 };
-        let x0 = x.floor();
-        let y0 = y.floor();
-        let fx = x - x0;
-        let fy = y - y0;
-        let (xi, yi) = (x0 as i64, y0 as i64);
-        let p00 = self.get_clamped(xi, yi) as f32;
-        let p10 = self.get_clamped(xi + 1, yi) as f32;
-        let p01 = self.get_clamped(xi, yi + 1) as f32;
-        let p11 = self.get_clamped(xi + 1, yi + 1) as f32;
+        // Floor without a libm call (the x86-64 baseline has no rounding instruction); huge values saturate.
+        let floor = |v: f32| {
+            let t = v as i64;
+            t - (v < t as f32) as i64
+        };
+        let (xi, yi) = (floor(x), floor(y));
+        let fx = x - xi as f32;
+        let fy = y - yi as f32;
+        let (w, h) = (self.width as i64, self.height as i64);
+        let (p00, p10, p01, p11) = if xi >= 0 && yi >= 0 && xi + 1 < w && yi + 1 < h {
+            let o = (yi * w + xi) as usize;
+            let wu = w as usize;
+            let d = &self.data;
+            (
+                d[o] as f32,
+                d[o + 1] as f32,
+                d[o + wu] as f32,
+                d[o + wu + 1] as f32,
+            )
+        } else {
+            (
+                self.get_clamped(xi, yi) as f32,
+                self.get_clamped(xi + 1, yi) as f32,
+                self.get_clamped(xi, yi + 1) as f32,
+                self.get_clamped(xi + 1, yi + 1) as f32,
+            )
+        };
         let top = p00 + fx * (p10 - p00);
         let bottom = p01 + fx * (p11 - p01);
         top + fy * (bottom - top)

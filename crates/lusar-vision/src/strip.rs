@@ -77,6 +77,8 @@ const EDGE_SAMPLES: [f64; 5] = [0.2, 0.35, 0.5, 0.65, 0.8];
 const EDGE_PROFILE_REACH: f64 = 0.3;
 /// Step of an edge profile (pixels).
 const EDGE_PROFILE_STEP_PX: f64 = 0.25;
+/// The edge profile is first scanned every this many steps (1 px), then step by step where it crosses.
+const COARSE_STEPS: usize = 4;
 /// Fewest edge points for a line (one clean segment gives up to 5).
 const MIN_EDGE_POINTS: usize = 3;
 /// A sharpened vertex may move at most this fraction of a square from its gradient-refined position.
@@ -843,25 +845,55 @@ fn edge_points(img: &GreyImage, start: P, along: P, n: P, s: f64, contrast: f32,
         }
         let mid = 0.5 * (lo + hi);
         let steps = (2.0 * reach / EDGE_PROFILE_STEP_PX).ceil() as usize;
-        let mut prev: Option<(f64, f64)> = None;
-        let mut found: Option<f64> = None;
-        for i in 0..=steps {
+        let at = |i: usize| {
             let d = -reach + i as f64 * EDGE_PROFILE_STEP_PX;
-            let Some(val) = f(add(x, mul(n, d))) else {
+            f(add(x, mul(n, d))).map(|v| (d, v))
+        };
+        let crosses =
+            |(_, pv): (f64, f64), (_, v): (f64, f64)| (pv - mid) * (v - mid) <= 0.0 && pv != v;
+        // Every COARSE_STEPS-th profile step first: the (single) interval where the profile crosses the mid level,
+        // then the steps inside it: the crossing the full profile gives, at about a third of the samples. A second
+        // crossing seen at either level (no clean edge) rejects the profile; a wiggle that crosses twice inside one
+        // other 1 px interval is not seen.
+        let coarse: Vec<usize> = (0..=steps)
+            .step_by(COARSE_STEPS)
+            .chain((steps % COARSE_STEPS != 0).then_some(steps))
+            .collect();
+        let mut prev: Option<(usize, (f64, f64))> = None;
+        let mut bracket: Option<((usize, (f64, f64)), (usize, (f64, f64)))> = None;
+        let mut twice = false;
+        for &i in &coarse {
+            let Some(cur) = at(i) else {
                 break;
             };
-            if let Some((pd, pv)) = prev
-                && (pv - mid) * (val - mid) <= 0.0
-                && pv != val
+            if let Some(p) = prev
+                && crosses(p.1, cur)
             {
-                if found.is_some() {
-                    // Two crossings: not one clean edge.
-                    found = None;
+                if bracket.is_some() {
+                    twice = true;
                     break;
                 }
-                found = Some(pd + (mid - pv) / (val - pv) * (d - pd));
+                bracket = Some((p, (i, cur)));
             }
-            prev = Some((d, val));
+            prev = Some((i, cur));
+        }
+        let mut found: Option<f64> = None;
+        if let (Some(((i0, a), (i1, b))), false) = (bracket, twice) {
+            let mut prev = a;
+            for i in i0 + 1..=i1 {
+                let Some(cur) = (if i == i1 { Some(b) } else { at(i) }) else {
+                    break;
+                };
+                if crosses(prev, cur) {
+                    if found.is_some() {
+                        found = None;
+                        break;
+                    }
+                    let ((pd, pv), (d, v)) = (prev, cur);
+                    found = Some(pd + (mid - pv) / (v - pv) * (d - pd));
+                }
+                prev = cur;
+            }
         }
         if let Some(d) = found {
             out.push(add(x, mul(n, d)));
