@@ -40,7 +40,9 @@ fn bench(c: &mut Criterion) {
     g.sample_size(30)
         .warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_secs(1));
-    let views: [(&str, u32, f64, [f64; 2], f64, [f64; 2]); 6] = [
+    // Name, squares along, square (px), tilt (deg), roll (deg), shift (px).
+    type View = (&'static str, u32, f64, [f64; 2], f64, [f64; 2]);
+    let views: [View; 6] = [
         ("6x2_sq12", 6, 12.0, [10.0, -8.0], 15.0, [0.0, 0.0]),
         ("6x2_sq20", 6, 20.0, [20.0, 5.0], 60.0, [40.0, -30.0]),
         ("7x2_sq10", 7, 10.0, [5.0, 15.0], -10.0, [-80.0, 50.0]),

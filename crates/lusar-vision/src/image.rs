@@ -244,7 +244,7 @@ impl Roi {
     pub fn clipped(&self, width: u32, height: u32) -> Option<Roi> {
         let x1 = self.x.saturating_add(self.width).min(width);
         let y1 = self.y.saturating_add(self.height).min(height);
-        (self.x < x1 && self.y < y1).then_some(Roi {
+        (self.x < x1 && self.y < y1).then(|| Roi {
             x: self.x,
             y: self.y,
             width: x1 - self.x,
@@ -262,7 +262,7 @@ impl Roi {
         let hi = |v: f32, n: u32| ((v + margin).ceil().max(-1.0) + 1.0).min(n as f32) as u32;
         let (ax, ay, bx, by) = (lo(x0), lo(y0), hi(x1, width), hi(y1, height));
         (ax < bx && ay < by)
-            .then_some(Roi {
+            .then(|| Roi {
                 x: ax,
                 y: ay,
                 width: bx - ax,

@@ -617,6 +617,62 @@ mod tests {
     }
 
     #[test]
+    fn a_region_map_equals_the_whole_map_inside_it() {
+        let (w, h) = (37u32, 29u32);
+        let data: Vec<u8> = (0..w * h)
+            .map(|i| ((i * 7919 + (i / w) * 31) % 251) as u8)
+            .collect();
+        let img = GreyImage::from_raw(w, h, data).unwrap();
+        let whole = ResponseMap::compute(&img);
+        for roi in [
+            Roi {
+                x: 0,
+                y: 0,
+                width: 10,
+                height: 8,
+            },
+            Roi {
+                x: 5,
+                y: 7,
+                width: 20,
+                height: 15,
+            },
+            Roi {
+                x: 30,
+                y: 20,
+                width: 50,
+                height: 50,
+            },
+        ] {
+            let part = ResponseMap::compute_roi(&img, 1, roi);
+            let r = roi.clipped(w, h).unwrap();
+            assert_eq!(
+                (part.width, part.height),
+                (r.width as usize, r.height as usize)
+            );
+            for y in 0..part.height {
+                for x in 0..part.width {
+                    let (gx, gy) = (x + part.x0, y + part.y0);
+                    let k = gy * whole.width + gx;
+                    assert_eq!(part.smoothed[y * part.width + x], whole.smoothed[k]);
+                    let border = x == 0 || y == 0 || x + 1 == part.width || y + 1 == part.height;
+                    if !border {
+                        assert_eq!(part.response[y * part.width + x], whole.response[k]);
+                    }
+                    // Bilinear samples agree where their four pixels are in the region (beyond, it repeats its edge).
+                    if x + 1 < part.width && y + 1 < part.height {
+                        let (fx, fy) = part.to_full(x as f32 + 0.3, y as f32 + 0.6);
+                        assert_eq!(
+                            part.sample(fx, fy).to_bits(),
+                            whole.sample(fx, fy).to_bits()
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn tiny_images_give_no_candidates() {
         for (w, h) in [(1, 1), (2, 7), (4, 4), (5, 5)] {
             let img = GreyImage::filled(w, h, 7).unwrap();

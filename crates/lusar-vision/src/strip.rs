@@ -13,14 +13,17 @@
 //! - Partial views need at least 3 inner corners (`MIN_INNER`) and one visible end of the strip (with tape beyond);
 //!   a partial view of a 180°-symmetric strip (6x2) gives nothing.
 //! - A partial view of the *other* strip (a 6x2 end seen while searching a 7x2) cannot be told apart from this one;
-//!   full views of the wrong length give nothing.
+//!   full views of the wrong length give nothing, and so does a 7x2 cut by the image edge searched as a 6x2
+//!   (`cut_longer_strip_is_not_a_shorter_one`: an end is taken as tape only where the tape is seen).
 //! - A colour-inverted 7x2 is indistinguishable from the 7x2 turned by 180°: [`StripSpec::first_square`] must be
 //!   right.
-//! - Detection relies on [`crate::saddle`]'s candidates, which miss all but one inner corner in some views (about
-//!   one rendered view in eight gives nothing; see `random_partial_never_wrong`).
+//! - On the 40 rendered random views of `tests/strip_render.rs` (`random_partial_never_wrong`), 36 give ids and 4
+//!   give nothing: all four are partial views of the 6x2 (above).
+//! - [`detect_strip_in`] sees only its region: a strip cut by the region's edge is a partial view.
 //!
 //! ## Method
-//! 1. Saddle candidates ([`crate::saddle`], full resolution), linked into collinear runs of evenly spaced saddles
+//! 1. Saddle candidates ([`crate::saddle`]; at half resolution, and at full resolution only when that finds no
+//!    complete row, near the half resolution's X-junction-like peaks), linked into collinear runs of evenly spaced saddles
 //!    joined by one edge each ([`crate::grid::edge_between`]); the longest run is the strip's inner row. Inner corners
 //!    are refined by [`crate::refine`] (half window `0.4 x` the spacing).
 //! 2. Local square vectors `u` (along the row, from the spacing) and `v` (across: the direction of the edge between
@@ -28,7 +31,8 @@
 //!    either side; then corrected by a first refinement of the long-border vertices). A saddle missed at an end of
 //!    the row (the pattern visibly continues) is predicted and refined; one missed inside it is bridged.
 //! 3. Square colours at `q ± u/2 ± v/2` must alternate as a checkerboard. Each end of the row is classified by the
-//!    samples one square further out: uniform and contrasting with a square = the board ends there (tape), opposite
+//!    samples one square further out (or, where those leave the image, a quarter square past the end's edge):
+//!    uniform and contrasting with a square = the board ends there (tape), opposite
 //!    colours = the pattern continues, anything else (or out of the image) = unknown.
 //! 4. Identification: every placement of the observed run on the model (two directions x offsets) consistent with
 //!    the colours and the end evidence; exactly one gives ids. A full view of a 180°-symmetric strip (`squares_long`
@@ -478,7 +482,7 @@ fn inner_row(
             }
         }
     }
-    (coarse.len() >= MIN_INNER && coarse.len() as i64 <= n_sq - 1).then_some(coarse)
+    (coarse.len() >= MIN_INNER && (coarse.len() as i64) < n_sq).then_some(coarse)
 }
 
 /// Steps 2-5 of [`detect_strip`] on the coarse inner row.
@@ -857,10 +861,10 @@ fn edge_points(img: &GreyImage, start: P, along: P, n: P, s: f64, contrast: f32,
         // other 1 px interval is not seen.
         let coarse: Vec<usize> = (0..=steps)
             .step_by(COARSE_STEPS)
-            .chain((steps % COARSE_STEPS != 0).then_some(steps))
+            .chain((!steps.is_multiple_of(COARSE_STEPS)).then_some(steps))
             .collect();
-        let mut prev: Option<(usize, (f64, f64))> = None;
-        let mut bracket: Option<((usize, (f64, f64)), (usize, (f64, f64)))> = None;
+        let mut prev: Option<Sample> = None;
+        let mut bracket: Option<(Sample, Sample)> = None;
         let mut twice = false;
         for &i in &coarse {
             let Some(cur) = at(i) else {
@@ -900,6 +904,9 @@ fn edge_points(img: &GreyImage, start: P, along: P, n: P, s: f64, contrast: f32,
         }
     }
 }
+
+/// A profile sample: its step index and (offset along the normal in pixels, grey level).
+type Sample = (usize, (f64, f64));
 
 /// Total-least-squares line through points: (centroid, unit direction); `None` for fewer than
 /// [`MIN_EDGE_POINTS`].

@@ -7,7 +7,10 @@
 mod common;
 
 use common::render::{Scene, render};
-use lusar_vision::{DetectorConfig, GreyImage, SquareColour, StripSpec, detect_strip};
+use lusar_vision::{
+    DetectorConfig, GreyImage, Roi, SquareColour, StripSpec, VisionError, detect_strip,
+    detect_strip_in,
+};
 use std::time::Instant;
 
 fn spec(n: u32) -> StripSpec {
@@ -286,7 +289,8 @@ fn random_partial_never_wrong() {
     println!(
         "random: {views} views ({cut} cut), {reported} reported, {points} points, no wrong id"
     );
-    assert!(reported >= 30, "only {reported} of {views} views reported");
+    // The views that give nothing are partial views of the 6x2, whose 180° symmetry leaves two labellings.
+    assert!(reported >= 36, "only {reported} of {views} views reported");
 }
 
 /// A 7x2 strip pushed out of the image step by step: once its far end is cut, the part left can look like a whole
@@ -321,4 +325,64 @@ fn cut_longer_strip_is_not_a_shorter_one() {
         }
     }
     println!("cut 7x2: {as_seven} of {steps} steps identified as 7x2, none as 6x2");
+}
+
+/// The region search (for video: around the predicted pose) finds the same points as the whole-image search, in
+/// the whole image's pixels; a region with no pixel in the image is an error naming it.
+#[test]
+fn region_search_matches_the_whole_image() {
+    let s = scene(7, 15.0, [10.0, 5.0], 20.0, 1.0, 3);
+    let r = render(&s);
+    let cfg = DetectorConfig::default();
+    let whole = detect_strip(&r.image, &spec(7), &cfg)
+        .unwrap()
+        .expect("whole image: strip");
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for p in &whole.points {
+        (x0, y0, x1, y1) = (
+            x0.min(p.xy[0]),
+            y0.min(p.xy[1]),
+            x1.max(p.xy[0]),
+            y1.max(p.xy[1]),
+        );
+    }
+    // Two squares of margin around the strip's vertices; an even origin keeps the half-resolution pixel grid (an
+    // odd one moves the coarse candidates, and the refined points then differ within the refiner's convergence).
+    let m = 30.0;
+    let roi = Roi {
+        x: ((x0 - m) as u32) & !1,
+        y: ((y0 - m) as u32) & !1,
+        width: (x1 - x0 + 2.0 * m) as u32,
+        height: (y1 - y0 + 2.0 * m) as u32,
+    };
+    let part = detect_strip_in(&r.image, &spec(7), &cfg, roi)
+        .unwrap()
+        .expect("region: strip");
+    assert_eq!(part.points.len(), whole.points.len());
+    for (a, b) in part.points.iter().zip(&whole.points) {
+        assert_eq!(a.id, b.id);
+        let d = (a.xy[0] - b.xy[0]).hypot(a.xy[1] - b.xy[1]);
+        // Equal up to f32 rounding of the sample positions (the crop shifts their coordinates).
+        assert!(d < 1e-3, "id {}: {d} px apart", a.id);
+    }
+    // Elsewhere: nothing; outside the image: an error.
+    let empty = Roi {
+        x: 0,
+        y: 0,
+        width: 100,
+        height: 100,
+    };
+    assert!(
+        detect_strip_in(&r.image, &spec(7), &cfg, empty)
+            .unwrap()
+            .is_none()
+    );
+    let outside = Roi {
+        x: 700,
+        y: 10,
+        width: 50,
+        height: 50,
+    };
+    let err = detect_strip_in(&r.image, &spec(7), &cfg, outside).unwrap_err();
+    assert!(matches!(err, VisionError::EmptyRoi { x: 700, .. }), "{err}");
 }
