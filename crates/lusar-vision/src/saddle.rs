@@ -447,7 +447,7 @@ pub fn find_saddles_counted(
     relative_threshold: f32,
     min_contrast: f32,
 ) -> (Vec<Saddle>, usize) {
-    let s = search_saddles(map, relative_threshold, min_contrast);
+    let s = search_saddles(map, relative_threshold, min_contrast, false);
     (s.saddles, s.prechecked)
 }
 
@@ -467,11 +467,16 @@ pub struct SaddleSearch {
 /// an image have none, and the block test vectorises).
 const SCAN_BLOCK: usize = 16;
 
-/// As [`find_saddles_counted`], with the box of the pre-checked peaks.
+/// As [`find_saddles_counted`], with the box of the pre-checked peaks. With `centred_precheck` the pre-check's ring
+/// is centred on the interpolated response peak instead of its pixel: an axis-aligned corner half-way between pixel
+/// centres then passes (centred on the pixel, two opposite samples fall either side of an edge), at the price of
+/// more noise peaks passing too (the interpolation averages their samples). The strip search, which has no grid to
+/// predict a missed corner from, uses it; the board search does not (its "not found" path stays fast on noise).
 pub fn search_saddles(
     map: &ResponseMap,
     relative_threshold: f32,
     min_contrast: f32,
+    centred_precheck: bool,
 ) -> SaddleSearch {
     let (w, h) = (map.width, map.height);
     let mut out = Vec::new();
@@ -531,13 +536,19 @@ pub fn search_saddles(
                 };
                 // Direction-free pre-check on the smoothed map (cheap, rejects most noise and texture): on a ring of
                 // radius 2 the opposite samples of an X-junction lie in opposite, equally coloured squares. The
-                // ring is centred on the interpolated peak: centred on the pixel, a junction half a pixel away (an
-                // axis-aligned corner between pixel centres) puts opposite samples on either side of an edge.
-                let (cx, cy) = (x as f32 + px, y as f32 + py);
-                let ring = PRECHECK_OFFSETS.map(|(dx, dy)| {
-                    let (fx, fy) = map.to_full(cx + dx as f32, cy + dy as f32);
-                    map.sample(fx, fy)
-                });
+                // ring is centred on the pixel, or on the interpolated peak (see `centred_precheck`).
+                let ring = if centred_precheck {
+                    let (cx, cy) = (x as f32 + px, y as f32 + py);
+                    PRECHECK_OFFSETS.map(|(dx, dy)| {
+                        let (fx, fy) = map.to_full(cx + dx as f32, cy + dy as f32);
+                        map.sample(fx, fy)
+                    })
+                } else {
+                    let sm = &map.smoothed;
+                    PRECHECK_OFFSETS.map(|(dx, dy)| {
+                        sm[((y as isize + dy) as usize) * w + (x as isize + dx) as usize]
+                    })
+                };
                 let mut pairs = [0.0f32; 4];
                 let mut asym = 0.0f32;
                 for k in 0..4 {

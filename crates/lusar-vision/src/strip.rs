@@ -456,7 +456,7 @@ fn inner_row(
         // smoothing (σ = 2 full-resolution pixels) lowers the contrast, hence the halved threshold.
         let mc = 0.5 * min_contrast;
         let map = ResponseMap::compute_level(h, 2);
-        let search = saddle::search_saddles(&map, cfg.relative_threshold, mc);
+        let search = saddle::search_saddles(&map, cfg.relative_threshold, mc, true);
         if search.saddles.len() >= MIN_INNER {
             coarse = find_row(&map, &search.saddles, cfg.max_square_px, 0.5 * mc);
         }
@@ -474,7 +474,8 @@ fn inner_row(
     }
     if let Some(region) = region {
         let map = ResponseMap::compute_roi(img, 1, region);
-        let cands = saddle::find_saddles(&map, cfg.relative_threshold, min_contrast);
+        let cands =
+            saddle::search_saddles(&map, cfg.relative_threshold, min_contrast, true).saddles;
         if cands.len() >= MIN_INNER {
             let row = find_row(&map, &cands, cfg.max_square_px, 0.5 * min_contrast);
             if row.len() > coarse.len() {
