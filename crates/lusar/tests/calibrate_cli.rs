@@ -10,6 +10,9 @@ use lusar_camera::{CalibratedCamera, CalibratedRig};
 
 /// OpenCV's regression RMS on the left images (upstream `test_calibration.py`, SOURCE.md).
 const OPENCV_LEFT_RMS: f64 = 0.196334638034;
+/// OpenCV's best RMS on the same 13 left images: its corners refined with a 7x7 cornerSubPix window (issue 3: the
+/// calibration decides which corners are better).
+const OPENCV_BEST_LEFT_RMS: f64 = 0.1837;
 /// OpenCV's regression K (fx, fy, cx, cy) and its tolerance: L1 norm < 10.
 const OPENCV_LEFT_K: [f64; 4] = [532.80992189, 532.93346422, 342.4952186, 233.8879292];
 const OPENCV_K_L1_TOLERANCE: f64 = 10.0;
@@ -98,6 +101,7 @@ fn camera_from_images_matches_opencv_and_writes_every_format() {
     let rms = summary["rms_px"].as_f64().unwrap();
     println!("calibrate camera (own corners): RMS {rms:.5} px (OpenCV {OPENCV_LEFT_RMS})");
     assert!(rms <= OPENCV_LEFT_RMS, "RMS {rms}");
+    assert!(rms <= OPENCV_BEST_LEFT_RMS, "RMS {rms} above OpenCV's best {OPENCV_BEST_LEFT_RMS}");
     let k = ["fx", "fy", "cx", "cy"].map(|n| summary[n].as_f64().unwrap());
     let l1: f64 = k
         .iter()
