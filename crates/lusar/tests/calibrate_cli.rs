@@ -101,7 +101,10 @@ fn camera_from_images_matches_opencv_and_writes_every_format() {
     let rms = summary["rms_px"].as_f64().unwrap();
     println!("calibrate camera (own corners): RMS {rms:.5} px (OpenCV {OPENCV_LEFT_RMS})");
     assert!(rms <= OPENCV_LEFT_RMS, "RMS {rms}");
-    assert!(rms <= OPENCV_BEST_LEFT_RMS, "RMS {rms} above OpenCV's best {OPENCV_BEST_LEFT_RMS}");
+    assert!(
+        rms <= OPENCV_BEST_LEFT_RMS,
+        "RMS {rms} above OpenCV's best {OPENCV_BEST_LEFT_RMS}"
+    );
     let k = ["fx", "fy", "cx", "cy"].map(|n| summary[n].as_f64().unwrap());
     let l1: f64 = k
         .iter()
