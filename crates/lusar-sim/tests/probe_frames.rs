@@ -144,6 +144,13 @@ fn strips(rig: &str) {
                         sq += x * x;
                         n += 1;
                     } else {
+                        if std::env::var("LUSAR_DEBUG_BORDER").is_ok() {
+                            let t = pts.iter().find(|q| q.id == face.id_offset + p.id).unwrap();
+                            println!(
+                                "border {} id {} err {x:.2} det {:?} truth {:?}",
+                                face.name, p.id, p.xy, t.xy
+                            );
+                        }
                         bsq += x * x;
                         bn += 1;
                         bworst = bworst.max(x);

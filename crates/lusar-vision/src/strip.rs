@@ -125,6 +125,27 @@ const NEAR_BEYOND_SQUARES: f64 = 1.25;
 const NEAR_BEYOND_RADIUS: f64 = 0.1;
 /// Sample radius (fraction of the spacing) around a square's centre for its mean grey level.
 const SAMPLE_RADIUS: f64 = 0.2;
+/// How far beyond a border (fraction of a square) edge profiles and tape samples may reach. The paper's probe faces
+/// are 9 mm wide and carry two 3.2 mm squares, leaving 1.3 mm (0.4 square) of tape beyond each long border before
+/// the probe body's dark edge; half of it (0.2) stays clear of that edge's blur at the rendered views' 10-20 px
+/// squares. Reaching further lets the second edge pull the border's 50 % crossing and the tape level.
+const BEYOND_REACH: f64 = 0.2;
+/// Tape samples beyond a border are centred this fraction of a square past it (clear of the border's blur, inside
+/// [`BEYOND_REACH`] with [`TAPE_SAMPLE_RADIUS`]).
+const TAPE_SAMPLE_OUT: f64 = 0.14;
+/// Sample radius (fraction of a square) of the tape samples beyond a border.
+const TAPE_SAMPLE_RADIUS: f64 = 0.06;
+/// A border vertex farther than this fraction of a square from the lines the other points give (its column's edge
+/// through the inner corner, its long border through the other border vertices, the inner row for an end column's
+/// vertex) is rejected, not reported: a missing vertex costs the pose solvers one point, a wrong one biases them
+/// (they weight all points equally). Correct vertices lie within ~0.02 square of those lines on the rendered views
+/// (0.05 px RMS at 10-20 px squares); 0.08 square is 1 px at 12 px squares.
+const MAX_BORDER_LINE_DIST: f64 = 0.08;
+/// A long-border vertex whose distance from its inner corner (along the column) differs from the measured square
+/// length across the strip (where the column's two squares stop differing, [`estimate_v`]) by more than this
+/// fraction of it is rejected: the probe body's edge lies 0.4 square beyond the border on the paper's faces (see
+/// [`BEYOND_REACH`]) and a vertex caught by it is collinear with its column and with other caught vertices.
+const MAX_BORDER_LENGTH_ERR: f64 = 0.15;
 
 /// A strip marker's specification.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -596,28 +617,25 @@ fn identify_strip(
     let contrast = contrast_sum / coloured as f32; // bright minus dark
     // Measure v: the direction of the edge between the two squares across the row, its length where that edge ends
     // at the tape on either side (perspective foreshortens across and along the strip differently).
+    // The column edge's direction at each corner, where measured: border vertices are validated against it.
+    let mut column_dir: Vec<Option<P>> = vec![None; m];
     for k in 0..m {
         if let Some(x) = estimate_v(img, q[k], u[k], contrast) {
             v[k] = x;
+            column_dir[k] = Some(x);
         }
     }
     // Improve v from the long-border vertices of the middle corners (perspective: v is not exactly perp(u)).
-    let hw_b = |s: f64| half_window(BORDER_WINDOW_RATIO, s);
     for k in 0..m {
         let s = norm(u[k]);
         let mut acc = [0.0, 0.0];
         let mut cnt = 0.0;
         for sign in [1.0, -1.0] {
             let pred = add(q[k], mul(v[k], sign));
-            if let Some(r) = refine::refine(
-                img,
-                pred[0],
-                pred[1],
-                hw_b(s),
-                RefineMethod::GradientOrthogonality,
-            ) && norm(sub([r.x, r.y], pred)) < MAX_BORDER_SHIFT * s
+            if let Some(r) = refine_border(img, pred, u[k], mul(v[k], sign), s, contrast, false)
+                && column_dir[k].is_none_or(|d| on_column(r, q[k], d, s))
             {
-                acc = add(acc, mul(sub([r.x, r.y], q[k]), sign));
+                acc = add(acc, mul(sub(r, q[k]), sign));
                 cnt += 1.0;
             }
         }
@@ -695,22 +713,34 @@ fn identify_strip(
     for (k, &qk) in q.iter().enumerate() {
         push(id_of(forward, c0, k as i64, 0), qk, true);
     }
-    // Long-border vertices of each inner corner's column.
+    // Long-border vertices of each inner corner's column, each on its column's edge line, then each on the line
+    // through the other vertices of its border.
     let mut border: Vec<[Option<P>; 2]> = vec![[None, None]; m];
     for k in 0..m {
         let s = norm(u[k]);
         for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
             let pred = add(q[k], mul(v[k], sign));
-            if let Some(p) = refine_border(img, pred, u[k], mul(v[k], sign), s, contrast, false) {
-                border[k][si] = Some(p);
+            border[k][si] = refine_border(img, pred, u[k], mul(v[k], sign), s, contrast, false)
+                .filter(|&p| column_dir[k].is_none_or(|d| on_column(p, q[k], d, s)));
+        }
+    }
+    let mut border_line: [Option<(P, P)>; 2] = [None, None];
+    for (si, line) in border_line.iter_mut().enumerate() {
+        *line = validate_collinear(&mut border, si, &u);
+    }
+    for (k, b) in border.iter().enumerate() {
+        for (si, p) in b.iter().enumerate() {
+            if let Some(p) = p {
                 push(
                     id_of(forward, c0, k as i64, if si == 0 { -1 } else { 1 }),
-                    p,
+                    *p,
                     true,
                 );
             }
         }
     }
+    // The inner row's line, for the end columns' row vertices.
+    let row_line = fit_line(&q);
     // End columns.
     for (end, k, dir) in [(end0, 0usize, -1.0), (end1, m - 1, 1.0)] {
         if end != End::Tape {
@@ -720,14 +750,21 @@ fn identify_strip(
         let w = mul(u[k], dir);
         let kk = if dir < 0.0 { -1 } else { m as i64 };
         let t_pred = add(q[k], w);
-        let Some(t) = refine_border(img, t_pred, v[k], w, s, contrast, false) else {
+        let Some(t) = refine_border(img, t_pred, v[k], w, s, contrast, false)
+            .filter(|&t| row_line.is_none_or(|(c, d)| line_dist(t, c, d) < MAX_BORDER_LINE_DIST * s))
+        else {
             continue;
         };
         push(id_of(forward, c0, kk, 0), t, true);
         let mut corners: [Option<(P, bool)>; 2] = [None, None];
         for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
             let pred = add(t, mul(v[k], sign));
-            if let Some(p) = refine_border(img, pred, w, mul(v[k], sign), s, contrast, true) {
+            if let Some(p) = refine_border(img, pred, w, mul(v[k], sign), s, contrast, true)
+                .filter(|&p| {
+                    border_line[si]
+                        .is_none_or(|(c, d)| line_dist(p, c, d) < MAX_BORDER_LINE_DIST * s)
+                })
+            {
                 corners[si] = Some((p, true));
             }
         }
@@ -772,6 +809,76 @@ fn identify_strip(
     }))
 }
 
+/// Whether border vertex `p` lies where the column through inner corner `q` with measured across vector `d` (the
+/// square across the strip, [`estimate_v`]) ends: within [`MAX_BORDER_LINE_DIST`] x `s` of the column's line and
+/// within [`MAX_BORDER_LENGTH_ERR`] of `|d|` from `q` along it.
+fn on_column(p: P, q: P, d: P, s: f64) -> bool {
+    let len = norm(d).max(1e-9);
+    let w = sub(p, q);
+    let along = (w[0] * d[0] + w[1] * d[1]).abs() / len;
+    line_dist(p, q, d) < MAX_BORDER_LINE_DIST * s && (along - len).abs() < MAX_BORDER_LENGTH_ERR * len
+}
+
+/// Distance of `p` from the line through `c` with direction `d` (any length).
+fn line_dist(p: P, c: P, d: P) -> f64 {
+    let w = sub(p, c);
+    (w[0] * d[1] - w[1] * d[0]).abs() / norm(d).max(1e-12)
+}
+
+/// Rejects long-border vertices (side `si` of `border`) off the line through the others: repeatedly, the vertex
+/// farthest from the line fitted to the others is dropped while farther than [`MAX_BORDER_LINE_DIST`] of its
+/// square. With fewer than three vertices no vertex can be checked this way (two define the line; they stay, as
+/// checked against their columns), unless some were rejected (then none is kept). Returns the final line through the kept vertices (`None` if fewer than
+/// [`MIN_EDGE_POINTS`]).
+fn validate_collinear(border: &mut [[Option<P>; 2]], si: usize, u: &[P]) -> Option<(P, P)> {
+    let mut rejected = false;
+    loop {
+        let kept: Vec<usize> = (0..border.len()).filter(|&k| border[k][si].is_some()).collect();
+        if kept.len() < MIN_EDGE_POINTS {
+            if rejected {
+                // The border disagreed with itself and too few are left to tell which agree: none is trusted.
+                for &k in &kept {
+                    border[k][si] = None;
+                }
+            }
+            return None;
+        }
+        let mut worst: Option<(usize, f64)> = None;
+        for &k in &kept {
+            let others: Vec<P> = kept
+                .iter()
+                .filter(|&&j| j != k)
+                .filter_map(|&j| border[j][si])
+                .collect();
+            let (Some(p), Some((c, d))) = (border[k][si], fit_line_any(&others)) else {
+                continue;
+            };
+            let rel = line_dist(p, c, d) / norm(u[k]).max(1e-9);
+            if rel > MAX_BORDER_LINE_DIST && worst.is_none_or(|(_, w)| rel > w) {
+                worst = Some((k, rel));
+            }
+        }
+        match worst {
+            Some((k, _)) => {
+                border[k][si] = None;
+                rejected = true;
+            }
+            None => {
+                let pts: Vec<P> = kept.iter().filter_map(|&k| border[k][si]).collect();
+                return fit_line(&pts);
+            }
+        }
+    }
+}
+
+/// [`fit_line`] for two points or more.
+fn fit_line_any(pts: &[P]) -> Option<(P, P)> {
+    match pts {
+        [a, b] => Some((*a, sub(*b, *a))),
+        _ => fit_line(pts),
+    }
+}
+
 /// Intersection of line (a1, a2) with line (b1, b2).
 fn intersect(a1: P, a2: P, b1: P, b2: P) -> Option<P> {
     let (da, db) = (sub(a2, a1), sub(b2, b1));
@@ -798,10 +905,19 @@ fn refine_border(
 ) -> Option<P> {
     let r = SAMPLE_RADIUS * s;
     let at = |a: f64, b: f64| sample(img, add(pred, add(mul(along, a), mul(out, b))), r);
+    // Tape beyond the border: close to it (the probe body's edge may be near, see BEYOND_REACH).
+    let tape_at = |a: f64, b: f64| {
+        sample(
+            img,
+            add(pred, add(mul(along, a), mul(out, b))),
+            TAPE_SAMPLE_RADIUS * s.min(norm(out)),
+        )
+    };
+    let (o, t) = (TAPE_SAMPLE_OUT, TAPE_SAMPLE_OUT);
     if corner {
         // The square is inward (-out) and towards the strip (-along side is beyond the end: `along` points away).
         let inside = at(-0.5, -0.5)?;
-        let tape = [at(0.5, 0.5)?, at(-0.5, 0.5)?, at(0.5, -0.5)?];
+        let tape = [tape_at(t, o)?, tape_at(-0.5, o)?, tape_at(t, -0.5)?];
         let t = tape.iter().sum::<f32>() / 3.0;
         let spread = tape.iter().fold(0.0f32, |a, &x| a.max((x - t).abs()));
         if spread > TAPE_UNIFORMITY * contrast || (inside - t).abs() < TAPE_CONTRAST * contrast {
@@ -809,7 +925,7 @@ fn refine_border(
         }
     } else {
         let (a, b) = (at(-0.5, -0.5)?, at(0.5, -0.5)?);
-        let (t0, t1) = (at(-0.5, 0.5)?, at(0.5, 0.5)?);
+        let (t0, t1) = (tape_at(-0.5, o)?, tape_at(0.5, o)?);
         let t = 0.5 * (t0 + t1);
         if (a - b).abs() < TAPE_CONTRAST * contrast
             || (t0 - t1).abs() > TAPE_UNIFORMITY * contrast
@@ -818,6 +934,9 @@ fn refine_border(
             return None;
         }
     }
+    // The window and shift limits in units of the shorter square side: a foreshortened side leaves proportionally
+    // less tape (and so less room before the probe body's edge) in pixels.
+    let s = s.min(norm(out));
     let hw = half_window(BORDER_WINDOW_RATIO, s);
     let res = refine::refine(
         img,
@@ -827,31 +946,45 @@ fn refine_border(
         RefineMethod::GradientOrthogonality,
     )?;
     let p = [res.x, res.y];
-    (norm(sub(p, pred)) < MAX_BORDER_SHIFT * s)
-        .then(|| sharpen(img, p, along, out, contrast).unwrap_or(p))
+    // Only the line intersection is reported: the gradient refiner alone is pulled by a nearby second edge.
+    if norm(sub(p, pred)) >= MAX_BORDER_SHIFT * s {
+        return None;
+    }
+    sharpen(img, p, along, out, contrast, corner)
 }
 
 /// Positions where an edge crosses the segment `start + t * along` (`t` in 0.2..0.8), found on profiles along the
 /// unit normal `n` as the crossing of the mean of the two sides' levels; nothing where the two sides do not differ by
 /// [`TAPE_CONTRAST`] x `contrast` (no edge: e.g. a bright square on bright tape).
-fn edge_points(img: &GreyImage, start: P, along: P, n: P, s: f64, contrast: f32, out: &mut Vec<P>) {
+#[allow(clippy::too_many_arguments)]
+fn edge_points(
+    img: &GreyImage,
+    start: P,
+    along: P,
+    n: P,
+    s: f64,
+    contrast: f32,
+    beyond: f64,
+    out: &mut Vec<P>,
+) {
     let reach = EDGE_PROFILE_REACH * s;
+    let reach_pos = beyond.min(EDGE_PROFILE_REACH) * s;
     let f = |p: P| {
         img.contains(p[0] as f32, p[1] as f32, 1.0)
             .then(|| img.bilinear(p[0] as f32, p[1] as f32) as f64)
     };
     for t in EDGE_SAMPLES {
         let x = add(start, mul(along, t));
-        let (Some(lo), Some(hi)) = (f(add(x, mul(n, -reach))), f(add(x, mul(n, reach)))) else {
+        let (Some(lo), Some(hi)) = (f(add(x, mul(n, -reach))), f(add(x, mul(n, reach_pos)))) else {
             continue;
         };
         if (hi - lo).abs() < (TAPE_CONTRAST * contrast) as f64 {
             continue;
         }
         let mid = 0.5 * (lo + hi);
-        let steps = (2.0 * reach / EDGE_PROFILE_STEP_PX).ceil() as usize;
+        let steps = ((reach + reach_pos) / EDGE_PROFILE_STEP_PX).ceil() as usize;
         let at = |i: usize| {
-            let d = -reach + i as f64 * EDGE_PROFILE_STEP_PX;
+            let d = (-reach + i as f64 * EDGE_PROFILE_STEP_PX).min(reach_pos);
             f(add(x, mul(n, d))).map(|v| (d, v))
         };
         let crosses =
@@ -931,19 +1064,26 @@ fn fit_line(pts: &[P]) -> Option<(P, P)> {
 /// Sharpens a border vertex near `x0` as the intersection of the two edge lines through it, each fitted to edge
 /// points on the segments one square either way along `u` (resp. `v`); `None` (keep `x0`) when either line has too
 /// few points or the result moves more than [`MAX_SHARPEN_SHIFT`] of a square.
-fn sharpen(img: &GreyImage, x0: P, u: P, v: P, contrast: f32) -> Option<P> {
+fn sharpen(img: &GreyImage, x0: P, u: P, v: P, contrast: f32, corner: bool) -> Option<P> {
     let s = norm(u);
     let mut lines = Vec::with_capacity(2);
-    for (a, b) in [(u, v), (v, u)] {
+    // Profiles across the border (normal `v`, outward) reach only BEYOND_REACH past it; so do the profiles across
+    // the end column's edge at an outer corner (normal `u` points past the strip's end).
+    for (a, b, beyond) in [
+        (u, v, BEYOND_REACH),
+        (v, u, if corner { BEYOND_REACH } else { EDGE_PROFILE_REACH }),
+    ] {
         let nb = mul(b, 1.0 / norm(b).max(1e-9));
         let mut pts = Vec::new();
-        edge_points(img, x0, a, nb, s, contrast, &mut pts);
-        edge_points(img, x0, mul(a, -1.0), nb, s, contrast, &mut pts);
+        // Profile reach in units of the square side along the profile (foreshortening shrinks it in pixels).
+        let sn = norm(b);
+        edge_points(img, x0, a, nb, sn, contrast, beyond, &mut pts);
+        edge_points(img, x0, mul(a, -1.0), nb, sn, contrast, beyond, &mut pts);
         lines.push(fit_line(&pts)?);
     }
     let ((c1, d1), (c2, d2)) = (lines[0], lines[1]);
     let x = intersect(c1, add(c1, d1), c2, add(c2, d2))?;
-    (norm(sub(x, x0)) < MAX_SHARPEN_SHIFT * s).then_some(x)
+    (norm(sub(x, x0)) < MAX_SHARPEN_SHIFT * s.min(norm(v))).then_some(x)
 }
 
 /// The square vector across the strip at inner corner `q` (see [`detect_strip`]'s step 2): direction from edge
@@ -954,8 +1094,9 @@ fn estimate_v(img: &GreyImage, q: P, u: P, contrast: f32) -> Option<P> {
     let uh = mul(u, 1.0 / s.max(1e-9));
     let v0 = perp(u);
     let mut pts = vec![q];
-    edge_points(img, q, mul(v0, V_EDGE_REACH), uh, s, contrast, &mut pts);
-    edge_points(img, q, mul(v0, -V_EDGE_REACH), uh, s, contrast, &mut pts);
+    let r = EDGE_PROFILE_REACH;
+    edge_points(img, q, mul(v0, V_EDGE_REACH), uh, s, contrast, r, &mut pts);
+    edge_points(img, q, mul(v0, -V_EDGE_REACH), uh, s, contrast, r, &mut pts);
     let (_, mut d) = fit_line(&pts)?;
     if d[0] * v0[0] + d[1] * v0[1] < 0.0 {
         d = mul(d, -1.0);
