@@ -95,8 +95,10 @@ const V_SEARCH_FROM: f64 = 0.5;
 const V_SEARCH_TO: f64 = 1.8;
 /// The two squares either side of the column edge are sampled this fraction of a square away from it.
 const V_SIDE_OFFSET: f64 = 0.3;
-/// Largest ratio of the across and along square lengths accepted (a square is square; perspective differs little).
-const MAX_V_RATIO: f64 = 1.5;
+/// Largest ratio of the across and along square lengths accepted (either way). Oblique faces foreshorten one side:
+/// the virtual lab's views of the probe's top face give 0.6 (ratio 1.7), which 1.5 rejected, leaving those columns'
+/// border vertices unchecked. [`V_SEARCH_FROM`] = 0.5 cannot measure below 0.5 (ratio 2) anyway.
+const MAX_V_RATIO: f64 = 1.9;
 /// Fewest inner corners accepted (fewer give no reliable square vector or parity).
 const MIN_INNER: usize = 3;
 /// Fewest inner corners whose four squares are all in the image, for the colour parity (each gives it alone; two
