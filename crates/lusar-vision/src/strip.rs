@@ -147,7 +147,7 @@ const MAX_BORDER_LINE_DIST: f64 = 0.08;
 /// length across the strip (where the column's two squares stop differing, [`estimate_v`]) by more than this
 /// fraction of it is rejected: the probe body's edge lies 0.4 square beyond the border on the paper's faces (see
 /// [`BEYOND_REACH`]) and a vertex caught by it is collinear with its column and with other caught vertices.
-const MAX_BORDER_LENGTH_ERR: f64 = 0.15;
+const MAX_BORDER_LENGTH_ERR: f64 = 0.08;
 
 /// A strip marker's specification.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -761,10 +761,14 @@ fn identify_strip(
         let mut corners: [Option<(P, bool)>; 2] = [None, None];
         for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
             let pred = add(t, mul(v[k], sign));
+            // On its long border's line and where the end column ends (the nearest inner corner's measured
+            // across vector); with neither to check against, not reported.
             if let Some(p) = refine_border(img, pred, w, mul(v[k], sign), s, contrast, true)
                 .filter(|&p| {
-                    border_line[si]
-                        .is_none_or(|(c, d)| line_dist(p, c, d) < MAX_BORDER_LINE_DIST * s)
+                    (border_line[si].is_some() || column_dir[k].is_some())
+                        && border_line[si]
+                            .is_none_or(|(c, d)| line_dist(p, c, d) < MAX_BORDER_LINE_DIST * s)
+                        && column_dir[k].is_none_or(|d| on_column(p, t, d, s))
                 })
             {
                 corners[si] = Some((p, true));
