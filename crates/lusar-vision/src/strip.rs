@@ -752,9 +752,9 @@ fn identify_strip(
         let w = mul(u[k], dir);
         let kk = if dir < 0.0 { -1 } else { m as i64 };
         let t_pred = add(q[k], w);
-        let Some(t) = refine_border(img, t_pred, v[k], w, s, contrast, false)
-            .filter(|&t| row_line.is_none_or(|(c, d)| line_dist(t, c, d) < MAX_BORDER_LINE_DIST * s))
-        else {
+        let Some(t) = refine_border(img, t_pred, v[k], w, s, contrast, false).filter(|&t| {
+            row_line.is_none_or(|(c, d)| line_dist(t, c, d) < MAX_BORDER_LINE_DIST * s)
+        }) else {
             continue;
         };
         push(id_of(forward, c0, kk, 0), t, true);
@@ -763,8 +763,8 @@ fn identify_strip(
             let pred = add(t, mul(v[k], sign));
             // On its long border's line and where the end column ends (the nearest inner corner's measured
             // across vector); with neither to check against, not reported.
-            if let Some(p) = refine_border(img, pred, w, mul(v[k], sign), s, contrast, true)
-                .filter(|&p| {
+            if let Some(p) =
+                refine_border(img, pred, w, mul(v[k], sign), s, contrast, true).filter(|&p| {
                     (border_line[si].is_some() || column_dir[k].is_some())
                         && border_line[si]
                             .is_none_or(|(c, d)| line_dist(p, c, d) < MAX_BORDER_LINE_DIST * s)
@@ -822,7 +822,8 @@ fn on_column(p: P, q: P, d: P, s: f64) -> bool {
     let len = norm(d).max(1e-9);
     let w = sub(p, q);
     let along = (w[0] * d[0] + w[1] * d[1]).abs() / len;
-    line_dist(p, q, d) < MAX_BORDER_LINE_DIST * s && (along - len).abs() < MAX_BORDER_LENGTH_ERR * len
+    line_dist(p, q, d) < MAX_BORDER_LINE_DIST * s
+        && (along - len).abs() < MAX_BORDER_LENGTH_ERR * len
 }
 
 /// Distance of `p` from the line through `c` with direction `d` (any length).
@@ -839,7 +840,9 @@ fn line_dist(p: P, c: P, d: P) -> f64 {
 fn validate_collinear(border: &mut [[Option<P>; 2]], si: usize, u: &[P]) -> Option<(P, P)> {
     let mut rejected = false;
     loop {
-        let kept: Vec<usize> = (0..border.len()).filter(|&k| border[k][si].is_some()).collect();
+        let kept: Vec<usize> = (0..border.len())
+            .filter(|&k| border[k][si].is_some())
+            .collect();
         if kept.len() < MIN_EDGE_POINTS {
             if rejected {
                 // The border disagreed with itself and too few are left to tell which agree: none is trusted.
@@ -1077,7 +1080,15 @@ fn sharpen(img: &GreyImage, x0: P, u: P, v: P, contrast: f32, corner: bool) -> O
     // the end column's edge at an outer corner (normal `u` points past the strip's end).
     for (a, b, beyond) in [
         (u, v, BEYOND_REACH),
-        (v, u, if corner { BEYOND_REACH } else { EDGE_PROFILE_REACH }),
+        (
+            v,
+            u,
+            if corner {
+                BEYOND_REACH
+            } else {
+                EDGE_PROFILE_REACH
+            },
+        ),
     ] {
         let nb = mul(b, 1.0 / norm(b).max(1e-9));
         let mut pts = Vec::new();
