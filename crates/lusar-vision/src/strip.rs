@@ -47,6 +47,16 @@
 //!    square with no contrast to the tape (a bright corner square on bright tape) has no image structure: it is
 //!    computed as the intersection of the end column's line and the long border's line and flagged
 //!    [`StripPoint::measured`]` = false`.
+//! 6. A second edge near a border (the probe body's edge, 0.4 square beyond the paper's long borders) must not pull
+//!    a border vertex: tape samples and edge profiles reach at most `BEYOND_REACH` (0.2) of the square side *along
+//!    the profile* past the border (foreshortening shrinks the across side on oblique faces), a vertex the line
+//!    intersection cannot sharpen is dropped (the gradient refiner alone is pulled), and every border vertex is
+//!    validated, rejected (not reported) when it disagrees: a long-border vertex must lie on its column's edge line
+//!    and at the measured across length from its inner corner (`MAX_BORDER_LINE_DIST` = 0.08 square,
+//!    `MAX_BORDER_LENGTH_ERR` = 8 %), and on the line through the other vertices of its border (leave-one-out,
+//!    worst first); an end column's row vertex on the inner row's line; an outer corner on its long border's line
+//!    and at its column's end. On the virtual lab's probe views (`lusar-sim`'s `tests/probe_frames.rs`) this took
+//!    the border vertices from 4.1 / 5.1 px RMS (worst 15.8 px) to 0.16 / 0.07 px (worst 1.5 px).
 
 use crate::board::SquareColour;
 use crate::detector::DetectorConfig;
