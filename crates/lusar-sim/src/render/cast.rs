@@ -1,0 +1,345 @@
+//! Ray casting against a [`CameraScene`]: which surface a ray meets first, and the value it sees there.
+//!
+//! Every surface of the scene (each patterned plane, each bounding plane of each convex body, each sphere) gets a
+//! [`SurfaceId`] (1-based; [`NO_HIT`] is the background), so that a pixel's corners can be compared cheaply.
+//! A ray is `t · r` with `r = (x, y, 1)` in the camera frame; its pixel derivatives `ru = ∂r/∂u`, `rv = ∂r/∂v`
+//! come from the [`RayMap`](crate::render::rays::RayMap).
+//!
+//! The value of a patterned surface is its exact box mean ([`PlanarPattern::box_mean`]) over a footprint of
+//! per-axis variance `var_px + b²/16` px² mapped onto the plane by the ray's Jacobian (`b` the defocus disc's
+//! diameter at depth `t`, see [`super::camera`]); shading is `white_dn · ρ · |cos θ| · (d_ref / d)^falloff`.
+
+use nalgebra::{Isometry3, Matrix3, Vector3};
+
+use crate::render::camera::{CameraScene, Exposure};
+use crate::render::pattern::PlanarPattern;
+
+/// Smallest `|n · r|` (cosine times ray length) for a plane to count as hit: grazing rays see nothing.
+const GRAZING: f64 = 1e-9;
+/// How far (mm) beyond its extent a finite plane still counts as hit: there its box mean blends with the
+/// background, so that the board's outline is area-sampled like its squares.
+const EXTENT_MARGIN_MM: f64 = 0.5;
+
+/// A surface of the scene, 1-based; [`NO_HIT`] means the ray meets nothing.
+pub(crate) type SurfaceId = u32;
+
+/// The id of "no surface" (the background).
+pub(crate) const NO_HIT: SurfaceId = 0;
+
+/// A plane frame prepared for ray casting: `plane_from_camera`'s rotation, the normal (plane z), the origin.
+#[derive(Clone, Copy, Debug)]
+struct Frame {
+    rt: Matrix3<f64>,
+    n: Vector3<f64>,
+    o: Vector3<f64>,
+    no: f64,
+}
+
+impl Frame {
+    fn new(camera_from_plane: &Isometry3<f64>) -> Self {
+        let r = camera_from_plane.rotation.to_rotation_matrix().into_inner();
+        let n = r.column(2).into_owned();
+        let o = camera_from_plane.translation.vector;
+        Self {
+            rt: r.transpose(),
+            n,
+            o,
+            no: n.dot(&o),
+        }
+    }
+
+    /// Plane coordinates `(x, y)` of the camera-frame point `p`.
+    #[inline]
+    fn xy(&self, p: &Vector3<f64>) -> (f64, f64) {
+        let d = p - self.o;
+        let m = &self.rt;
+        (
+            m[(0, 0)] * d.x + m[(0, 1)] * d.y + m[(0, 2)] * d.z,
+            m[(1, 0)] * d.x + m[(1, 1)] * d.y + m[(1, 2)] * d.z,
+        )
+    }
+}
+
+/// One surface, flattened out of the scene.
+#[derive(Clone, Copy, Debug)]
+enum Surface<'a> {
+    /// A finite patterned plane (blends with the background at its edge).
+    Plane {
+        frame: Frame,
+        pattern: &'a PlanarPattern,
+    },
+    /// A bounding plane of a convex body.
+    Face {
+        normal: Vector3<f64>,
+        offset: f64,
+        pattern: Option<(Frame, &'a PlanarPattern)>,
+        reflectance: f64,
+    },
+    /// A sphere.
+    Sphere {
+        centre: Vector3<f64>,
+        radius: f64,
+        reflectance: f64,
+    },
+}
+
+/// A scene prepared for casting rays through one camera.
+#[derive(Debug)]
+pub(crate) struct Caster<'a> {
+    scene: &'a CameraScene,
+    e: &'a Exposure,
+    fx: f64,
+    /// Indexed by `id − 1`.
+    surfaces: Vec<Surface<'a>>,
+    /// The id of each body's first plane.
+    body_first: Vec<SurfaceId>,
+    /// The id of the first sphere.
+    sphere_first: SurfaceId,
+}
+
+impl<'a> Caster<'a> {
+    /// Prepares `scene` for a camera of focal length `fx` (px) under `e`.
+    pub(crate) fn new(scene: &'a CameraScene, e: &'a Exposure, fx: f64) -> Self {
+        let mut surfaces = Vec::new();
+        for p in &scene.planes {
+            surfaces.push(Surface::Plane {
+                frame: Frame::new(&p.camera_from_plane),
+                pattern: &p.pattern,
+            });
+        }
+        let mut body_first = Vec::with_capacity(scene.bodies.len());
+        for b in &scene.bodies {
+            body_first.push(surfaces.len() as SurfaceId + 1);
+            for pl in &b.planes {
+                surfaces.push(Surface::Face {
+                    normal: pl.normal,
+                    offset: pl.offset,
+                    pattern: pl.pattern.as_ref().map(|(f, p)| (Frame::new(f), p)),
+                    reflectance: b.reflectance,
+                });
+            }
+        }
+        let sphere_first = surfaces.len() as SurfaceId + 1;
+        for s in &scene.spheres {
+            surfaces.push(Surface::Sphere {
+                centre: s.centre.coords,
+                radius: s.radius,
+                reflectance: s.reflectance,
+            });
+        }
+        Self {
+            scene,
+            e,
+            fx,
+            surfaces,
+            body_first,
+            sphere_first,
+        }
+    }
+
+    /// Brightness factor for a surface point at distance `d` with `|cos θ| = c`.
+    #[inline]
+    fn shade(&self, c: f64, d: f64) -> f64 {
+        let f = if self.e.falloff == 0.0 {
+            1.0
+        } else if self.e.falloff == 2.0 {
+            let q = self.e.reference_mm / d;
+            q * q
+        } else {
+            (self.e.reference_mm / d).powf(self.e.falloff)
+        };
+        self.e.white_dn * c * f
+    }
+
+    /// The nearest surface along `r`: its `t` and id.
+    pub(crate) fn nearest(&self, r: &Vector3<f64>) -> Option<(f64, SurfaceId)> {
+        let mut best = f64::INFINITY;
+        let mut hit = NO_HIT;
+        for (i, pl) in self.scene.planes.iter().enumerate() {
+            let Surface::Plane { frame: f, .. } = &self.surfaces[i] else {
+                continue;
+            };
+            let nr = f.n.dot(r);
+            if nr.abs() < GRAZING {
+                continue;
+            }
+            let t = f.no / nr;
+            if !(t > 0.0 && t < best) {
+                continue;
+            }
+            let (x, y) = f.xy(&(r * t));
+            let e = pl.extent;
+            let m = EXTENT_MARGIN_MM;
+            if x >= e[0] - m && x <= e[1] + m && y >= e[2] - m && y <= e[3] + m {
+                best = t;
+                hit = i as SurfaceId + 1;
+            }
+        }
+        for (body, &first) in self.scene.bodies.iter().zip(&self.body_first) {
+            let (mut t_in, mut t_out, mut entry) = (0.0f64, f64::INFINITY, usize::MAX);
+            let mut miss = false;
+            for (k, pl) in body.planes.iter().enumerate() {
+                let den = pl.normal.dot(r);
+                if den.abs() < GRAZING {
+                    if pl.offset < 0.0 {
+                        miss = true;
+                        break;
+                    }
+                    continue;
+                }
+                let t = pl.offset / den;
+                if den < 0.0 {
+                    if t > t_in {
+                        t_in = t;
+                        entry = k;
+                    }
+                } else if t < t_out {
+                    t_out = t;
+                }
+                if t_in >= t_out {
+                    miss = true;
+                    break;
+                }
+            }
+            if !miss && entry != usize::MAX && t_in > 0.0 && t_in < best {
+                best = t_in;
+                hit = first + entry as SurfaceId;
+            }
+        }
+        let rr = r.norm_squared();
+        for (si, s) in self.scene.spheres.iter().enumerate() {
+            let c = s.centre.coords;
+            let rc = r.dot(&c);
+            let disc = rc * rc - rr * (c.norm_squared() - s.radius * s.radius);
+            if disc < 0.0 {
+                continue;
+            }
+            let t = (rc - disc.sqrt()) / rr;
+            if t > 0.0 && t < best {
+                best = t;
+                hit = self.sphere_first + si as SurfaceId;
+            }
+        }
+        (hit != NO_HIT).then_some((best, hit))
+    }
+
+    /// The id of the nearest surface along `r` ([`NO_HIT`] for none).
+    #[inline]
+    pub(crate) fn hit_id(&self, r: &Vector3<f64>) -> SurfaceId {
+        self.nearest(r).map_or(NO_HIT, |(_, id)| id)
+    }
+
+    /// Where `r` meets surface `id` (its own surface, ignoring the others), if it does in front of the camera.
+    #[inline]
+    pub(crate) fn t_on(&self, id: SurfaceId, r: &Vector3<f64>) -> Option<f64> {
+        let t = match self.surfaces.get(id.checked_sub(1)? as usize)? {
+            Surface::Plane { frame: f, .. } => {
+                let nr = f.n.dot(r);
+                if nr.abs() < GRAZING {
+                    return None;
+                }
+                f.no / nr
+            }
+            Surface::Face { normal, offset, .. } => {
+                let den = normal.dot(r);
+                if den.abs() < GRAZING {
+                    return None;
+                }
+                offset / den
+            }
+            Surface::Sphere { centre, radius, .. } => {
+                let rr = r.norm_squared();
+                let rc = r.dot(centre);
+                let disc = rc * rc - rr * (centre.norm_squared() - radius * radius);
+                if disc < 0.0 {
+                    return None;
+                }
+                (rc - disc.sqrt()) / rr
+            }
+        };
+        (t > 0.0).then_some(t)
+    }
+
+    /// Box-filtered pattern value on a plane hit at `t` with a footprint of per-axis variance `var_px` (px²)
+    /// before defocus; with `blend_background` the pattern's outside is the background.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn pattern_value(
+        &self,
+        f: &Frame,
+        pattern: &PlanarPattern,
+        t: f64,
+        r: &Vector3<f64>,
+        ru: &Vector3<f64>,
+        rv: &Vector3<f64>,
+        var_px: f64,
+        blend_background: bool,
+    ) -> f64 {
+        let nr = f.n.dot(r);
+        let q = f.rt * (r * t - f.o);
+        let dpu = (ru - r * (f.n.dot(ru) / nr)) * t;
+        let dpv = (rv - r * (f.n.dot(rv) / nr)) * t;
+        let qu = f.rt * dpu;
+        let qv = f.rt * dpv;
+        let b = self.e.aperture_mm * self.fx * (1.0 / t - 1.0 / self.e.focus_mm).abs();
+        let var = var_px + b * b / 16.0;
+        let hx = (3.0 * var * (qu.x * qu.x + qv.x * qv.x)).sqrt();
+        let hy = (3.0 * var * (qu.y * qu.y + qv.y * qv.y)).sqrt();
+        let rn = r.norm();
+        let k = self.shade((nr / rn).abs(), t * rn);
+        let mut pat = *pattern;
+        if blend_background {
+            pat.outside = if k > 0.0 {
+                self.e.background_dn / k
+            } else {
+                0.0
+            };
+        }
+        k * pat.box_mean(q.x, q.y, hx, hy)
+    }
+
+    /// The value (grey levels, before vignetting) of ray `r` meeting surface `id` at `t`, its footprint of
+    /// per-axis variance `var_px` px² (the sub-sample's or the pixel's area).
+    #[inline]
+    pub(crate) fn value(
+        &self,
+        id: SurfaceId,
+        t: f64,
+        r: &Vector3<f64>,
+        ru: &Vector3<f64>,
+        rv: &Vector3<f64>,
+        var_px: f64,
+    ) -> f64 {
+        let Some(s) = id.checked_sub(1).and_then(|i| self.surfaces.get(i as usize)) else {
+            return self.e.background_dn;
+        };
+        match s {
+            Surface::Plane { frame, pattern } => {
+                self.pattern_value(frame, pattern, t, r, ru, rv, var_px, true)
+            }
+            Surface::Face {
+                pattern: Some((frame, pattern)),
+                ..
+            } => self.pattern_value(frame, pattern, t, r, ru, rv, var_px, false),
+            Surface::Face {
+                normal,
+                pattern: None,
+                reflectance,
+                ..
+            } => {
+                let rn = r.norm();
+                self.shade((normal.dot(r) / rn).abs(), t * rn) * reflectance
+            }
+            Surface::Sphere {
+                centre,
+                radius,
+                reflectance,
+            } => {
+                let p = r * t;
+                let n = (p - centre) / *radius;
+                let c = (n.dot(r) / r.norm()).abs();
+                self.shade(c, p.norm()) * reflectance
+            }
+        }
+    }
+}
