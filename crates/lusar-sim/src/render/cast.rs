@@ -310,7 +310,10 @@ impl<'a> Caster<'a> {
         rv: &Vector3<f64>,
         var_px: f64,
     ) -> f64 {
-        let Some(s) = id.checked_sub(1).and_then(|i| self.surfaces.get(i as usize)) else {
+        let Some(s) = id
+            .checked_sub(1)
+            .and_then(|i| self.surfaces.get(i as usize))
+        else {
             return self.e.background_dn;
         };
         match s {
