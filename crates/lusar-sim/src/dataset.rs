@@ -22,14 +22,29 @@ use lusar_ultrasound::sequence::{
     write_sequence,
 };
 
+use rayon::prelude::*;
+
 use crate::apparatus::{Job, Kind};
 use crate::error::{Result, SimError};
+use crate::frame::GreyFrame;
 use crate::lab::{Lab, RigRays};
 use crate::plus_xml::{device_set_xml, segmentation_parameters};
-use crate::truth::rows;
+use crate::truth::{FrameTruth, rows};
 
 /// Seconds between ultrasound frames in the written sequences (their `Timestamp`s).
 pub const FRAME_INTERVAL_S: f64 = 0.1;
+
+/// Frames rendered at once per worker thread: enough to keep the workers busy, few enough to bound the memory
+/// of encoded frames waiting to be written.
+const FRAMES_PER_BATCH_PER_WORKER: usize = 2;
+
+/// One frame rendered and encoded, waiting to be written.
+struct EncodedFrame {
+    left_png: Vec<u8>,
+    right_png: Vec<u8>,
+    us: Option<GreyFrame>,
+    truth: FrameTruth,
+}
 
 /// What to write.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -209,39 +224,48 @@ pub fn write_dataset(
         seq.set_image_orientation(Some("MF".into()));
         seq.fields_mut()
             .insert("UltrasoundImageType".into(), "BRIGHTNESS".into());
-        for i in 0..*n {
-            let f = lab.render_frame(plan, rays, i)?;
-            put(
-                dir.join(&f.truth.left_image),
-                &f.left.to_png()?,
-                &mut summary,
-            )?;
-            put(
-                dir.join(&f.truth.right_image),
-                &f.right.to_png()?,
-                &mut summary,
-            )?;
-            if let (Some(us), Some(cp), Some(cph)) =
-                (&f.us, f.truth.camera_from_probe, plan.camera_from_phantom)
-            {
-                let mut fields = FrameFields {
-                    timestamp: Some(i as f64 * FRAME_INTERVAL_S),
-                    image_status: Some(ImageStatus::Ok),
-                    ..Default::default()
-                };
-                for (k, m) in [("ProbeToTracker", cp), ("ReferenceToTracker", rows(&cph))] {
-                    fields.transforms.insert(
-                        k.into(),
-                        FrameTransform {
-                            matrix: HomogeneousMatrix { rows: m },
-                            status: TransformStatus::Ok,
-                        },
-                    );
+        // Frames render and encode in parallel, a batch at a time (each frame's noise is seeded by its name, so
+        // the bytes do not depend on the batching); files are written in frame order.
+        let batch = FRAMES_PER_BATCH_PER_WORKER * rayon::current_num_threads().max(1);
+        for start in (0..*n).step_by(batch) {
+            let encoded: Vec<Result<EncodedFrame>> = (start..(start + batch).min(*n))
+                .into_par_iter()
+                .map(|i| {
+                    let f = lab.render_frame(plan, rays, i)?;
+                    Ok(EncodedFrame {
+                        left_png: f.left.to_png()?,
+                        right_png: f.right.to_png()?,
+                        us: f.us,
+                        truth: f.truth,
+                    })
+                })
+                .collect();
+            for (i, f) in (start..).zip(encoded) {
+                let f = f?;
+                put(dir.join(&f.truth.left_image), &f.left_png, &mut summary)?;
+                put(dir.join(&f.truth.right_image), &f.right_png, &mut summary)?;
+                if let (Some(us), Some(cp), Some(cph)) =
+                    (&f.us, f.truth.camera_from_probe, plan.camera_from_phantom)
+                {
+                    let mut fields = FrameFields {
+                        timestamp: Some(i as f64 * FRAME_INTERVAL_S),
+                        image_status: Some(ImageStatus::Ok),
+                        ..Default::default()
+                    };
+                    for (k, m) in [("ProbeToTracker", cp), ("ReferenceToTracker", rows(&cph))] {
+                        fields.transforms.insert(
+                            k.into(),
+                            FrameTransform {
+                                matrix: HomogeneousMatrix { rows: m },
+                                status: TransformStatus::Ok,
+                            },
+                        );
+                    }
+                    seq.push_frame(us.data(), fields)?;
                 }
-                seq.push_frame(us.data(), fields)?;
+                truth.frames.push(f.truth);
+                progress(&name, i + 1, *n);
             }
-            truth.frames.push(f.truth);
-            progress(&name, i + 1, *n);
         }
         if plan.job.kind != Kind::Board {
             let path = dir.join("us.mha");

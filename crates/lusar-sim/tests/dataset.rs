@@ -88,6 +88,30 @@ fn same_seed_same_bytes_and_no_silent_overwrite() {
 }
 
 #[test]
+fn the_bytes_do_not_depend_on_the_number_of_threads() {
+    let (lab, mut opts) = small();
+    // Three frames with two or three workers: the batches of the parallel writer split the part differently.
+    opts.max_frames = Some(3);
+    let dirs = [tmp("t1"), tmp("t2"), tmp("t3")];
+    for (threads, d) in [1, 2, 3].into_iter().zip(&dirs) {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| write_dataset(&lab, d, 5, &opts, &mut |_, _, _| {}))
+            .unwrap();
+    }
+    let one = files(&dirs[0]);
+    assert!(one.iter().any(|(p, _)| p.ends_with("left_02.png")));
+    for d in &dirs[1..] {
+        assert_eq!(files(d), one, "{}", d.display());
+    }
+    for d in dirs {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
 fn the_written_sequences_and_config_read_back() {
     let (lab, opts) = small();
     let d = tmp("read");
