@@ -11,7 +11,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
-use crate::render::camera::{CameraScene, Exposure};
+use crate::render::camera::{CameraScene, ConvexBody, Exposure};
 use crate::render::pattern::PlanarPattern;
 
 /// Smallest `|n · r|` (cosine times ray length) for a plane to count as hit: grazing rays see nothing.
@@ -19,6 +19,9 @@ const GRAZING: f64 = 1e-9;
 /// How far (mm) beyond its extent a finite plane still counts as hit: there its box mean blends with the
 /// background, so that the board's outline is area-sampled like its squares.
 const EXTENT_MARGIN_MM: f64 = 0.5;
+
+/// Relative tolerance on a body's vertex lying inside all its half-spaces, and the bounding sphere's slack (mm).
+const VERTEX_TOLERANCE_MM: f64 = 1e-6;
 
 /// A surface of the scene, 1-based; [`NO_HIT`] means the ray meets nothing.
 pub(crate) type SurfaceId = u32;
@@ -83,6 +86,57 @@ enum Surface<'a> {
     },
 }
 
+/// A sphere around every vertex of a convex body: its centre and `|c|² − R²` (`None` for an unbounded body).
+/// The vertices are the points where three bounding planes meet inside all the others.
+fn bounding_sphere(body: &ConvexBody) -> Option<(Vector3<f64>, f64)> {
+    let p = &body.planes;
+    let mut vertices = Vec::new();
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            for k in j + 1..p.len() {
+                let m = Matrix3::from_rows(&[
+                    p[i].normal.transpose(),
+                    p[j].normal.transpose(),
+                    p[k].normal.transpose(),
+                ]);
+                let Some(inv) = m.try_inverse() else {
+                    continue;
+                };
+                let x = inv * Vector3::new(p[i].offset, p[j].offset, p[k].offset);
+                if p.iter().all(|q| q.normal.dot(&x) <= q.offset + VERTEX_TOLERANCE_MM) {
+                    vertices.push(x);
+                }
+            }
+        }
+    }
+    // Bounded when the recession cone {d : n · d <= 0 for every plane} is {0}. With a vertex the cone is pointed,
+    // so if it is not {0} it has an extreme ray, which lies on two of the planes: d = ±(n_i × n_j).
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            let d = p[i].normal.cross(&p[j].normal);
+            if d.norm() < VERTEX_TOLERANCE_MM {
+                continue;
+            }
+            for d in [d, -d] {
+                if p.iter().all(|q| q.normal.dot(&d) <= VERTEX_TOLERANCE_MM) {
+                    return None;
+                }
+            }
+        }
+    }
+    if vertices.is_empty() {
+        return None;
+    }
+    let (mut lo, mut hi) = (vertices[0], vertices[0]);
+    for v in &vertices {
+        lo = lo.inf(v);
+        hi = hi.sup(v);
+    }
+    let c = (lo + hi) / 2.0;
+    let r = vertices.iter().map(|v| (v - c).norm()).fold(0.0, f64::max) + VERTEX_TOLERANCE_MM;
+    Some((c, c.norm_squared() - r * r))
+}
+
 /// A scene prepared for casting rays through one camera.
 #[derive(Debug)]
 pub(crate) struct Caster<'a> {
@@ -93,6 +147,10 @@ pub(crate) struct Caster<'a> {
     surfaces: Vec<Surface<'a>>,
     /// The id of each body's first plane.
     body_first: Vec<SurfaceId>,
+    /// Each body's bounding sphere (centre, `|c|² − R²`), for a quick rejection; `None` when unbounded.
+    body_bounds: Vec<Option<(Vector3<f64>, f64)>>,
+    /// Each sphere's `|c|² − R²`.
+    sphere_c2r2: Vec<f64>,
     /// The id of the first sphere.
     sphere_first: SurfaceId,
 }
@@ -119,6 +177,12 @@ impl<'a> Caster<'a> {
                 });
             }
         }
+        let body_bounds = scene.bodies.iter().map(bounding_sphere).collect();
+        let sphere_c2r2 = scene
+            .spheres
+            .iter()
+            .map(|s| s.centre.coords.norm_squared() - s.radius * s.radius)
+            .collect();
         let sphere_first = surfaces.len() as SurfaceId + 1;
         for s in &scene.spheres {
             surfaces.push(Surface::Sphere {
@@ -133,6 +197,8 @@ impl<'a> Caster<'a> {
             fx,
             surfaces,
             body_first,
+            body_bounds,
+            sphere_c2r2,
             sphere_first,
         }
     }
@@ -175,7 +241,20 @@ impl<'a> Caster<'a> {
                 hit = i as SurfaceId + 1;
             }
         }
-        for (body, &first) in self.scene.bodies.iter().zip(&self.body_first) {
+        let rr = r.norm_squared();
+        for ((body, &first), bound) in self
+            .scene
+            .bodies
+            .iter()
+            .zip(&self.body_first)
+            .zip(&self.body_bounds)
+        {
+            if let Some((c, c2r2)) = bound {
+                let rc = r.dot(c);
+                if rc * rc < rr * c2r2 || (rc < 0.0 && *c2r2 > 0.0) {
+                    continue;
+                }
+            }
             let (mut t_in, mut t_out, mut entry) = (0.0f64, f64::INFINITY, usize::MAX);
             let mut miss = false;
             for (k, pl) in body.planes.iter().enumerate() {
@@ -206,11 +285,9 @@ impl<'a> Caster<'a> {
                 hit = first + entry as SurfaceId;
             }
         }
-        let rr = r.norm_squared();
-        for (si, s) in self.scene.spheres.iter().enumerate() {
-            let c = s.centre.coords;
-            let rc = r.dot(&c);
-            let disc = rc * rc - rr * (c.norm_squared() - s.radius * s.radius);
+        for (si, (s, c2r2)) in self.scene.spheres.iter().zip(&self.sphere_c2r2).enumerate() {
+            let rc = r.dot(&s.centre.coords);
+            let disc = rc * rc - rr * c2r2;
             if disc < 0.0 {
                 continue;
             }
@@ -341,5 +418,85 @@ impl<'a> Caster<'a> {
                 self.shade(c, p.norm()) * reflectance
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::camera::BodyPlane;
+
+    fn box_body(faces: usize) -> ConvexBody {
+        let c = Vector3::new(1.0, -2.0, 50.0);
+        let planes = [
+            Vector3::x(),
+            -Vector3::x(),
+            Vector3::y(),
+            -Vector3::y(),
+            Vector3::z(),
+            -Vector3::z(),
+        ]
+        .iter()
+        .take(faces)
+        .map(|&n| BodyPlane {
+            normal: n,
+            offset: n.dot(&c) + 3.0,
+            pattern: None,
+        })
+        .collect();
+        ConvexBody {
+            planes,
+            reflectance: 0.5,
+        }
+    }
+
+    #[test]
+    fn a_box_is_bounded_by_a_sphere_through_its_corners() {
+        let (c, c2r2) = bounding_sphere(&box_body(6)).unwrap();
+        assert!((c - Vector3::new(1.0, -2.0, 50.0)).norm() < 1e-9);
+        let r2 = c.norm_squared() - c2r2;
+        assert!((r2 - 27.0).abs() < 1e-4, "{r2}");
+    }
+
+    #[test]
+    fn an_open_body_is_never_culled() {
+        assert!(bounding_sphere(&box_body(5)).is_none());
+        assert!(bounding_sphere(&box_body(3)).is_none());
+    }
+
+    #[test]
+    fn culling_does_not_change_what_a_ray_meets() {
+        let scene = CameraScene {
+            bodies: vec![box_body(6)],
+            ..Default::default()
+        };
+        let e = Exposure {
+            white_dn: 1.0,
+            falloff: 0.0,
+            reference_mm: 1.0,
+            background_dn: 0.0,
+            full_well_e: 1.0,
+            read_noise_e: 0.0,
+            supersampling: 1,
+            aperture_mm: 0.0,
+            focus_mm: 1.0,
+            optical_blur_px: 0.0,
+            vignetting: 0.0,
+            noise: false,
+        };
+        let mut caster = Caster::new(&scene, &e, 1.0);
+        let mut hits = 0;
+        for i in -20..=20 {
+            for j in -20..=20 {
+                let r = Vector3::new(f64::from(i) * 0.005, f64::from(j) * 0.005, 1.0);
+                let culled = caster.nearest(&r);
+                let saved = caster.body_bounds[0].take();
+                assert_eq!(caster.nearest(&r), culled, "{r}");
+                caster.body_bounds[0] = saved;
+                hits += usize::from(culled.is_some());
+            }
+        }
+        // The box (6 mm at 47 mm) covers about 0.13 of the ±0.1 field.
+        assert!(hits > 100 && hits < 41 * 41, "{hits}");
     }
 }

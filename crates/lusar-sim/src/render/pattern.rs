@@ -51,11 +51,23 @@ fn overlap(a: f64, b: f64, lo: f64, hi: f64) -> f64 {
     (b.min(hi) - a.max(lo)).max(0.0)
 }
 
+/// `floor(x)` for `|x| < 2⁵³` (the pattern's coordinates in periods are far smaller) without a call into libm,
+/// which the baseline x86-64 target needs for `f64::floor`; beyond, `x` itself (already an integer there).
+#[inline]
+fn floor(x: f64) -> f64 {
+    const EXACT: f64 = 9_007_199_254_740_992.0; // 2⁵³
+    if !(x.abs() < EXACT) {
+        return x;
+    }
+    let i = x as i64 as f64;
+    if i > x { i - 1.0 } else { i }
+}
+
 /// `∫₀ᵗ q`, the triangle wave of period `2s`.
 #[inline]
 fn tri(t: f64, s: f64) -> f64 {
     let p = 2.0 * s;
-    let r = t - p * (t / p).floor();
+    let r = t - p * floor(t / p);
     if r <= s { r } else { p - r }
 }
 
@@ -73,24 +85,24 @@ impl PlanarPattern {
         let hx = hx.max(MIN_HALF_WIDTH);
         let hy = hy.max(MIN_HALF_WIDTH);
         let (ax, bx, ay, by) = (x - hx, x + hx, y - hy, y + hy);
-        let (wx, wy) = (2.0 * hx, 2.0 * hy);
+        let (iwx, iwy) = (0.5 / hx, 0.5 / hy);
         let mut v = self.outside;
         let mut base = self.outside;
         if let Some((r, s)) = self.surround {
-            let f = overlap(ax, bx, r[0], r[1]) / wx * overlap(ay, by, r[2], r[3]) / wy;
+            let f = overlap(ax, bx, r[0], r[1]) * iwx * overlap(ay, by, r[2], r[3]) * iwy;
             v += (s - self.outside) * f;
             base = s;
         }
         if let Some(c) = &self.checker {
             let r = c.rect;
-            let ox = overlap(ax, bx, r[0], r[1]) / wx;
+            let ox = overlap(ax, bx, r[0], r[1]) * iwx;
             if ox > 0.0 {
-                let oy = overlap(ay, by, r[2], r[3]) / wy;
+                let oy = overlap(ay, by, r[2], r[3]) * iwy;
                 if oy > 0.0 {
                     let m = 0.5 * (c.dark + c.bright);
                     let a = 0.5 * (c.dark - c.bright);
-                    let qx = wave_integral(ax, bx, r[0], r[1], c.square) / wx;
-                    let qy = wave_integral(ay, by, r[2], r[3], c.square) / wy;
+                    let qx = wave_integral(ax, bx, r[0], r[1], c.square) * iwx;
+                    let qy = wave_integral(ay, by, r[2], r[3], c.square) * iwy;
                     v += (m - base) * ox * oy + a * qx * qy;
                 }
             }
@@ -128,6 +140,16 @@ mod tests {
             }
         }
         s / (n * n) as f64
+    }
+
+    #[test]
+    fn floor_matches_the_standard_one() {
+        for x in [
+            -3.5, -3.0, -2.999_999, -0.5, -0.0, 0.0, 1e-300, 0.5, 2.0, 2.000_001, 1e15 + 0.5, 1e300, -1e300,
+        ] {
+            assert_eq!(floor(x), x.floor(), "{x}");
+        }
+        assert!(floor(f64::NAN).is_nan());
     }
 
     #[test]

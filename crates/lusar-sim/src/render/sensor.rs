@@ -41,7 +41,7 @@ const VIGNETTING_RHO2_CAP: f64 = 1.5;
 struct Vignetting {
     cx: f64,
     cy: f64,
-    half_diag2: f64,
+    inv_half_diag2: f64,
     strength: f64,
 }
 
@@ -51,7 +51,7 @@ impl Vignetting {
         Self {
             cx: camera.cx(),
             cy: camera.cy(),
-            half_diag2: 0.25 * (w * w + h * h),
+            inv_half_diag2: 1.0 / (0.25 * (w * w + h * h)),
             strength,
         }
     }
@@ -63,7 +63,7 @@ impl Vignetting {
             return 1.0;
         }
         let (du, dv) = (u as f64 - self.cx, v as f64 - self.cy);
-        let r2 = (du * du + dv * dv) / self.half_diag2;
+        let r2 = (du * du + dv * dv) * self.inv_half_diag2;
         (1.0 - self.strength * r2.min(VIGNETTING_RHO2_CAP)) as f32
     }
 }
@@ -100,24 +100,24 @@ impl Blurred {
 }
 
 /// Vignetting and blur over the radiance's region widened by the kernel's radius.
-fn blurred(rad: &Radiance, vig: &Vignetting, sigma: f64) -> Blurred {
+fn blurred(rad: &Radiance, vig: &Vignetting, sigma: f64) -> Result<Blurred> {
     let (w, h) = (rad.width(), rad.height());
     let [u0, u1, v0, v1] = rad.region();
     if u0 >= u1 || v0 >= v1 {
-        return Blurred {
+        return Ok(Blurred {
             rect: [0, 0, 0, 0],
             data: vec![],
-        };
+        });
     }
     let Some(k) = kernel(sigma) else {
         let data = (v0..v1)
             .flat_map(|v| (u0..u1).map(move |u| (u, v)))
             .map(|(u, v)| rad.at(u, v) * vig.at(u, v))
             .collect();
-        return Blurred {
+        return Ok(Blurred {
             rect: [u0, u1, v0, v1],
             data,
-        };
+        });
     };
     let r = k.len() / 2;
     // Output rectangle: the region widened by r; input: widened by 2r (both inside the image).
@@ -126,15 +126,13 @@ fn blurred(rad: &Radiance, vig: &Vignetting, sigma: f64) -> Blurred {
     let (ov0, ov1) = widen(v0, v1, r, h);
     let (iu0, iu1) = widen(u0, u1, 2 * r, w);
     let (iv0, iv1) = widen(v0, v1, 2 * r, h);
-    let (iw, ow) = (iu1 - iu0, ou1 - ou0);
+    let ow = ou1 - ou0;
     // V · s₀ over the input rectangle, row by row, blurred along x into the output columns.
-    let mut line = vec![0f32; iw];
     let mut tmp = vec![0f32; ow * (iv1 - iv0)];
-    for (jj, v) in (iv0..iv1).enumerate() {
-        for (x, u) in line.iter_mut().zip(iu0..iu1) {
-            *x = rad.at(u, v) * vig.at(u, v);
-        }
-        let out = &mut tmp[jj * ow..(jj + 1) * ow];
+    let mut rows: Vec<&mut [f32]> = tmp.chunks_mut(ow).collect();
+    for_each_row_chunk(&mut rows, |jj, out| {
+        let v = iv0 + jj;
+        let line: Vec<f32> = (iu0..iu1).map(|u| rad.at(u, v) * vig.at(u, v)).collect();
         for (o, u) in out.iter_mut().zip(ou0..ou1) {
             let mut acc = 0f32;
             for (t, kt) in k.iter().enumerate() {
@@ -144,12 +142,15 @@ fn blurred(rad: &Radiance, vig: &Vignetting, sigma: f64) -> Blurred {
             }
             *o = acc;
         }
-    }
+        Ok(())
+    })?;
     // Along y.
     let oh = ov1 - ov0;
     let mut data = vec![0f32; ow * oh];
-    for (jj, v) in (ov0..ov1).enumerate() {
-        let out = &mut data[jj * ow..(jj + 1) * ow];
+    let tmp = &tmp;
+    let mut rows: Vec<&mut [f32]> = data.chunks_mut(ow).collect();
+    for_each_row_chunk(&mut rows, |jj, out| {
+        let v = ov0 + jj;
         for (t, kt) in k.iter().enumerate() {
             let vv = (v + t).saturating_sub(r).min(h - 1);
             let src = &tmp[(vv - iv0) * ow..(vv - iv0 + 1) * ow];
@@ -157,11 +158,12 @@ fn blurred(rad: &Radiance, vig: &Vignetting, sigma: f64) -> Blurred {
                 *o += kt * s;
             }
         }
-    }
-    Blurred {
+        Ok(())
+    })?;
+    Ok(Blurred {
         rect: [ou0, ou1, ov0, ov1],
         data,
-    }
+    })
 }
 
 /// `round(x)` clamped to 0..=255 (half away from zero, as `f64::round`, for the non-negative values left after
@@ -180,8 +182,9 @@ pub fn expose(
 ) -> Result<GreyFrame> {
     let (w, h) = (rad.width(), rad.height());
     let vig = Vignetting::new(camera, exposure.vignetting);
-    let signal = blurred(rad, &vig, exposure.optical_blur_px);
+    let signal = blurred(rad, &vig, exposure.optical_blur_px)?;
     let gain = exposure.full_well_e / 255.0;
+    let inv_gain = 1.0 / gain;
     let read_var = (exposure.read_noise_e / gain).powi(2);
     let bg = rad.background();
     let mut data = vec![0u8; w * h];
@@ -202,7 +205,7 @@ pub fn expose(
             for (u, o) in out.iter_mut().enumerate() {
                 let s = expected(u);
                 let z: f64 = StandardNormal.sample(&mut rng);
-                *o = quantise(s + z * (s / gain + read_var).sqrt());
+                *o = quantise(s + z * (s * inv_gain + read_var).sqrt());
             }
         } else {
             for (u, o) in out.iter_mut().enumerate() {
