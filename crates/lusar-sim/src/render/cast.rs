@@ -35,6 +35,8 @@ struct Frame {
     rt: Matrix3<f64>,
     n: Vector3<f64>,
     o: Vector3<f64>,
+    /// `Rᵀ o`.
+    rto: Vector3<f64>,
     no: f64,
 }
 
@@ -43,10 +45,12 @@ impl Frame {
         let r = camera_from_plane.rotation.to_rotation_matrix().into_inner();
         let n = r.column(2).into_owned();
         let o = camera_from_plane.translation.vector;
+        let rt = r.transpose();
         Self {
-            rt: r.transpose(),
+            rt,
             n,
             o,
+            rto: rt * o,
             no: n.dot(&o),
         }
     }
@@ -352,12 +356,15 @@ impl<'a> Caster<'a> {
         var_px: f64,
         blend_background: bool,
     ) -> f64 {
-        let nr = f.n.dot(r);
-        let q = f.rt * (r * t - f.o);
-        let dpu = (ru - r * (f.n.dot(ru) / nr)) * t;
-        let dpv = (rv - r * (f.n.dot(rv) / nr)) * t;
-        let qu = f.rt * dpu;
-        let qv = f.rt * dpv;
+        // In the plane's frame: m = Rᵀ r (its z is n · r), q = m t − Rᵀ o; the footprint's derivatives
+        // ∂q/∂u = t (Rᵀ r_u − m (n · r_u) / (n · r)), as the ray's intersection moves along the plane.
+        let m = f.rt * r;
+        let nr = m.z;
+        let q = m * t - f.rto;
+        let mu = f.rt * ru;
+        let mv = f.rt * rv;
+        let qu = (mu - m * (mu.z / nr)) * t;
+        let qv = (mv - m * (mv.z / nr)) * t;
         let b = self.e.aperture_mm * self.fx * (1.0 / t - 1.0 / self.e.focus_mm).abs();
         let var = var_px + b * b / 16.0;
         let hx = (3.0 * var * (qu.x * qu.x + qv.x * qv.x)).sqrt();

@@ -30,6 +30,7 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::apparatus::Transducer;
 use crate::error::Result;
 use crate::frame::GreyFrame;
+use crate::render::threads::for_each_row_chunk;
 
 /// FWHM of a Gaussian over its standard deviation: `2 sqrt(2 ln 2)`.
 const FWHM_PER_SIGMA: f64 = 2.354_820_045_030_949;
@@ -162,7 +163,7 @@ impl Psf {
 }
 
 /// Separable convolution of a field with a Gaussian of `sigma_px` per axis (edges clamped).
-fn convolve(field: &mut [f64], w: usize, h: usize, sigma_px: [f64; 2]) {
+fn convolve(field: &mut [f64], w: usize, h: usize, sigma_px: [f64; 2]) -> Result<()> {
     let kernel = |s: f64| -> Vec<f64> {
         let r = (PSF_REACH_SIGMA * s).ceil() as isize;
         (-r..=r)
@@ -170,28 +171,40 @@ fn convolve(field: &mut [f64], w: usize, h: usize, sigma_px: [f64; 2]) {
             .collect()
     };
     let (kx, ky) = (kernel(sigma_px[0]), kernel(sigma_px[1]));
-    let (rx, ry) = ((kx.len() / 2) as isize, (ky.len() / 2) as isize);
+    let (rx, ry) = (kx.len() / 2, ky.len() / 2);
+    // Along x, each row through a line padded with its edge values (the clamp), in parallel.
     let mut tmp = vec![0.0; w * h];
-    for y in 0..h {
-        for x in 0..w {
-            let mut a = 0.0;
-            for (k, c) in kx.iter().enumerate() {
-                let xx = (x as isize + k as isize - rx).clamp(0, w as isize - 1) as usize;
-                a += c * field[y * w + xx];
+    {
+        let field = &*field;
+        let mut rows: Vec<&mut [f64]> = tmp.chunks_mut(w).collect();
+        for_each_row_chunk(&mut rows, |y, out| {
+            let row = &field[y * w..(y + 1) * w];
+            let line: Vec<f64> = (0..w + 2 * rx)
+                .map(|i| row[i.saturating_sub(rx).min(w - 1)])
+                .collect();
+            for (x, o) in out.iter_mut().enumerate() {
+                let mut a = 0.0;
+                for (c, v) in kx.iter().zip(&line[x..x + kx.len()]) {
+                    a += c * v;
+                }
+                *o = a;
             }
-            tmp[y * w + x] = a;
-        }
+            Ok(())
+        })?;
     }
-    for y in 0..h {
-        for x in 0..w {
-            let mut a = 0.0;
-            for (k, c) in ky.iter().enumerate() {
-                let yy = (y as isize + k as isize - ry).clamp(0, h as isize - 1) as usize;
-                a += c * tmp[yy * w + x];
+    // Along y: every output row accumulates the kernel's rows in order (the sums of the clamped loop, term by term).
+    let tmp = &tmp;
+    let mut rows: Vec<&mut [f64]> = field.chunks_mut(w).collect();
+    for_each_row_chunk(&mut rows, |y, out| {
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (k, c) in ky.iter().enumerate() {
+            let yy = (y + k).saturating_sub(ry).min(h - 1);
+            for (o, v) in out.iter_mut().zip(&tmp[yy * w..(yy + 1) * w]) {
+                *o += c * v;
             }
-            field[y * w + x] = a;
         }
-    }
+        Ok(())
+    })
 }
 
 /// Renders one B-mode frame (see the module doc); `seed` drives speckle and noise.
@@ -222,8 +235,8 @@ pub fn render_us(t: &Transducer, scene: &UsScene<'_>, seed: u64) -> Result<GreyF
         *v = StandardNormal.sample(&mut rng);
     }
     let sig_px = [psf.sig_x / sx, psf.sig_y / sy];
-    convolve(&mut re, w, h, sig_px);
-    convolve(&mut im, w, h, sig_px);
+    convolve(&mut re, w, h, sig_px)?;
+    convolve(&mut im, w, h, sig_px)?;
     let power: f64 = re.iter().zip(&im).map(|(a, b)| a * a + b * b).sum::<f64>() / (w * h) as f64;
     let speckle = 10f64.powf(t.speckle_db / 20.0) / power.max(1e-300).sqrt();
     for j in 0..h {
