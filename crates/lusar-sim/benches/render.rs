@@ -10,10 +10,10 @@ use lusar_sim::render::radiance::radiance;
 use lusar_sim::render::sensor::expose;
 use lusar_sim::render::ultrasound::{UsScene, render_us};
 
-#[path = "baseline/threads_v0.rs"]
-mod threads_v0;
 #[path = "baseline/camera_v0.rs"]
 mod camera_v0;
+#[path = "baseline/threads_v0.rs"]
+mod threads_v0;
 
 fn exposure(lab: &Lab, plan: &PartPlan) -> Exposure {
     let rig = &plan.rig;
@@ -35,7 +35,14 @@ fn exposure(lab: &Lab, plan: &PartPlan) -> Exposure {
 }
 
 /// The stages of one camera frame, new and old.
-fn stages(c: &mut Criterion, what: &str, scene: &CameraScene, plan: &PartPlan, rays: &RigRays, e: &Exposure) {
+fn stages(
+    c: &mut Criterion,
+    what: &str,
+    scene: &CameraScene,
+    plan: &PartPlan,
+    rays: &RigRays,
+    e: &Exposure,
+) {
     let cam = &plan.cams.left;
     let mut g = c.benchmark_group(what);
     g.bench_function("frame", |b| {
@@ -44,12 +51,16 @@ fn stages(c: &mut Criterion, what: &str, scene: &CameraScene, plan: &PartPlan, r
     g.bench_function("frame (old)", |b| {
         b.iter(|| camera_v0::render(scene, cam, &rays.left, e, 3).unwrap())
     });
-    g.bench_function("radiance", |b| b.iter(|| radiance(scene, cam, &rays.left, e).unwrap()));
+    g.bench_function("radiance", |b| {
+        b.iter(|| radiance(scene, cam, &rays.left, e).unwrap())
+    });
     g.bench_function("radiance (old)", |b| {
         b.iter(|| camera_v0::radiance(scene, cam, &rays.left, e).unwrap())
     });
     let rad = radiance(scene, cam, &rays.left, e).unwrap();
-    g.bench_function("vignetting+blur+noise", |b| b.iter(|| expose(&rad, cam, e, 3).unwrap()));
+    g.bench_function("vignetting+blur+noise", |b| {
+        b.iter(|| expose(&rad, cam, e, 3).unwrap())
+    });
     let old = camera_v0::radiance(scene, cam, &rays.left, e).unwrap();
     g.bench_function("vignetting (old)", |b| {
         b.iter_batched_ref(
@@ -65,7 +76,9 @@ fn stages(c: &mut Criterion, what: &str, scene: &CameraScene, plan: &PartPlan, r
             criterion::BatchSize::LargeInput,
         )
     });
-    g.bench_function("noise (old)", |b| b.iter(|| camera_v0::noise(&old, cam, e, 3).unwrap()));
+    g.bench_function("noise (old)", |b| {
+        b.iter(|| camera_v0::noise(&old, cam, e, 3).unwrap())
+    });
     g.finish();
 }
 
@@ -116,9 +129,10 @@ fn bench(c: &mut Criterion) {
         b.iter(|| render_us(&a.ultrasound, &us, 3).unwrap())
     });
     for (plan, name) in [(&board, "board"), (&probe, "calibration")] {
-        c.bench_function(&format!("narrow-100 {name} frame (stereo pair, + ultrasound for probe views)"), |b| {
-            b.iter(|| lab.render_frame(plan, &rays, 0).unwrap())
-        });
+        c.bench_function(
+            &format!("narrow-100 {name} frame (stereo pair, + ultrasound for probe views)"),
+            |b| b.iter(|| lab.render_frame(plan, &rays, 0).unwrap()),
+        );
     }
 }
 

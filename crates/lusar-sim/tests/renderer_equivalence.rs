@@ -7,10 +7,10 @@ use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, PartPlan, RigRays};
 use lusar_sim::render::camera::{CameraScene, Exposure, render};
 
-#[path = "../benches/baseline/threads_v0.rs"]
-mod threads_v0;
 #[path = "../benches/baseline/camera_v0.rs"]
 mod camera_v0;
+#[path = "../benches/baseline/threads_v0.rs"]
+mod threads_v0;
 
 /// Largest difference (grey levels) of the noiseless images at a pixel away from silhouettes: the two compute
 /// the same box means, the background's blur differs by < 0.05.
@@ -78,7 +78,7 @@ fn scenes(lab: &Lab, rig: &str) -> (Vec<CameraScene>, PartPlan) {
     (out, board)
 }
 
-/// Decoded float values of an image, and the noiseless renders compared pixel by pixel.
+/// Three board and three probe scenes of a rig, old and new renderers compared pixel by pixel.
 fn compare(rig: &str) {
     let lab = Lab::paper().unwrap();
     let (scenes, plan) = scenes(&lab, rig);
@@ -87,8 +87,8 @@ fn compare(rig: &str) {
     let quiet = exposure(&lab, &plan, false);
     let noisy = exposure(&lab, &plan, true);
     for (k, scene) in scenes.iter().enumerate() {
-        // Noiseless expected images before quantisation: the old stages, and the new ones read back through an
-        // 8-bit-free path (noise off, so the 8-bit image is the rounded expectation; compare the floats instead).
+        // Noiseless 8-bit images (the rounded expectations): at most silhouette pixels may differ by more than
+        // one level.
         let mut old = camera_v0::radiance(scene, cam, &rays.left, &quiet).unwrap();
         camera_v0::vignette(&mut old, cam, &quiet);
         camera_v0::blur(&mut old, cam, &quiet);
@@ -104,12 +104,22 @@ fn compare(rig: &str) {
         }
         let n = new.data().len();
         let share = changed as f64 / n as f64;
-        let mean = if changed > 0 { sum / changed as f64 } else { 0.0 };
+        let mean = if changed > 0 {
+            sum / changed as f64
+        } else {
+            0.0
+        };
         println!(
             "{rig} scene {k}: noiseless 8-bit images differ by > 1 level at {changed} of {n} pixels (mean {mean:.2})"
         );
-        assert!(share < MAX_CHANGED_SHARE, "{rig} scene {k}: {changed} pixels changed");
-        assert!(mean < MAX_CHANGED_MEAN_DN, "{rig} scene {k}: mean change {mean}");
+        assert!(
+            share < MAX_CHANGED_SHARE,
+            "{rig} scene {k}: {changed} pixels changed"
+        );
+        assert!(
+            mean < MAX_CHANGED_MEAN_DN,
+            "{rig} scene {k}: mean change {mean}"
+        );
         // The float radiance away from silhouettes: exactly the same box means.
         let rad = lusar_sim::render::radiance::radiance(scene, cam, &rays.left, &quiet).unwrap();
         let old_rad = camera_v0::radiance(scene, cam, &rays.left, &quiet).unwrap();
@@ -118,7 +128,8 @@ fn compare(rig: &str) {
         for v in 0..rad.height() {
             for u in 0..w {
                 total += 1;
-                if (f64::from(rad.at(u, v)) - f64::from(old_rad[v * w + u])).abs() <= SAME_PIXEL_DN {
+                if (f64::from(rad.at(u, v)) - f64::from(old_rad[v * w + u])).abs() <= SAME_PIXEL_DN
+                {
                     same += 1;
                 }
             }

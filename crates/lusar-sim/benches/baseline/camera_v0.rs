@@ -2,13 +2,13 @@
 //! code, split into its stages (ray casting, vignetting, blur, noise) so that each can be timed.
 #![allow(dead_code, clippy::all, missing_docs)]
 
+use super::threads_v0::for_each_row_chunk;
 use lusar_camera::CameraModel;
+use lusar_sim::Result;
 use lusar_sim::frame::GreyFrame;
 use lusar_sim::render::camera::{BOUNDS_MARGIN_PX, CameraScene, Exposure};
 use lusar_sim::render::pattern::PlanarPattern;
 use lusar_sim::render::rays::RayMap;
-use super::threads_v0::for_each_row_chunk;
-use lusar_sim::Result;
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -438,7 +438,12 @@ pub fn blur(radiance: &mut [f32], camera: &CameraModel, exposure: &Exposure) {
 }
 
 /// Stage 4: noise and quantisation.
-pub fn noise(radiance: &[f32], camera: &CameraModel, exposure: &Exposure, seed: u64) -> Result<GreyFrame> {
+pub fn noise(
+    radiance: &[f32],
+    camera: &CameraModel,
+    exposure: &Exposure,
+    seed: u64,
+) -> Result<GreyFrame> {
     let (w, h) = (camera.width() as usize, camera.height() as usize);
     let gain = exposure.full_well_e / 255.0;
     let read_var = (exposure.read_noise_e / gain).powi(2);
@@ -464,7 +469,6 @@ pub fn noise(radiance: &[f32], camera: &CameraModel, exposure: &Exposure, seed: 
     }
     GreyFrame::new(w as u32, h as u32, data)
 }
-
 
 /// The whole old renderer.
 pub fn render(

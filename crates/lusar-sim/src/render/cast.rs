@@ -107,7 +107,9 @@ fn bounding_sphere(body: &ConvexBody) -> Option<(Vector3<f64>, f64)> {
                     continue;
                 };
                 let x = inv * Vector3::new(p[i].offset, p[j].offset, p[k].offset);
-                if p.iter().all(|q| q.normal.dot(&x) <= q.offset + VERTEX_TOLERANCE_MM) {
+                if p.iter()
+                    .all(|q| q.normal.dot(&x) <= q.offset + VERTEX_TOLERANCE_MM)
+                {
                     vertices.push(x);
                 }
             }
@@ -394,7 +396,10 @@ impl<'a> Caster<'a> {
         rv: &Vector3<f64>,
         var_px: f64,
     ) -> f64 {
-        let Some(s) = id.checked_sub(1).and_then(|i| self.surfaces.get(i as usize)) else {
+        let Some(s) = id
+            .checked_sub(1)
+            .and_then(|i| self.surfaces.get(i as usize))
+        else {
             return self.e.background_dn;
         };
         match s {

@@ -149,9 +149,17 @@ pub fn radiance(
     {
         let mut rows: Vec<&mut [SurfaceId]> = corners.chunks_mut(cw).collect();
         for_each_row_chunk(&mut rows, |j, row| {
-            let (v, dv) = if j < rh { (v0 + j, -0.5) } else { (v1 - 1, 0.5) };
+            let (v, dv) = if j < rh {
+                (v0 + j, -0.5)
+            } else {
+                (v1 - 1, 0.5)
+            };
             for (i, c) in row.iter_mut().enumerate() {
-                let (u, du) = if i < rw { (u0 + i, -0.5) } else { (u1 - 1, 0.5) };
+                let (u, du) = if i < rw {
+                    (u0 + i, -0.5)
+                } else {
+                    (u1 - 1, 0.5)
+                };
                 *c = caster.hit_id(&ray(rays, u, v, du, dv));
             }
             Ok(())
