@@ -78,7 +78,7 @@ fn scenes(lab: &Lab, rig: &str) -> (Vec<CameraScene>, PartPlan) {
     (out, board)
 }
 
-/// Decoded float values of an image, and the noiseless renders compared pixel by pixel.
+/// Three board and three probe scenes of a rig, old and new renderers compared pixel by pixel.
 fn compare(rig: &str) {
     let lab = Lab::paper().unwrap();
     let (scenes, plan) = scenes(&lab, rig);
@@ -87,8 +87,8 @@ fn compare(rig: &str) {
     let quiet = exposure(&lab, &plan, false);
     let noisy = exposure(&lab, &plan, true);
     for (k, scene) in scenes.iter().enumerate() {
-        // Noiseless expected images before quantisation: the old stages, and the new ones read back through an
-        // 8-bit-free path (noise off, so the 8-bit image is the rounded expectation; compare the floats instead).
+        // Noiseless 8-bit images (the rounded expectations): at most silhouette pixels may differ by more than
+        // one level.
         let mut old = camera_v0::radiance(scene, cam, &rays.left, &quiet).unwrap();
         camera_v0::vignette(&mut old, cam, &quiet);
         camera_v0::blur(&mut old, cam, &quiet);
