@@ -1,0 +1,92 @@
+//! How completely the marker is detected on the virtual lab's probe views: per frame, the points found by
+//! `detect_marker` (both faces, both images) and by one `detect_strip` per face on the whole image, against the
+//! points the truth marks visible.
+//!
+//! `cargo run -p lusar-sim --example probe_detection -- [RIG] [KIND] [SEED] [OUT_DIR]`
+//! (defaults: narrow-100 reconstruction 100; with OUT_DIR the left/right PNGs are written there).
+
+use lusar_camera::StereoRig;
+use lusar_sim::apparatus::{Job, Kind};
+use lusar_sim::lab::{Lab, RigRays};
+use lusar_tracking::Side;
+use lusar_tracking::detect::{DetectConfig, detect_marker, strip_spec};
+use lusar_vision::{DetectorConfig, GreyImage, detect_strip};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let rig_name = args.first().map_or("narrow-100", String::as_str);
+    let kind = match args.get(1).map_or("reconstruction", String::as_str) {
+        "calibration" => Kind::Calibration,
+        "focus" => Kind::Focus,
+        "reconstruction" => Kind::Reconstruction,
+        other => return Err(format!("unknown kind {other:?}").into()),
+    };
+    let seed: u64 = args.get(2).map_or(Ok(100), |s| s.parse())?;
+    let out = args.get(3);
+    let lab = Lab::paper()?;
+    let plan = lab.plan(
+        &Job {
+            rig: rig_name.into(),
+            kind,
+        },
+        seed,
+    )?;
+    let rays = RigRays::new(&plan.cams)?;
+    let rig = StereoRig::new(
+        plan.cams.left.clone(),
+        plan.cams.right.clone(),
+        plan.cams.right_from_left,
+    )?;
+    let (mut found, mut visible) = (0usize, 0usize);
+    for i in 0..Lab::frame_count(&plan) {
+        let f = lab.render_frame(&plan, &rays, i)?;
+        let grey = |g: &lusar_sim::GreyFrame| {
+            GreyImage::from_raw(g.width(), g.height(), g.data().to_vec())
+        };
+        let (l, r) = (grey(&f.left)?, grey(&f.right)?);
+        let (obs, rep) = detect_marker(
+            &rig,
+            &lab.models.marker,
+            &l,
+            &r,
+            None,
+            &DetectConfig::default(),
+        )?;
+        let mut line = format!(
+            "frame {i:2}: marker L {:2} R {:2} stereo {:2} (symmetric dropped {}) | strips:",
+            obs.num_on(Side::Left),
+            obs.num_on(Side::Right),
+            obs.num_stereo(),
+            rep.symmetric_dropped
+        );
+        for (name, img, truth) in [
+            ("L", &l, &f.truth.left_points),
+            ("R", &r, &f.truth.right_points),
+        ] {
+            visible += truth.iter().filter(|p| p.visible).count();
+            for face in &lab.models.marker.faces {
+                let vis = truth
+                    .iter()
+                    .filter(|p| p.face.as_deref() == Some(&face.name) && p.visible)
+                    .count();
+                let d = detect_strip(img, &strip_spec(face)?, &DetectorConfig::default())?;
+                line += &format!(
+                    " {name}{} {:2}/{vis:2}",
+                    face.squares_long,
+                    d.map_or(0, |d| d.points.len())
+                );
+            }
+        }
+        found += obs.num_on(Side::Left) + obs.num_on(Side::Right);
+        println!("{line}");
+        if let Some(dir) = out {
+            std::fs::write(format!("{dir}/left_{i:02}.png"), f.left.to_png()?)?;
+            std::fs::write(format!("{dir}/right_{i:02}.png"), f.right.to_png()?)?;
+        }
+    }
+    println!(
+        "{rig_name} seed {seed}: detect_marker found {found} of {visible} visible points ({:.0} %)",
+        100.0 * found as f64 / visible.max(1) as f64
+    );
+    Ok(())
+}
