@@ -209,7 +209,7 @@ impl Transducer {
 }
 
 /// The triple N-wire phantom's design (the phantom frame is `lusar_tracking::PhantomFiducials::paper`'s: fiducial
-/// centres at the corners of an 80 x 60 mm frame, z down into the phantom).
+/// centres on an 80 x 60 mm frame, z down into the phantom).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PhantomDesign {

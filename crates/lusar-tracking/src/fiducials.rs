@@ -7,9 +7,14 @@
 //!
 //! ## The paper's phantom ([`PhantomFiducials::paper`])
 //! The paper uses four fiducials on its triple N-wire phantom but does not give their positions. The preset puts
-//! four spheres of [`PAPER_FIDUCIAL_DIAMETER_MM`] at the corners of the phantom's top frame, one raised, so that the
-//! four centres are not coplanar (a better-conditioned registration than a flat square). The phantom's N-wires are
-//! defined in the same frame (`lusar_ultrasound`'s phantom definition).
+//! four spheres of [`PAPER_FIDUCIAL_DIAMETER_MM`] on the phantom's top frame (80 mm along x, up to 60 mm along y),
+//! one raised, so that the four centres are not coplanar (a better-conditioned registration than a flat square),
+//! and in no symmetric layout: automatic matching assigns detected centres to fiducials by their distances and the
+//! FRE of the rigid fit, so every relabelling must fit badly. The corners of an 80 x 60 mm rectangle with one raised
+//! by 10 mm (this preset's first version) are a skew quadrilateral with a near two-fold symmetry: two relabellings
+//! fit with an FRE of only 0.40 mm, below the narrow rig's triangulation error, and the match was ambiguous on the
+//! virtual lab's renders. In this layout the best relabelling's FRE is 6.5 mm and the six distances differ by at
+//! least 3.9 mm. The phantom's N-wires are defined in the same frame (`lusar_ultrasound`'s phantom definition).
 
 use nalgebra::{Matrix3, Point3};
 
@@ -22,12 +27,13 @@ pub const MIN_FIDUCIALS: usize = 3;
 pub const MIN_SPREAD_MM: f64 = 1.0;
 /// Diameter (mm) of the preset's spherical fiducials.
 pub const PAPER_FIDUCIAL_DIAMETER_MM: f64 = 6.0;
-/// The preset's fiducial centres (mm, phantom frame): corners of an 80 x 60 mm frame, the fourth raised 10 mm.
+/// The preset's fiducial centres (mm, phantom frame): an irregular quadrilateral on the 80 x 60 mm top frame, the
+/// fourth raised 10 mm (see the module doc for why not a rectangle).
 pub const PAPER_FIDUCIAL_CENTRES_MM: [[f64; 3]; 4] = [
     [0.0, 0.0, 0.0],
     [80.0, 0.0, 0.0],
-    [80.0, 60.0, 0.0],
-    [0.0, 60.0, -10.0],
+    [65.0, 60.0, 0.0],
+    [0.0, 45.0, -10.0],
 ];
 
 /// One spherical fiducial.

@@ -9,7 +9,9 @@
 //!   left/right blobs within [`PhantomConfig::max_epipolar_px`] of each other's epipolar lines, triangulated in
 //!   front of the rig. Fiducials are assigned to pairs (each blob used once) by depth-first search over the
 //!   assignments whose pairwise distances all agree with the model's within
-//!   [`PhantomConfig::distance_tolerance_mm`]; the assignment with the most fiducials, then the lowest FRE, wins.
+//!   [`PhantomConfig::distance_tolerance_mm`] plus [`DISTANCE_GATE_SIGMAS`] standard deviations of the measured
+//!   distance (from the triangulation covariances at [`PhantomConfig::sigma_px`]); the assignment with the most
+//!   fiducials, then the lowest FRE of its rigid fit, wins.
 //!   When a different assignment of as many fiducials has an FRE within [`AMBIGUITY_RATIO`] of the best, the
 //!   phantom is "not registered" (ambiguous) rather than guessed.
 //!
@@ -20,6 +22,7 @@
 use std::path::Path;
 
 use lusar_camera::StereoRig;
+use lusar_geometry::registration::register_rigid;
 use lusar_geometry::transform::isometry_from_params;
 use lusar_geometry::triangulation::{Method, triangulate};
 use lusar_geometry::view::View;
@@ -41,8 +44,15 @@ pub const DEFAULT_FIDUCIAL_EPIPOLAR_PX: f64 = 3.0;
 /// Default tolerance (mm) on the inter-fiducial distances during matching: the narrow rig's depth error for a
 /// fiducial ~150 mm away is about a millimetre.
 pub const DEFAULT_DISTANCE_TOLERANCE_MM: f64 = 3.0;
+/// Inter-fiducial distances may differ from the model's by [`PhantomConfig::distance_tolerance_mm`] plus this many
+/// of their own standard deviations (from the two triangulation covariances): the narrow rig's depth error grows
+/// as depth² / baseline, several millimetres for fiducials 150 mm away, which no fixed tolerance fits both rigs.
+pub const DISTANCE_GATE_SIGMAS: f64 = 4.0;
 /// A second assignment whose FRE is below this multiple of the best one's makes the match ambiguous.
 pub const AMBIGUITY_RATIO: f64 = 3.0;
+/// FRE floor (mm) of the ambiguity test: an exact fit (FRE ~0) must not make every other assignment "ambiguous"
+/// only because it is a few times a tiny number; 0.05 mm is below any stereo rig's fiducial error.
+pub const MIN_FRE_FOR_AMBIGUITY_MM: f64 = 0.05;
 /// Most blobs considered per image (the brightest): the assignment search is exponential in the candidates.
 pub const MAX_BLOBS: usize = 16;
 /// Largest picked-fiducial file read (bytes).
@@ -306,6 +316,8 @@ struct Candidate {
     left: usize,
     right: usize,
     point: Point3<f64>,
+    /// Its triangulation covariance (mm², for the configured centre noise).
+    cov: Matrix3<f64>,
 }
 
 /// Depth-first search state of the fiducial assignment.
@@ -313,7 +325,7 @@ struct Search<'a> {
     model: &'a [Point3<f64>],
     cands: &'a [Candidate],
     tol: f64,
-    /// Best (count, sum of squared distance errors, assignment), and the runner-up's error at that count.
+    /// Every complete assignment: (count, sum of squared distance errors, assignment).
     best: Vec<(usize, f64, Vec<Option<usize>>)>,
 }
 
@@ -339,8 +351,13 @@ impl Search<'_> {
             for (j, a) in current.iter().enumerate() {
                 if let Some(a) = a {
                     let dm = (self.model[i] - self.model[j]).norm();
-                    let dd = (c.point - self.cands[*a].point).norm();
-                    if (dm - dd).abs() > self.tol {
+                    let o = &self.cands[*a];
+                    let d = c.point - o.point;
+                    let dd = d.norm();
+                    // The distance's own standard deviation along the line between the two centres.
+                    let u = d / dd.max(f64::MIN_POSITIVE);
+                    let sd = (u.transpose() * (c.cov + o.cov) * u)[0].max(0.0).sqrt();
+                    if (dm - dd).abs() > self.tol + DISTANCE_GATE_SIGMAS * sd {
                         ok = false;
                         break;
                     }
@@ -384,12 +401,13 @@ pub fn phantom_from_images(
             if rig
                 .epipolar_distance(&l, &r)
                 .is_ok_and(|d| d <= config.max_epipolar_px)
-                && let Some((point, _)) = triangulate_pair(rig, l, r)
+                && let Some((point, unit_cov)) = triangulate_pair(rig, l, r)
             {
                 cands.push(Candidate {
                     left: i,
                     right: j,
                     point,
+                    cov: unit_cov * (config.sigma_px * config.sigma_px),
                 });
             }
         }
@@ -409,18 +427,41 @@ pub fn phantom_from_images(
             needed: MIN_STEREO_POINTS,
         }));
     };
-    let mut top: Vec<&(usize, f64, Vec<Option<usize>>)> =
-        search.best.iter().filter(|b| b.0 == max_count).collect();
-    top.sort_by(|a, b| a.1.total_cmp(&b.1));
-    if top.len() > 1 && top[1].1 < AMBIGUITY_RATIO * AMBIGUITY_RATIO * top[0].1.max(1e-12) {
+    // Rank the largest assignments by the FRE of their rigid fit: the distances alone cannot tell a near-symmetric
+    // layout's permutations apart (the paper's 80 x 60 mm frame with one fiducial raised 10 mm changes the
+    // distances by only 0.6 mm, under the narrow rig's depth error), its rigid fit can (5 mm residuals).
+    let mut top: Vec<(f64, &Vec<Option<usize>>)> = search
+        .best
+        .iter()
+        .filter(|b| b.0 == max_count)
+        .filter_map(|b| {
+            let (m, c): (Vec<Point3<f64>>, Vec<Point3<f64>>) =
+                b.2.iter()
+                    .enumerate()
+                    .filter_map(|(i, a)| a.map(|k| (model[i], cands[k].point)))
+                    .unzip();
+            register_rigid(&m, &c).ok().map(|r| (r.fre, &b.2))
+        })
+        .collect();
+    top.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if top.is_empty() {
+        return Ok(PhantomOutcome::NotRegistered(NotTracked::TooFewPoints {
+            what: "fiducials matched to the model",
+            got: 0,
+            needed: MIN_STEREO_POINTS,
+        }));
+    }
+    if top.len() > 1 && top[1].0 < AMBIGUITY_RATIO * top[0].0.max(MIN_FRE_FOR_AMBIGUITY_MM) {
         return Ok(PhantomOutcome::NotRegistered(NotTracked::IllConditioned {
             detail: format!(
-                "ambiguous fiducial match: two assignments of {max_count} fiducials fit the model's distances"
+                "ambiguous fiducial match: two assignments of {max_count} fiducials fit the model (FRE {:.3} and \
+                 {:.3} mm)",
+                top[0].0, top[1].0
             ),
         }));
     }
     let picked: Vec<PickedFiducial> = top[0]
-        .2
+        .1
         .iter()
         .enumerate()
         .filter_map(|(i, a)| {

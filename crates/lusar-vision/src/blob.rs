@@ -1,12 +1,14 @@
 //! Bright round blobs (the phantom's spherical fiducials) and their sub-pixel centres.
 //!
 //! ## Method
-//! 1. Threshold `t = median + max(min_contrast, ½ (p_high − median))` of the image's grey levels (`p_high` the
-//!    [`HIGH_QUANTILE`] quantile): half way from the background to the brightest structures, never closer to the
-//!    background than `min_contrast`.
-//! 2. 4-connected components above `t` (scanline flood fill). Components touching the image border are dropped
+//! 1. 4-connected components brighter than `median + min_contrast` (the image's median grey: the background).
+//! 2. Each component is cut at its own half maximum: `b + ½ (peak − b)`, `b` the median grey of the outline of its
+//!    bounding box grown by [`CENTROID_GROW_PX`]; the 4-connected region above it around the peak is the blob. A
+//!    threshold per blob, not per image: a sphere lit less (farther from the light, a darker part of the image)
+//!    is not lost to a brighter one (an image-wide threshold half way to the brightest structure lost the dimmest
+//!    of the virtual lab's four fiducials, contrast 29 against 158). Regions touching the image border are dropped
 //!    (their centre would be biased), so are those whose area is outside `[π r_min², π r_max²]`.
-//! 3. Shape: the component's second central moments give its ellipse (semi-axes `a ≥ b`, `a = 2√λ₁`,
+//! 3. Shape: the region's second central moments give its ellipse (semi-axes `a ≥ b`, `a = 2√λ₁`,
 //!    `b = 2√λ₂` for a uniform ellipse); kept when `b / a ≥ min_axis_ratio` (a sphere images as a near-circle, an
 //!    ellipse away from the centre of a wide-angle lens) and `area / (π a b)` is within [`FILL_TOLERANCE`] of 1
 //!    (an ellipse, not a ring or a blot).
@@ -22,8 +24,6 @@
 use crate::error::{Result, VisionError};
 use crate::image::GreyImage;
 
-/// Quantile of the grey levels taken as "the brightest structures" in the threshold.
-pub const HIGH_QUANTILE: f64 = 0.999;
 /// Largest relative departure of `area / (π a b)` from 1 for an ellipse (a digitised disc of radius 2 px is within
 /// ~15 %).
 pub const FILL_TOLERANCE: f64 = 0.25;
@@ -91,7 +91,7 @@ impl BlobConfig {
 pub struct Blob {
     /// Sub-pixel centre `[x, y]`.
     pub xy: [f64; 2],
-    /// Pixels above the threshold.
+    /// Pixels above the blob's half-maximum threshold.
     pub area_px: usize,
     /// Semi-major and semi-minor axes of the moment ellipse (px).
     pub axes_px: [f64; 2],
@@ -106,94 +106,165 @@ impl Blob {
     }
 }
 
-fn threshold(img: &GreyImage, min_contrast: f64) -> f64 {
+fn median_grey(img: &GreyImage) -> f64 {
     let mut hist = [0usize; 256];
     for &v in img.data() {
         hist[v as usize] += 1;
     }
-    let n = img.data().len();
-    let quantile = |q: f64| {
-        let target = (q * (n - 1) as f64).round() as usize;
-        let mut acc = 0;
-        for (v, &c) in hist.iter().enumerate() {
-            acc += c;
-            if acc > target {
-                return v as f64;
-            }
+    let target = img.data().len() / 2;
+    let mut acc = 0;
+    for (v, &c) in hist.iter().enumerate() {
+        acc += c;
+        if acc > target {
+            return v as f64;
         }
-        255.0
+    }
+    255.0
+}
+
+/// A 4-connected region found by flood fill: its pixels' moments and bounding box.
+#[derive(Default)]
+struct Region {
+    n: usize,
+    sx: f64,
+    sy: f64,
+    sxx: f64,
+    syy: f64,
+    sxy: f64,
+    x0: usize,
+    y0: usize,
+    x1: usize,
+    y1: usize,
+    border: bool,
+    /// The brightest pixel (index) and its grey level.
+    peak: (usize, u8),
+}
+
+/// Flood fills from `start` over the pixels `inside` accepts, marking them in `seen`.
+fn flood(
+    data: &[u8],
+    w: usize,
+    h: usize,
+    start: usize,
+    inside: impl Fn(usize) -> bool,
+    seen: &mut [bool],
+    stack: &mut Vec<usize>,
+) -> Region {
+    let mut r = Region {
+        x0: usize::MAX,
+        y0: usize::MAX,
+        peak: (start, data[start]),
+        ..Region::default()
     };
-    let median = quantile(0.5);
-    let high = quantile(HIGH_QUANTILE);
-    median + min_contrast.max(0.5 * (high - median))
+    seen[start] = true;
+    stack.clear();
+    stack.push(start);
+    while let Some(i) = stack.pop() {
+        let (x, y) = (i % w, i / w);
+        let (fx, fy) = (x as f64, y as f64);
+        r.n += 1;
+        r.sx += fx;
+        r.sy += fy;
+        r.sxx += fx * fx;
+        r.syy += fy * fy;
+        r.sxy += fx * fy;
+        r.x0 = r.x0.min(x);
+        r.x1 = r.x1.max(x);
+        r.y0 = r.y0.min(y);
+        r.y1 = r.y1.max(y);
+        if data[i] > r.peak.1 {
+            r.peak = (i, data[i]);
+        }
+        if x == 0 || y == 0 || x == w - 1 || y == h - 1 {
+            r.border = true;
+        }
+        let mut visit = |j: usize| {
+            if !seen[j] && inside(j) {
+                seen[j] = true;
+                stack.push(j);
+            }
+        };
+        if x > 0 {
+            visit(i - 1);
+        }
+        if x + 1 < w {
+            visit(i + 1);
+        }
+        if y > 0 {
+            visit(i - w);
+        }
+        if y + 1 < h {
+            visit(i + w);
+        }
+    }
+    r
+}
+
+/// The median grey of the outline of a region's bounding box grown by `g` pixels.
+fn outline_median(data: &[u8], w: usize, h: usize, r: &Region, g: usize) -> f64 {
+    let (bx0, by0) = (r.x0.saturating_sub(g), r.y0.saturating_sub(g));
+    let (bx1, by1) = ((r.x1 + g).min(w - 1), (r.y1 + g).min(h - 1));
+    let mut outline = Vec::with_capacity(2 * (bx1 - bx0 + by1 - by0 + 2));
+    for x in bx0..=bx1 {
+        outline.push(data[by0 * w + x]);
+        outline.push(data[by1 * w + x]);
+    }
+    for y in by0..=by1 {
+        outline.push(data[y * w + bx0]);
+        outline.push(data[y * w + bx1]);
+    }
+    outline.sort_unstable();
+    f64::from(outline[outline.len() / 2])
 }
 
 /// Finds bright round blobs (see the module documentation), sorted by decreasing contrast.
 pub fn detect_blobs(img: &GreyImage, config: &BlobConfig) -> Result<Vec<Blob>> {
     config.validate()?;
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let t = threshold(img, config.min_contrast);
     let data = img.data();
-    let above: Vec<bool> = data.iter().map(|&v| f64::from(v) > t).collect();
+    let low = median_grey(img) + config.min_contrast;
     let mut seen = vec![false; w * h];
+    let mut seen_half = vec![false; w * h];
     let mut out = Vec::new();
     let area_min = std::f64::consts::PI * config.min_radius_px * config.min_radius_px;
     let area_max = std::f64::consts::PI * config.max_radius_px * config.max_radius_px;
     let mut stack = Vec::new();
     for start in 0..w * h {
-        if !above[start] || seen[start] {
+        if seen[start] || f64::from(data[start]) <= low {
             continue;
         }
-        // Flood fill, with moments.
-        let (mut n, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0usize, 0.0, 0.0, 0.0, 0.0, 0.0);
-        let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0usize, 0usize);
-        let mut border = false;
-        seen[start] = true;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            let (x, y) = (i % w, i / w);
-            let (fx, fy) = (x as f64, y as f64);
-            n += 1;
-            sx += fx;
-            sy += fy;
-            sxx += fx * fx;
-            syy += fy * fy;
-            sxy += fx * fy;
-            x0 = x0.min(x);
-            x1 = x1.max(x);
-            y0 = y0.min(y);
-            y1 = y1.max(y);
-            if x == 0 || y == 0 || x == w - 1 || y == h - 1 {
-                border = true;
-            }
-            let mut visit = |j: usize| {
-                if above[j] && !seen[j] {
-                    seen[j] = true;
-                    stack.push(j);
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < w {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - w);
-            }
-            if y + 1 < h {
-                visit(i + w);
-            }
-        }
-        let area = n as f64;
-        if border || area < area_min || area > area_max {
+        // 1. The component above the low threshold, and its own background and peak.
+        let comp = flood(
+            data,
+            w,
+            h,
+            start,
+            |j| f64::from(data[j]) > low,
+            &mut seen,
+            &mut stack,
+        );
+        let local_bg = outline_median(data, w, h, &comp, CENTROID_GROW_PX as usize);
+        let half = local_bg + 0.5 * (f64::from(comp.peak.1) - local_bg);
+        // 2. Its half-maximum region around the peak.
+        let r = flood(
+            data,
+            w,
+            h,
+            comp.peak.0,
+            |j| f64::from(data[j]) > half,
+            &mut seen_half,
+            &mut stack,
+        );
+        let area = r.n as f64;
+        if r.border || area < area_min || area > area_max {
             continue;
         }
-        let (mx, my) = (sx / area, sy / area);
+        // 3. Shape.
+        let (mx, my) = (r.sx / area, r.sy / area);
         let (cxx, cyy, cxy) = (
-            sxx / area - mx * mx,
-            syy / area - my * my,
-            sxy / area - mx * my,
+            r.sxx / area - mx * mx,
+            r.syy / area - my * my,
+            r.sxy / area - mx * my,
         );
         let tr = cxx + cyy;
         let disc = ((cxx - cyy) * (cxx - cyy) / 4.0 + cxy * cxy).sqrt();
@@ -206,21 +277,11 @@ pub fn detect_blobs(img: &GreyImage, config: &BlobConfig) -> Result<Vec<Blob>> {
         if (fill - 1.0).abs() > FILL_TOLERANCE {
             continue;
         }
-        // Weighted centroid over the grown box, background from its outline.
+        // 4. Weighted centroid over the grown box, background from its outline.
         let g = CENTROID_GROW_PX as usize;
-        let (bx0, by0) = (x0.saturating_sub(g), y0.saturating_sub(g));
-        let (bx1, by1) = ((x1 + g).min(w - 1), (y1 + g).min(h - 1));
-        let mut outline = Vec::new();
-        for x in bx0..=bx1 {
-            outline.push(data[by0 * w + x]);
-            outline.push(data[by1 * w + x]);
-        }
-        for y in by0..=by1 {
-            outline.push(data[y * w + bx0]);
-            outline.push(data[y * w + bx1]);
-        }
-        outline.sort_unstable();
-        let background = f64::from(outline[outline.len() / 2]);
+        let background = outline_median(data, w, h, &r, g);
+        let (bx0, by0) = (r.x0.saturating_sub(g), r.y0.saturating_sub(g));
+        let (bx1, by1) = ((r.x1 + g).min(w - 1), (r.y1 + g).min(h - 1));
         let (mut sw, mut swx, mut swy, mut peak) = (0.0, 0.0, 0.0, 0.0f64);
         for y in by0..=by1 {
             for x in bx0..=bx1 {
@@ -238,7 +299,7 @@ pub fn detect_blobs(img: &GreyImage, config: &BlobConfig) -> Result<Vec<Blob>> {
         }
         out.push(Blob {
             xy: [swx / sw, swy / sw],
-            area_px: n,
+            area_px: r.n,
             axes_px: [a, b],
             contrast,
         });
