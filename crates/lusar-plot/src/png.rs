@@ -1,6 +1,5 @@
 //! PNG output: encoding with `image` and an atomic write (temporary file in the same directory, then rename).
 
-use std::io::Write;
 use std::path::Path;
 
 use image::RgbImage;
@@ -22,37 +21,16 @@ pub fn encode_png(image: &RgbImage) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it, flushed and synced, then renamed over the target.
-/// Refuses with [`PlotError::Exists`] when `path` exists and `overwrite` is false.
+/// Writes `bytes` to `path` atomically (`lusar_io::write_atomic`: a temporary file beside it, synced, then moved
+/// into place). Refuses with [`PlotError::Exists`] when `path` exists and `overwrite` is false.
 pub fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
-    let io = |e: std::io::Error| PlotError::Io {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    };
-    if !overwrite && path.exists() {
-        return Err(PlotError::Exists {
-            path: path.to_path_buf(),
-        });
-    }
-    let name = path.file_name().ok_or_else(|| PlotError::Io {
-        path: path.to_path_buf(),
-        message: "not a file path".into(),
-    })?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".tmp{}", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        // Best effort: the temporary file is ours; the error returned is the write's.
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(io)
+    lusar_io::write_atomic(path, bytes, overwrite).map_err(|e| match e {
+        lusar_io::WriteError::Exists { path } => PlotError::Exists { path },
+        e => PlotError::Io {
+            path: e.path().to_path_buf(),
+            message: e.to_string(),
+        },
+    })
 }
 
 /// Writes `image` to `path` as PNG, atomically; see [`write_atomic`].

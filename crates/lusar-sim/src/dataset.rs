@@ -11,7 +11,6 @@
 //! bytes: PNGs and sequences are encoded deterministically, JSON and TOML are written in a fixed order.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use lusar_tracking::marker_toml::{phantom_fiducials_to_toml, probe_marker_to_toml};
@@ -69,34 +68,16 @@ pub struct DatasetSummary {
     pub frames: BTreeMap<String, usize>,
 }
 
-/// Writes `bytes` to `path` atomically; refuses to replace an existing file unless `overwrite`.
+/// Writes `bytes` to `path` atomically (`lusar_io::write_atomic`); refuses to replace an existing file unless
+/// `overwrite`.
 pub fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
-    let io = |p: &Path, e: std::io::Error| SimError::Io {
-        path: p.to_path_buf(),
-        source: e,
-    };
-    if !overwrite && path.exists() {
-        return Err(SimError::Exists {
-            path: path.to_path_buf(),
-        });
-    }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(&tmp, e));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(path, e)
+    lusar_io::write_atomic(path, bytes, overwrite).map_err(|e| match e {
+        lusar_io::WriteError::Exists { path } => SimError::Exists { path },
+        lusar_io::WriteError::Io { path, source } => SimError::Io { path, source },
+        lusar_io::WriteError::NotAFile { path } => SimError::Io {
+            path,
+            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
+        },
     })
 }
 

@@ -30,8 +30,7 @@
 //! rotation to rounding: it is stored as a quaternion). Errors name the file and, for syntax
 //! errors, the line; the model is then checked ([`ProbeMarker::validate`], [`PhantomFiducials::validate`]).
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use lusar_geometry::transform::{from_row_major, to_row_major};
 use nalgebra::Point3;
@@ -263,36 +262,15 @@ pub fn phantom_fiducials_to_toml(set: &PhantomFiducials) -> String {
     out
 }
 
-/// Writes text to `path` atomically (a temporary file beside it, then a rename); an existing file is replaced
-/// only if `overwrite`.
+/// Writes text to `path` atomically (`lusar_io::write_atomic`); an existing file is replaced only if `overwrite`.
 pub fn write_text_atomic(path: &Path, text: &str, overwrite: bool) -> Result<()> {
-    let io = |p: &Path, e: std::io::Error| TrackingError::Io {
-        path: p.to_path_buf(),
-        source: e,
-    };
-    if !overwrite && path.exists() {
-        return Err(TrackingError::Exists {
-            path: path.to_path_buf(),
-        });
-    }
-    let mut tmp = PathBuf::from(path);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    tmp.set_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(&tmp, e));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(path, e)
+    lusar_io::write_atomic(path, text.as_bytes(), overwrite).map_err(|e| match e {
+        lusar_io::WriteError::Exists { path } => TrackingError::Exists { path },
+        lusar_io::WriteError::Io { path, source } => TrackingError::Io { path, source },
+        lusar_io::WriteError::NotAFile { path } => TrackingError::Io {
+            path,
+            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
+        },
     })
 }
 
