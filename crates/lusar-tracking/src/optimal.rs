@@ -8,7 +8,7 @@
 //! ```text
 //! r_ik(x) = π_k(c_k_from_left · T(x) · b_i) − z_ik
 //! ∂r_ik/∂x = ∂π_k/∂p · R_{k,left} · ∂(T(x) b_i)/∂x          (2x6, analytic: lusar_camera, lusar_geometry)
-//! x̂ = argmin Σ ρ(|r_ik|²)                                   (lusar_geometry::lsq, Levenberg-Marquardt)
+//! x̂ = argmin Σ ρ(|r_ik|²)                                   (Levenberg-Marquardt, lusar_geometry::lsq's rules)
 //! Σ_x = σ² (Σ J_ikᵀ J_ik)⁻¹
 //! ```
 //!
@@ -34,14 +34,11 @@
 //! from the `m` scalar residuals (needs `m > 6`).
 
 use lusar_camera::{CameraModel, StereoRig};
-use lusar_geometry::lsq::{
-    self, CovarianceOptions, Loss, Problem, ResidualBlock, SolverOptions, VarianceScale,
-    write_row_major,
-};
+use lusar_geometry::lsq::{Loss, ResidualBlock, write_row_major};
 use lusar_geometry::transform::{
     isometry_from_params, params_from_isometry, transform_point_with_jacobians,
 };
-use nalgebra::{Isometry3, Matrix2x6, Matrix6, Point2, Point3, Vector6};
+use nalgebra::{Isometry3, Matrix2x6, Matrix3, Matrix6, Point2, Point3, Vector6};
 
 use crate::error::Result;
 use crate::marker::ProbeMarker;
@@ -58,6 +55,34 @@ use crate::pose::{
 pub const OUTLIER_PX: f64 = 1.0;
 /// ... or farther than this many corner-noise σ, when that is larger.
 pub const OUTLIER_SIGMAS: f64 = 6.0;
+
+// Levenberg-Marquardt of [`refine`]: the defaults of `lusar_geometry::lsq::SolverOptions` (whose general machinery
+// the pose used before; the same rules on one fixed-size 6-parameter block are several times faster).
+/// Most iterations (accepted and rejected steps); from the paper's closed form 3-5 suffice.
+const LM_MAX_ITERATIONS: usize = 100;
+/// Stop when an accepted step lowers the cost by at most this fraction of it.
+const LM_FUNCTION_TOLERANCE: f64 = 1e-10;
+/// Stop when the step is this small relative to the parameters.
+const LM_PARAMETER_TOLERANCE: f64 = 1e-10;
+/// Stop when the largest gradient component is this small.
+const LM_GRADIENT_TOLERANCE: f64 = 1e-10;
+/// First damping `λ` (relative to the clamped diagonal of `JᵀJ`).
+const LM_INITIAL_LAMBDA: f64 = 1e-4;
+/// Smallest damping after a good step.
+const LM_MIN_LAMBDA: f64 = 1e-16;
+/// Give up when the damping exceeds this (no step lowers the cost).
+const LM_MAX_LAMBDA: f64 = 1e16;
+/// The damping's diagonal is clamped to `[LM_MIN_DIAGONAL, LM_MAX_DIAGONAL]`.
+const LM_MIN_DIAGONAL: f64 = 1e-6;
+/// See [`LM_MIN_DIAGONAL`].
+const LM_MAX_DIAGONAL: f64 = 1e32;
+/// A step is accepted when the cost falls by more than this fraction of the model's predicted decrease.
+const LM_MIN_RELATIVE_DECREASE: f64 = 1e-3;
+/// Smallest relative pivot of the damped step's factorisation.
+const LM_STEP_MIN_RELATIVE_PIVOT: f64 = 1e-14;
+/// Smallest relative pivot of the covariance's factorisation: below it a parameter is a linear combination of the
+/// others to ~12 digits and the covariance would have ~4 significant digits left (`lsq::CovarianceOptions`).
+const COVARIANCE_MIN_RELATIVE_PIVOT: f64 = 1e-12;
 
 /// Reprojection residual of one model point in one camera of the rig, for `lsq` (2 residuals, one 6-parameter
 /// block: `[rvec, tvec]` of `camera_from_probe`).
@@ -360,60 +385,51 @@ pub fn refine(
     start: Isometry3<f64>,
     config: &PoseConfig,
 ) -> Result<PoseOutcome> {
-    let residuals = residuals_for(rig, marker, observations, ids);
-    let m = 2 * residuals.len();
+    let rays = rays_for(rig, marker, observations, ids);
+    let m = 2 * rays.len();
     let loss = match config.huber_k {
         Some(k) => Loss::Huber(k * config.corner_sigma_px),
         None => Loss::Squared,
     };
-    let mut problem = Problem::new();
-    let block = problem.add_parameter_block(params_from_isometry(&start).as_slice());
-    for r in &residuals {
-        problem.add_residual_block(r.clone(), &[block], loss)?;
-    }
-    let summary = lsq::solve(&mut problem, &SolverOptions::default())?;
-    if !summary.final_cost.is_finite() {
-        return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
-            detail: format!("the solver stopped: {:?}", summary.termination),
-        }));
-    }
-    let (variance, sigma_source) = match config.sigma {
-        SigmaSource::Known => (
-            VarianceScale::Known(config.corner_sigma_px * config.corner_sigma_px),
+    let variance_of = |cost: f64| match config.sigma {
+        SigmaSource::Known => Some((
+            config.corner_sigma_px * config.corner_sigma_px,
             SigmaSource::Known,
-        ),
-        SigmaSource::Estimated if m > 6 => (VarianceScale::Estimated, SigmaSource::Estimated),
-        SigmaSource::Estimated => {
-            return Ok(PoseOutcome::NotTracked(NotTracked::TooFewPoints {
-                what: "residuals to estimate sigma",
-                got: m,
-                needed: 7,
-            }));
+        )),
+        SigmaSource::Estimated if m > 6 => {
+            Some((2.0 * cost / (m - 6) as f64, SigmaSource::Estimated))
         }
+        SigmaSource::Estimated => None,
     };
-    let cov = match lsq::covariance(
-        &problem,
-        &[block],
-        &CovarianceOptions {
-            variance,
-            ..CovarianceOptions::default()
-        },
-    ) {
-        Ok(c) => c,
-        Err(e) => {
+    let (x, eqs) = match solve_lm(&rays, params_from_isometry(&start), loss) {
+        Ok(s) => s,
+        Err(detail) => {
             return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
-                detail: e.to_string(),
+                detail: detail.into(),
             }));
         }
     };
-    let cm = cov.matrix();
-    let covariance = Matrix6::from_fn(|r, c| 0.5 * (cm[(r, c)] + cm[(c, r)]));
+    let Some((variance, sigma_source)) = variance_of(eqs.cost) else {
+        return Ok(PoseOutcome::NotTracked(NotTracked::TooFewPoints {
+            what: "residuals to estimate sigma",
+            got: m,
+            needed: 7,
+        }));
+    };
+    let Some(information_inv) = cholesky_inverse6(&eqs.h) else {
+        return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
+            detail: "the normal equations are singular: the pose is unobservable from these points"
+                .into(),
+        }));
+    };
+    let c = information_inv * variance;
+    let covariance = Matrix6::from_fn(|r, k| 0.5 * (c[(r, k)] + c[(k, r)]));
     if let Some(reason) = conditioning_failure(&covariance, config) {
         return Ok(PoseOutcome::NotTracked(reason));
     }
-    let x = Vector6::from_column_slice(problem.values(block)?);
     let camera_from_probe = isometry_from_params(&x);
-    let rms = reprojection_rms(rig, marker, observations, ids, &camera_from_probe);
+    // RMS of the plain (not robustified) residuals at the solution: every ray was projected there.
+    let rms = (eqs.squared_px / rays.len().max(1) as f64).sqrt();
     if !(rms <= OUTLIER_PX.max(OUTLIER_SIGMAS * config.corner_sigma_px)) {
         return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
             detail: format!(
@@ -425,12 +441,217 @@ pub fn refine(
         method: PoseMethod::Optimal,
         camera_from_probe,
         covariance,
-        sigma_px: cov.variance_factor().sqrt(),
+        sigma_px: variance.sqrt(),
         sigma_source,
         fre_mm: None,
-        reprojection_rms_px: reprojection_rms(rig, marker, observations, ids, &camera_from_probe),
+        reprojection_rms_px: rms,
         points_used: ids.len(),
-        observations_used: residuals.len(),
+        observations_used: rays.len(),
         ids: ids.to_vec(),
     }))
+}
+
+/// One single-image observation prepared for [`solve_lm`]: the camera, its pose from the left camera (with the
+/// rotation as a matrix, used by every Jacobian), the model point and the observed pixel.
+struct Ray<'a> {
+    camera: &'a CameraModel,
+    camera_from_left: Isometry3<f64>,
+    rotation: Matrix3<f64>,
+    point: Point3<f64>,
+    observed: Point2<f64>,
+}
+
+/// One [`Ray`] per single-image observation of `ids` (the order of [`residuals_for`]).
+fn rays_for<'a>(
+    rig: &'a StereoRig,
+    marker: &ProbeMarker,
+    observations: &MarkerObservations,
+    ids: &[u32],
+) -> Vec<Ray<'a>> {
+    let mut out = Vec::with_capacity(2 * ids.len());
+    let right_rotation = *rig.right_from_left.rotation.to_rotation_matrix().matrix();
+    for &id in ids {
+        let (Some(o), Some(mp)) = (observations.get(id), marker.point(id)) else {
+            continue;
+        };
+        for (side, camera, camera_from_left, rotation) in [
+            (
+                Side::Left,
+                &rig.left,
+                Isometry3::identity(),
+                Matrix3::identity(),
+            ),
+            (Side::Right, &rig.right, rig.right_from_left, right_rotation),
+        ] {
+            if let Some(px) = o.pixel(side) {
+                out.push(Ray {
+                    camera,
+                    camera_from_left,
+                    rotation,
+                    point: mp.position,
+                    observed: px,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The Gauss-Newton normal equations of the (robustified) residuals at one pose.
+struct Normal {
+    /// `½ Σ ρ(|r|²)`.
+    cost: f64,
+    /// `Σ |r|²` of the plain residuals (px²).
+    squared_px: f64,
+    /// `J̃ᵀJ̃`.
+    h: Matrix6<f64>,
+    /// `J̃ᵀr̃` (the gradient of the cost).
+    g: Vector6<f64>,
+}
+
+/// The normal equations at pose parameters `x`; `None` when a point cannot be projected or a value is not finite.
+fn linearize(rays: &[Ray], x: &Vector6<f64>, loss: Loss) -> Option<Normal> {
+    let mut n = Normal {
+        cost: 0.0,
+        squared_px: 0.0,
+        h: Matrix6::zeros(),
+        g: Vector6::zeros(),
+    };
+    for ray in rays {
+        let (p_left, j_pose, _) = transform_point_with_jacobians(x, &ray.point);
+        let p_cam = ray.camera_from_left * p_left;
+        let (px, dp) = ray.camera.project_with_point_jacobian(&p_cam).ok()?;
+        let mut j: Matrix2x6<f64> = dp * ray.rotation * j_pose;
+        let mut r = px - ray.observed;
+        let s = r.norm_squared();
+        let (rho, rho1) = loss.evaluate(s);
+        n.cost += 0.5 * rho;
+        n.squared_px += s;
+        if !loss.is_squared() {
+            let w = rho1.sqrt();
+            r *= w;
+            j *= w;
+        }
+        n.h += j.transpose() * j;
+        n.g += j.transpose() * r;
+    }
+    (n.cost.is_finite() && n.h.iter().all(|v| v.is_finite())).then_some(n)
+}
+
+/// Levenberg-Marquardt on the 6 pose parameters from `x`, with the update, damping and stopping rules of
+/// `lusar_geometry::lsq::solve` at its default options (the constants below), specialised to one 6-parameter
+/// block (fixed-size matrices, no boxed residuals). Returns the solution and its normal equations (for the
+/// covariance), or why it failed.
+fn solve_lm(
+    rays: &[Ray],
+    mut x: Vector6<f64>,
+    loss: Loss,
+) -> std::result::Result<(Vector6<f64>, Normal), &'static str> {
+    let mut eqs = linearize(rays, &x, loss)
+        .ok_or("the starting pose cannot be evaluated (a point projects behind a camera)")?;
+    let mut lambda = LM_INITIAL_LAMBDA;
+    let mut nu = 2.0;
+    if eqs.g.amax() <= LM_GRADIENT_TOLERANCE {
+        return Ok((x, eqs));
+    }
+    for _ in 0..LM_MAX_ITERATIONS {
+        let scaling =
+            Vector6::from_fn(|i, _| eqs.h[(i, i)].clamp(LM_MIN_DIAGONAL, LM_MAX_DIAGONAL));
+        let mut a = eqs.h;
+        for i in 0..6 {
+            a[(i, i)] += lambda * scaling[i];
+        }
+        let step = cholesky6(&a, LM_STEP_MIN_RELATIVE_PIVOT).map(|l| solve_cholesky6(&l, &-eqs.g));
+        let mut accepted = None;
+        if let Some(step) = step.filter(|s| s.iter().all(|v| v.is_finite())) {
+            if step.norm() <= LM_PARAMETER_TOLERANCE * (x.norm() + LM_PARAMETER_TOLERANCE) {
+                return Ok((x, eqs));
+            }
+            // Decrease predicted by the model: ½ (λ δᵀDδ − gᵀδ).
+            let predicted = 0.5
+                * (0..6)
+                    .map(|i| lambda * scaling[i] * step[i] * step[i] - eqs.g[i] * step[i])
+                    .sum::<f64>();
+            let x_trial = x + step;
+            if let Some(trial) = linearize(rays, &x_trial, loss)
+                && predicted > 0.0
+            {
+                let actual = eqs.cost - trial.cost;
+                let rho = actual / predicted;
+                if rho > LM_MIN_RELATIVE_DECREASE {
+                    accepted = Some((rho, actual, x_trial, trial));
+                }
+            }
+        }
+        match accepted {
+            Some((rho, actual, x_new, trial)) => {
+                let previous_cost = eqs.cost;
+                x = x_new;
+                eqs = trial;
+                lambda = (lambda * (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3)))
+                    .max(LM_MIN_LAMBDA);
+                nu = 2.0;
+                if actual <= LM_FUNCTION_TOLERANCE * previous_cost
+                    || eqs.g.amax() <= LM_GRADIENT_TOLERANCE
+                {
+                    return Ok((x, eqs));
+                }
+            }
+            None => {
+                lambda *= nu;
+                nu *= 2.0;
+                if lambda > LM_MAX_LAMBDA {
+                    return Err("the solver stopped: no step lowered the cost");
+                }
+            }
+        }
+    }
+    // Not converged within the iterations: the best pose found (its covariance and reprojection check decide).
+    Ok((x, eqs))
+}
+
+/// Cholesky factor `L` (lower) of a 6x6 symmetric matrix; `None` when a pivot falls below `min_relative_pivot`
+/// of its diagonal entry (as `lusar_geometry::lsq`'s factorisation).
+fn cholesky6(a: &Matrix6<f64>, min_relative_pivot: f64) -> Option<Matrix6<f64>> {
+    let mut l = Matrix6::zeros();
+    for j in 0..6 {
+        let original = a[(j, j)];
+        let d = original - (0..j).map(|k| l[(j, k)] * l[(j, k)]).sum::<f64>();
+        if !(original > 0.0 && original.is_finite() && d > min_relative_pivot * original) {
+            return None;
+        }
+        let ljj = d.sqrt();
+        l[(j, j)] = ljj;
+        for i in j + 1..6 {
+            let s = (0..j).map(|k| l[(i, k)] * l[(j, k)]).sum::<f64>();
+            l[(i, j)] = (a[(i, j)] - s) / ljj;
+        }
+    }
+    Some(l)
+}
+
+/// Solves `L Lᵀ x = b`.
+fn solve_cholesky6(l: &Matrix6<f64>, b: &Vector6<f64>) -> Vector6<f64> {
+    let mut y = *b;
+    for i in 0..6 {
+        let s = (0..i).map(|k| l[(i, k)] * y[k]).sum::<f64>();
+        y[i] = (y[i] - s) / l[(i, i)];
+    }
+    for i in (0..6).rev() {
+        let s = (i + 1..6).map(|k| l[(k, i)] * y[k]).sum::<f64>();
+        y[i] = (y[i] - s) / l[(i, i)];
+    }
+    y
+}
+
+/// `A⁻¹` of a symmetric positive definite 6x6 matrix by Cholesky, refused (as `lusar_geometry::lsq::covariance`
+/// at its default options) when a pivot falls below [`COVARIANCE_MIN_RELATIVE_PIVOT`] of its diagonal entry.
+fn cholesky_inverse6(a: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+    let l = cholesky6(a, COVARIANCE_MIN_RELATIVE_PIVOT)?;
+    let mut inv = Matrix6::zeros();
+    for c in 0..6 {
+        let col = solve_cholesky6(&l, &Vector6::from_fn(|i, _| f64::from(u8::from(i == c))));
+        inv.set_column(c, &col);
+    }
+    Some(inv)
 }
