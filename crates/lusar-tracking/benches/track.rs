@@ -60,8 +60,11 @@ fn bench(c: &mut Criterion) {
             Translation3::new(0.5, 0.0, 0.0),
             UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, 0.017)),
         );
-    let (_, report) = detect_marker(&rig, &marker, &l, &r, Some(&predicted), &cfg).unwrap();
+    let (roi_obs, report) =
+        detect_marker(&rig, &marker, &l, &r, Some(&predicted), &cfg).unwrap();
     assert_eq!(report.roi_hits, 4, "{report:?}");
+    // The ROI path must find exactly what the whole-image path finds on this frame.
+    assert_eq!(roi_obs, obs, "ROI and whole-image detections differ");
     let paper = PoseConfig {
         method: PoseMethod::Paper,
         ..PoseConfig::default()

@@ -185,8 +185,62 @@ fn agrees(points: &[(u32, Point2<f64>)], predicted: &[(u32, Point2<f64>)]) -> bo
     })
 }
 
-/// Paints a found face out of `img` (see the module documentation).
-fn mask_face(img: &mut GreyImage, face: &MarkerFace, points: &[(u32, Point2<f64>)]) {
+/// A found face's paint-out (see the module documentation): a convex quadrilateral (full-image pixels) and the
+/// grey it is filled with. Masks are kept as shapes and painted into whichever image is searched next (a crop or
+/// a copy of the whole image), so the whole image is never copied for the ROI searches.
+#[derive(Clone, Debug)]
+struct Mask {
+    corners: [Point2<f64>; 4],
+    /// The sign of the quadrilateral's orientation (inside: every edge's cross product has this sign or is 0).
+    sign: f64,
+    fill: u8,
+    /// Inclusive bounding box of the pixels to test, clamped to the image: `[x0, x1, y0, y1]`.
+    bounds: [i64; 4],
+}
+
+impl Mask {
+    /// Whether pixel `(x, y)` (full-image pixels) is painted.
+    #[inline]
+    fn contains(&self, x: f64, y: f64) -> bool {
+        let c = &self.corners;
+        (0..4).all(|k| {
+            let (a, b) = (c[k], c[(k + 1) % 4]);
+            self.sign * ((b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x)) >= 0.0
+        })
+    }
+
+    /// Paints the mask into `img`, whose pixel `(0, 0)` is pixel `(dx, dy)` of the full image.
+    fn apply(&self, img: &mut GreyImage, dx: u32, dy: u32) {
+        let (w, h) = (i64::from(img.width()), i64::from(img.height()));
+        let (dx, dy) = (i64::from(dx), i64::from(dy));
+        let [bx0, bx1, by0, by1] = self.bounds;
+        let (x0, x1) = (bx0.max(dx), bx1.min(dx + w - 1));
+        let (y0, y1) = (by0.max(dy), by1.min(dy + h - 1));
+        let data = img.data_mut();
+        for y in y0..=y1 {
+            let row = ((y - dy) * w) as usize;
+            // The quadrilateral is convex: its pixels on a row are one run.
+            let mut inside = false;
+            for x in x0..=x1 {
+                if self.contains(x as f64, y as f64) {
+                    data[row + (x - dx) as usize] = self.fill;
+                    inside = true;
+                } else if inside {
+                    break;
+                }
+            }
+        }
+    }
+}
+
+/// The paint-out of a found face in `img` (with the earlier `masks` painted into it); `None` when its homography
+/// is unusable.
+fn face_mask(
+    img: &GreyImage,
+    masks: &[Mask],
+    face: &MarkerFace,
+    points: &[(u32, Point2<f64>)],
+) -> Option<Mask> {
     let mut f = Vec::new();
     let mut px = Vec::new();
     for (id, q) in points {
@@ -195,39 +249,48 @@ fn mask_face(img: &mut GreyImage, face: &MarkerFace, points: &[(u32, Point2<f64>
             px.push(*q);
         }
     }
-    let Some(h) = homography(&f, &px) else {
-        return;
-    };
+    let h = homography(&f, &px)?;
     let m = MASK_MARGIN_SQUARES * face.square_mm;
     let [l, s] = face.size_mm();
-    let corners: Vec<Point2<f64>> = [(-m, -m), (l + m, -m), (l + m, s + m), (-m, s + m)]
-        .iter()
-        .filter_map(|&(x, y)| {
-            let q: Vector3<f64> = h * Vector3::new(x, y, 1.0);
-            (q.z.abs() > 0.0).then(|| Point2::new(q.x / q.z, q.y / q.z))
-        })
-        .collect();
-    // A homography from a few nearly collinear points can throw corners far away: then nothing is painted.
-    let (w, h) = (f64::from(img.width()), f64::from(img.height()));
-    let sane = |c: &Point2<f64>| {
-        c.x.is_finite() && c.y.is_finite() && c.x.abs() < 2.0 * w && c.y.abs() < 2.0 * h
-    };
-    if corners.len() != 4 || !corners.iter().all(sane) {
-        return;
+    let mut corners = [Point2::origin(); 4];
+    for (c, &(x, y)) in
+        corners
+            .iter_mut()
+            .zip(&[(-m, -m), (l + m, -m), (l + m, s + m), (-m, s + m)])
+    {
+        let q: Vector3<f64> = h * Vector3::new(x, y, 1.0);
+        if q.z.abs() <= 0.0 {
+            return None;
+        }
+        *c = Point2::new(q.x / q.z, q.y / q.z);
     }
-    fill_quad(img, &corners);
-}
-
-/// Fills the convex quadrilateral `corners` with the median grey of its outline.
-fn fill_quad(img: &mut GreyImage, corners: &[Point2<f64>]) {
-    let (w, hgt) = (img.width() as i64, img.height() as i64);
+    // A homography from a few nearly collinear points can throw corners far away: then nothing is painted.
+    let (w, hgt) = (f64::from(img.width()), f64::from(img.height()));
+    let sane = |c: &Point2<f64>| {
+        c.x.is_finite() && c.y.is_finite() && c.x.abs() < 2.0 * w && c.y.abs() < 2.0 * hgt
+    };
+    if !corners.iter().all(sane) {
+        return None;
+    }
+    // The fill: the median grey of the outline (as painted so far).
+    let value = |x: u32, y: u32| {
+        let v = img.get(x, y)?;
+        let (fx, fy) = (f64::from(x), f64::from(y));
+        Some(
+            masks
+                .iter()
+                .rev()
+                .find(|mk| mk.contains(fx, fy))
+                .map_or(v, |mk| mk.fill),
+        )
+    };
     let mut outline = Vec::new();
     for k in 0..4 {
         let (a, b) = (corners[k], corners[(k + 1) % 4]);
         let n = ((b - a).norm().ceil() as usize).max(1);
         for i in 0..n {
             let p = a + (b - a) * (i as f64 / n as f64);
-            if let Some(v) = img.get(p.x.round() as u32, p.y.round() as u32)
+            if let Some(v) = value(p.x.round() as u32, p.y.round() as u32)
                 && p.x >= 0.0
                 && p.y >= 0.0
             {
@@ -236,7 +299,7 @@ fn fill_quad(img: &mut GreyImage, corners: &[Point2<f64>]) {
         }
     }
     if outline.is_empty() {
-        return;
+        return None;
     }
     outline.sort_unstable();
     let fill = outline[outline.len() / 2];
@@ -246,48 +309,22 @@ fn fill_quad(img: &mut GreyImage, corners: &[Point2<f64>]) {
             a.x * b.y - a.y * b.x
         })
         .sum();
-    let sign = area2.signum();
-    let inside = |x: f64, y: f64| {
-        (0..4).all(|k| {
-            let (a, b) = (corners[k], corners[(k + 1) % 4]);
-            sign * ((b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x)) >= 0.0
-        })
-    };
-    let x0 = corners
-        .iter()
-        .map(|c| c.x)
-        .fold(f64::MAX, f64::min)
-        .floor()
-        .max(0.0) as i64;
-    let x1 = corners
-        .iter()
-        .map(|c| c.x)
-        .fold(f64::MIN, f64::max)
-        .ceil()
-        .min((w - 1) as f64) as i64;
-    let y0 = corners
-        .iter()
-        .map(|c| c.y)
-        .fold(f64::MAX, f64::min)
-        .floor()
-        .max(0.0) as i64;
-    let y1 = corners
-        .iter()
-        .map(|c| c.y)
-        .fold(f64::MIN, f64::max)
-        .ceil()
-        .min((hgt - 1) as f64) as i64;
-    let mut data = img.data().to_vec();
-    for y in y0..=y1 {
-        for x in x0..=x1 {
-            if inside(x as f64, y as f64) {
-                data[(y * w + x) as usize] = fill;
-            }
-        }
-    }
-    if let Ok(out) = GreyImage::from_raw(img.width(), img.height(), data) {
-        *img = out;
-    }
+    let (iw, ih) = (i64::from(img.width()), i64::from(img.height()));
+    let lo = |v: f64| v.floor().max(0.0) as i64;
+    let xs = corners.iter().map(|c| c.x);
+    let ys = corners.iter().map(|c| c.y);
+    let bounds = [
+        lo(xs.clone().fold(f64::MAX, f64::min)),
+        xs.fold(f64::MIN, f64::max).ceil().min((iw - 1) as f64) as i64,
+        lo(ys.clone().fold(f64::MAX, f64::min)),
+        ys.fold(f64::MIN, f64::max).ceil().min((ih - 1) as f64) as i64,
+    ];
+    Some(Mask {
+        corners,
+        sign: area2.signum(),
+        fill,
+        bounds,
+    })
 }
 
 /// The ROI of a face from its predicted pixels; `None` when fewer than two of its vertices are predicted inside.
@@ -356,17 +393,22 @@ fn detect_image(
     config: &DetectConfig,
     report: &mut SearchReport,
 ) -> Result<Vec<(u32, Point2<f64>)>> {
-    let mut work = img.clone();
     let predicted = predicted_camera_from_probe.map(|t| predicted_pixels(camera, t, marker));
     let mut out = Vec::new();
+    // Paint-outs of the faces found so far, and the whole image with them painted (made when first needed).
+    let mut masks: Vec<Mask> = Vec::new();
+    let mut work: Option<(GreyImage, usize)> = None;
     for fi in search_order(marker) {
         let face = &marker.faces[fi];
         let spec = strip_spec(face)?;
         let mut found = None;
         if let Some(pred) = &predicted
             && let Some(roi) = face_roi(face, pred, camera, config.roi_margin_squares)
-            && let Some(sub) = crop(&work, &roi)
+            && let Some(mut sub) = crop(img, &roi)
         {
+            for mk in &masks {
+                mk.apply(&mut sub, roi.x0, roi.y0);
+            }
             report.roi_searches += 1;
             if let Some(det) = detect_strip(&sub, &spec, &config.detector)? {
                 let pts = to_points(&det, face, f64::from(roi.x0), f64::from(roi.y0));
@@ -385,11 +427,23 @@ fn detect_image(
         }
         if found.is_none() {
             report.full_searches += 1;
-            found = detect_strip(&work, &spec, &config.detector)?
+            let searched = if masks.is_empty() {
+                img
+            } else {
+                let (w, painted) = work.get_or_insert_with(|| (img.clone(), 0));
+                for mk in &masks[*painted..] {
+                    mk.apply(w, 0, 0);
+                }
+                *painted = masks.len();
+                &*w
+            };
+            found = detect_strip(searched, &spec, &config.detector)?
                 .map(|d| to_points(&d, face, 0.0, 0.0));
         }
         if let Some(pts) = found {
-            mask_face(&mut work, face, &pts);
+            if let Some(mk) = face_mask(img, &masks, face, &pts) {
+                masks.push(mk);
+            }
             out.extend(pts);
         }
     }

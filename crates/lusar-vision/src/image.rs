@@ -113,6 +113,11 @@ impl GreyImage {
         &self.data
     }
 
+    /// The row-major pixels, writable (the size cannot change).
+    pub fn data_mut(&mut self) -> &mut [u8] {
+        &mut self.data
+    }
+
     /// The pixel at `(x, y)`, or `None` outside the image.
     pub fn get(&self, x: u32, y: u32) -> Option<u8> {
         if x < self.width && y < self.height {
