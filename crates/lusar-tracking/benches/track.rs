@@ -60,11 +60,18 @@ fn bench(c: &mut Criterion) {
             Translation3::new(0.5, 0.0, 0.0),
             UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, 0.017)),
         );
-    let (roi_obs, report) =
-        detect_marker(&rig, &marker, &l, &r, Some(&predicted), &cfg).unwrap();
+    let (roi_obs, report) = detect_marker(&rig, &marker, &l, &r, Some(&predicted), &cfg).unwrap();
     assert_eq!(report.roi_hits, 4, "{report:?}");
-    // The ROI path must find exactly what the whole-image path finds on this frame.
-    assert_eq!(roi_obs, obs, "ROI and whole-image detections differ");
+    // The ROI path must find what the whole-image path finds on this frame (`tests/roi_path.rs`: same ids, same
+    // pixels to 1e-3 px).
+    assert_eq!(roi_obs.points().len(), obs.points().len());
+    for (p, q) in obs.points().iter().zip(roi_obs.points()) {
+        assert_eq!(p.id, q.id);
+        for (a, b) in [(p.left, q.left), (p.right, q.right)] {
+            assert_eq!(a.is_some(), b.is_some());
+            assert!(a.zip(b).is_none_or(|(a, b)| (a - b).norm() < 1e-3));
+        }
+    }
     let paper = PoseConfig {
         method: PoseMethod::Paper,
         ..PoseConfig::default()

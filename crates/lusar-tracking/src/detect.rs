@@ -362,9 +362,11 @@ fn face_roi(
     let (xa, xb) = grow(xmin - m, xmax + m);
     let (ya, yb) = grow(ymin - m, ymax + m);
     let clamp = |v: f64, hi: u32| v.clamp(0.0, f64::from(hi)) as u32;
+    // An even origin: the crop's half-resolution pixels are then the whole image's, and so are its saddles.
+    let even = |v: u32| v & !1;
     let roi = Roi {
-        x0: clamp(xa.floor(), camera.width()),
-        y0: clamp(ya.floor(), camera.height()),
+        x0: even(clamp(xa.floor(), camera.width())),
+        y0: even(clamp(ya.floor(), camera.height())),
         x1: clamp(xb.ceil() + 1.0, camera.width()),
         y1: clamp(yb.ceil() + 1.0, camera.height()),
     };

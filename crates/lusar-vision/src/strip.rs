@@ -1012,14 +1012,22 @@ fn edge_points(
         // then the steps inside it: the crossing the full profile gives, at about a third of the samples. A second
         // crossing seen at either level (no clean edge) rejects the profile; a wiggle that crosses twice inside one
         // other 1 px interval is not seen.
-        let coarse: Vec<usize> = (0..=steps)
+        // The profile's two ends are `lo` and `hi` (the same points as steps 0 and `steps`).
+        let at = |i: usize| {
+            let d = (-reach + i as f64 * EDGE_PROFILE_STEP_PX).min(reach_pos);
+            match i {
+                0 => Some((d, lo)),
+                _ if i == steps && d == reach_pos => Some((d, hi)),
+                _ => at(i),
+            }
+        };
+        let coarse = (0..=steps)
             .step_by(COARSE_STEPS)
-            .chain((!steps.is_multiple_of(COARSE_STEPS)).then_some(steps))
-            .collect();
+            .chain((!steps.is_multiple_of(COARSE_STEPS)).then_some(steps));
         let mut prev: Option<Sample> = None;
         let mut bracket: Option<(Sample, Sample)> = None;
         let mut twice = false;
-        for &i in &coarse {
+        for i in coarse {
             let Some(cur) = at(i) else {
                 break;
             };
