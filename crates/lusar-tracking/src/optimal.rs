@@ -20,7 +20,8 @@
 //! corner.
 //!
 //! ## Start
-//! The paper's pose (unweighted) when at least 3 stereo points are usable; otherwise (one camera only, or too few
+//! The paper's closed form (unweighted absolute orientation, [`lusar_geometry::registration`]) on the stereo points
+//! triangulated by the midpoint of their rays, when at least 3 non-collinear stereo points are usable; otherwise (one camera only, or too few
 //! stereo pairs) the homography of the face with the most points in the camera with the most observations
 //! ([`crate::planar_pose`]), mapped to the left frame.
 //!
@@ -35,6 +36,7 @@
 
 use lusar_camera::{CameraModel, StereoRig};
 use lusar_geometry::lsq::{Loss, ResidualBlock, write_row_major};
+use lusar_geometry::registration::register_rigid;
 use lusar_geometry::transform::{
     isometry_from_params, params_from_isometry, transform_point_with_jacobians,
 };
@@ -43,7 +45,7 @@ use nalgebra::{Isometry3, Matrix2x6, Matrix3, Matrix6, Point2, Point3, Vector6};
 use crate::error::Result;
 use crate::marker::ProbeMarker;
 use crate::observation::{MarkerObservations, Side};
-use crate::paper::{self, MIN_STEREO_POINTS};
+use crate::paper::MIN_STEREO_POINTS;
 use crate::planar_pose::planar_pose;
 use crate::pose::{
     MIN_POINT_SPREAD_MM, MIN_POSE_POINTS, NotTracked, PoseConfig, PoseEstimate, PoseMethod,
@@ -80,6 +82,8 @@ const LM_MAX_DIAGONAL: f64 = 1e32;
 const LM_MIN_RELATIVE_DECREASE: f64 = 1e-3;
 /// Smallest relative pivot of the damped step's factorisation.
 const LM_STEP_MIN_RELATIVE_PIVOT: f64 = 1e-14;
+/// Rays whose directions' squared sine is below this are parallel (no midpoint): 1e-12 is ~1 µrad.
+const PARALLEL_RAYS: f64 = 1e-12;
 /// Smallest relative pivot of the covariance's factorisation: below it a parameter is a linear combination of the
 /// others to ~12 digits and the covariance would have ~4 significant digits left (`lsq::CovarianceOptions`).
 const COVARIANCE_MIN_RELATIVE_PIVOT: f64 = 1e-12;
@@ -220,22 +224,24 @@ fn start_pose(
     rig: &StereoRig,
     marker: &ProbeMarker,
     observations: &MarkerObservations,
-    config: &PoseConfig,
-) -> Result<Option<Isometry3<f64>>> {
-    let stereo = paper::stereo_points(rig, marker, observations, config.max_epipolar_px);
-    if stereo.len() >= MIN_STEREO_POINTS {
-        let unweighted = PoseConfig {
-            weighted_registration: false,
-            // The start only needs a pose: no conditioning limit on it.
-            max_position_sd_mm: f64::MAX,
-            max_rotation_sd_rad: f64::MAX,
-            ..config.clone()
-        };
-        if let PoseOutcome::Tracked(p) =
-            paper::register_points(rig, marker, observations, &stereo, &unweighted)?
+) -> Option<Isometry3<f64>> {
+    // The paper's closed form (unweighted absolute orientation) on midpoint-triangulated stereo points: the start
+    // needs no covariance and no refined triangulation, only a pose in the minimum's basin. Pairs were already
+    // checked against the epipolar geometry.
+    let (mut model, mut measured) = (Vec::new(), Vec::new());
+    for o in observations.points() {
+        if let (Some(l), Some(r), Some(mp)) = (o.left, o.right, marker.point(o.id))
+            && let Some(p) = midpoint(rig, &l, &r)
         {
-            return Ok(Some(p.camera_from_probe));
+            model.push(mp.position);
+            measured.push(p);
         }
+    }
+    if model.len() >= MIN_STEREO_POINTS
+        && line_spread_mm(&model) >= MIN_POINT_SPREAD_MM
+        && let Ok(fit) = register_rigid(&model, &measured)
+    {
+        return Some(fit.a_from_b);
     }
     // One camera: the face with the most points in the camera with the most observations.
     let side = if observations.num_on(Side::Left) >= observations.num_on(Side::Right) {
@@ -259,21 +265,36 @@ fn start_pose(
             best = Some((fi, f, px));
         }
     }
-    let Some((fi, f, px)) = best else {
-        return Ok(None);
-    };
+    let (fi, f, px) = best?;
     let camera = match side {
         Side::Left => &rig.left,
         Side::Right => &rig.right,
     };
-    let Some(cam_from_face) = planar_pose(camera, &f, &px) else {
-        return Ok(None);
-    };
+    let cam_from_face = planar_pose(camera, &f, &px)?;
     let cam_from_probe = cam_from_face * marker.faces[fi].probe_from_face.inverse();
-    Ok(Some(match side {
+    Some(match side {
         Side::Left => cam_from_probe,
         Side::Right => rig.right_from_left.inverse() * cam_from_probe,
-    }))
+    })
+}
+
+/// The midpoint of the shortest segment between the rays of a stereo pair (left-camera frame); `None` when a
+/// pixel cannot be undistorted, the rays are parallel or the point is not in front of both cameras.
+fn midpoint(rig: &StereoRig, left: &Point2<f64>, right: &Point2<f64>) -> Option<Point3<f64>> {
+    let a = rig.left.undistort_ray(left).ok()?;
+    let rl = rig.right_from_left.rotation.inverse();
+    // Right camera centre and ray in the left frame.
+    let c = -(rl * rig.right_from_left.translation.vector);
+    let b = rl * rig.right.undistort_ray(right).ok()?;
+    let (aa, ab, bb, ac, bc) = (a.dot(&a), a.dot(&b), b.dot(&b), a.dot(&c), b.dot(&c));
+    let d = aa * bb - ab * ab;
+    if !(d > PARALLEL_RAYS * aa * bb) {
+        return None;
+    }
+    // Minimise |s a − (c + u b)|².
+    let s = (bb * ac - ab * bc) / d;
+    let u = (ab * ac - aa * bc) / d;
+    (s > 0.0 && u > 0.0).then(|| Point3::from(0.5 * (a * s + c + b * u)))
 }
 
 /// The optimal method on a frame's observations (see the module documentation).
@@ -326,7 +347,7 @@ pub fn estimate(
     if spread_mm < MIN_POINT_SPREAD_MM {
         return Ok(PoseOutcome::NotTracked(NotTracked::Collinear { spread_mm }));
     }
-    let Some(start) = start_pose(rig, marker, &obs, config)? else {
+    let Some(start) = start_pose(rig, marker, &obs) else {
         return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
             detail: "no starting pose (degenerate points)".into(),
         }));
