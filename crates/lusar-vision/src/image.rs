@@ -161,16 +161,24 @@ impl GreyImage {
                 d[o + wu + 1] as f32,
             )
         } else {
-            (
-                self.get_clamped(xi, yi) as f32,
-                self.get_clamped(xi + 1, yi) as f32,
-                self.get_clamped(xi, yi + 1) as f32,
-                self.get_clamped(xi + 1, yi + 1) as f32,
-            )
+            self.corners_clamped(xi, yi)
         };
         let top = p00 + fx * (p10 - p00);
         let bottom = p01 + fx * (p11 - p01);
         top + fy * (bottom - top)
+    }
+
+    /// The four pixels `(xi, yi)`, `(xi + 1, yi)`, `(xi, yi + 1)`, `(xi + 1, yi + 1)` with coordinates clamped into
+    /// the image: [`GreyImage::bilinear`]'s rare path near the border, kept out of its inlined body.
+    #[cold]
+    #[inline(never)]
+    fn corners_clamped(&self, xi: i64, yi: i64) -> (f32, f32, f32, f32) {
+        (
+            self.get_clamped(xi, yi) as f32,
+            self.get_clamped(xi + 1, yi) as f32,
+            self.get_clamped(xi, yi + 1) as f32,
+            self.get_clamped(xi + 1, yi + 1) as f32,
+        )
     }
 
     /// The image at half resolution: each pixel the mean of a 2x2 block (a trailing odd row or column is dropped);

@@ -80,11 +80,20 @@ fn gradient_orthogonality(image: &GreyImage, x0: f64, y0: f64, half: f64) -> Opt
     // moves; row-major, so the weighted sums vectorise.
     let mut centre = (i64::MIN, i64::MIN);
     let n = side * side;
-    let (mut txx, mut txy, mut tyy) = (vec![0.0f64; n], vec![0.0f64; n], vec![0.0f64; n]);
+    // One allocation for the window's buffers: three tensor planes of n, then five rows of `side`.
+    let mut buf = vec![0.0f64; 3 * n + 5 * side];
+    let (txx, rest) = buf.split_at_mut(n);
+    let (txy, rest) = rest.split_at_mut(n);
+    let (tyy, rest) = rest.split_at_mut(n);
+    let (rel, rest) = rest.split_at_mut(side);
+    let (gauss, rest) = rest.split_at_mut(side);
+    let (wx, rest) = rest.split_at_mut(side);
+    let (wy, wxr) = rest.split_at_mut(side);
     // Offsets from the window centre, and the Gaussian exp(-d² / h²) of each.
-    let rel: Vec<f64> = (0..side).map(|k| (k as i64 - hw) as f64).collect();
-    let gauss: Vec<f64> = rel.iter().map(|d| (-d * d * inv_h2).exp()).collect();
-    let (mut wx, mut wy, mut wxr) = (vec![0.0f64; side], vec![0.0f64; side], vec![0.0f64; side]);
+    for (k, (r, g)) in rel.iter_mut().zip(gauss.iter_mut()).enumerate() {
+        *r = (k as i64 - hw) as f64;
+        *g = (-*r * *r * inv_h2).exp();
+    }
     let (iw, ih) = (image.width() as i64, image.height() as i64);
     let d = image.data();
     let stride = iw as usize;
@@ -138,14 +147,14 @@ fn gradient_orthogonality(image: &GreyImage, x0: f64, y0: f64, half: f64) -> Opt
                 w[c - k] = gauss[c - k] * dn;
             }
         };
-        weights(qx - cx as f64, &mut wx);
-        weights(qy - cy as f64, &mut wy);
-        for ((a, w), r) in wxr.iter_mut().zip(&wx).zip(&rel) {
+        weights(qx - cx as f64, wx);
+        weights(qy - cy as f64, wy);
+        for ((a, w), r) in wxr.iter_mut().zip(wx.iter()).zip(rel.iter()) {
             *a = w * r;
         }
         // Σ w g gᵀ (p - c) with p - c = (rel_i, rel_j): the x part through wxr, the y part by the row's offset.
         let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for (j, (&w, &ry)) in wy.iter().zip(&rel).enumerate() {
+        for (j, (&w, &ry)) in wy.iter().zip(rel.iter()).enumerate() {
             let r = j * side..(j + 1) * side;
             let (rxx, rxy, ryy) = (&txx[r.clone()], &txy[r.clone()], &tyy[r]);
             let (mut sxx, mut sxy, mut syy, mut sxxr, mut sxyr) = (0.0, 0.0, 0.0, 0.0, 0.0);
