@@ -51,6 +51,7 @@ pub mod refine;
 pub mod saddle;
 pub mod scratch;
 pub mod strip;
+mod strip_border;
 
 pub use blob::{Blob, BlobConfig, detect_blobs};
 pub use board::{BoardSpec, SquareColour};

@@ -58,6 +58,7 @@
 //!    and at its column's end. On the virtual lab's probe views (`lusar-sim`'s `tests/probe_frames.rs`) this took
 //!    the border vertices from 4.1 / 5.1 px RMS (worst 15.8 px) to 0.16 / 0.07 px (worst 1.5 px).
 
+macro_rules! dbgs { ($($t:tt)*) => { if std::env::var_os("LUSAR_STRIP_DEBUG").is_some() { eprintln!($($t)*) } } }
 use crate::board::SquareColour;
 use crate::detector::DetectorConfig;
 use crate::error::{Result, VisionError};
@@ -86,11 +87,11 @@ const GAP_TOLERANCE: f64 = 0.15;
 /// Contrast (grey levels) assumed when classifying an end before the strip's contrast is measured.
 const ROUGH_CONTRAST: f32 = 40.0;
 /// Positions (fractions of a square) along an edge segment where edge points are measured: away from its ends.
-const EDGE_SAMPLES: [f64; 5] = [0.2, 0.35, 0.5, 0.65, 0.8];
+pub(crate) const EDGE_SAMPLES: [f64; 5] = [0.2, 0.35, 0.5, 0.65, 0.8];
 /// Half length of an edge profile (fraction of a square): inside the squares either side, short of the next edge.
-const EDGE_PROFILE_REACH: f64 = 0.3;
+pub(crate) const EDGE_PROFILE_REACH: f64 = 0.3;
 /// Step of an edge profile (pixels).
-const EDGE_PROFILE_STEP_PX: f64 = 0.25;
+pub(crate) const EDGE_PROFILE_STEP_PX: f64 = 0.25;
 /// The edge profile is first scanned every this many steps (1 px), then step by step where it crosses.
 const COARSE_STEPS: usize = 4;
 /// Fewest edge points for a line (one clean segment gives up to 5).
@@ -141,7 +142,7 @@ const SAMPLE_RADIUS: f64 = 0.2;
 /// are 9 mm wide and carry two 3.2 mm squares, leaving 1.3 mm (0.4 square) of tape beyond each long border before
 /// the probe body's dark edge; half of it (0.2) stays clear of that edge's blur at the rendered views' 10-20 px
 /// squares. Reaching further lets the second edge pull the border's 50 % crossing and the tape level.
-const BEYOND_REACH: f64 = 0.2;
+pub(crate) const BEYOND_REACH: f64 = 0.2;
 /// Tape samples beyond a border are centred this fraction of a square past it (clear of the border's blur, inside
 /// [`BEYOND_REACH`] with [`TAPE_SAMPLE_RADIUS`]).
 const TAPE_SAMPLE_OUT: f64 = 0.14;
@@ -250,18 +251,18 @@ pub struct StripDetection {
     pub points: Vec<StripPoint>,
 }
 
-type P = [f64; 2];
+pub(crate) type P = [f64; 2];
 
-fn add(a: P, b: P) -> P {
+pub(crate) fn add(a: P, b: P) -> P {
     [a[0] + b[0], a[1] + b[1]]
 }
-fn sub(a: P, b: P) -> P {
+pub(crate) fn sub(a: P, b: P) -> P {
     [a[0] - b[0], a[1] - b[1]]
 }
-fn mul(a: P, s: f64) -> P {
+pub(crate) fn mul(a: P, s: f64) -> P {
     [a[0] * s, a[1] * s]
 }
-fn norm(a: P) -> f64 {
+pub(crate) fn norm(a: P) -> f64 {
     a[0].hypot(a[1])
 }
 /// The perpendicular giving the board's chirality: `u.x * v.y - u.y * v.x > 0`.
@@ -399,6 +400,7 @@ fn classify_end(img: &GreyImage, q: P, w: P, v: P, s: f64, contrast: f32) -> End
         // The next square's centre is out of the image: look just past the end's edge instead.
         out = beyond(NEAR_BEYOND_SQUARES, NEAR_BEYOND_RADIUS * s);
     }
+    dbgs!("classify_end q {:?} w {:?} v {:?} contrast {} sq {:?} out {:?}", q, w, v, contrast, sq, out);
     let ([Some(s0), Some(s1)], [Some(o0), Some(o1)]) = (sq, out) else {
         return End::Unknown;
     };
@@ -440,6 +442,7 @@ pub fn detect_strip(
     );
     let min_contrast = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
     let Some(coarse) = inner_row(img, half.as_ref(), n_sq, min_contrast, cfg) else {
+        dbgs!("strip{} reject line 444", spec.squares_long);
         return Ok(None);
     };
     identify_strip(img, spec, cfg, min_contrast, coarse)
@@ -495,6 +498,7 @@ fn inner_row(
         }
         if coarse.len() as i64 >= n_sq - 1 {
             // Complete (or too long: the wrong strip, which full resolution cannot shorten).
+            dbgs!("inner_row half n_sq {} coarse {}", n_sq, coarse.len());
             return (coarse.len() as i64 == n_sq - 1).then_some(coarse);
         }
         region = if search.prechecked < MIN_INNER {
@@ -516,6 +520,7 @@ fn inner_row(
             }
         }
     }
+    dbgs!("inner_row n_sq {} coarse {}", n_sq, coarse.len());
     (coarse.len() >= MIN_INNER && (coarse.len() as i64) < n_sq).then_some(coarse)
 }
 
@@ -572,6 +577,7 @@ fn identify_strip(
         }
     }
     let m = coarse.len();
+    dbgs!("coarse {:?}", coarse);
     // Refine the inner corners.
     let mut q: Vec<P> = Vec::with_capacity(m);
     for (k, &c) in coarse.iter().enumerate() {
@@ -582,6 +588,7 @@ fn identify_strip(
         };
         let hw = half_window(INNER_WINDOW_RATIO, norm(sub(nb, c)));
         let Some(r) = refine::refine(img, c[0], c[1], hw, cfg.refine) else {
+            dbgs!("strip{} reject line 586", spec.squares_long);
             return Ok(None);
         };
         q.push([r.x, r.y]);
@@ -610,6 +617,7 @@ fn identify_strip(
         };
         let d = 0.5 * (pp + mm - pm - mp);
         if d.abs() < min_contrast {
+            dbgs!("strip{} reject line 614", spec.squares_long);
             return Ok(None);
         }
         // Square before corner k on the -v side is at q - u/2 - v/2 (part of "mm"): dark iff d < 0.
@@ -617,6 +625,7 @@ fn identify_strip(
         // Observed square a = k on the -v side; normalise to a = 0: flips with each k.
         let p0 = dark_before_minus ^ (k % 2 == 1);
         if parity.is_some_and(|p| p != p0) {
+            dbgs!("strip{} reject line 621", spec.squares_long);
             return Ok(None);
         }
         parity = Some(p0);
@@ -624,6 +633,7 @@ fn identify_strip(
         coloured += 1;
     }
     let Some(dark00) = parity.filter(|_| coloured >= MIN_COLOURED) else {
+        dbgs!("strip{} reject line 628", spec.squares_long);
         return Ok(None);
     };
     let contrast = contrast_sum / coloured as f32; // bright minus dark
@@ -661,6 +671,7 @@ fn identify_strip(
     let end1 = classify_end(img, q[m - 1], u[m - 1], v[m - 1], s_last, contrast);
     if end0 == End::Continues || end1 == End::Continues {
         // A longer board, or a missed corner: not trusted.
+        dbgs!("strip{} reject continues ends {:?} {:?} m {}", spec.squares_long, end0, end1, m);
         return Ok(None);
     }
     // Placements: forward (observed k -> c = c0 + k, observed -v side -> r = 0) or reverse (k -> c = c0 - k,
@@ -713,7 +724,7 @@ fn identify_strip(
             };
             if v0(*a) <= v0(*b) { *a } else { *b }
         }
-        _ => return Ok(None),
+        _ => { dbgs!("strip{} reject line {} placements {:?} ends {:?} {:?} m {}", spec.squares_long, 717, placements, end0, end1, m); return Ok(None) }
     };
     let (forward, c0) = chosen;
     let mut points: Vec<StripPoint> = Vec::new();
@@ -725,100 +736,21 @@ fn identify_strip(
     for (k, &qk) in q.iter().enumerate() {
         push(id_of(forward, c0, k as i64, 0), qk, true);
     }
-    // Long-border vertices of each inner corner's column, each on its column's edge line, then each on the line
-    // through the other vertices of its border.
-    let mut border: Vec<[Option<P>; 2]> = vec![[None, None]; m];
-    for k in 0..m {
-        let s = norm(u[k]);
-        for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
-            let pred = add(q[k], mul(v[k], sign));
-            border[k][si] = refine_border(img, pred, u[k], mul(v[k], sign), s, contrast, false)
-                .filter(|&p| column_dir[k].is_none_or(|d| on_column(p, q[k], d, s)));
-        }
-    }
-    let mut border_line: [Option<(P, P)>; 2] = [None, None];
-    for (si, line) in border_line.iter_mut().enumerate() {
-        *line = validate_collinear(&mut border, si, &u);
-    }
-    for (k, b) in border.iter().enumerate() {
-        for (si, p) in b.iter().enumerate() {
-            if let Some(p) = p {
-                push(
-                    id_of(forward, c0, k as i64, if si == 0 { -1 } else { 1 }),
-                    *p,
-                    true,
-                );
-            }
-        }
-    }
-    // The inner row's line, for the end columns' row vertices.
-    let row_line = fit_line(&q);
-    // End columns.
-    for (end, k, dir) in [(end0, 0usize, -1.0), (end1, m - 1, 1.0)] {
-        if end != End::Tape {
-            continue;
-        }
-        let s = norm(u[k]);
-        let w = mul(u[k], dir);
-        let kk = if dir < 0.0 { -1 } else { m as i64 };
-        let t_pred = add(q[k], w);
-        let Some(t) = refine_border(img, t_pred, v[k], w, s, contrast, false).filter(|&t| {
-            row_line.is_none_or(|(c, d)| line_dist(t, c, d) < MAX_BORDER_LINE_DIST * s)
-        }) else {
-            continue;
-        };
-        push(id_of(forward, c0, kk, 0), t, true);
-        let mut corners: [Option<(P, bool)>; 2] = [None, None];
-        for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
-            let pred = add(t, mul(v[k], sign));
-            // On its long border's line and where the end column ends (the nearest inner corner's measured
-            // across vector); with neither to check against, not reported.
-            if let Some(p) =
-                refine_border(img, pred, w, mul(v[k], sign), s, contrast, true).filter(|&p| {
-                    (border_line[si].is_some() || column_dir[k].is_some())
-                        && border_line[si]
-                            .is_none_or(|(c, d)| line_dist(p, c, d) < MAX_BORDER_LINE_DIST * s)
-                        && column_dir[k].is_none_or(|d| on_column(p, t, d, s))
-                })
-            {
-                corners[si] = Some((p, true));
-            }
-        }
-        // A corner with no structure: intersection of the end column's line and the long border's line.
-        for si in 0..2 {
-            if corners[si].is_some() {
-                continue;
-            }
-            let Some((other, _)) = corners[1 - si] else {
-                continue;
-            };
-            let k2 = if dir < 0.0 {
-                (k + 1).min(m - 1)
-            } else {
-                k.saturating_sub(1)
-            };
-            let (Some(b1), Some(b2)) = (border[k][si], border[k2][si]) else {
-                continue;
-            };
-            if k2 == k {
-                continue;
-            }
-            if let Some(x) = intersect(t, other, b1, b2) {
-                corners[si] = Some((x, false));
-            }
-        }
-        for (si, c) in corners.iter().enumerate() {
-            if let Some((p, meas)) = c {
-                push(
-                    id_of(forward, c0, kk, if si == 0 { -1 } else { 1 }),
-                    *p,
-                    *meas,
-                );
-            }
-        }
+    // Border vertices: intersections of fitted edge lines (crate::strip_border).
+    let row = crate::strip_border::Row {
+        q: &q,
+        u: &u,
+        v: &v,
+        column_dir: &column_dir,
+        ends: [end0 == End::Tape, end1 == End::Tape],
+        contrast,
+    };
+    for b in crate::strip_border::border_vertices(img, &row) {
+        push(id_of(forward, c0, b.col, b.side), b.xy, b.measured);
     }
     points.sort_by_key(|p| p.id);
     points.dedup_by_key(|p| p.id);
+    dbgs!("strip{} ids {:?}", spec.squares_long, points.iter().map(|p| p.id).collect::<Vec<_>>());
     Ok(Some(StripDetection {
         spec: *spec,
         points,
@@ -832,74 +764,20 @@ fn on_column(p: P, q: P, d: P, s: f64) -> bool {
     let len = norm(d).max(1e-9);
     let w = sub(p, q);
     let along = (w[0] * d[0] + w[1] * d[1]).abs() / len;
-    line_dist(p, q, d) < MAX_BORDER_LINE_DIST * s
-        && (along - len).abs() < MAX_BORDER_LENGTH_ERR * len
+    let ok = line_dist(p, q, d) < MAX_BORDER_LINE_DIST * s
+        && (along - len).abs() < MAX_BORDER_LENGTH_ERR * len;
+    if !ok { dbgs!("  on_column fail p {:?} q {:?} d {:?} dist {} along {} len {}", p, q, d, line_dist(p, q, d), along, len); }
+    ok
 }
 
 /// Distance of `p` from the line through `c` with direction `d` (any length).
-fn line_dist(p: P, c: P, d: P) -> f64 {
+pub(crate) fn line_dist(p: P, c: P, d: P) -> f64 {
     let w = sub(p, c);
     (w[0] * d[1] - w[1] * d[0]).abs() / norm(d).max(1e-12)
 }
 
-/// Rejects long-border vertices (side `si` of `border`) off the line through the others: repeatedly, the vertex
-/// farthest from the line fitted to the others is dropped while farther than [`MAX_BORDER_LINE_DIST`] of its
-/// square. With fewer than three vertices no vertex can be checked this way (two define the line; they stay, as
-/// checked against their columns), unless some were rejected (then none is kept). Returns the final line through the kept vertices (`None` if fewer than
-/// [`MIN_EDGE_POINTS`]).
-fn validate_collinear(border: &mut [[Option<P>; 2]], si: usize, u: &[P]) -> Option<(P, P)> {
-    let mut rejected = false;
-    loop {
-        let kept: Vec<usize> = (0..border.len())
-            .filter(|&k| border[k][si].is_some())
-            .collect();
-        if kept.len() < MIN_EDGE_POINTS {
-            if rejected {
-                // The border disagreed with itself and too few are left to tell which agree: none is trusted.
-                for &k in &kept {
-                    border[k][si] = None;
-                }
-            }
-            return None;
-        }
-        let mut worst: Option<(usize, f64)> = None;
-        for &k in &kept {
-            let others: Vec<P> = kept
-                .iter()
-                .filter(|&&j| j != k)
-                .filter_map(|&j| border[j][si])
-                .collect();
-            let (Some(p), Some((c, d))) = (border[k][si], fit_line_any(&others)) else {
-                continue;
-            };
-            let rel = line_dist(p, c, d) / norm(u[k]).max(1e-9);
-            if rel > MAX_BORDER_LINE_DIST && worst.is_none_or(|(_, w)| rel > w) {
-                worst = Some((k, rel));
-            }
-        }
-        match worst {
-            Some((k, _)) => {
-                border[k][si] = None;
-                rejected = true;
-            }
-            None => {
-                let pts: Vec<P> = kept.iter().filter_map(|&k| border[k][si]).collect();
-                return fit_line(&pts);
-            }
-        }
-    }
-}
-
-/// [`fit_line`] for two points or more.
-fn fit_line_any(pts: &[P]) -> Option<(P, P)> {
-    match pts {
-        [a, b] => Some((*a, sub(*b, *a))),
-        _ => fit_line(pts),
-    }
-}
-
 /// Intersection of line (a1, a2) with line (b1, b2).
-fn intersect(a1: P, a2: P, b1: P, b2: P) -> Option<P> {
+pub(crate) fn intersect(a1: P, a2: P, b1: P, b2: P) -> Option<P> {
     let (da, db) = (sub(a2, a1), sub(b2, b1));
     let den = da[0] * db[1] - da[1] * db[0];
     if den.abs() < 1e-9 * norm(da) * norm(db) {
@@ -940,6 +818,7 @@ fn refine_border(
         let t = tape.iter().sum::<f32>() / 3.0;
         let spread = tape.iter().fold(0.0f32, |a, &x| a.max((x - t).abs()));
         if spread > TAPE_UNIFORMITY * contrast || (inside - t).abs() < TAPE_CONTRAST * contrast {
+            dbgs!("  rb corner {:?} fail tape {:?} inside {} contrast {}", pred, tape, inside, contrast);
             return None;
         }
     } else {
@@ -950,6 +829,7 @@ fn refine_border(
             || (t0 - t1).abs() > TAPE_UNIFORMITY * contrast
             || (t - a).abs().max((t - b).abs()) < TAPE_CONTRAST * contrast
         {
+            dbgs!("  rb T {:?} fail a {} b {} t0 {} t1 {} contrast {}", pred, a, b, t0, t1, contrast);
             return None;
         }
     }
@@ -967,9 +847,12 @@ fn refine_border(
     let p = [res.x, res.y];
     // Only the line intersection is reported: the gradient refiner alone is pulled by a nearby second edge.
     if norm(sub(p, pred)) >= MAX_BORDER_SHIFT * s {
+        dbgs!("  rb {:?} fail shift {:?}", pred, p);
         return None;
     }
-    sharpen(img, p, along, out, contrast, corner)
+    let r = sharpen(img, p, along, out, contrast, corner);
+    if r.is_none() { dbgs!("  rb {:?} fail sharpen", pred); }
+    r
 }
 
 /// Positions where an edge crosses the segment `start + t * along` (`t` in 0.2..0.8), found on profiles along the
@@ -1063,7 +946,7 @@ type Sample = (usize, (f64, f64));
 
 /// Total-least-squares line through points: (centroid, unit direction); `None` for fewer than
 /// [`MIN_EDGE_POINTS`].
-fn fit_line(pts: &[P]) -> Option<(P, P)> {
+pub(crate) fn fit_line(pts: &[P]) -> Option<(P, P)> {
     if pts.len() < MIN_EDGE_POINTS {
         return None;
     }
