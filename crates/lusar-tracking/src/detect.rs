@@ -5,6 +5,8 @@
 //! - Faces are searched longest first. `detect_strip` takes the longest run of saddles in the image, so with the
 //!   7x2 in view a 6x2 search would find the 7x2's row and give nothing: each found face is therefore painted out
 //!   (its board plus half a square, filled with the grey of its surroundings) before the next face is searched.
+//!   A face missed is searched once more after another face has been painted out (the other face's row may
+//!   have been the longest in the image).
 //! - Ids: `face.id_offset + strip id` (the strip's ids are the face's local ids, `crate::marker`).
 //! - With a predicted pose, each face is first searched in the bounding box of its predicted vertices in that image,
 //!   grown by [`DetectConfig::roi_margin_squares`] squares. A detection there is accepted only if every one of its
@@ -359,7 +361,20 @@ fn detect_image(
     let mut work = img.clone();
     let predicted = predicted_camera_from_probe.map(|t| predicted_pixels(camera, t, marker));
     let mut out = Vec::new();
-    for fi in search_order(marker) {
+    // Faces in search order, each with the number of faces painted out when it was missed: a missed face is
+    // searched once more after another face has been painted out (the longest saddle row in the image, which
+    // the strip detector takes, may have been that face's: a sharp 6x2 beside a dim, foreshortened 7x2).
+    let mut order: Vec<(usize, Option<usize>)> = search_order(marker)
+        .into_iter()
+        .map(|f| (f, None))
+        .collect();
+    let mut painted = 0usize;
+    let mut next = 0;
+    while let Some(&(fi, missed_at)) = order.get(next) {
+        next += 1;
+        if missed_at == Some(painted) {
+            continue;
+        }
         let face = &marker.faces[fi];
         let spec = strip_spec(face)?;
         let mut found = None;
@@ -391,6 +406,9 @@ fn detect_image(
         if let Some(pts) = found {
             mask_face(&mut work, face, &pts);
             out.extend(pts);
+            painted += 1;
+        } else if missed_at.is_none() {
+            order.push((fi, Some(painted)));
         }
     }
     Ok(out)

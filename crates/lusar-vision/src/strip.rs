@@ -400,7 +400,15 @@ fn classify_end(img: &GreyImage, q: P, w: P, v: P, s: f64, contrast: f32) -> End
         // The next square's centre is out of the image: look just past the end's edge instead.
         out = beyond(NEAR_BEYOND_SQUARES, NEAR_BEYOND_RADIUS * s);
     }
-    dbgs!("classify_end q {:?} w {:?} v {:?} contrast {} sq {:?} out {:?}", q, w, v, contrast, sq, out);
+    dbgs!(
+        "classify_end q {:?} w {:?} v {:?} contrast {} sq {:?} out {:?}",
+        q,
+        w,
+        v,
+        contrast,
+        sq,
+        out
+    );
     let ([Some(s0), Some(s1)], [Some(o0), Some(o1)]) = (sq, out) else {
         return End::Unknown;
     };
@@ -671,7 +679,13 @@ fn identify_strip(
     let end1 = classify_end(img, q[m - 1], u[m - 1], v[m - 1], s_last, contrast);
     if end0 == End::Continues || end1 == End::Continues {
         // A longer board, or a missed corner: not trusted.
-        dbgs!("strip{} reject continues ends {:?} {:?} m {}", spec.squares_long, end0, end1, m);
+        dbgs!(
+            "strip{} reject continues ends {:?} {:?} m {}",
+            spec.squares_long,
+            end0,
+            end1,
+            m
+        );
         return Ok(None);
     }
     // Placements: forward (observed k -> c = c0 + k, observed -v side -> r = 0) or reverse (k -> c = c0 - k,
@@ -724,7 +738,18 @@ fn identify_strip(
             };
             if v0(*a) <= v0(*b) { *a } else { *b }
         }
-        _ => { dbgs!("strip{} reject line {} placements {:?} ends {:?} {:?} m {}", spec.squares_long, 717, placements, end0, end1, m); return Ok(None) }
+        _ => {
+            dbgs!(
+                "strip{} reject line {} placements {:?} ends {:?} {:?} m {}",
+                spec.squares_long,
+                717,
+                placements,
+                end0,
+                end1,
+                m
+            );
+            return Ok(None);
+        }
     };
     let (forward, c0) = chosen;
     let mut points: Vec<StripPoint> = Vec::new();
@@ -750,7 +775,11 @@ fn identify_strip(
     }
     points.sort_by_key(|p| p.id);
     points.dedup_by_key(|p| p.id);
-    dbgs!("strip{} ids {:?}", spec.squares_long, points.iter().map(|p| p.id).collect::<Vec<_>>());
+    dbgs!(
+        "strip{} ids {:?}",
+        spec.squares_long,
+        points.iter().map(|p| p.id).collect::<Vec<_>>()
+    );
     Ok(Some(StripDetection {
         spec: *spec,
         points,
@@ -766,7 +795,17 @@ fn on_column(p: P, q: P, d: P, s: f64) -> bool {
     let along = (w[0] * d[0] + w[1] * d[1]).abs() / len;
     let ok = line_dist(p, q, d) < MAX_BORDER_LINE_DIST * s
         && (along - len).abs() < MAX_BORDER_LENGTH_ERR * len;
-    if !ok { dbgs!("  on_column fail p {:?} q {:?} d {:?} dist {} along {} len {}", p, q, d, line_dist(p, q, d), along, len); }
+    if !ok {
+        dbgs!(
+            "  on_column fail p {:?} q {:?} d {:?} dist {} along {} len {}",
+            p,
+            q,
+            d,
+            line_dist(p, q, d),
+            along,
+            len
+        );
+    }
     ok
 }
 
@@ -818,7 +857,13 @@ fn refine_border(
         let t = tape.iter().sum::<f32>() / 3.0;
         let spread = tape.iter().fold(0.0f32, |a, &x| a.max((x - t).abs()));
         if spread > TAPE_UNIFORMITY * contrast || (inside - t).abs() < TAPE_CONTRAST * contrast {
-            dbgs!("  rb corner {:?} fail tape {:?} inside {} contrast {}", pred, tape, inside, contrast);
+            dbgs!(
+                "  rb corner {:?} fail tape {:?} inside {} contrast {}",
+                pred,
+                tape,
+                inside,
+                contrast
+            );
             return None;
         }
     } else {
@@ -829,7 +874,15 @@ fn refine_border(
             || (t0 - t1).abs() > TAPE_UNIFORMITY * contrast
             || (t - a).abs().max((t - b).abs()) < TAPE_CONTRAST * contrast
         {
-            dbgs!("  rb T {:?} fail a {} b {} t0 {} t1 {} contrast {}", pred, a, b, t0, t1, contrast);
+            dbgs!(
+                "  rb T {:?} fail a {} b {} t0 {} t1 {} contrast {}",
+                pred,
+                a,
+                b,
+                t0,
+                t1,
+                contrast
+            );
             return None;
         }
     }
@@ -851,7 +904,9 @@ fn refine_border(
         return None;
     }
     let r = sharpen(img, p, along, out, contrast, corner);
-    if r.is_none() { dbgs!("  rb {:?} fail sharpen", pred); }
+    if r.is_none() {
+        dbgs!("  rb {:?} fail sharpen", pred);
+    }
     r
 }
 

@@ -141,7 +141,14 @@ impl Row<'_> {
 
 /// The 50 % crossing on the profile `x + t n`, `t` in `[-reach_in, reach_out]` (pixels), between its two ends'
 /// levels; `None` when they differ by less than `min_step`, the profile leaves the image, or it crosses twice.
-fn crossing(img: &GreyImage, x: P, n: P, reach_in: f64, reach_out: f64, min_step: f32) -> Option<P> {
+fn crossing(
+    img: &GreyImage,
+    x: P,
+    n: P,
+    reach_in: f64,
+    reach_out: f64,
+    min_step: f32,
+) -> Option<P> {
     let f = |t: f64| {
         let p = add(x, mul(n, t));
         img.contains(p[0] as f32, p[1] as f32, 1.0)
@@ -152,7 +159,9 @@ fn crossing(img: &GreyImage, x: P, n: P, reach_in: f64, reach_out: f64, min_step
         return None;
     }
     let mid = 0.5 * (lo + hi);
-    let steps = ((reach_in + reach_out) / EDGE_PROFILE_STEP_PX).ceil().max(1.0) as usize;
+    let steps = ((reach_in + reach_out) / EDGE_PROFILE_STEP_PX)
+        .ceil()
+        .max(1.0) as usize;
     let mut found = None;
     let mut prev = (-reach_in, lo);
     for i in 1..=steps {
@@ -229,7 +238,12 @@ fn robust_line(pts: &[P], min: usize, outlier: f64, max_rms: f64) -> Option<(P, 
 
 /// Edge points of the long border on side `side` (`±1`), one profile set per square, centred on `centre(j)` (the
 /// border's current estimate at column `j`).
-fn long_border_points(img: &GreyImage, row: &Row, side: i64, centre: &dyn Fn(i64) -> P) -> Vec<EdgePoint> {
+fn long_border_points(
+    img: &GreyImage,
+    row: &Row,
+    side: i64,
+    centre: &dyn Fn(i64) -> P,
+) -> Vec<EdgePoint> {
     let (lo, hi) = row.columns();
     let min_step = EDGE_MIN_CONTRAST * row.contrast;
     let mut out = Vec::new();
@@ -262,7 +276,12 @@ fn local_line(pts: &[EdgePoint], j: i64, s: f64) -> Option<(P, P)> {
         .filter(|(sq, _)| *sq >= j - LOCAL_SQUARES && *sq < j + LOCAL_SQUARES)
         .map(|(_, p)| *p)
         .collect();
-    robust_line(&local, MIN_LINE_POINTS, OUTLIER_SQUARES * s, MAX_FIT_RMS * s)
+    robust_line(
+        &local,
+        MIN_LINE_POINTS,
+        OUTLIER_SQUARES * s,
+        MAX_FIT_RMS * s,
+    )
 }
 
 /// Whether `x`, a vertex predicted at `pred` at a distance `expected` (px) from `from`, is plausible.
@@ -386,12 +405,20 @@ pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
         let both = halves[0].len() >= 2 && halves[1].len() >= 2;
         let all: Vec<P> = halves.concat();
         let end_line = if both {
-            robust_line(&all, MIN_LINE_POINTS, OUTLIER_SQUARES * su, MAX_FIT_RMS * su)
+            robust_line(
+                &all,
+                MIN_LINE_POINTS,
+                OUTLIER_SQUARES * su,
+                MAX_FIT_RMS * su,
+            )
         } else {
             // One square only: its direction from the nearest column edge, its offset from the points.
             let d = row.column_dir[ku].unwrap_or(row.v[ku]);
             (all.len() >= 3).then(|| {
-                let c = mul(all.iter().fold([0.0, 0.0], |a, p| add(a, *p)), 1.0 / all.len() as f64);
+                let c = mul(
+                    all.iter().fold([0.0, 0.0], |a, p| add(a, *p)),
+                    1.0 / all.len() as f64,
+                );
                 (c, d)
             })
         };
@@ -415,7 +442,9 @@ pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
         let t = fit_line(&row_pts)
             .and_then(|(rc, rd)| intersect(ec, add(ec, ed), rc, add(rc, rd)))
             .filter(|&t| plausible(t, t_pred, row.q[ku], su, su))
-            .filter(|&t| (norm(sub(t, row.q[ku])) / su.max(1e-9) - 1.0).abs() < MAX_LENGTH_DEVIATION);
+            .filter(|&t| {
+                (norm(sub(t, row.q[ku])) / su.max(1e-9) - 1.0).abs() < MAX_LENGTH_DEVIATION
+            });
         if let Some(t) = t {
             out.push(BorderVertex {
                 col: j,
@@ -437,7 +466,10 @@ pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
                 continue;
             }
             let end_square = if e == 0 { -1 } else { m - 1 };
-            let on_square = long_pts[si].iter().filter(|(sq, _)| *sq == end_square).count();
+            let on_square = long_pts[si]
+                .iter()
+                .filter(|(sq, _)| *sq == end_square)
+                .count();
             out.push(BorderVertex {
                 col: j,
                 side,
@@ -459,7 +491,9 @@ fn consistent_lengths(out: &mut Vec<BorderVertex>, row: &Row) {
         if (0..row.m()).contains(&col) {
             Some(row.q[col as usize])
         } else {
-            out.iter().find(|b| b.col == col && b.side == 0).map(|b| b.xy)
+            out.iter()
+                .find(|b| b.col == col && b.side == 0)
+                .map(|b| b.xy)
         }
     };
     for side in [-1i64, 1] {
@@ -468,17 +502,24 @@ fn consistent_lengths(out: &mut Vec<BorderVertex>, row: &Row) {
                 .iter()
                 .enumerate()
                 .filter(|(_, b)| b.side == side)
-                .filter_map(|(i, b)| base(out, b.col).map(|q| (i, b.col as f64, norm(sub(b.xy, q)))))
+                .filter_map(|(i, b)| {
+                    base(out, b.col).map(|q| (i, b.col as f64, norm(sub(b.xy, q))))
+                })
                 .collect();
             if lens.len() < 3 {
                 break;
             }
             let mut worst: Option<(usize, f64)> = None;
             for &(i, x, l) in &lens {
-                let others: Vec<(f64, f64)> =
-                    lens.iter().filter(|o| o.0 != i).map(|o| (o.1, o.2)).collect();
+                let others: Vec<(f64, f64)> = lens
+                    .iter()
+                    .filter(|o| o.0 != i)
+                    .map(|o| (o.1, o.2))
+                    .collect();
                 let n = others.len() as f64;
-                let (mx, my) = others.iter().fold((0.0, 0.0), |a, o| (a.0 + o.0 / n, a.1 + o.1 / n));
+                let (mx, my) = others
+                    .iter()
+                    .fold((0.0, 0.0), |a, o| (a.0 + o.0 / n, a.1 + o.1 / n));
                 let sxx: f64 = others.iter().map(|o| (o.0 - mx).powi(2)).sum();
                 let sxy: f64 = others.iter().map(|o| (o.0 - mx) * (o.1 - my)).sum();
                 let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
