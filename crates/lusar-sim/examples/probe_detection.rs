@@ -12,6 +12,9 @@ use lusar_tracking::Side;
 use lusar_tracking::detect::{DetectConfig, detect_marker, strip_spec};
 use lusar_vision::{DetectorConfig, GreyImage, detect_strip};
 
+/// A detected point farther than this from its true pixel is a wrong id (as the tests).
+const WRONG_ID_PX: f64 = 2.0;
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let rig_name = args.first().map_or("narrow-100", String::as_str);
@@ -37,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         plan.cams.right.clone(),
         plan.cams.right_from_left,
     )?;
-    let (mut found, mut visible) = (0usize, 0usize);
+    let (mut found, mut visible, mut wrong) = (0usize, 0usize, 0usize);
     for i in 0..Lab::frame_count(&plan) {
         let f = lab.render_frame(&plan, &rays, i)?;
         let grey = |g: &lusar_sim::GreyFrame| {
@@ -52,12 +55,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             None,
             &DetectConfig::default(),
         )?;
+        // Detected points against their truth: the worst offset, and those beyond 2 px (wrong ids).
+        let mut worst = (0.0f64, 0u32);
+        for (side, truth) in [
+            (Side::Left, &f.truth.left_points),
+            (Side::Right, &f.truth.right_points),
+        ] {
+            for o in obs.points() {
+                let (Some(q), Some(t)) = (o.pixel(side), truth.iter().find(|p| p.id == o.id))
+                else {
+                    continue;
+                };
+                let d = (q.x - t.xy[0]).hypot(q.y - t.xy[1]);
+                if d > worst.0 {
+                    worst = (d, o.id);
+                }
+                if d > WRONG_ID_PX {
+                    wrong += 1;
+                }
+            }
+        }
         let mut line = format!(
-            "frame {i:2}: marker L {:2} R {:2} stereo {:2} (symmetric dropped {}) | strips:",
+            "frame {i:2}: marker L {:2} R {:2} stereo {:2} (symmetric dropped {}, worst {:.2} px id {}) | strips:",
             obs.num_on(Side::Left),
             obs.num_on(Side::Right),
             obs.num_stereo(),
-            rep.symmetric_dropped
+            rep.symmetric_dropped,
+            worst.0,
+            worst.1
         );
         for (name, img, truth) in [
             ("L", &l, &f.truth.left_points),
@@ -85,7 +110,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     println!(
-        "{rig_name} seed {seed}: detect_marker found {found} of {visible} visible points ({:.0} %)",
+        "{rig_name} seed {seed}: detect_marker found {found} of {visible} visible points ({:.0} %), {wrong} more than {WRONG_ID_PX} px from their truth",
         100.0 * found as f64 / visible.max(1) as f64
     );
     Ok(())

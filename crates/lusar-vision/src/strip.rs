@@ -58,7 +58,6 @@
 //!    and at its column's end. On the virtual lab's probe views (`lusar-sim`'s `tests/probe_frames.rs`) this took
 //!    the border vertices from 4.1 / 5.1 px RMS (worst 15.8 px) to 0.16 / 0.07 px (worst 1.5 px).
 
-macro_rules! dbgs { ($($t:tt)*) => { if std::env::var_os("LUSAR_STRIP_DEBUG").is_some() { eprintln!($($t)*) } } }
 use crate::board::SquareColour;
 use crate::detector::DetectorConfig;
 use crate::error::{Result, VisionError};
@@ -400,15 +399,6 @@ fn classify_end(img: &GreyImage, q: P, w: P, v: P, s: f64, contrast: f32) -> End
         // The next square's centre is out of the image: look just past the end's edge instead.
         out = beyond(NEAR_BEYOND_SQUARES, NEAR_BEYOND_RADIUS * s);
     }
-    dbgs!(
-        "classify_end q {:?} w {:?} v {:?} contrast {} sq {:?} out {:?}",
-        q,
-        w,
-        v,
-        contrast,
-        sq,
-        out
-    );
     let ([Some(s0), Some(s1)], [Some(o0), Some(o1)]) = (sq, out) else {
         return End::Unknown;
     };
@@ -450,7 +440,6 @@ pub fn detect_strip(
     );
     let min_contrast = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
     let Some(coarse) = inner_row(img, half.as_ref(), n_sq, min_contrast, cfg) else {
-        dbgs!("strip{} reject line 444", spec.squares_long);
         return Ok(None);
     };
     identify_strip(img, spec, cfg, min_contrast, coarse)
@@ -506,7 +495,6 @@ fn inner_row(
         }
         if coarse.len() as i64 >= n_sq - 1 {
             // Complete (or too long: the wrong strip, which full resolution cannot shorten).
-            dbgs!("inner_row half n_sq {} coarse {}", n_sq, coarse.len());
             return (coarse.len() as i64 == n_sq - 1).then_some(coarse);
         }
         region = if search.prechecked < MIN_INNER {
@@ -528,7 +516,6 @@ fn inner_row(
             }
         }
     }
-    dbgs!("inner_row n_sq {} coarse {}", n_sq, coarse.len());
     (coarse.len() >= MIN_INNER && (coarse.len() as i64) < n_sq).then_some(coarse)
 }
 
@@ -585,7 +572,6 @@ fn identify_strip(
         }
     }
     let m = coarse.len();
-    dbgs!("coarse {:?}", coarse);
     // Refine the inner corners.
     let mut q: Vec<P> = Vec::with_capacity(m);
     for (k, &c) in coarse.iter().enumerate() {
@@ -596,7 +582,6 @@ fn identify_strip(
         };
         let hw = half_window(INNER_WINDOW_RATIO, norm(sub(nb, c)));
         let Some(r) = refine::refine(img, c[0], c[1], hw, cfg.refine) else {
-            dbgs!("strip{} reject line 586", spec.squares_long);
             return Ok(None);
         };
         q.push([r.x, r.y]);
@@ -625,7 +610,6 @@ fn identify_strip(
         };
         let d = 0.5 * (pp + mm - pm - mp);
         if d.abs() < min_contrast {
-            dbgs!("strip{} reject line 614", spec.squares_long);
             return Ok(None);
         }
         // Square before corner k on the -v side is at q - u/2 - v/2 (part of "mm"): dark iff d < 0.
@@ -633,7 +617,6 @@ fn identify_strip(
         // Observed square a = k on the -v side; normalise to a = 0: flips with each k.
         let p0 = dark_before_minus ^ (k % 2 == 1);
         if parity.is_some_and(|p| p != p0) {
-            dbgs!("strip{} reject line 621", spec.squares_long);
             return Ok(None);
         }
         parity = Some(p0);
@@ -641,7 +624,6 @@ fn identify_strip(
         coloured += 1;
     }
     let Some(dark00) = parity.filter(|_| coloured >= MIN_COLOURED) else {
-        dbgs!("strip{} reject line 628", spec.squares_long);
         return Ok(None);
     };
     let contrast = contrast_sum / coloured as f32; // bright minus dark
@@ -679,13 +661,6 @@ fn identify_strip(
     let end1 = classify_end(img, q[m - 1], u[m - 1], v[m - 1], s_last, contrast);
     if end0 == End::Continues || end1 == End::Continues {
         // A longer board, or a missed corner: not trusted.
-        dbgs!(
-            "strip{} reject continues ends {:?} {:?} m {}",
-            spec.squares_long,
-            end0,
-            end1,
-            m
-        );
         return Ok(None);
     }
     // Placements: forward (observed k -> c = c0 + k, observed -v side -> r = 0) or reverse (k -> c = c0 - k,
@@ -738,18 +713,7 @@ fn identify_strip(
             };
             if v0(*a) <= v0(*b) { *a } else { *b }
         }
-        _ => {
-            dbgs!(
-                "strip{} reject line {} placements {:?} ends {:?} {:?} m {}",
-                spec.squares_long,
-                717,
-                placements,
-                end0,
-                end1,
-                m
-            );
-            return Ok(None);
-        }
+        _ => return Ok(None),
     };
     let (forward, c0) = chosen;
     let mut points: Vec<StripPoint> = Vec::new();
@@ -769,17 +733,13 @@ fn identify_strip(
         column_dir: &column_dir,
         ends: [end0 == End::Tape, end1 == End::Tape],
         contrast,
+        min_contrast,
     };
     for b in crate::strip_border::border_vertices(img, &row) {
         push(id_of(forward, c0, b.col, b.side), b.xy, b.measured);
     }
     points.sort_by_key(|p| p.id);
     points.dedup_by_key(|p| p.id);
-    dbgs!(
-        "strip{} ids {:?}",
-        spec.squares_long,
-        points.iter().map(|p| p.id).collect::<Vec<_>>()
-    );
     Ok(Some(StripDetection {
         spec: *spec,
         points,
@@ -793,20 +753,8 @@ fn on_column(p: P, q: P, d: P, s: f64) -> bool {
     let len = norm(d).max(1e-9);
     let w = sub(p, q);
     let along = (w[0] * d[0] + w[1] * d[1]).abs() / len;
-    let ok = line_dist(p, q, d) < MAX_BORDER_LINE_DIST * s
-        && (along - len).abs() < MAX_BORDER_LENGTH_ERR * len;
-    if !ok {
-        dbgs!(
-            "  on_column fail p {:?} q {:?} d {:?} dist {} along {} len {}",
-            p,
-            q,
-            d,
-            line_dist(p, q, d),
-            along,
-            len
-        );
-    }
-    ok
+    line_dist(p, q, d) < MAX_BORDER_LINE_DIST * s
+        && (along - len).abs() < MAX_BORDER_LENGTH_ERR * len
 }
 
 /// Distance of `p` from the line through `c` with direction `d` (any length).
@@ -857,13 +805,6 @@ fn refine_border(
         let t = tape.iter().sum::<f32>() / 3.0;
         let spread = tape.iter().fold(0.0f32, |a, &x| a.max((x - t).abs()));
         if spread > TAPE_UNIFORMITY * contrast || (inside - t).abs() < TAPE_CONTRAST * contrast {
-            dbgs!(
-                "  rb corner {:?} fail tape {:?} inside {} contrast {}",
-                pred,
-                tape,
-                inside,
-                contrast
-            );
             return None;
         }
     } else {
@@ -874,15 +815,6 @@ fn refine_border(
             || (t0 - t1).abs() > TAPE_UNIFORMITY * contrast
             || (t - a).abs().max((t - b).abs()) < TAPE_CONTRAST * contrast
         {
-            dbgs!(
-                "  rb T {:?} fail a {} b {} t0 {} t1 {} contrast {}",
-                pred,
-                a,
-                b,
-                t0,
-                t1,
-                contrast
-            );
             return None;
         }
     }
@@ -900,14 +832,9 @@ fn refine_border(
     let p = [res.x, res.y];
     // Only the line intersection is reported: the gradient refiner alone is pulled by a nearby second edge.
     if norm(sub(p, pred)) >= MAX_BORDER_SHIFT * s {
-        dbgs!("  rb {:?} fail shift {:?}", pred, p);
         return None;
     }
-    let r = sharpen(img, p, along, out, contrast, corner);
-    if r.is_none() {
-        dbgs!("  rb {:?} fail sharpen", pred);
-    }
-    r
+    sharpen(img, p, along, out, contrast, corner)
 }
 
 /// Positions where an edge crosses the segment `start + t * along` (`t` in 0.2..0.8), found on profiles along the

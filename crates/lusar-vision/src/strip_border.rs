@@ -48,6 +48,11 @@ pub const COLUMN_SAMPLES: [f64; 4] = [0.15, 0.3, 0.45, 0.6];
 /// Squares either side of a long-border vertex whose border segments give its local line: two squares cover
 /// both colours on each side, short enough for lens distortion's curvature to stay below the edge noise.
 pub const LOCAL_SQUARES: i64 = 2;
+/// Border vertices are measured only on strips whose square contrast is at least this many times the detector's
+/// smallest visible contrast: on dimmer strips (the virtual lab's faces turned from the light, 20-25 grey levels
+/// against 12) the light squares' and the tape's steps sink into the noise and the measured column and border
+/// lines put vertices up to 3.6 px off.
+pub const MIN_CONTRAST_RATIO: f32 = 2.0;
 /// Fewest edge points for a local border line.
 pub const MIN_LINE_POINTS: usize = 4;
 /// Edge points farther than this fraction of a square from their line are outliers (e.g. a profile caught by the
@@ -96,6 +101,9 @@ pub struct Row<'a> {
     pub ends: [bool; 2],
     /// Dark-light contrast of the squares (grey levels).
     pub contrast: f32,
+    /// The detector's smallest visible contrast (grey levels; its `min_contrast`, raised with the image noise):
+    /// strips of less than [`MIN_CONTRAST_RATIO`] times it get no border vertices.
+    pub min_contrast: f32,
 }
 
 /// An edge point with the square (observed index: square `j` lies between columns `j` and `j + 1`) it was
@@ -129,6 +137,14 @@ impl Row<'_> {
     /// Along square length (px) near column `j`.
     fn along(&self, j: i64) -> f64 {
         norm(self.u[self.near(j)])
+    }
+    /// Smallest step (grey levels) for an edge point: `fraction` of the square contrast.
+    fn step(&self, fraction: f32) -> f32 {
+        fraction * self.contrast
+    }
+    /// Whether the across vector of column `j` (of its nearest inner corner for an end column) was measured.
+    fn measured(&self, j: i64) -> bool {
+        self.column_dir[self.near(j)].is_some()
     }
     /// First and last vertex column with a known board end.
     fn columns(&self) -> (i64, i64) {
@@ -245,9 +261,13 @@ fn long_border_points(
     centre: &dyn Fn(i64) -> P,
 ) -> Vec<EdgePoint> {
     let (lo, hi) = row.columns();
-    let min_step = EDGE_MIN_CONTRAST * row.contrast;
+    let min_step = row.step(EDGE_MIN_CONTRAST);
     let mut out = Vec::new();
     for j in lo..hi {
+        // Only between columns whose across vector was measured (an unmeasured one is a guess, `perp(u)`).
+        if !(row.measured(j) && row.measured(j + 1)) {
+            continue;
+        }
         let (a, b) = (centre(j), centre(j + 1));
         let k = row.near(j);
         let n = normal(sub(b, a), mul(row.v[k], side as f64));
@@ -294,7 +314,7 @@ fn plausible(x: P, pred: P, from: P, expected: f64, s: f64) -> bool {
 pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
     let m = row.m();
     let mut out = Vec::new();
-    if m < 1 {
+    if m < 1 || row.contrast < MIN_CONTRAST_RATIO * row.min_contrast {
         return out;
     }
     let mut long_pts: [Vec<EdgePoint>; 2] = [Vec::new(), Vec::new()];
@@ -338,7 +358,7 @@ pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
                     n,
                     EDGE_PROFILE_REACH * su,
                     EDGE_PROFILE_REACH * su,
-                    COLUMN_MIN_CONTRAST * row.contrast,
+                    row.step(COLUMN_MIN_CONTRAST),
                     &COLUMN_SAMPLES,
                     &mut pts,
                 );
@@ -376,14 +396,14 @@ pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
     }
     // End columns.
     for (e, j, k) in [(0usize, -1i64, 0i64), (1, m, m - 1)] {
-        if !row.ends[e] {
+        if !row.ends[e] || !row.measured(j) {
             continue;
         }
         let ku = k as usize;
         let dir = if e == 0 { -1.0 } else { 1.0 };
         let w = mul(row.u[ku], dir);
         let (su, sv) = (row.along(k), row.across(k));
-        let min_step = EDGE_MIN_CONTRAST * row.contrast;
+        let min_step = row.step(EDGE_MIN_CONTRAST);
         let t_pred = row.predicted(j, 0);
         // The end edge, on both of the end column's squares.
         let mut halves: [Vec<P>; 2] = [Vec::new(), Vec::new()];
@@ -435,7 +455,7 @@ pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
             n,
             EDGE_PROFILE_REACH * sv,
             EDGE_PROFILE_REACH * sv,
-            COLUMN_MIN_CONTRAST * row.contrast,
+            row.step(COLUMN_MIN_CONTRAST),
             &COLUMN_SAMPLES,
             &mut row_pts,
         );
@@ -483,9 +503,10 @@ pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
 }
 
 /// Rejects long-border vertices whose distance from their column's base (inner corner, or the end column's row
-/// vertex) departs by more than [`MAX_LENGTH_DEVIATION`] from the straight-line trend of the other columns' on
-/// the same border (perspective changes the across length linearly along the strip); worst first, until all
-/// agree. A border with fewer than three vertices is left as it is.
+/// vertex) departs by more than [`MAX_LENGTH_DEVIATION`] (relative) from the straight-line trend of the other
+/// columns' on the same border, or whose offset along the row from it (in squares: the columns' slant) departs by
+/// more than [`MAX_LENGTH_DEVIATION`] squares from theirs (perspective changes both slowly and nearly linearly
+/// along the strip); worst first, until all agree. A border with fewer than three vertices is left as it is.
 fn consistent_lengths(out: &mut Vec<BorderVertex>, row: &Row) {
     let base = |out: &[BorderVertex], col: i64| -> Option<P> {
         if (0..row.m()).contains(&col) {
@@ -498,33 +519,40 @@ fn consistent_lengths(out: &mut Vec<BorderVertex>, row: &Row) {
     };
     for side in [-1i64, 1] {
         loop {
-            let lens: Vec<(usize, f64, f64)> = out
+            // Per vertex: its column, its distance from its base, and its offset along the row (in squares).
+            let lens: Vec<(usize, f64, f64, f64)> = out
                 .iter()
                 .enumerate()
                 .filter(|(_, b)| b.side == side)
                 .filter_map(|(i, b)| {
-                    base(out, b.col).map(|q| (i, b.col as f64, norm(sub(b.xy, q))))
+                    let u = row.u[row.near(b.col)];
+                    base(out, b.col).map(|q| {
+                        let d = sub(b.xy, q);
+                        let along =
+                            (d[0] * u[0] + d[1] * u[1]) / (u[0] * u[0] + u[1] * u[1]).max(1e-12);
+                        (i, b.col as f64, norm(d), along)
+                    })
                 })
                 .collect();
             if lens.len() < 3 {
                 break;
             }
             let mut worst: Option<(usize, f64)> = None;
-            for &(i, x, l) in &lens {
-                let others: Vec<(f64, f64)> = lens
-                    .iter()
-                    .filter(|o| o.0 != i)
-                    .map(|o| (o.1, o.2))
-                    .collect();
-                let n = others.len() as f64;
-                let (mx, my) = others
-                    .iter()
-                    .fold((0.0, 0.0), |a, o| (a.0 + o.0 / n, a.1 + o.1 / n));
-                let sxx: f64 = others.iter().map(|o| (o.0 - mx).powi(2)).sum();
-                let sxy: f64 = others.iter().map(|o| (o.0 - mx) * (o.1 - my)).sum();
-                let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-                let expected = my + slope * (x - mx);
-                let dev = (l / expected.max(1e-9) - 1.0).abs();
+            for &(i, x, l, a) in &lens {
+                let others: Vec<&(usize, f64, f64, f64)> =
+                    lens.iter().filter(|o| o.0 != i).collect();
+                let trend = |val: &dyn Fn(&(usize, f64, f64, f64)) -> f64| {
+                    let n = others.len() as f64;
+                    let mx = others.iter().map(|o| o.1).sum::<f64>() / n;
+                    let my = others.iter().map(|o| val(o)).sum::<f64>() / n;
+                    let sxx: f64 = others.iter().map(|o| (o.1 - mx).powi(2)).sum();
+                    let sxy: f64 = others.iter().map(|o| (o.1 - mx) * (val(o) - my)).sum();
+                    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+                    my + slope * (x - mx)
+                };
+                let dev = (l / trend(&|o| o.2).max(1e-9) - 1.0)
+                    .abs()
+                    .max((a - trend(&|o| o.3)).abs());
                 if dev > MAX_LENGTH_DEVIATION && worst.is_none_or(|w| dev > w.1) {
                     worst = Some((i, dev));
                 }
