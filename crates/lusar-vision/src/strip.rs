@@ -20,6 +20,11 @@
 //! - On the 40 rendered random views of `tests/strip_render.rs` (`random_partial_never_wrong`), 36 give ids and 4
 //!   give nothing: all four are partial views of the 6x2 (above).
 //! - [`detect_strip_in`] sees only its region: a strip cut by the region's edge is a partial view.
+//! - Only the longest saddle row of the image is examined: with two strips in view the other one's row may be
+//!   taken (the caller paints found strips out and searches again, as `lusar-tracking`'s `detect_marker` does).
+//! - A strongly foreshortened face (across length under half the along length, e.g. the probe's tilted face seen
+//!   obliquely) gets no measured across vector (`MAX_V_RATIO`) and then no border vertices, or is not found;
+//!   dim strips (contrast under twice `min_contrast`) give their inner corners only.
 //!
 //! ## Method
 //! 1. Saddle candidates ([`crate::saddle`]; at half resolution, and at full resolution only when that finds no
@@ -39,24 +44,23 @@
 //!    even: the 6x2) has two; then, as [`crate::board`] does for symmetric boards, vertex 0 is the one nearer the
 //!    image's top-left pixel (a documented convention, full views only). Partial views of symmetric strips give
 //!    nothing.
-//! 5. Border vertices are predicted, refined as L-corners / T-junctions (gradient orthogonality, half window a third
-//!    of a square) and accepted only if they moved little and the tape beyond them is uniform; then sharpened as the
-//!    intersection of the two edge lines through them, each fitted to sub-pixel edge points (50 % crossings of
-//!    short profiles) on the adjacent edge segments (the gradient refiner is biased by blur at L-corners: 0.2 px
-//!    RMS against 0.05 px for the line intersection on the rendered strips of `tests/strip_render.rs`). An outer corner of a
-//!    square with no contrast to the tape (a bright corner square on bright tape) has no image structure: it is
-//!    computed as the intersection of the end column's line and the long border's line and flagged
-//!    [`StripPoint::measured`]` = false`.
-//! 6. A second edge near a border (the probe body's edge, 0.4 square beyond the paper's long borders) must not pull
-//!    a border vertex: tape samples and edge profiles reach at most `BEYOND_REACH` (0.2) of the square side *along
-//!    the profile* past the border (foreshortening shrinks the across side on oblique faces), a vertex the line
-//!    intersection cannot sharpen is dropped (the gradient refiner alone is pulled), and every border vertex is
-//!    validated, rejected (not reported) when it disagrees: a long-border vertex must lie on its column's edge line
-//!    and at the measured across length from its inner corner (`MAX_BORDER_LINE_DIST` = 0.08 square,
-//!    `MAX_BORDER_LENGTH_ERR` = 8 %), and on the line through the other vertices of its border (leave-one-out,
-//!    worst first); an end column's row vertex on the inner row's line; an outer corner on its long border's line
-//!    and at its column's end. On the virtual lab's probe views (`lusar-sim`'s `tests/probe_frames.rs`) this took
-//!    the border vertices from 4.1 / 5.1 px RMS (worst 15.8 px) to 0.16 / 0.07 px (worst 1.5 px).
+//! 5. Border vertices ([`crate::strip_border`]): each is the intersection of two lines fitted to sub-pixel edge
+//!    points (50 % crossings of short profiles): a long-border vertex is where its column's edge line (measured
+//!    between the inner corner and both borders) meets the long border's line, fitted locally (two squares either
+//!    way) to the edge points of the dark *and* light squares along that border; an end column's row vertex is
+//!    where the row edge meets the end edge; an outer corner is where the end edge meets the long border's line
+//!    (flagged [`StripPoint::measured`]` = false` when its square has no edge against the tape). No corner refiner is
+//!    used there: the gradient refiner's window takes in the probe body's edge 0.4 square beyond the long borders
+//!    and is pulled up to 0.2 square outward.
+//! 6. A second edge near a border must not pull a vertex: the border profiles reach at most `BEYOND_REACH` (0.2)
+//!    of the across square past the border, each border is measured twice (at the prediction, then centred on the
+//!    line through the first pass), fitted lines with outliers or a scatter above 0.02 square are not used, and a
+//!    vertex is kept only near its prediction, at a plausible distance from its inner corner, and in line with the
+//!    other columns' across lengths and slants (leave-one-out trend, 10 %). Strips dimmer than twice the detector's
+//!    `min_contrast` get no border vertices (their light squares and tape sink into the noise).
+//!    On the virtual lab's probe views (`lusar-sim`'s `tests/probe_frames.rs`, narrow / wide rig) this gives
+//!    681 / 816 border vertices at 0.14 / 0.10 px RMS (worst 0.95 / 0.53 px), against 232 / 605 at 0.18 / 0.07 px for
+//!    the previous refine-then-validate method.
 
 use crate::board::SquareColour;
 use crate::detector::DetectorConfig;

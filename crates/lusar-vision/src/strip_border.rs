@@ -23,9 +23,14 @@
 //! past the border, clear of the probe body's edge) straddle the edge even when the prediction was off.
 //!
 //! ## Validation (a wrong vertex biases the pose solvers, a missing one only costs a point)
-//! A fitted line is kept only when its points' RMS distance is below [`MAX_FIT_RMS`] of a square (after dropping
-//! outliers farther than [`OUTLIER_SQUARES`]); a vertex only when it lies within [`MAX_PREDICTION_SHIFT`] of a
-//! square from its prediction and its distance from its inner corner is a plausible square side.
+//! - Only segments between columns whose across vector was measured are used (an unmeasured one is a guess).
+//! - A fitted line is kept only when its points' RMS distance is below [`MAX_FIT_RMS`] of a square (after dropping
+//!   outliers farther than [`OUTLIER_SQUARES`]).
+//! - A vertex is kept only within [`MAX_PREDICTION_SHIFT`] of a square from its prediction, at a plausible
+//!   distance from its inner corner ([`LENGTH_RATIO`]), and in line with the other vertices of its border: its
+//!   distance from its base and its offset along the row within [`MAX_LENGTH_DEVIATION`] of the other columns'
+//!   trend (`consistent_lengths`).
+//! - Strips dimmer than [`MIN_CONTRAST_RATIO`] times the detector's smallest contrast get none.
 
 use crate::image::GreyImage;
 use crate::strip::{
