@@ -27,9 +27,10 @@ const DEFAULT_SEEDS: u64 = 6;
 const MIN_GAIN: f64 = 1.5;
 /// The figure: the optimal method's RMS error within 20 % of the Cramér-Rao bound.
 const MAX_RMS_OVER_CRB: f64 = 1.2;
-/// Fewest frames with a pose from both methods, as a fraction of the rendered frames: a floor under the 0.62
-/// measured with seeds 100..106 (the misses are the strip detector's partial views, see docs/tracking.md).
-const MIN_TRACKED: f64 = 0.55;
+/// Fewest frames with a pose from both methods, as a fraction of the rendered frames: a floor under the 0.82
+/// (108 of 132) measured with seeds 100..106 (the misses are frames where the strip detector misses the
+/// foreshortened or dim 7x2 in both images, so the symmetric 6x2 cannot be oriented, see docs/tracking.md).
+const MIN_TRACKED: f64 = 0.8;
 /// A detected point farther than this from its true pixel is a wrong id.
 const WRONG_ID_PX: f64 = 2.0;
 

@@ -507,6 +507,10 @@ pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
     out
 }
 
+/// A long-border vertex for `consistent_lengths`: (index in the output, column, distance from its base, offset
+/// along the row in squares).
+type Trend = (usize, f64, f64, f64);
+
 /// Rejects long-border vertices whose distance from their column's base (inner corner, or the end column's row
 /// vertex) departs by more than [`MAX_LENGTH_DEVIATION`] (relative) from the straight-line trend of the other
 /// columns' on the same border, or whose offset along the row from it (in squares: the columns' slant) departs by
@@ -525,7 +529,7 @@ fn consistent_lengths(out: &mut Vec<BorderVertex>, row: &Row) {
     for side in [-1i64, 1] {
         loop {
             // Per vertex: its column, its distance from its base, and its offset along the row (in squares).
-            let lens: Vec<(usize, f64, f64, f64)> = out
+            let lens: Vec<Trend> = out
                 .iter()
                 .enumerate()
                 .filter(|(_, b)| b.side == side)
@@ -544,9 +548,8 @@ fn consistent_lengths(out: &mut Vec<BorderVertex>, row: &Row) {
             }
             let mut worst: Option<(usize, f64)> = None;
             for &(i, x, l, a) in &lens {
-                let others: Vec<&(usize, f64, f64, f64)> =
-                    lens.iter().filter(|o| o.0 != i).collect();
-                let trend = |val: &dyn Fn(&(usize, f64, f64, f64)) -> f64| {
+                let others: Vec<&Trend> = lens.iter().filter(|o| o.0 != i).collect();
+                let trend = |val: &dyn Fn(&Trend) -> f64| {
                     let n = others.len() as f64;
                     let mx = others.iter().map(|o| o.1).sum::<f64>() / n;
                     let my = others.iter().map(|o| val(o)).sum::<f64>() / n;
