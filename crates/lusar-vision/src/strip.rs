@@ -20,6 +20,11 @@
 //! - On the 40 rendered random views of `tests/strip_render.rs` (`random_partial_never_wrong`), 36 give ids and 4
 //!   give nothing: all four are partial views of the 6x2 (above).
 //! - [`detect_strip_in`] sees only its region: a strip cut by the region's edge is a partial view.
+//! - Only the longest saddle row of the image is examined: with two strips in view the other one's row may be
+//!   taken (the caller paints found strips out and searches again, as `lusar-tracking`'s `detect_marker` does).
+//! - A strongly foreshortened face (across length under half the along length, e.g. the probe's tilted face seen
+//!   obliquely) gets no measured across vector (`MAX_V_RATIO`) and then no border vertices, or is not found;
+//!   dim strips (contrast under twice `min_contrast`) give their inner corners only.
 //!
 //! ## Method
 //! 1. Saddle candidates ([`crate::saddle`]; at half resolution, and at full resolution only when that finds no
@@ -39,24 +44,23 @@
 //!    even: the 6x2) has two; then, as [`crate::board`] does for symmetric boards, vertex 0 is the one nearer the
 //!    image's top-left pixel (a documented convention, full views only). Partial views of symmetric strips give
 //!    nothing.
-//! 5. Border vertices are predicted, refined as L-corners / T-junctions (gradient orthogonality, half window a third
-//!    of a square) and accepted only if they moved little and the tape beyond them is uniform; then sharpened as the
-//!    intersection of the two edge lines through them, each fitted to sub-pixel edge points (50 % crossings of
-//!    short profiles) on the adjacent edge segments (the gradient refiner is biased by blur at L-corners: 0.2 px
-//!    RMS against 0.05 px for the line intersection on the rendered strips of `tests/strip_render.rs`). An outer corner of a
-//!    square with no contrast to the tape (a bright corner square on bright tape) has no image structure: it is
-//!    computed as the intersection of the end column's line and the long border's line and flagged
-//!    [`StripPoint::measured`]` = false`.
-//! 6. A second edge near a border (the probe body's edge, 0.4 square beyond the paper's long borders) must not pull
-//!    a border vertex: tape samples and edge profiles reach at most `BEYOND_REACH` (0.2) of the square side *along
-//!    the profile* past the border (foreshortening shrinks the across side on oblique faces), a vertex the line
-//!    intersection cannot sharpen is dropped (the gradient refiner alone is pulled), and every border vertex is
-//!    validated, rejected (not reported) when it disagrees: a long-border vertex must lie on its column's edge line
-//!    and at the measured across length from its inner corner (`MAX_BORDER_LINE_DIST` = 0.08 square,
-//!    `MAX_BORDER_LENGTH_ERR` = 8 %), and on the line through the other vertices of its border (leave-one-out,
-//!    worst first); an end column's row vertex on the inner row's line; an outer corner on its long border's line
-//!    and at its column's end. On the virtual lab's probe views (`lusar-sim`'s `tests/probe_frames.rs`) this took
-//!    the border vertices from 4.1 / 5.1 px RMS (worst 15.8 px) to 0.16 / 0.07 px (worst 1.5 px).
+//! 5. Border vertices ([`crate::strip_border`]): each is the intersection of two lines fitted to sub-pixel edge
+//!    points (50 % crossings of short profiles): a long-border vertex is where its column's edge line (measured
+//!    between the inner corner and both borders) meets the long border's line, fitted locally (two squares either
+//!    way) to the edge points of the dark *and* light squares along that border; an end column's row vertex is
+//!    where the row edge meets the end edge; an outer corner is where the end edge meets the long border's line
+//!    (flagged [`StripPoint::measured`]` = false` when its square has no edge against the tape). No corner refiner is
+//!    used there: the gradient refiner's window takes in the probe body's edge 0.4 square beyond the long borders
+//!    and is pulled up to 0.2 square outward.
+//! 6. A second edge near a border must not pull a vertex: the border profiles reach at most `BEYOND_REACH` (0.2)
+//!    of the across square past the border, each border is measured twice (at the prediction, then centred on the
+//!    line through the first pass), fitted lines with outliers or a scatter above 0.02 square are not used, and a
+//!    vertex is kept only near its prediction, at a plausible distance from its inner corner, and in line with the
+//!    other columns' across lengths and slants (leave-one-out trend, 10 %). Strips dimmer than twice the detector's
+//!    `min_contrast` get no border vertices (their light squares and tape sink into the noise).
+//!    On the virtual lab's probe views (`lusar-sim`'s `tests/probe_frames.rs`, narrow / wide rig) this gives
+//!    681 / 816 border vertices at 0.14 / 0.10 px RMS (worst 0.95 / 0.53 px), against 232 / 605 at 0.18 / 0.07 px for
+//!    the previous refine-then-validate method.
 
 use crate::board::SquareColour;
 use crate::detector::DetectorConfig;
@@ -86,11 +90,11 @@ const GAP_TOLERANCE: f64 = 0.15;
 /// Contrast (grey levels) assumed when classifying an end before the strip's contrast is measured.
 const ROUGH_CONTRAST: f32 = 40.0;
 /// Positions (fractions of a square) along an edge segment where edge points are measured: away from its ends.
-const EDGE_SAMPLES: [f64; 5] = [0.2, 0.35, 0.5, 0.65, 0.8];
+pub(crate) const EDGE_SAMPLES: [f64; 5] = [0.2, 0.35, 0.5, 0.65, 0.8];
 /// Half length of an edge profile (fraction of a square): inside the squares either side, short of the next edge.
-const EDGE_PROFILE_REACH: f64 = 0.3;
+pub(crate) const EDGE_PROFILE_REACH: f64 = 0.3;
 /// Step of an edge profile (pixels).
-const EDGE_PROFILE_STEP_PX: f64 = 0.25;
+pub(crate) const EDGE_PROFILE_STEP_PX: f64 = 0.25;
 /// The edge profile is first scanned every this many steps (1 px), then step by step where it crosses.
 const COARSE_STEPS: usize = 4;
 /// Fewest edge points for a line (one clean segment gives up to 5).
@@ -141,7 +145,7 @@ const SAMPLE_RADIUS: f64 = 0.2;
 /// are 9 mm wide and carry two 3.2 mm squares, leaving 1.3 mm (0.4 square) of tape beyond each long border before
 /// the probe body's dark edge; half of it (0.2) stays clear of that edge's blur at the rendered views' 10-20 px
 /// squares. Reaching further lets the second edge pull the border's 50 % crossing and the tape level.
-const BEYOND_REACH: f64 = 0.2;
+pub(crate) const BEYOND_REACH: f64 = 0.2;
 /// Tape samples beyond a border are centred this fraction of a square past it (clear of the border's blur, inside
 /// [`BEYOND_REACH`] with [`TAPE_SAMPLE_RADIUS`]).
 const TAPE_SAMPLE_OUT: f64 = 0.14;
@@ -250,18 +254,18 @@ pub struct StripDetection {
     pub points: Vec<StripPoint>,
 }
 
-type P = [f64; 2];
+pub(crate) type P = [f64; 2];
 
-fn add(a: P, b: P) -> P {
+pub(crate) fn add(a: P, b: P) -> P {
     [a[0] + b[0], a[1] + b[1]]
 }
-fn sub(a: P, b: P) -> P {
+pub(crate) fn sub(a: P, b: P) -> P {
     [a[0] - b[0], a[1] - b[1]]
 }
-fn mul(a: P, s: f64) -> P {
+pub(crate) fn mul(a: P, s: f64) -> P {
     [a[0] * s, a[1] * s]
 }
-fn norm(a: P) -> f64 {
+pub(crate) fn norm(a: P) -> f64 {
     a[0].hypot(a[1])
 }
 /// The perpendicular giving the board's chirality: `u.x * v.y - u.y * v.x > 0`.
@@ -725,97 +729,18 @@ fn identify_strip(
     for (k, &qk) in q.iter().enumerate() {
         push(id_of(forward, c0, k as i64, 0), qk, true);
     }
-    // Long-border vertices of each inner corner's column, each on its column's edge line, then each on the line
-    // through the other vertices of its border.
-    let mut border: Vec<[Option<P>; 2]> = vec![[None, None]; m];
-    for k in 0..m {
-        let s = norm(u[k]);
-        for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
-            let pred = add(q[k], mul(v[k], sign));
-            border[k][si] = refine_border(img, pred, u[k], mul(v[k], sign), s, contrast, false)
-                .filter(|&p| column_dir[k].is_none_or(|d| on_column(p, q[k], d, s)));
-        }
-    }
-    let mut border_line: [Option<(P, P)>; 2] = [None, None];
-    for (si, line) in border_line.iter_mut().enumerate() {
-        *line = validate_collinear(&mut border, si, &u);
-    }
-    for (k, b) in border.iter().enumerate() {
-        for (si, p) in b.iter().enumerate() {
-            if let Some(p) = p {
-                push(
-                    id_of(forward, c0, k as i64, if si == 0 { -1 } else { 1 }),
-                    *p,
-                    true,
-                );
-            }
-        }
-    }
-    // The inner row's line, for the end columns' row vertices.
-    let row_line = fit_line(&q);
-    // End columns.
-    for (end, k, dir) in [(end0, 0usize, -1.0), (end1, m - 1, 1.0)] {
-        if end != End::Tape {
-            continue;
-        }
-        let s = norm(u[k]);
-        let w = mul(u[k], dir);
-        let kk = if dir < 0.0 { -1 } else { m as i64 };
-        let t_pred = add(q[k], w);
-        let Some(t) = refine_border(img, t_pred, v[k], w, s, contrast, false).filter(|&t| {
-            row_line.is_none_or(|(c, d)| line_dist(t, c, d) < MAX_BORDER_LINE_DIST * s)
-        }) else {
-            continue;
-        };
-        push(id_of(forward, c0, kk, 0), t, true);
-        let mut corners: [Option<(P, bool)>; 2] = [None, None];
-        for (si, sign) in [(0usize, -1.0), (1, 1.0)] {
-            let pred = add(t, mul(v[k], sign));
-            // On its long border's line and where the end column ends (the nearest inner corner's measured
-            // across vector); with neither to check against, not reported.
-            if let Some(p) =
-                refine_border(img, pred, w, mul(v[k], sign), s, contrast, true).filter(|&p| {
-                    (border_line[si].is_some() || column_dir[k].is_some())
-                        && border_line[si]
-                            .is_none_or(|(c, d)| line_dist(p, c, d) < MAX_BORDER_LINE_DIST * s)
-                        && column_dir[k].is_none_or(|d| on_column(p, t, d, s))
-                })
-            {
-                corners[si] = Some((p, true));
-            }
-        }
-        // A corner with no structure: intersection of the end column's line and the long border's line.
-        for si in 0..2 {
-            if corners[si].is_some() {
-                continue;
-            }
-            let Some((other, _)) = corners[1 - si] else {
-                continue;
-            };
-            let k2 = if dir < 0.0 {
-                (k + 1).min(m - 1)
-            } else {
-                k.saturating_sub(1)
-            };
-            let (Some(b1), Some(b2)) = (border[k][si], border[k2][si]) else {
-                continue;
-            };
-            if k2 == k {
-                continue;
-            }
-            if let Some(x) = intersect(t, other, b1, b2) {
-                corners[si] = Some((x, false));
-            }
-        }
-        for (si, c) in corners.iter().enumerate() {
-            if let Some((p, meas)) = c {
-                push(
-                    id_of(forward, c0, kk, if si == 0 { -1 } else { 1 }),
-                    *p,
-                    *meas,
-                );
-            }
-        }
+    // Border vertices: intersections of fitted edge lines (crate::strip_border).
+    let row = crate::strip_border::Row {
+        q: &q,
+        u: &u,
+        v: &v,
+        column_dir: &column_dir,
+        ends: [end0 == End::Tape, end1 == End::Tape],
+        contrast,
+        min_contrast,
+    };
+    for b in crate::strip_border::border_vertices(img, &row) {
+        push(id_of(forward, c0, b.col, b.side), b.xy, b.measured);
     }
     points.sort_by_key(|p| p.id);
     points.dedup_by_key(|p| p.id);
@@ -837,69 +762,13 @@ fn on_column(p: P, q: P, d: P, s: f64) -> bool {
 }
 
 /// Distance of `p` from the line through `c` with direction `d` (any length).
-fn line_dist(p: P, c: P, d: P) -> f64 {
+pub(crate) fn line_dist(p: P, c: P, d: P) -> f64 {
     let w = sub(p, c);
     (w[0] * d[1] - w[1] * d[0]).abs() / norm(d).max(1e-12)
 }
 
-/// Rejects long-border vertices (side `si` of `border`) off the line through the others: repeatedly, the vertex
-/// farthest from the line fitted to the others is dropped while farther than [`MAX_BORDER_LINE_DIST`] of its
-/// square. With fewer than three vertices no vertex can be checked this way (two define the line; they stay, as
-/// checked against their columns), unless some were rejected (then none is kept). Returns the final line through the kept vertices (`None` if fewer than
-/// [`MIN_EDGE_POINTS`]).
-fn validate_collinear(border: &mut [[Option<P>; 2]], si: usize, u: &[P]) -> Option<(P, P)> {
-    let mut rejected = false;
-    loop {
-        let kept: Vec<usize> = (0..border.len())
-            .filter(|&k| border[k][si].is_some())
-            .collect();
-        if kept.len() < MIN_EDGE_POINTS {
-            if rejected {
-                // The border disagreed with itself and too few are left to tell which agree: none is trusted.
-                for &k in &kept {
-                    border[k][si] = None;
-                }
-            }
-            return None;
-        }
-        let mut worst: Option<(usize, f64)> = None;
-        for &k in &kept {
-            let others: Vec<P> = kept
-                .iter()
-                .filter(|&&j| j != k)
-                .filter_map(|&j| border[j][si])
-                .collect();
-            let (Some(p), Some((c, d))) = (border[k][si], fit_line_any(&others)) else {
-                continue;
-            };
-            let rel = line_dist(p, c, d) / norm(u[k]).max(1e-9);
-            if rel > MAX_BORDER_LINE_DIST && worst.is_none_or(|(_, w)| rel > w) {
-                worst = Some((k, rel));
-            }
-        }
-        match worst {
-            Some((k, _)) => {
-                border[k][si] = None;
-                rejected = true;
-            }
-            None => {
-                let pts: Vec<P> = kept.iter().filter_map(|&k| border[k][si]).collect();
-                return fit_line(&pts);
-            }
-        }
-    }
-}
-
-/// [`fit_line`] for two points or more.
-fn fit_line_any(pts: &[P]) -> Option<(P, P)> {
-    match pts {
-        [a, b] => Some((*a, sub(*b, *a))),
-        _ => fit_line(pts),
-    }
-}
-
 /// Intersection of line (a1, a2) with line (b1, b2).
-fn intersect(a1: P, a2: P, b1: P, b2: P) -> Option<P> {
+pub(crate) fn intersect(a1: P, a2: P, b1: P, b2: P) -> Option<P> {
     let (da, db) = (sub(a2, a1), sub(b2, b1));
     let den = da[0] * db[1] - da[1] * db[0];
     if den.abs() < 1e-9 * norm(da) * norm(db) {
@@ -1071,7 +940,7 @@ type Sample = (usize, (f64, f64));
 
 /// Total-least-squares line through points: (centroid, unit direction); `None` for fewer than
 /// [`MIN_EDGE_POINTS`].
-fn fit_line(pts: &[P]) -> Option<(P, P)> {
+pub(crate) fn fit_line(pts: &[P]) -> Option<(P, P)> {
     if pts.len() < MIN_EDGE_POINTS {
         return None;
     }
