@@ -1,7 +1,8 @@
 //! The renderer after the speed work against the one before it (`benches/baseline/`, the code of commit 9f02d46):
 //! the same scenes give the same expected images (up to the documented differences: silhouette pixels decided by
 //! the pixel's corners instead of its sub-pixel centres, and the background's blur), and with noise the same
-//! draws, so the 8-bit images agree except for rare rounding flips.
+//! statistics (mean and variance about the expected image; the draws themselves changed with the sensor's
+//! generator).
 
 use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, PartPlan, RigRays};
@@ -20,6 +21,11 @@ const SAME_PIXEL_DN: f64 = 0.05;
 const MAX_CHANGED_SHARE: f64 = 0.01;
 /// Largest mean difference over the changed pixels (grey levels): both are area samples of the same edges.
 const MAX_CHANGED_MEAN_DN: f64 = 3.0;
+/// Largest difference of the noise's mean (grey levels) between the renderers: each mean over 350k pixels has a
+/// standard error of ~0.003 (σ ≈ 1.5 grey levels).
+const SAME_NOISE_MEAN_DN: f64 = 0.02;
+/// Largest relative difference of the noise's variance: each has a standard error of ~0.3 % (`sqrt(2 / n)`).
+const SAME_NOISE_VARIANCE_REL: f64 = 0.02;
 
 fn exposure(lab: &Lab, plan: &PartPlan, noise: bool) -> Exposure {
     let rig = &plan.rig;
@@ -93,6 +99,7 @@ fn compare(rig: &str) {
         camera_v0::vignette(&mut old, cam, &quiet);
         camera_v0::blur(&mut old, cam, &quiet);
         let new = render(scene, cam, &rays.left, &quiet, 1).unwrap();
+        let quiet8 = new.clone();
         let old8 = camera_v0::noise(&old, cam, &quiet, 1).unwrap();
         let (mut changed, mut sum) = (0usize, 0.0);
         for (a, b) in new.data().iter().zip(old8.data()) {
@@ -139,17 +146,33 @@ fn compare(rig: &str) {
             "{rig} scene {k}: radiance differs at {} pixels",
             total - same
         );
-        // With noise: the same draws, so only rounding flips of one level.
+        // With noise: the draws differ (the new sensor's counter-based generator and tabulated inverse CDF
+        // replace the old ziggurat on ChaCha8), so compare the noise's statistics, each about its own noiseless image:
+        // the same mean (no bias) and the same variance (the same shot + read model).
         let new = render(scene, cam, &rays.left, &noisy, 9).unwrap();
         let old = camera_v0::render(scene, cam, &rays.left, &noisy, 9).unwrap();
-        let flips = new
-            .data()
-            .iter()
-            .zip(old.data())
-            .filter(|(a, b)| a != b)
-            .count();
-        println!("{rig} scene {k}: noisy 8-bit images differ at {flips} pixels");
-        assert!((flips as f64) < MAX_CHANGED_SHARE * n as f64, "{flips}");
+        let stats = |img: &[u8], expected: &[u8]| {
+            let d: Vec<f64> = img
+                .iter()
+                .zip(expected)
+                .map(|(a, b)| f64::from(*a) - f64::from(*b))
+                .collect();
+            let m = d.iter().sum::<f64>() / d.len() as f64;
+            let v = d.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / d.len() as f64;
+            (m, v)
+        };
+        let ((mn, vn), (mo, vo)) = (
+            stats(new.data(), quiet8.data()),
+            stats(old.data(), old8.data()),
+        );
+        println!(
+            "{rig} scene {k}: noise about the noiseless image: mean {mn:.4} / {mo:.4}, variance {vn:.4} / {vo:.4} (new / old)"
+        );
+        assert!((mn - mo).abs() < SAME_NOISE_MEAN_DN, "{mn} vs {mo}");
+        assert!(
+            (vn / vo - 1.0).abs() < SAME_NOISE_VARIANCE_REL,
+            "{vn} vs {vo}"
+        );
     }
 }
 

@@ -4,6 +4,7 @@
 
 pub mod camera;
 mod cast;
+pub mod normal;
 pub mod pattern;
 pub mod radiance;
 pub mod rays;

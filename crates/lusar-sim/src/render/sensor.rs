@@ -15,17 +15,24 @@
 //! region widened by the kernel, and the plain `V · background` is used beyond it. Noise covers every pixel.
 //!
 //! ## Randomness
-//! Row `v` draws its `z` in pixel order from `ChaCha8Rng::seed_from_u64(seed)` on stream `v`
-//! (`rand_distr::StandardNormal`, a ziggurat), so the image does not depend on the number of threads.
+//! Row `v` takes a 64-bit key from `ChaCha8Rng::seed_from_u64(seed)` on stream `v`; pixel `u`'s `z` is
+//! [`super::normal`]'s draw `u` of that key (a counter-based SplitMix64 word through a tabulated inverse normal
+//! CDF, within 0.03 grey levels of the exact quantile), so a pixel's noise depends only on `(seed, v, u)`, never
+//! on the number of threads.
+//!
+//! ## Passes
+//! Two row-parallel passes: `V · s₀` blurred along x over the widened region (each input row padded by clamping
+//! once, then a straight convolution), then for every image row the blur along y (inside the region), the
+//! vignetted background (outside it), noise and rounding, in one sweep over a row buffer.
 
 use lusar_camera::CameraModel;
-use rand::SeedableRng;
+use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 use crate::error::Result;
 use crate::frame::GreyFrame;
 use crate::render::camera::Exposure;
+use crate::render::normal::{NormalTable, word};
 use crate::render::radiance::Radiance;
 use crate::render::threads::for_each_row_chunk;
 
@@ -36,42 +43,59 @@ const BLUR_REACH_SIGMA: f64 = 3.0;
 /// Largest `ρ²` of the vignetting model (the image corners are at 1).
 const VIGNETTING_RHO2_CAP: f64 = 1.5;
 
-/// The vignetting factor `V(u, v)` of a camera.
-#[derive(Clone, Copy, Debug)]
+/// The vignetting factor `V(u, v) = 1 − v min(ρ², cap)` of a camera, with `ρ²`'s column term per column.
+#[derive(Clone, Debug)]
 struct Vignetting {
-    cx: f64,
     cy: f64,
     inv_half_diag2: f64,
     strength: f64,
+    /// `(u − cx)² / half_diag²` per column.
+    col: Vec<f64>,
 }
 
 impl Vignetting {
-    fn new(camera: &CameraModel, strength: f64) -> Self {
+    fn new(camera: &CameraModel, strength: f64, width: usize) -> Self {
         let (w, h) = (f64::from(camera.width()), f64::from(camera.height()));
+        let inv_half_diag2 = 1.0 / (0.25 * (w * w + h * h));
+        let cx = camera.cx();
         Self {
-            cx: camera.cx(),
             cy: camera.cy(),
-            inv_half_diag2: 1.0 / (0.25 * (w * w + h * h)),
+            inv_half_diag2,
             strength,
+            col: (0..width)
+                .map(|u| {
+                    let du = u as f64 - cx;
+                    du * du * inv_half_diag2
+                })
+                .collect(),
         }
     }
 
-    /// `V(u, v)` as `f32`.
+    /// `V(u, v)` for `u` in `us` (columns of the image), times `x[k]`, written to `out[k]`.
     #[inline]
-    fn at(&self, u: usize, v: usize) -> f32 {
+    fn apply(
+        &self,
+        v: usize,
+        us: std::ops::Range<usize>,
+        x: impl Iterator<Item = f32>,
+        out: &mut [f32],
+    ) {
         if !(self.strength > 0.0) {
-            return 1.0;
+            out.iter_mut().zip(x).for_each(|(o, x)| *o = x);
+            return;
         }
-        let (du, dv) = (u as f64 - self.cx, v as f64 - self.cy);
-        let r2 = (du * du + dv * dv) * self.inv_half_diag2;
-        (1.0 - self.strength * r2.min(VIGNETTING_RHO2_CAP)) as f32
+        let dv = v as f64 - self.cy;
+        let row = dv * dv * self.inv_half_diag2;
+        for ((o, c), x) in out.iter_mut().zip(&self.col[us]).zip(x) {
+            *o = x * (1.0 - self.strength * (c + row).min(VIGNETTING_RHO2_CAP)) as f32;
+        }
     }
 }
 
-/// The normalised Gaussian kernel of `sigma` (px), `2r + 1` taps; `None` below [`MIN_BLUR_SIGMA_PX`].
-fn kernel(sigma: f64) -> Option<Vec<f32>> {
+/// The normalised Gaussian kernel of `sigma` (px), `2r + 1` taps; the identity `[1]` below [`MIN_BLUR_SIGMA_PX`].
+fn kernel(sigma: f64) -> Vec<f32> {
     if !(sigma > MIN_BLUR_SIGMA_PX) {
-        return None;
+        return vec![1.0];
     }
     let radius = (BLUR_REACH_SIGMA * sigma).ceil() as isize;
     let mut k: Vec<f32> = (-radius..=radius)
@@ -79,91 +103,90 @@ fn kernel(sigma: f64) -> Option<Vec<f32>> {
         .collect();
     let s: f32 = k.iter().sum();
     k.iter_mut().for_each(|x| *x /= s);
-    Some(k)
+    k
 }
 
-/// `G_σ * (V · s₀)` over a rectangle: the expected signal where it differs from `V · background`.
+/// `V · s₀` blurred along x over the region widened by the kernel's radius `r` (columns) and by `2r` (rows, the
+/// input of the blur along y); the blur along y is done row by row in [`expose`].
 #[derive(Debug)]
-struct Blurred {
-    rect: [usize; 4],
+struct RowBlurred {
+    /// Output columns `u0..u1` (the region widened by `r`).
+    cols: [usize; 2],
+    /// Output rows `v0..v1` (widened by `r`).
+    rows: [usize; 2],
+    /// First row held in `data` (the region widened by `2r`).
+    first: usize,
+    /// Rows `first..` of width `u1 − u0`.
     data: Vec<f32>,
+    kernel: Vec<f32>,
 }
 
-impl Blurred {
-    /// The region's row `v`, if inside.
+impl RowBlurred {
+    /// The blur along y of row `v` (inside `rows`) written into `out` (width `u1 − u0`).
     #[inline]
-    fn row(&self, v: usize) -> Option<&[f32]> {
-        let [u0, u1, v0, v1] = self.rect;
-        let w = u1 - u0;
-        (v >= v0 && v < v1).then(|| &self.data[(v - v0) * w..(v - v0 + 1) * w])
-    }
-}
-
-/// Vignetting and blur over the radiance's region widened by the kernel's radius.
-fn blurred(rad: &Radiance, vig: &Vignetting, sigma: f64) -> Result<Blurred> {
-    let (w, h) = (rad.width(), rad.height());
-    let [u0, u1, v0, v1] = rad.region();
-    if u0 >= u1 || v0 >= v1 {
-        return Ok(Blurred {
-            rect: [0, 0, 0, 0],
-            data: vec![],
-        });
-    }
-    let Some(k) = kernel(sigma) else {
-        let data = (v0..v1)
-            .flat_map(|v| (u0..u1).map(move |u| (u, v)))
-            .map(|(u, v)| rad.at(u, v) * vig.at(u, v))
-            .collect();
-        return Ok(Blurred {
-            rect: [u0, u1, v0, v1],
-            data,
-        });
-    };
-    let r = k.len() / 2;
-    // Output rectangle: the region widened by r; input: widened by 2r (both inside the image).
-    let widen = |a: usize, b: usize, by: usize, hi: usize| (a.saturating_sub(by), (b + by).min(hi));
-    let (ou0, ou1) = widen(u0, u1, r, w);
-    let (ov0, ov1) = widen(v0, v1, r, h);
-    let (iu0, iu1) = widen(u0, u1, 2 * r, w);
-    let (iv0, iv1) = widen(v0, v1, 2 * r, h);
-    let ow = ou1 - ou0;
-    // V · s₀ over the input rectangle, row by row, blurred along x into the output columns.
-    let mut tmp = vec![0f32; ow * (iv1 - iv0)];
-    let mut rows: Vec<&mut [f32]> = tmp.chunks_mut(ow).collect();
-    for_each_row_chunk(&mut rows, |jj, out| {
-        let v = iv0 + jj;
-        let line: Vec<f32> = (iu0..iu1).map(|u| rad.at(u, v) * vig.at(u, v)).collect();
-        for (o, u) in out.iter_mut().zip(ou0..ou1) {
-            let mut acc = 0f32;
-            for (t, kt) in k.iter().enumerate() {
-                // Clamped to the image, which the input rectangle covers wherever it reaches the edge.
-                let uu = (u + t).saturating_sub(r).min(w - 1);
-                acc += kt * line[uu - iu0];
-            }
-            *o = acc;
-        }
-        Ok(())
-    })?;
-    // Along y.
-    let oh = ov1 - ov0;
-    let mut data = vec![0f32; ow * oh];
-    let tmp = &tmp;
-    let mut rows: Vec<&mut [f32]> = data.chunks_mut(ow).collect();
-    for_each_row_chunk(&mut rows, |jj, out| {
-        let v = ov0 + jj;
-        for (t, kt) in k.iter().enumerate() {
-            let vv = (v + t).saturating_sub(r).min(h - 1);
-            let src = &tmp[(vv - iv0) * ow..(vv - iv0 + 1) * ow];
+    fn column_blur(&self, v: usize, height: usize, out: &mut [f32]) {
+        let ow = self.cols[1] - self.cols[0];
+        let r = self.kernel.len() / 2;
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (t, kt) in self.kernel.iter().enumerate() {
+            // Clamped to the image, which the held rows cover wherever they reach its edge.
+            let vv = (v + t).saturating_sub(r).min(height - 1);
+            let src = &self.data[(vv - self.first) * ow..(vv - self.first + 1) * ow];
             for (o, s) in out.iter_mut().zip(src) {
                 *o += kt * s;
             }
         }
+    }
+}
+
+/// Vignetting and the blur along x over the radiance's region (see [`RowBlurred`]); `None` for an empty region.
+fn blur_rows(rad: &Radiance, vig: &Vignetting, sigma: f64) -> Result<Option<RowBlurred>> {
+    let (w, h) = (rad.width(), rad.height());
+    let [u0, u1, v0, v1] = rad.region();
+    if u0 >= u1 || v0 >= v1 {
+        return Ok(None);
+    }
+    let kernel = kernel(sigma);
+    let r = kernel.len() / 2;
+    let widen = |a: usize, b: usize, by: usize, hi: usize| (a.saturating_sub(by), (b + by).min(hi));
+    let (ou0, ou1) = widen(u0, u1, r, w);
+    let (ov0, ov1) = widen(v0, v1, r, h);
+    let (iv0, iv1) = widen(v0, v1, 2 * r, h);
+    let ow = ou1 - ou0;
+    let bg = rad.background();
+    let mut data = vec![0f32; ow * (iv1 - iv0)];
+    let mut rows: Vec<&mut [f32]> = data.chunks_mut(ow).collect();
+    let k = &kernel;
+    for_each_row_chunk(&mut rows, |jj, out| {
+        let v = iv0 + jj;
+        // The padded line: column ou0 + j − r for j in 0..ow + 2r, clamped to the image.
+        // Columns lo..hi are in the image; the padding beyond repeats the edge columns.
+        let (lo, hi) = (ou0.saturating_sub(r), (ou1 + r).min(w));
+        let mut line = vec![0f32; ow + 2 * r];
+        let inner = &mut line[lo + r - ou0..hi + r - ou0];
+        let region_row = rad.region_row(v);
+        let values = (lo..hi).map(|u| match region_row {
+            Some(row) if u >= u0 && u < u1 => row[u - u0],
+            _ => bg,
+        });
+        vig.apply(v, lo..hi, values, inner);
+        let (first, last) = (line[lo + r - ou0], line[hi + r - ou0 - 1]);
+        line[..lo + r - ou0].iter_mut().for_each(|x| *x = first);
+        line[hi + r - ou0..].iter_mut().for_each(|x| *x = last);
+        for (t, kt) in k.iter().enumerate() {
+            for (o, x) in out.iter_mut().zip(&line[t..]) {
+                *o += kt * x;
+            }
+        }
         Ok(())
     })?;
-    Ok(Blurred {
-        rect: [ou0, ou1, ov0, ov1],
+    Ok(Some(RowBlurred {
+        cols: [ou0, ou1],
+        rows: [ov0, ov1],
+        first: iv0,
         data,
-    })
+        kernel,
+    }))
 }
 
 /// `round(x)` clamped to 0..=255 (half away from zero, as `f64::round`, for the non-negative values left after
@@ -171,6 +194,13 @@ fn blurred(rad: &Radiance, vig: &Vignetting, sigma: f64) -> Result<Blurred> {
 #[inline]
 fn quantise(x: f64) -> u8 {
     (x.clamp(0.0, 255.0) + 0.5) as u8
+}
+
+/// The noise key of row `v`: the first word of `ChaCha8Rng::seed_from_u64(seed)` on stream `v`.
+fn row_key(seed: u64, v: usize) -> u64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(v as u64);
+    rng.next_u64()
 }
 
 /// Applies vignetting, blur, noise and quantisation to `rad` (see the module doc); `seed` drives the noise.
@@ -181,35 +211,34 @@ pub fn expose(
     seed: u64,
 ) -> Result<GreyFrame> {
     let (w, h) = (rad.width(), rad.height());
-    let vig = Vignetting::new(camera, exposure.vignetting);
-    let signal = blurred(rad, &vig, exposure.optical_blur_px)?;
+    let vig = Vignetting::new(camera, exposure.vignetting, w);
+    let signal = blur_rows(rad, &vig, exposure.optical_blur_px)?;
     let gain = exposure.full_well_e / 255.0;
     let inv_gain = 1.0 / gain;
     let read_var = (exposure.read_noise_e / gain).powi(2);
     let bg = rad.background();
+    let normal = NormalTable::new();
     let mut data = vec![0u8; w * h];
     let mut rows: Vec<&mut [u8]> = data.chunks_mut(w).collect();
     for_each_row_chunk(&mut rows, |v, out| {
-        let [su0, su1, ..] = signal.rect;
-        let row = signal.row(v);
-        let expected = |u: usize| -> f64 {
-            let s = match row {
-                Some(r) if u >= su0 && u < su1 => r[u - su0],
-                _ => bg * vig.at(u, v),
-            };
-            f64::from(s).max(0.0)
-        };
+        // The expected signal of the row: blurred inside the widened region, the vignetted background beyond.
+        let mut s = vec![0f32; w];
+        vig.apply(v, 0..w, std::iter::repeat(bg), &mut s);
+        if let Some(b) = &signal {
+            if v >= b.rows[0] && v < b.rows[1] {
+                b.column_blur(v, h, &mut s[b.cols[0]..b.cols[1]]);
+            }
+        }
         if exposure.noise {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            rng.set_stream(v as u64);
-            for (u, o) in out.iter_mut().enumerate() {
-                let s = expected(u);
-                let z: f64 = StandardNormal.sample(&mut rng);
+            let key = row_key(seed, v);
+            for (u, (o, s)) in out.iter_mut().zip(&s).enumerate() {
+                let s = f64::from(*s).max(0.0);
+                let z = normal.z(word(key, u as u64));
                 *o = quantise(s + z * (s * inv_gain + read_var).sqrt());
             }
         } else {
-            for (u, o) in out.iter_mut().enumerate() {
-                *o = quantise(expected(u));
+            for (o, s) in out.iter_mut().zip(&s) {
+                *o = quantise(f64::from(*s).max(0.0));
             }
         }
         Ok(())
