@@ -90,9 +90,9 @@ enum Surface<'a> {
     },
 }
 
-/// A sphere around every vertex of a convex body: its centre and `|c|² − R²` (`None` for an unbounded body).
-/// The vertices are the points where three bounding planes meet inside all the others.
-fn bounding_sphere(body: &ConvexBody) -> Option<(Vector3<f64>, f64)> {
+/// The vertices of a bounded convex body (the points where three bounding planes meet inside all the others);
+/// `None` for an unbounded body.
+fn vertices(body: &ConvexBody) -> Option<Vec<Vector3<f64>>> {
     let p = &body.planes;
     let mut vertices = Vec::new();
     for i in 0..p.len() {
@@ -130,9 +130,12 @@ fn bounding_sphere(body: &ConvexBody) -> Option<(Vector3<f64>, f64)> {
             }
         }
     }
-    if vertices.is_empty() {
-        return None;
-    }
+    (!vertices.is_empty()).then_some(vertices)
+}
+
+/// A sphere around every vertex of a convex body: its centre and `|c|² − R²` (`None` for an unbounded body).
+fn bounding_sphere(body: &ConvexBody) -> Option<(Vector3<f64>, f64)> {
+    let vertices = vertices(body)?;
     let (mut lo, mut hi) = (vertices[0], vertices[0]);
     for v in &vertices {
         lo = lo.inf(v);
@@ -141,6 +144,31 @@ fn bounding_sphere(body: &ConvexBody) -> Option<(Vector3<f64>, f64)> {
     let c = (lo + hi) / 2.0;
     let r = vertices.iter().map(|v| (v - c).norm()).fold(0.0, f64::max) + VERTEX_TOLERANCE_MM;
     Some((c, c.norm_squared() - r * r))
+}
+
+/// Slack of a ray-space box (in `x/z`, `y/z`; 1e-9 is ~1e-6 px for the paper's cameras).
+const RAY_BOX_SLACK: f64 = 1e-9;
+
+/// The box `[x0, x1, y0, y1]` in ray space (`x/z`, `y/z`) holding the perspective images of `points`, if all are in
+/// front of the camera. The image of a convex polytope in front of the camera is the convex hull of its vertices'
+/// images, so a ray `(x, y, 1)` outside the box of a body's vertices cannot meet the body.
+fn ray_box(points: &[Vector3<f64>]) -> Option<[f64; 4]> {
+    let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+    for p in points {
+        if !(p.z > VERTEX_TOLERANCE_MM) {
+            return None;
+        }
+        let (x, y) = (p.x / p.z, p.y / p.z);
+        b = [b[0].min(x), b[1].max(x), b[2].min(y), b[3].max(y)];
+    }
+    let s = RAY_BOX_SLACK;
+    (!points.is_empty()).then_some([b[0] - s, b[1] + s, b[2] - s, b[3] + s])
+}
+
+/// Whether the ray `r` (`r.z > 0`) lies outside the ray-space box `b`.
+#[inline]
+fn outside_box(b: &[f64; 4], r: &Vector3<f64>) -> bool {
+    r.z > 0.0 && (r.x < b[0] * r.z || r.x > b[1] * r.z || r.y < b[2] * r.z || r.y > b[3] * r.z)
 }
 
 /// A scene prepared for casting rays through one camera.
@@ -155,6 +183,9 @@ pub(crate) struct Caster<'a> {
     body_first: Vec<SurfaceId>,
     /// Each body's bounding sphere (centre, `|c|² − R²`), for a quick rejection; `None` when unbounded.
     body_bounds: Vec<Option<(Vector3<f64>, f64)>>,
+    /// Each body's ray-space box ([`ray_box`] of its vertices), for a tighter rejection; `None` when unbounded or
+    /// reaching behind the camera.
+    body_boxes: Vec<Option<[f64; 4]>>,
     /// Each sphere's `|c|² − R²`.
     sphere_c2r2: Vec<f64>,
     /// The id of the first sphere.
@@ -184,6 +215,11 @@ impl<'a> Caster<'a> {
             }
         }
         let body_bounds = scene.bodies.iter().map(bounding_sphere).collect();
+        let body_boxes = scene
+            .bodies
+            .iter()
+            .map(|b| vertices(b).and_then(|v| ray_box(&v)))
+            .collect();
         let sphere_c2r2 = scene
             .spheres
             .iter()
@@ -204,6 +240,7 @@ impl<'a> Caster<'a> {
             surfaces,
             body_first,
             body_bounds,
+            body_boxes,
             sphere_c2r2,
             sphere_first,
         }
@@ -248,13 +285,17 @@ impl<'a> Caster<'a> {
             }
         }
         let rr = r.norm_squared();
-        for ((body, &first), bound) in self
+        for (((body, &first), bound), bx) in self
             .scene
             .bodies
             .iter()
             .zip(&self.body_first)
             .zip(&self.body_bounds)
+            .zip(&self.body_boxes)
         {
+            if bx.is_some_and(|b| outside_box(&b, r)) {
+                continue;
+            }
             if let Some((c, c2r2)) = bound {
                 let rc = r.dot(c);
                 if rc * rc < rr * c2r2 || (rc < 0.0 && *c2r2 > 0.0) {
@@ -365,8 +406,9 @@ impl<'a> Caster<'a> {
         let q = m * t - f.rto;
         let mu = f.rt * ru;
         let mv = f.rt * rv;
-        let qu = (mu - m * (mu.z / nr)) * t;
-        let qv = (mv - m * (mv.z / nr)) * t;
+        let inr = 1.0 / nr;
+        let qu = (mu - m * (mu.z * inr)) * t;
+        let qv = (mv - m * (mv.z * inr)) * t;
         let b = self.e.aperture_mm * self.fx * (1.0 / t - 1.0 / self.e.focus_mm).abs();
         let var = var_px + b * b / 16.0;
         let hx = (3.0 * var * (qu.x * qu.x + qv.x * qv.x)).sqrt();
@@ -471,6 +513,17 @@ mod tests {
     }
 
     #[test]
+    fn a_ray_box_bounds_the_body_tightly() {
+        let b = ray_box(&vertices(&box_body(6)).unwrap()).unwrap();
+        // The box spans x in [-2, 4], y in [-5, 1] at z from 47 to 53: the extremes at the near face.
+        for (got, want) in b.iter().zip([-2.0 / 47.0, 4.0 / 47.0, -5.0 / 47.0, 1.0 / 47.0]) {
+            assert!((got - want).abs() < 1e-8, "{got} vs {want}");
+        }
+        let behind = [Vector3::new(0.0, 0.0, 5.0), Vector3::new(0.0, 0.0, -1.0)];
+        assert!(ray_box(&behind).is_none());
+    }
+
+    #[test]
     fn an_open_body_is_never_culled() {
         assert!(bounding_sphere(&box_body(5)).is_none());
         assert!(bounding_sphere(&box_body(3)).is_none());
@@ -498,17 +551,19 @@ mod tests {
         };
         let mut caster = Caster::new(&scene, &e, 1.0);
         let mut hits = 0;
-        for i in -20..=20 {
-            for j in -20..=20 {
-                let r = Vector3::new(f64::from(i) * 0.005, f64::from(j) * 0.005, 1.0);
+        for i in -40..=40 {
+            for j in -40..=40 {
+                let r = Vector3::new(f64::from(i) * 0.0025, f64::from(j) * 0.0025, 1.0);
                 let culled = caster.nearest(&r);
                 let saved = caster.body_bounds[0].take();
+                let saved_box = caster.body_boxes[0].take();
                 assert_eq!(caster.nearest(&r), culled, "{r}");
                 caster.body_bounds[0] = saved;
+                caster.body_boxes[0] = saved_box;
                 hits += usize::from(culled.is_some());
             }
         }
         // The box (6 mm at 47 mm) covers about 0.13 of the ±0.1 field.
-        assert!(hits > 100 && hits < 41 * 41, "{hits}");
+        assert!(hits > 400 && hits < 81 * 81, "{hits}");
     }
 }

@@ -63,19 +63,24 @@ fn floor(x: f64) -> f64 {
     if i > x { i - 1.0 } else { i }
 }
 
-/// `∫₀ᵗ q`, the triangle wave of period `2s`.
+/// `∫₀ᵗ q`, the triangle wave of period `p = 2s`, with `inv_p = 1 / p` (one division per box instead of four;
+/// where `t · inv_p` rounds across an integer the wave is at a zero, so either side gives the same value).
 #[inline]
-fn tri(t: f64, s: f64) -> f64 {
+fn tri(t: f64, s: f64, inv_p: f64) -> f64 {
     let p = 2.0 * s;
-    let r = t - p * floor(t / p);
+    let r = t - p * floor(t * inv_p);
     if r <= s { r } else { p - r }
 }
 
 /// `∫ q` over `[a, b] ∩ [lo, hi]`.
 #[inline]
-fn wave_integral(a: f64, b: f64, lo: f64, hi: f64, s: f64) -> f64 {
+fn wave_integral(a: f64, b: f64, lo: f64, hi: f64, s: f64, inv_p: f64) -> f64 {
     let (a, b) = (a.max(lo), b.min(hi));
-    if b <= a { 0.0 } else { tri(b, s) - tri(a, s) }
+    if b <= a {
+        0.0
+    } else {
+        tri(b, s, inv_p) - tri(a, s, inv_p)
+    }
 }
 
 impl PlanarPattern {
@@ -101,8 +106,9 @@ impl PlanarPattern {
                 if oy > 0.0 {
                     let m = 0.5 * (c.dark + c.bright);
                     let a = 0.5 * (c.dark - c.bright);
-                    let qx = wave_integral(ax, bx, r[0], r[1], c.square) * iwx;
-                    let qy = wave_integral(ay, by, r[2], r[3], c.square) * iwy;
+                    let inv_p = 0.5 / c.square;
+                    let qx = wave_integral(ax, bx, r[0], r[1], c.square, inv_p) * iwx;
+                    let qy = wave_integral(ay, by, r[2], r[3], c.square, inv_p) * iwy;
                     v += (m - base) * ox * oy + a * qx * qy;
                 }
             }
