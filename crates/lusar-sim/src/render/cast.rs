@@ -153,7 +153,12 @@ const RAY_BOX_SLACK: f64 = 1e-9;
 /// front of the camera. The image of a convex polytope in front of the camera is the convex hull of its vertices'
 /// images, so a ray `(x, y, 1)` outside the box of a body's vertices cannot meet the body.
 fn ray_box(points: &[Vector3<f64>]) -> Option<[f64; 4]> {
-    let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+    let mut b = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
     for p in points {
         if !(p.z > VERTEX_TOLERANCE_MM) {
             return None;
@@ -516,7 +521,10 @@ mod tests {
     fn a_ray_box_bounds_the_body_tightly() {
         let b = ray_box(&vertices(&box_body(6)).unwrap()).unwrap();
         // The box spans x in [-2, 4], y in [-5, 1] at z from 47 to 53: the extremes at the near face.
-        for (got, want) in b.iter().zip([-2.0 / 47.0, 4.0 / 47.0, -5.0 / 47.0, 1.0 / 47.0]) {
+        for (got, want) in b
+            .iter()
+            .zip([-2.0 / 47.0, 4.0 / 47.0, -5.0 / 47.0, 1.0 / 47.0])
+        {
             assert!((got - want).abs() < 1e-8, "{got} vs {want}");
         }
         let behind = [Vector3::new(0.0, 0.0, 5.0), Vector3::new(0.0, 0.0, -1.0)];
