@@ -77,7 +77,7 @@ const A: [f64; 6] = [
     -3.969_683_028_665_376e1,
     2.209_460_984_245_205e2,
     -2.759_285_104_469_687e2,
-    1.383_577_518_672_690e2,
+    1.383_577_518_672_69e2,
     -3.066_479_806_614_716e1,
     2.506_628_277_459_239,
 ];
@@ -147,7 +147,7 @@ impl NormalTable {
     #[inline]
     pub fn z(&self, x: u64) -> f64 {
         let i = (x >> (64 - CELL_BITS)) as usize;
-        if i < DIRECT_CELLS || i >= CELLS - DIRECT_CELLS {
+        if !(DIRECT_CELLS..CELLS - DIRECT_CELLS).contains(&i) {
             return self.direct(x);
         }
         let f = ((x >> (64 - CELL_BITS - 32)) & 0xffff_ffff) as f64 * INV_2_32;

@@ -224,10 +224,11 @@ pub fn expose(
         // The expected signal of the row: blurred inside the widened region, the vignetted background beyond.
         let mut s = vec![0f32; w];
         vig.apply(v, 0..w, std::iter::repeat(bg), &mut s);
-        if let Some(b) = &signal {
-            if v >= b.rows[0] && v < b.rows[1] {
-                b.column_blur(v, h, &mut s[b.cols[0]..b.cols[1]]);
-            }
+        if let Some(b) = signal
+            .as_ref()
+            .filter(|b| (b.rows[0]..b.rows[1]).contains(&v))
+        {
+            b.column_blur(v, h, &mut s[b.cols[0]..b.cols[1]]);
         }
         if exposure.noise {
             let key = row_key(seed, v);
