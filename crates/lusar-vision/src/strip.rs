@@ -30,7 +30,9 @@
 //! 1. Saddle candidates ([`crate::saddle`]; at half resolution, and at full resolution only when that finds no
 //!    complete row, near the half resolution's X-junction-like peaks), linked into collinear runs of evenly spaced saddles
 //!    joined by one edge each ([`crate::grid::edge_between`]); the longest run is the strip's inner row. Inner corners
-//!    are refined by [`crate::refine`] (half window `0.4 x` the spacing).
+//!    are refined by [`crate::refine`] (half window `0.4 x` the spacing, then again with `0.4 x` the smaller of the
+//!    along and across square sides once the across vector is measured: on a foreshortened face the first window
+//!    reaches the tape, which took the inner corners of the virtual lab's narrow views from 0.117 to 0.077 px RMS).
 //! 2. Local square vectors `u` (along the row, from the spacing) and `v` (across: the direction of the edge between
 //!    the two squares at each inner corner, fitted to edge points; its length where that edge ends at the tape on
 //!    either side; then corrected by a first refinement of the long-border vertices). A saddle missed at an end of
@@ -657,6 +659,19 @@ fn identify_strip(
         }
         if cnt > 0.0 {
             v[k] = mul(acc, 1.0 / cnt);
+        }
+    }
+    // Re-refine the inner corners in a window no wider than the square across the strip: on a foreshortened face
+    // a window of 0.4 x the along spacing reaches the tape beyond the long borders, whose edges pull the corner.
+    for k in 0..m {
+        let side = norm(u[k]).min(norm(v[k]));
+        if side < norm(u[k]) {
+            let hw = half_window(INNER_WINDOW_RATIO, side);
+            if let Some(r) = refine::refine(img, q[k][0], q[k][1], hw, cfg.refine)
+                && norm(sub([r.x, r.y], q[k])) < MAX_BORDER_SHIFT * side
+            {
+                q[k] = [r.x, r.y];
+            }
         }
     }
     let s_first = norm(u[0]);
