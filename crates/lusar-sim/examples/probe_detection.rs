@@ -5,7 +5,6 @@
 //! `cargo run -p lusar-sim --example probe_detection -- [RIG] [KIND] [SEED] [OUT_DIR]`
 //! (defaults: narrow-100 reconstruction 100; with OUT_DIR the left/right PNGs are written there).
 
-use lusar_camera::StereoRig;
 use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, RigRays};
 use lusar_tracking::Side;
@@ -35,11 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         seed,
     )?;
     let rays = RigRays::new(&plan.cams)?;
-    let rig = StereoRig::new(
-        plan.cams.left.clone(),
-        plan.cams.right.clone(),
-        plan.cams.right_from_left,
-    )?;
+    let rig = plan.cams.stereo_rig()?;
     let (mut found, mut visible, mut wrong) = (0usize, 0usize, 0usize);
     for i in 0..Lab::frame_count(&plan) {
         let f = lab.render_frame(&plan, &rays, i)?;

@@ -187,7 +187,8 @@ impl Lab {
         Self::new(Apparatus::paper(), Models::paper())
     }
 
-    fn exposure(&self, rig: &RigSpec) -> Exposure {
+    /// The exposure of a rig's frames: the apparatus's lighting and sensor with the rig's optics (noise on).
+    pub fn exposure(&self, rig: &RigSpec) -> Exposure {
         let i = &self.apparatus.imaging;
         Exposure {
             white_dn: i.white_dn,

@@ -88,6 +88,15 @@ impl RigCameras {
         })
     }
 
+    /// The cameras as a `lusar_camera::StereoRig` (the true calibration, as tracking takes it).
+    pub fn stereo_rig(&self) -> Result<lusar_camera::StereoRig> {
+        Ok(lusar_camera::StereoRig::new(
+            self.left.clone(),
+            self.right.clone(),
+            self.right_from_left,
+        )?)
+    }
+
     /// Whether a left-camera point is inside both images by `margin` pixels.
     pub fn sees(&self, p_left: &Point3<f64>, margin: f64) -> bool {
         inside(&self.left, p_left, margin)

@@ -2,7 +2,6 @@
 //! spheres as bright blobs in both images, matches them to the model and registers `camera_from_phantom`, which is
 //! compared with the truth. Run with `--nocapture` for the figures.
 
-use lusar_camera::StereoRig;
 use lusar_geometry::transform::difference;
 use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, RigRays};
@@ -35,12 +34,7 @@ fn register(rig_name: &str) -> (f64, f64, f64) {
         .unwrap();
     let truth = plan.camera_from_phantom.unwrap();
     let rays = RigRays::new(&plan.cams).unwrap();
-    let rig = StereoRig::new(
-        plan.cams.left.clone(),
-        plan.cams.right.clone(),
-        plan.cams.right_from_left,
-    )
-    .unwrap();
+    let rig = plan.cams.stereo_rig().unwrap();
     let (mut worst_t, mut worst_r, mut worst_fre) = (0.0f64, 0.0f64, 0.0f64);
     for i in 0..FRAMES {
         let f = lab.render_frame(&plan, &rays, i).unwrap();

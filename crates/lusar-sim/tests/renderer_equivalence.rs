@@ -28,21 +28,9 @@ const SAME_NOISE_MEAN_DN: f64 = 0.02;
 const SAME_NOISE_VARIANCE_REL: f64 = 0.02;
 
 fn exposure(lab: &Lab, plan: &PartPlan, noise: bool) -> Exposure {
-    let rig = &plan.rig;
-    let i = &lab.apparatus.imaging;
     Exposure {
-        white_dn: i.white_dn,
-        falloff: i.light_falloff,
-        reference_mm: rig.working_distance_mm,
-        background_dn: i.background_dn,
-        full_well_e: i.full_well_e,
-        read_noise_e: i.read_noise_e,
-        supersampling: i.supersampling,
-        aperture_mm: rig.aperture_mm,
-        focus_mm: rig.focus_mm,
-        optical_blur_px: rig.optical_blur_px,
-        vignetting: rig.vignetting,
         noise,
+        ..lab.exposure(&plan.rig)
     }
 }
 

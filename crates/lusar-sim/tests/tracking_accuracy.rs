@@ -144,12 +144,7 @@ fn study() -> (f64, f64, f64, f64) {
     for seed in 0..seeds {
         let plan = lab.plan(&job, 100 + seed).unwrap();
         let rays = RigRays::new(&plan.cams).unwrap();
-        let rig = StereoRig::new(
-            plan.cams.left.clone(),
-            plan.cams.right.clone(),
-            plan.cams.right_from_left,
-        )
-        .unwrap();
+        let rig = plan.cams.stereo_rig().unwrap();
         let n = Lab::frame_count(&plan);
         let mut r: Vec<FrameResult> = (0..n)
             .into_par_iter()

@@ -6,7 +6,6 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use lusar_camera::{CameraModel, Distortion, StereoRig};
 use lusar_tracking::detect::{DetectConfig, detect_marker};
 use lusar_tracking::{PoseConfig, PoseMethod, ProbeMarker, estimate_pose};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -14,33 +13,8 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 #[path = "../tests/common/render.rs"]
 mod render;
 
-fn rig() -> StereoRig {
-    let cam = |fx: f64, k1: f64| {
-        CameraModel::new(
-            720,
-            486,
-            fx,
-            fx,
-            359.5,
-            242.5,
-            0.0,
-            Distortion::from_array([k1, 0.12, 0.0, 0.0, 0.0]),
-        )
-        .unwrap()
-    };
-    StereoRig::new(
-        cam(430.0, -0.30),
-        cam(429.0, -0.29),
-        Isometry3::from_parts(
-            Translation3::new(-5.0, 0.02, 0.05),
-            UnitQuaternion::identity(),
-        ),
-    )
-    .unwrap()
-}
-
 fn bench(c: &mut Criterion) {
-    let rig = rig();
+    let rig = render::bench_rig();
     let marker = ProbeMarker::paper();
     let truth = Isometry3::from_parts(
         Translation3::new(1.0, -1.5, 108.0),

@@ -1,7 +1,6 @@
 //! The predicted-ROI search must find exactly what the whole-image search finds (the speed benchmark's frame:
 //! `benches/track.rs`), and both must give the same pose.
 
-use lusar_camera::{CameraModel, Distortion, StereoRig};
 use lusar_tracking::detect::{DetectConfig, detect_marker};
 use lusar_tracking::{PoseConfig, ProbeMarker, estimate_pose};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -9,35 +8,9 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 mod common;
 use common::render;
 
-/// The benchmark's rig (narrow, distorted).
-fn rig() -> StereoRig {
-    let cam = |fx: f64, k1: f64| {
-        CameraModel::new(
-            720,
-            486,
-            fx,
-            fx,
-            359.5,
-            242.5,
-            0.0,
-            Distortion::from_array([k1, 0.12, 0.0, 0.0, 0.0]),
-        )
-        .unwrap()
-    };
-    StereoRig::new(
-        cam(430.0, -0.30),
-        cam(429.0, -0.29),
-        Isometry3::from_parts(
-            Translation3::new(-5.0, 0.02, 0.05),
-            UnitQuaternion::identity(),
-        ),
-    )
-    .unwrap()
-}
-
 #[test]
 fn roi_search_equals_whole_image_search_on_the_bench_frame() {
-    let rig = rig();
+    let rig = render::bench_rig();
     let marker = ProbeMarker::paper();
     let truth = Isometry3::from_parts(
         Translation3::new(1.0, -1.5, 108.0),

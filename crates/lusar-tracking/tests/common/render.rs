@@ -9,11 +9,11 @@
 //! `ChaCha8Rng`) and rounding to 8 bits. Truth: the marker points projected through the same camera.
 #![allow(dead_code)]
 
-use lusar_camera::{CameraModel, StereoRig};
+use lusar_camera::{CameraModel, Distortion, StereoRig};
 use lusar_tracking::ProbeMarker;
 use lusar_tracking::marker::{PAPER_BODY_HEIGHT_MM, PAPER_FACE_SIZE_MM, PAPER_TOP_HALF_WIDTH_MM};
 use lusar_vision::GreyImage;
-use nalgebra::{Isometry3, Point2, Point3, Vector3};
+use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -214,4 +214,30 @@ pub fn render_stereo(
             seed + 1,
         ),
     )
+}
+
+/// The speed benchmark's rig (narrow, distorted), shared by `benches/track.rs` and `tests/roi_path.rs`.
+pub fn bench_rig() -> StereoRig {
+    let cam = |fx: f64, k1: f64| {
+        CameraModel::new(
+            720,
+            486,
+            fx,
+            fx,
+            359.5,
+            242.5,
+            0.0,
+            Distortion::from_array([k1, 0.12, 0.0, 0.0, 0.0]),
+        )
+        .unwrap()
+    };
+    StereoRig::new(
+        cam(430.0, -0.30),
+        cam(429.0, -0.29),
+        Isometry3::from_parts(
+            Translation3::new(-5.0, 0.02, 0.05),
+            UnitQuaternion::identity(),
+        ),
+    )
+    .unwrap()
 }
