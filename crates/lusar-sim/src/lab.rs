@@ -322,6 +322,25 @@ impl Lab {
             }
             cam.project(p).ok().map(|q| [q.x, q.y])
         };
+        // The left and right images of a frame, each camera with its own scene and noise seed.
+        let render_pair = |scenes: &[CameraScene; 2]| -> Result<(GreyFrame, GreyFrame)> {
+            Ok((
+                render(
+                    &scenes[0],
+                    &plan.cams.left,
+                    &rays.left,
+                    &exposure,
+                    frame_seed("left"),
+                )?,
+                render(
+                    &scenes[1],
+                    &plan.cams.right,
+                    &rays.right,
+                    &exposure,
+                    frame_seed("right"),
+                )?,
+            ))
+        };
         let in_image = |cam: &lusar_camera::CameraModel, q: &[f64; 2]| {
             q[0] >= 0.0
                 && q[1] >= 0.0
@@ -337,20 +356,7 @@ impl Lab {
                 board_scene(&a.board, pose),
                 board_scene(&a.board, &(rl * pose)),
             ];
-            let left = render(
-                &scenes[0],
-                &plan.cams.left,
-                &rays.left,
-                &exposure,
-                frame_seed("left"),
-            )?;
-            let right = render(
-                &scenes[1],
-                &plan.cams.right,
-                &rays.right,
-                &exposure,
-                frame_seed("right"),
-            )?;
+            let (left, right) = render_pair(&scenes)?;
             let corners = board_corners(&a.board);
             for (side, cam, from) in [
                 (0, &plan.cams.left, *pose),
@@ -409,20 +415,7 @@ impl Lab {
             scene_for(&cp, &camera_from_phantom),
             scene_for(&(rl * cp), &(rl * camera_from_phantom)),
         ];
-        let left = render(
-            &scenes[0],
-            &plan.cams.left,
-            &rays.left,
-            &exposure,
-            frame_seed("left"),
-        )?;
-        let right = render(
-            &scenes[1],
-            &plan.cams.right,
-            &rays.right,
-            &exposure,
-            frame_seed("right"),
-        )?;
+        let (left, right) = render_pair(&scenes)?;
         for (side, cam, from) in [
             (0usize, &plan.cams.left, cp),
             (1, &plan.cams.right, rl * cp),

@@ -325,16 +325,16 @@ struct Search<'a> {
     model: &'a [Point3<f64>],
     cands: &'a [Candidate],
     tol: f64,
-    /// Every complete assignment: (count, sum of squared distance errors, assignment).
-    best: Vec<(usize, f64, Vec<Option<usize>>)>,
+    /// Every complete assignment: (count, assignment). They are ranked afterwards by their rigid fit's FRE.
+    best: Vec<(usize, Vec<Option<usize>>)>,
 }
 
 impl Search<'_> {
-    fn run(&mut self, i: usize, current: &mut Vec<Option<usize>>, err: f64) {
+    fn run(&mut self, i: usize, current: &mut Vec<Option<usize>>) {
         if i == self.model.len() {
             let count = current.iter().flatten().count();
             if count >= MIN_STEREO_POINTS {
-                self.best.push((count, err, current.clone()));
+                self.best.push((count, current.clone()));
             }
             return;
         }
@@ -346,7 +346,6 @@ impl Search<'_> {
             if clash {
                 continue;
             }
-            let mut e = err;
             let mut ok = true;
             for (j, a) in current.iter().enumerate() {
                 if let Some(a) = a {
@@ -361,17 +360,16 @@ impl Search<'_> {
                         ok = false;
                         break;
                     }
-                    e += (dm - dd) * (dm - dd);
                 }
             }
             if ok {
                 current.push(Some(k));
-                self.run(i + 1, current, e);
+                self.run(i + 1, current);
                 current.pop();
             }
         }
         current.push(None);
-        self.run(i + 1, current, err);
+        self.run(i + 1, current);
         current.pop();
     }
 }
@@ -419,7 +417,7 @@ pub fn phantom_from_images(
         tol: config.distance_tolerance_mm,
         best: Vec::new(),
     };
-    search.run(0, &mut Vec::new(), 0.0);
+    search.run(0, &mut Vec::new());
     let Some(max_count) = search.best.iter().map(|b| b.0).max() else {
         return Ok(PhantomOutcome::NotRegistered(NotTracked::TooFewPoints {
             what: "fiducials matched to the model",
@@ -436,11 +434,11 @@ pub fn phantom_from_images(
         .filter(|b| b.0 == max_count)
         .filter_map(|b| {
             let (m, c): (Vec<Point3<f64>>, Vec<Point3<f64>>) =
-                b.2.iter()
+                b.1.iter()
                     .enumerate()
                     .filter_map(|(i, a)| a.map(|k| (model[i], cands[k].point)))
                     .unzip();
-            register_rigid(&m, &c).ok().map(|r| (r.fre, &b.2))
+            register_rigid(&m, &c).ok().map(|r| (r.fre, &b.1))
         })
         .collect();
     top.sort_by(|a, b| a.0.total_cmp(&b.0));

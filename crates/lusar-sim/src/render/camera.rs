@@ -118,6 +118,26 @@ pub struct Exposure {
     pub noise: bool,
 }
 
+impl Exposure {
+    /// Unit lighting, no blur, noise or vignetting: for what depends on geometry only (which surface a ray meets).
+    pub fn geometry_only() -> Self {
+        Exposure {
+            white_dn: 1.0,
+            falloff: 0.0,
+            reference_mm: 1.0,
+            background_dn: 0.0,
+            full_well_e: 1.0,
+            read_noise_e: 0.0,
+            supersampling: 1,
+            aperture_mm: 0.0,
+            focus_mm: 1.0,
+            optical_blur_px: 0.0,
+            vignetting: 0.0,
+            noise: false,
+        }
+    }
+}
+
 /// Renders the scene (see the module doc): [`radiance`] then [`expose`]; `seed` drives the noise.
 pub fn render(
     scene: &CameraScene,
@@ -132,19 +152,6 @@ pub fn render(
 
 /// The distance parameter `t` (ray `t · r`) of the nearest surface along `r`, if any: for visibility tests.
 pub fn first_hit(scene: &CameraScene, r: &Vector3<f64>) -> Option<f64> {
-    let e = Exposure {
-        white_dn: 1.0,
-        falloff: 0.0,
-        reference_mm: 1.0,
-        background_dn: 0.0,
-        full_well_e: 1.0,
-        read_noise_e: 0.0,
-        supersampling: 1,
-        aperture_mm: 0.0,
-        focus_mm: 1.0,
-        optical_blur_px: 0.0,
-        vignetting: 0.0,
-        noise: false,
-    };
+    let e = Exposure::geometry_only();
     Caster::new(scene, &e, 1.0).nearest(r).map(|(t, _)| t)
 }

@@ -543,20 +543,7 @@ mod tests {
             bodies: vec![box_body(6)],
             ..Default::default()
         };
-        let e = Exposure {
-            white_dn: 1.0,
-            falloff: 0.0,
-            reference_mm: 1.0,
-            background_dn: 0.0,
-            full_well_e: 1.0,
-            read_noise_e: 0.0,
-            supersampling: 1,
-            aperture_mm: 0.0,
-            focus_mm: 1.0,
-            optical_blur_px: 0.0,
-            vignetting: 0.0,
-            noise: false,
-        };
+        let e = Exposure::geometry_only();
         let mut caster = Caster::new(&scene, &e, 1.0);
         let mut hits = 0;
         for i in -40..=40 {
