@@ -183,6 +183,15 @@ pub enum CameraError {
         /// What is wrong.
         reason: String,
     },
+    /// An output path's extension names no calibration format.
+    #[error(
+        "{}: the extension says the format: .json (lusar) or .yml/.yaml (OpenCV FileStorage)",
+        .path.display()
+    )]
+    UnknownFormat {
+        /// The path.
+        path: PathBuf,
+    },
     /// An output file exists and overwriting was not asked for.
     #[error("{path} exists (pass overwrite to replace it)")]
     FileExists {

@@ -92,6 +92,35 @@ pub enum VisionError {
         /// The encoder's reason.
         reason: String,
     },
+    /// A board's square size is not a positive length.
+    #[error("square size {square} is not a positive length (mm)")]
+    InvalidSquare {
+        /// The square size given.
+        square: f64,
+    },
+    /// One camera's images differ in size.
+    #[error(
+        "{}: {}x{} pixels, but {} is {}x{}: one camera's images have one size",
+        .path.display(), .size.0, .size.1, .first.display(), .first_size.0, .first_size.1
+    )]
+    ImageSizeMismatch {
+        /// The image that differs.
+        path: PathBuf,
+        /// Its size `(width, height)`.
+        size: (u32, u32),
+        /// The first image.
+        first: PathBuf,
+        /// The first image's size.
+        first_size: (u32, u32),
+    },
+    /// Left and right image lists of different lengths.
+    #[error("{left} left images but {right} right images: they pair up in order")]
+    PairCount {
+        /// Left images.
+        left: usize,
+        /// Right images.
+        right: usize,
+    },
 }
 
 /// `Result` with [`VisionError`].

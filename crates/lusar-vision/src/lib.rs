@@ -32,7 +32,7 @@
 //! ## Modules
 //! [`image`] (grey image, loading), [`board`] (board spec, ids), [`saddle`] (candidates), [`grid`] (links, growing by
 //! ids), [`refine`] (sub-pixel), [`identify`] (board ids, ambiguity), [`detector`] (trait, pipeline, config),
-//! [`draw`] (diagnostic images), [`strip`] (two-square-wide strip markers with their border vertices).
+//! [`draw`] (diagnostic images), [`calibration_views`] (detections to calibration views, size and pairing checks), [`strip`] (two-square-wide strip markers with their border vertices).
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),
@@ -41,6 +41,7 @@
 
 pub mod blob;
 pub mod board;
+pub mod calibration_views;
 pub mod detector;
 pub mod draw;
 pub mod error;

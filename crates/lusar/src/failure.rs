@@ -23,10 +23,56 @@ impl Failure {
             Failure::BadInput(e) => (EXIT_BAD_INPUT, e),
             Failure::Job(e) => (EXIT_JOB_FAILED, e),
         };
-        // `{:#}` joins the context chain with ": " on one line; newlines inside messages are flattened.
-        let line = format!("{err:#}").replace('\n', " ");
-        eprintln!("lusar: error: {line}");
+        eprintln!("lusar: error: {}", one_line(&err));
         ExitCode::from(code)
+    }
+}
+
+/// The error's chain on one line: the context the CLI added, then the library error, then each cause the library
+/// kept (`#[source]`), joined with ": ". A cause whose text its parent's message already shows (library messages
+/// often end with their cause's text) is not repeated. Newlines inside messages are flattened.
+pub fn one_line(err: &anyhow::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for cause in err.chain() {
+        let text = cause.to_string().replace('\n', " ");
+        if text.is_empty() || parts.last().is_some_and(|p| p.contains(&text)) {
+            continue;
+        }
+        parts.push(text);
+    }
+    parts.join(": ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug)]
+    struct Wrapped(std::io::Error, bool);
+    impl std::fmt::Display for Wrapped {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            if self.1 {
+                write!(f, "cannot read a.png: {}", self.0)
+            } else {
+                write!(f, "cannot read a.png")
+            }
+        }
+    }
+    impl std::error::Error for Wrapped {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[test]
+    fn causes_are_shown_once_on_one_line() {
+        let io = || std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let shown = anyhow::Error::new(Wrapped(io(), true)).context("frame 3");
+        assert_eq!(one_line(&shown), "frame 3: cannot read a.png: no such file");
+        let kept = anyhow::Error::new(Wrapped(io(), false)).context("frame 3");
+        assert_eq!(one_line(&kept), "frame 3: cannot read a.png: no such file");
+        let multi = anyhow::anyhow!("line one\nline two");
+        assert_eq!(one_line(&multi), "line one line two");
     }
 }
 

@@ -9,12 +9,15 @@ use lusar_camera::calibration::{
     CalibrationView, MonoCalibration, MonoOptions, OutlierOptions, StereoCalibration,
     StereoOptions, UncertaintyMapSpec, calibrate_mono, calibrate_stereo, views_from_points,
 };
+use lusar_camera::formats::CalibrationFormat;
 use lusar_camera::formats::points::PointViews;
 use lusar_camera::report::write_report;
 use lusar_camera::{CalibratedCamera, CalibratedRig, CameraError, RosCameraInfo};
-use lusar_vision::GreyImage;
-use lusar_vision::detector::{BoardDetector, CheckerboardDetector};
-use nalgebra::{Point2, Point3};
+use lusar_geometry::stats::median;
+use lusar_vision::calibration_views::{
+    ImageDetection, detect_in_image, mono_views, stereo_views as pair_views, view_name,
+};
+use lusar_vision::detector::CheckerboardDetector;
 use serde::Serialize;
 
 use crate::cli::{BoardCalibrationArgs, CameraCalibrationArgs, StereoCalibrationArgs};
@@ -24,12 +27,6 @@ use crate::io::check_output;
 
 /// Cells across the report's uncertainty map (rows follow the image's aspect ratio).
 const UNCERTAINTY_MAP_COLS: usize = 64;
-
-/// Where an image's corners came from, for messages.
-struct Detected {
-    view: Option<CalibrationView>,
-    size: (u32, u32),
-}
 
 fn progress(len: usize, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len as u64);
@@ -49,43 +46,18 @@ fn note(bar: &ProgressBar, message: String) {
     }
 }
 
-fn view_name(path: &Path) -> String {
-    path.file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| path.display().to_string())
+/// Detects the board in one image (complete or partial boards are both kept).
+fn detect(
+    path: &Path,
+    board: &lusar_vision::BoardSpec,
+    square: f64,
+) -> Result<ImageDetection, Failure> {
+    detect_in_image(path, board, square, &CheckerboardDetector::default())
+        .map_err(anyhow::Error::from)
+        .bad_input()
 }
 
-/// Detects the board in one image; `None` when it is not there (complete or partial boards are both kept).
-fn detect(path: &Path, cols: u32, rows: u32, square: f64) -> Result<Detected, Failure> {
-    let board = lusar_vision::BoardSpec::new(cols, rows)
-        .map_err(|e| anyhow!("--board {cols}x{rows}: {e}"))
-        .bad_input()?;
-    let image = GreyImage::load(path)
-        .map_err(|e| anyhow!("{e}"))
-        .bad_input()?;
-    let size = (image.width(), image.height());
-    let detection = CheckerboardDetector::default()
-        .detect(&image, &board)
-        .map_err(|e| anyhow!("{}: {e}", path.display()))
-        .bad_input()?;
-    let view = detection.map(|d| {
-        CalibrationView::with_ids(
-            view_name(path),
-            d.corners
-                .iter()
-                .map(|c| Point3::new(square * f64::from(c.col), square * f64::from(c.row), 0.0))
-                .collect(),
-            d.corners
-                .iter()
-                .map(|c| Point2::new(c.xy[0], c.xy[1]))
-                .collect(),
-            d.corners.iter().map(|c| c.id).collect(),
-        )
-    });
-    Ok(Detected { view, size })
-}
-
-fn board_of(common: &BoardCalibrationArgs) -> Result<(u32, u32), Failure> {
+fn board_of(common: &BoardCalibrationArgs) -> Result<lusar_vision::BoardSpec, Failure> {
     let board = common
         .board
         .as_deref()
@@ -98,7 +70,10 @@ fn board_of(common: &BoardCalibrationArgs) -> Result<(u32, u32), Failure> {
             common.square
         )));
     }
-    Ok((c as u32, r as u32))
+    let (cols, rows) = (c as u32, r as u32);
+    lusar_vision::BoardSpec::new(cols, rows)
+        .map_err(|e| anyhow!("--board {cols}x{rows}: {e}"))
+        .bad_input()
 }
 
 fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
@@ -134,7 +109,7 @@ fn read_points(path: &Path) -> Result<PointViews, Failure> {
             )));
         }
     };
-    read.map_err(|e| anyhow!("{e}")).bad_input()
+    read.map_err(anyhow::Error::from).bad_input()
 }
 
 fn image_size_of(
@@ -182,30 +157,17 @@ fn mono_options(common: &BoardCalibrationArgs) -> Result<MonoOptions, Failure> {
 /// Calibration errors caused by the data (too few views, degenerate geometry) are bad input; the rest job failures.
 fn calibration_failure(e: CameraError) -> Failure {
     match e {
-        CameraError::CalibrationSolver(_) => Failure::Job(anyhow!("calibration failed: {e}")),
-        other => Failure::BadInput(anyhow!("calibration refused: {other}")),
+        CameraError::CalibrationSolver(_) => {
+            Failure::Job(anyhow::Error::from(e).context("calibration failed"))
+        }
+        other => Failure::BadInput(anyhow::Error::from(other).context("calibration refused")),
     }
 }
 
-/// Output format chosen by the extension of -o.
-enum OutputFormat {
-    Json,
-    OpenCvYaml,
-}
-
-fn output_format(path: &Path) -> Result<OutputFormat, Failure> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
-    match ext.as_str() {
-        "json" => Ok(OutputFormat::Json),
-        "yml" | "yaml" => Ok(OutputFormat::OpenCvYaml),
-        _ => Err(Failure::BadInput(anyhow!(
-            "-o {}: the extension says the format: .json (lusar) or .yml/.yaml (OpenCV FileStorage)",
-            path.display()
-        ))),
-    }
+fn output_format(path: &Path) -> Result<CalibrationFormat, Failure> {
+    CalibrationFormat::from_path(path)
+        .map_err(|e| anyhow::Error::from(e).context("-o"))
+        .bad_input()
 }
 
 fn ros_path(prefix: &Path, suffix: &str) -> PathBuf {
@@ -232,12 +194,6 @@ fn check_outputs(common: &BoardCalibrationArgs, ros_suffixes: &[&str]) -> Result
     Ok(())
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.retain(|x| x.is_finite());
-    v.sort_by(f64::total_cmp);
-    (!v.is_empty()).then(|| v[v.len() / 2])
-}
-
 fn uncertainty_spec(
     calibration: &MonoCalibration,
     given: Option<f64>,
@@ -250,14 +206,14 @@ fn uncertainty_spec(
             )));
         }
         None => median(
-            calibration
+            &calibration
                 .views
                 .iter()
                 .filter(|v| v.view_used)
                 .map(|v| v.camera_from_board.translation.vector.norm())
-                .collect(),
+                .collect::<Vec<_>>(),
         )
-        .ok_or_else(|| Failure::Job(anyhow!("no view to take the board distance from")))?,
+        .map_err(|_| Failure::Job(anyhow!("no view to take the board distance from")))?,
     };
     let (w, h) = (calibration.camera.width(), calibration.camera.height());
     let rows = ((UNCERTAINTY_MAP_COLS as f64) * f64::from(h) / f64::from(w))
@@ -331,11 +287,11 @@ struct CameraSummary {
 }
 
 fn write_camera(record: &CalibratedCamera, path: &Path, force: bool) -> Result<(), Failure> {
-    let written = match output_format(path)? {
-        OutputFormat::Json => record.write_json(path, force),
-        OutputFormat::OpenCvYaml => record.write_opencv_yaml(path, force),
-    };
-    written.map_err(|e| anyhow!("{e}")).bad_input()
+    output_format(path)?;
+    record
+        .write(path, force)
+        .map_err(anyhow::Error::from)
+        .bad_input()
 }
 
 /// The views, the image size and how many views were given.
@@ -349,37 +305,22 @@ fn camera_views(args: &CameraCalibrationArgs) -> Result<MonoInput, Failure> {
         let n = views.len();
         return Ok((views, size, n));
     }
-    let (cols, rows) = board_of(&args.common)?;
+    let board = board_of(&args.common)?;
     let bar = progress(args.images.len(), "detecting");
-    let mut views = Vec::new();
-    let mut size: Option<((u32, u32), &PathBuf)> = None;
+    let mut detections = Vec::with_capacity(args.images.len());
     for path in &args.images {
-        let d = detect(path, cols, rows, args.common.square)?;
+        let d = detect(path, &board, args.common.square)?;
         bar.inc(1);
-        match size {
-            Some((s, first)) if s != d.size => {
-                bar.finish_and_clear();
-                return Err(Failure::BadInput(anyhow!(
-                    "{}: {}x{} pixels, but {} is {}x{}: one camera's images have one size",
-                    path.display(),
-                    d.size.0,
-                    d.size.1,
-                    first.display(),
-                    s.0,
-                    s.1
-                )));
-            }
-            None => size = Some((d.size, path)),
-            _ => {}
-        }
-        match d.view {
-            Some(v) => views.push(v),
-            None => note(&bar, format!("{}: no board, view left out", path.display())),
-        }
+        detections.push(d);
     }
     bar.finish_and_clear();
-    let size = size.map(|(s, _)| s).unwrap_or((0, 0));
-    Ok((views, size, args.images.len()))
+    let views = mono_views(detections)
+        .map_err(anyhow::Error::from)
+        .bad_input()?;
+    for path in &views.without_board {
+        note(&bar, format!("{}: no board, view left out", path.display()));
+    }
+    Ok((views.views, views.image_size, views.images_given))
 }
 
 /// `lusar calibrate camera`.
@@ -401,10 +342,10 @@ pub fn run_camera(args: &CameraCalibrationArgs) -> Result<(), Failure> {
         let spec = uncertainty_spec(&calibration, common.uncertainty_distance)?;
         let data = calibration
             .report_data("camera", &views, Some(spec))
-            .map_err(|e| anyhow!("report: {e}"))
+            .map_err(|e| anyhow::Error::from(e).context("report"))
             .job_failed()?;
         write_report(dir, &data, common.out.force)
-            .map_err(|e| anyhow!("{e}"))
+            .map_err(anyhow::Error::from)
             .bad_input()?;
     }
     if let Some(o) = &common.out.output {
@@ -413,7 +354,7 @@ pub fn run_camera(args: &CameraCalibrationArgs) -> Result<(), Failure> {
     if let Some(prefix) = &common.ros {
         RosCameraInfo::mono(view_name(prefix), &record.model)
             .write_yaml(ros_path(prefix, ""), common.out.force)
-            .map_err(|e| anyhow!("{e}"))
+            .map_err(anyhow::Error::from)
             .bad_input()?;
     }
     let summary = CameraSummary {
@@ -515,52 +456,30 @@ fn stereo_views(args: &StereoCalibrationArgs) -> Result<StereoInput, Failure> {
             args.right.len()
         )));
     }
-    let (cols, rows) = board_of(&args.common)?;
+    let board = board_of(&args.common)?;
     let bar = progress(args.left.len(), "detecting");
     let (mut left, mut right) = (Vec::new(), Vec::new());
-    let mut size: Option<(u32, u32)> = None;
     for (lp, rp) in args.left.iter().zip(&args.right) {
-        let l = detect(lp, cols, rows, args.common.square)?;
-        let r = detect(rp, cols, rows, args.common.square)?;
+        left.push(detect(lp, &board, args.common.square)?);
+        right.push(detect(rp, &board, args.common.square)?);
         bar.inc(1);
-        for (d, p) in [(&l, lp), (&r, rp)] {
-            match size {
-                Some(s) if s != d.size => {
-                    bar.finish_and_clear();
-                    return Err(Failure::BadInput(anyhow!(
-                        "{}: {}x{} pixels, but the first image is {}x{} (both cameras must have one size)",
-                        p.display(),
-                        d.size.0,
-                        d.size.1,
-                        s.0,
-                        s.1
-                    )));
-                }
-                None => size = Some(d.size),
-                _ => {}
-            }
-        }
-        match (l.view, r.view) {
-            (Some(mut lv), Some(mut rv)) => {
-                // One name per pair, so that the solver pairs them and reports them by pair.
-                let name = format!("{}+{}", lv.name, rv.name);
-                lv.name = name.clone();
-                rv.name = name;
-                left.push(lv);
-                right.push(rv);
-            }
-            _ => note(
-                &bar,
-                format!(
-                    "{} / {}: board not found in both, pair left out",
-                    lp.display(),
-                    rp.display()
-                ),
-            ),
-        }
     }
     bar.finish_and_clear();
-    Ok((left, right, size.unwrap_or((0, 0)), args.left.len()))
+    let views = pair_views(left, right)
+        .map_err(anyhow::Error::from)
+        .bad_input()?;
+    for p in &views.left_out {
+        note(
+            &bar,
+            format!(
+                "{} / {}: {}, pair left out",
+                p.left.display(),
+                p.right.display(),
+                p.reason
+            ),
+        );
+    }
+    Ok((views.left, views.right, views.image_size, views.pairs_given))
 }
 
 /// `lusar calibrate stereo`.
@@ -587,33 +506,33 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
     );
     let record: CalibratedRig = calibration
         .to_record(provenance, !args.no_rectify)
-        .map_err(|e| anyhow!("rectification: {e}"))
+        .map_err(|e| anyhow::Error::from(e).context("rectification"))
         .job_failed()?;
     if let Some(dir) = &common.report {
         let (l, r) = calibration
             .report_data("stereo", &left, &right)
-            .map_err(|e| anyhow!("report: {e}"))
+            .map_err(|e| anyhow::Error::from(e).context("report"))
             .job_failed()?;
         for (data, sub) in [(l, "left"), (r, "right")] {
             write_report(dir.join(sub), &data, common.out.force)
-                .map_err(|e| anyhow!("{e}"))
+                .map_err(anyhow::Error::from)
                 .bad_input()?;
         }
     }
     if let Some(o) = &common.out.output {
-        let written = match output_format(o)? {
-            OutputFormat::Json => record.write_json(o, common.out.force),
-            OutputFormat::OpenCvYaml => record.write_opencv_yaml(o, common.out.force),
-        };
-        written.map_err(|e| anyhow!("{e}")).bad_input()?;
+        output_format(o)?;
+        record
+            .write(o, common.out.force)
+            .map_err(anyhow::Error::from)
+            .bad_input()?;
     }
     if let Some(prefix) = &common.ros {
         let (l, r) = RosCameraInfo::stereo_pair(&record, "left", "right")
-            .map_err(|e| anyhow!("{e}"))
+            .map_err(anyhow::Error::from)
             .job_failed()?;
         for (info, suffix) in [(l, "_left"), (r, "_right")] {
             info.write_yaml(ros_path(prefix, suffix), common.out.force)
-                .map_err(|e| anyhow!("{e}"))
+                .map_err(anyhow::Error::from)
                 .bad_input()?;
         }
     }
