@@ -199,6 +199,10 @@ pub enum UltrasoundError {
     /// A phantom definition the wire segmentation cannot use (no patterns, degenerate geometry).
     #[error("phantom definition unusable for wire segmentation: {0}")]
     SegmentationPhantom(String),
+    /// A point-target segmentation or reconstruction input that cannot be used: a setting out of range, a
+    /// covariance that is not one, poses that do not match the frames.
+    #[error("point target: {0}")]
+    PointTarget(String),
     /// An image buffer that does not match the size it is said to have.
     #[error("image {width}x{height}: {message}")]
     ImageBuffer {

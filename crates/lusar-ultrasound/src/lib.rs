@@ -9,6 +9,8 @@
 //! - [`plus_results`]: PLUS's calibration results and segmentation baselines, to compare against.
 //! - [`segmentation`]: wire-echo segmentation of N-wire phantom frames (PLUS's method): dot candidates, candidate
 //!   lines, N-pattern labelling, diagnostic pictures.
+//! - [`point_target`]: a point target (the pinhead) found in each frame and mapped through the tracked pose and the
+//!   calibration into the camera frame, with its propagated covariance; accuracy and precision statistics.
 //! - [`homogeneous`]: the row-major 4x4 matrices PLUS stores; [`naming`]: PLUS `AToB` ↔ lusar `b_from_a`.
 //!
 //! ## Conventions
@@ -34,12 +36,17 @@ pub mod naming;
 pub mod nwire;
 pub mod pipeline;
 pub mod plus_results;
+pub mod point_target;
 pub mod segmentation;
 pub mod sequence;
 
 pub use config::{DeviceSet, read_device_set};
 pub use error::{Location, Result, UltrasoundError};
 pub use homogeneous::HomogeneousMatrix;
+pub use point_target::{
+    CalibrationWithCovariance, PointEstimate, PointStatistics, PointStatus, PointTargetConfig,
+    ReconstructionConfig, TrackedPose, point_statistics, reconstruct_points,
+};
 pub use segmentation::{
     FrameSegmentation, LabelledPattern, SegmentationConfig, SegmentationFailure, Segmenter,
     segment_frame,
