@@ -14,6 +14,7 @@
 //! pixel; the image frame has x along the array, y in depth, z = x × y, and pixel `(x, y)` at `(sx x, sy y, 0)` mm
 //! with the calibration's spacing. Covariances of poses are of `[rvec, tvec]` ([`map`] says which perturbation).
 
+mod blobs;
 pub mod map;
 pub mod segment;
 pub mod stats;
