@@ -2,10 +2,10 @@
 //! `$LUSAR_DATA/opencv-stereo/opencv-4.10-reference`), all parameters free, including the closed-form
 //! initialisation and both mono calibrations, with covariance: the work of `cv2.stereoCalibrate(flags=0)`.
 //! `bench/calibration/run.sh` runs this and OpenCV side by side and prints the ratio of medians.
-//! Without the data it prints SKIP and benchmarks nothing.
+//! Data through `lusar-testdata`: with `LUSAR_DATA` set a missing file fails; unset and absent, it prints SKIP and
+//! benchmarks nothing.
 
 use std::hint::black_box;
-use std::path::PathBuf;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use lusar_camera::calibration::{CalibrationView, MonoOptions, StereoOptions, calibrate_stereo};
@@ -13,15 +13,8 @@ use nalgebra::{Point2, Point3};
 
 const PAIRS: [u32; 13] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14];
 
-fn reference_dir() -> PathBuf {
-    std::env::var_os("LUSAR_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-        })
-        .join("opencv-stereo/opencv-4.10-reference")
-}
-
+/// One side's 13 views from OpenCV's corner files (`lusar-testdata`: a missing file fails when `LUSAR_DATA` is set,
+/// and gives `None` after a `SKIP` when it is not).
 fn views(side: &str) -> Option<Vec<CalibrationView>> {
     let board: Vec<Point3<f64>> = (0..6)
         .flat_map(|r| (0..9).map(move |c| Point3::new(c as f64, r as f64, 0.0)))
@@ -29,16 +22,23 @@ fn views(side: &str) -> Option<Vec<CalibrationView>> {
     PAIRS
         .iter()
         .map(|i| {
-            let path = reference_dir().join(format!("corners_{side}/{side}{i:02}.txt"));
-            let text = std::fs::read_to_string(path).ok()?;
+            let path = lusar_testdata::data_file(&format!(
+                "opencv-stereo/opencv-4.10-reference/corners_{side}/{side}{i:02}.txt"
+            ))?;
+            let text = std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             let pts: Vec<Point2<f64>> = text
                 .lines()
                 .filter(|l| !l.trim().is_empty())
                 .map(|l| {
                     let v: Vec<f64> = l
                         .split_whitespace()
-                        .filter_map(|s| s.parse().ok())
+                        .map(|s| {
+                            s.parse()
+                                .unwrap_or_else(|e| panic!("{}: {s:?}: {e}", path.display()))
+                        })
                         .collect();
+                    assert_eq!(v.len(), 2, "{}: bad row {l:?}", path.display());
                     Point2::new(v[0], v[1])
                 })
                 .collect();
@@ -49,10 +49,6 @@ fn views(side: &str) -> Option<Vec<CalibrationView>> {
 
 fn bench(c: &mut Criterion) {
     let (Some(left), Some(right)) = (views("left"), views("right")) else {
-        println!(
-            "SKIP: OpenCV reference corners not found under {} (set LUSAR_DATA)",
-            reference_dir().display()
-        );
         return;
     };
     let (mono, stereo) = (MonoOptions::default(), StereoOptions::default());

@@ -272,7 +272,10 @@ mod tests {
     #[test]
     fn double_root_touching_zero_is_found() {
         // g(s) = (1 - s)² (1 + s) = 1 - s - s² + s³  ⇒  k1 = -1/3, k2 = -1/5, k3 = 1/7: g touches zero at s = 1
-        // without changing sign there... and never goes negative for s > 0, so the mapping never folds.
+        // without changing sign. The module's rule is the first r² where g *reaches* zero (the slope of the radial
+        // mapping vanishes there, so undistortion is singular), so the one right answer is s = 1, from below: a
+        // double root is located to about sqrt(ε) ≈ 1.5e-8 (g ≈ (1 - s)² drops under rounding there). Reporting
+        // no limit (infinity) misses the root.
         let d = Distortion {
             k1: -1.0 / 3.0,
             k2: -1.0 / 5.0,
@@ -281,7 +284,6 @@ mod tests {
             k3: 1.0 / 7.0,
         };
         let s = d.radial_limit_sq();
-        // the slope reaches (numerically) zero at s = 1: either no fold or a fold reported at s = 1
-        assert!(s.is_infinite() || (s - 1.0).abs() < 1e-6, "s = {s}");
+        assert!(s <= 1.0 && 1.0 - s < 1e-7, "s = {s}");
     }
 }

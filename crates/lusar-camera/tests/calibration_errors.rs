@@ -27,21 +27,90 @@ fn mono(views: &[CalibrationView]) -> Result<lusar_camera::MonoCalibration, Came
     calibrate_mono(views, 1280, 1024, &MonoOptions::default())
 }
 
+/// Corner noise of [`good`] (px per axis).
+const NOISE_PX: f64 = 0.2;
+
+/// The RMS reprojection error (OpenCV's: `sqrt(Σ|e|² / N)` over N corners, two axes each) that noise of
+/// [`NOISE_PX`] per axis gives after fitting `params` parameters to `corners` corners:
+/// `σ √2 · sqrt((2N − params) / 2N)`.
+fn expected_rms(corners: usize, params: usize) -> f64 {
+    let n2 = 2.0 * corners as f64;
+    NOISE_PX * 2f64.sqrt() * ((n2 - params as f64) / n2).sqrt()
+}
+
+/// Allowed relative departure of the RMS from [`expected_rms`]: the RMS of 2N = 864 squared normal residuals has a
+/// relative standard deviation of about 1/sqrt(2 · 2N) = 2.4%, so 10% is four of them; a calibration that does not
+/// converge (or fits the noise) leaves that band.
+const RMS_RELATIVE_TOLERANCE: f64 = 0.10;
+/// Parameters recovered within this many of their own standard deviations.
+const SIGMAS: f64 = 4.0;
+
 #[test]
 fn the_good_case_works() {
     let (l, r) = good(8);
-    assert!(mono(&l).is_ok());
-    assert!(
-        calibrate_stereo(
-            &l,
-            &r,
-            1280,
-            1024,
-            &MonoOptions::default(),
-            &StereoOptions::default()
-        )
-        .is_ok()
+    let m = mono(&l).unwrap();
+    // 9 free intrinsics (skew fixed) and 6 per view.
+    let corners: usize = l.iter().map(|v| v.image_points.len()).sum();
+    let expected = expected_rms(m.num_points, 9 + 6 * l.len());
+    println!(
+        "mono: RMS {:.4} px over {} of {corners} corners (expected {expected:.4}); fx {:.2} ± {:.2}",
+        m.rms_px,
+        m.num_points,
+        m.camera.fx(),
+        m.intrinsics_std[0]
     );
+    assert_eq!(m.num_points, corners, "no corner of clean data is dropped");
+    assert!(
+        (m.rms_px / expected - 1.0).abs() < RMS_RELATIVE_TOLERANCE,
+        "mono RMS {} px, expected {expected}",
+        m.rms_px
+    );
+    let truth = syn::left_camera().to_params();
+    let ours = m.camera.to_params();
+    for i in [0, 1, 2, 3, 5] {
+        assert!(
+            (ours[i] - truth[i]).abs() < SIGMAS * m.intrinsics_std[i],
+            "intrinsic {i}: {} vs truth {} (σ {})",
+            ours[i],
+            truth[i],
+            m.intrinsics_std[i]
+        );
+    }
+
+    let s = calibrate_stereo(
+        &l,
+        &r,
+        1280,
+        1024,
+        &MonoOptions::default(),
+        &StereoOptions::default(),
+    )
+    .unwrap();
+    let t = s.right_from_left.translation.vector;
+    let t_truth = syn::right_from_left().translation.vector;
+    // Both cameras' 9 intrinsics, 6 per left view and 6 for right_from_left.
+    let expected = expected_rms(s.num_points.0 + s.num_points.1, 18 + 6 * l.len() + 6);
+    println!(
+        "stereo: RMS {:.4} px (expected {expected:.4}); T {:?} ± {:?} (truth {:?})",
+        s.rms_px,
+        t.as_slice(),
+        s.translation_std.as_slice(),
+        t_truth.as_slice()
+    );
+    assert!(
+        (s.rms_px / expected - 1.0).abs() < RMS_RELATIVE_TOLERANCE,
+        "stereo RMS {} px, expected {expected}",
+        s.rms_px
+    );
+    for i in 0..3 {
+        assert!(
+            (t[i] - t_truth[i]).abs() < SIGMAS * s.translation_std[i],
+            "T[{i}] {} vs truth {} (σ {})",
+            t[i],
+            t_truth[i],
+            s.translation_std[i]
+        );
+    }
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Mono and stereo calibration on OpenCV 4.10's own corners of its stereo sample (13 pairs, 9x6 board, square 1),
 //! compared with OpenCV 4.10's `calibrateCamera` / `stereoCalibrate` on the same corners
-//! (`opencv-stereo/opencv-4.10-reference/results_opencv-4.10.0.yml`). Prints `SKIP` and passes without the data.
+//! (`opencv-stereo/opencv-4.10-reference/results_opencv-4.10.0.yml`). With `LUSAR_DATA` set a
+//! missing file fails; unset and absent, the test prints `SKIP` (`lusar-testdata`).
 #![allow(clippy::excessive_precision)]
 
 mod common;
@@ -21,17 +22,11 @@ const K_TOLERANCE_PX: f64 = 0.05;
 /// Agreement of T with OpenCV's (squares): its printed figures have 5 decimals.
 const T_TOLERANCE: f64 = 1e-4;
 
+/// The OpenCV 4.10 reference folder (`None` after a `SKIP` only when `LUSAR_DATA` is unset and the data absent).
 fn reference_dir() -> Option<PathBuf> {
-    let dir = common::data_dir().join("opencv-stereo/opencv-4.10-reference");
-    if dir.join("results_opencv-4.10.0.yml").is_file() {
-        Some(dir)
-    } else {
-        println!(
-            "SKIP: OpenCV 4.10 reference not found at {} (set LUSAR_DATA)",
-            dir.display()
-        );
-        None
-    }
+    let yml =
+        lusar_testdata::data_file("opencv-stereo/opencv-4.10-reference/results_opencv-4.10.0.yml")?;
+    yml.parent().map(PathBuf::from)
 }
 
 /// The 9x6 board in squares, OpenCV's row-major order.

@@ -25,10 +25,7 @@ fn script() -> PathBuf {
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lusar_testdata::scratch(name)
 }
 
 fn camera(seed: f64) -> CalibratedCamera {

@@ -57,9 +57,7 @@ fn json_and_csv_round_trip_exactly() {
     );
     assert_eq!(p.image_size, None);
     // atomic files, no overwrite
-    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("formats_points");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = lusar_testdata::scratch("formats_points");
     v.write_csv(dir.join("p.csv"), false).unwrap();
     v.write_json(dir.join("p.json"), false).unwrap();
     assert!(matches!(

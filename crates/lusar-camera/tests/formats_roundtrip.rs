@@ -6,10 +6,7 @@ use lusar_camera::{CameraError, CameraModel, Distortion, RectifyScaling, StereoR
 use nalgebra::{Isometry3, SVector, Translation3, UnitQuaternion, Vector3};
 
 fn out_dir(name: &str) -> std::path::PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lusar_testdata::scratch(name)
 }
 
 /// Values with full 53-bit mantissas (thirds, sevenths), so that a format that rounds cannot pass.

@@ -97,10 +97,21 @@ fn reads_mono_calibration_sample_with_four_terms_and_skew() {
 
 #[test]
 fn header_without_document_marker_and_without_header() {
+    // The same camera as the full file: the header lines change how the text is framed, not what it says.
+    let reference = CameraModel::from_opencv_yaml_str(MONO, "test.yml").unwrap();
+    assert_eq!(reference.fx(), 800.0);
     let no_marker = MONO.replacen("---\n", "", 1);
-    assert!(CameraModel::from_opencv_yaml_str(&no_marker, "test.yml").is_ok());
+    assert_ne!(no_marker, MONO);
+    assert_eq!(
+        CameraModel::from_opencv_yaml_str(&no_marker, "test.yml").unwrap(),
+        reference
+    );
     let plain = MONO.replacen("%YAML:1.0\n---\n", "", 1);
-    assert!(CameraModel::from_opencv_yaml_str(&plain, "test.yml").is_ok());
+    assert!(!plain.contains("%YAML"));
+    assert_eq!(
+        CameraModel::from_opencv_yaml_str(&plain, "test.yml").unwrap(),
+        reference
+    );
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! The OpenCV stereo sample (13 real pairs, 640x480, k1 ≈ -0.28) with OpenCV 4.10's calibration and corners.
 //!
-//! Reads `LUSAR_DATA` (default: `shared/data` beside the workspace root); prints `SKIP` and passes if it is absent.
+//! Data through `lusar-testdata`: with `LUSAR_DATA` set a missing file fails; unset and absent, the tests print `SKIP`.
 // The expected values are the file's decimal text, verbatim (17 significant digits), so that equality is exact.
 #![allow(clippy::excessive_precision)]
 
@@ -19,17 +19,11 @@ const EPIPOLAR_MEDIAN_PX: f64 = 0.3;
 /// Worst single corner allowed (pixels): a few times the RMS.
 const EPIPOLAR_MAX_PX: f64 = 1.5;
 
+/// The OpenCV 4.10 reference folder (`None` after a `SKIP` only when `LUSAR_DATA` is unset and the data absent).
 fn reference_dir() -> Option<PathBuf> {
-    let dir = common::data_dir().join("opencv-stereo/opencv-4.10-reference");
-    if dir.join("results_opencv-4.10.0.yml").is_file() {
-        Some(dir)
-    } else {
-        println!(
-            "SKIP: OpenCV 4.10 stereo reference not found at {} (set LUSAR_DATA)",
-            dir.display()
-        );
-        None
-    }
+    let yml =
+        lusar_testdata::data_file("opencv-stereo/opencv-4.10-reference/results_opencv-4.10.0.yml")?;
+    yml.parent().map(PathBuf::from)
 }
 
 /// The file's 3x3 matrix `key` (row-major), read independently of the crate's reader.
@@ -44,6 +38,9 @@ fn file_matrix(text: &str, key: &str) -> Matrix3<f64> {
         .collect();
     Matrix3::from_row_slice(&values)
 }
+
+/// Corners of left01 (of 54) whose rectified position must fall inside the rectified map (the audit's figure).
+const MIN_CORNERS_IN_MAP: usize = 50;
 
 const PAIRS: [u32; 13] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14];
 
@@ -179,11 +176,14 @@ fn left_corners_reproject_through_rectification_map() {
     let map = rect.map(Side::Left).unwrap();
     let left = common::read_points(&dir.join("corners_left/left01.txt"));
     let rectified = rect.rectify_pixels(Side::Left, &left).unwrap();
+    assert_eq!(left.len(), 54);
+    let mut checked = 0;
     for (orig, q) in left.iter().zip(&rectified) {
         let (u, v) = (q.x.round(), q.y.round());
         if u < 0.0 || v < 0.0 || u >= f64::from(map.width) || v >= f64::from(map.height) {
             continue;
         }
+        checked += 1;
         let src = map.get(u as u32, v as u32).unwrap();
         // nearest map pixel is within half a pixel of the corner's rectified position in each axis: the source is
         // within ~0.71 px times the local magnification (< 1.5 here) of the corner
@@ -193,4 +193,15 @@ fn left_corners_reproject_through_rectification_map() {
             "corner {orig:?}: map source {src:?} is {d} px away"
         );
     }
+    // The valid-only rectified image crops the border, so a corner or two near the edge may fall outside the map;
+    // a map or a rectification that sends corners elsewhere leaves almost none inside.
+    println!(
+        "{checked} of {} corners inside the rectified map",
+        left.len()
+    );
+    assert!(
+        checked >= MIN_CORNERS_IN_MAP,
+        "only {checked} of {} corners fall inside the rectified map",
+        left.len()
+    );
 }

@@ -75,8 +75,7 @@ fn bbox(img: &image::RgbImage, colour: [u8; 3]) -> Option<(u32, u32, u32, u32)> 
 
 #[test]
 fn report_pngs_exist_decode_and_show_the_data() {
-    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("report_write");
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = lusar_testdata::scratch("report_write").join("report");
     let d = data();
     let files = write_report(&dir, &d, false).unwrap();
     let names: Vec<String> = files
@@ -132,6 +131,11 @@ fn report_pngs_exist_decode_and_show_the_data() {
 fn inconsistent_data_is_refused() {
     let mut d = data();
     d.views[2].kept.pop();
-    let e = write_report(std::env::temp_dir().join("lusar-never-written"), &d, true).unwrap_err();
+    let e = write_report(
+        lusar_testdata::scratch("never-written").join("report"),
+        &d,
+        true,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("view 'left02'"), "{e}");
 }

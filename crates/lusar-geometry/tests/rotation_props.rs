@@ -110,11 +110,16 @@ proptest! {
     #[test]
     fn means_of_a_cluster_agree_and_are_invariant(
         centre in rvec(),
-        offsets in prop::collection::vec(prop::array::uniform3(-0.2..0.2f64), 2..10),
+        samples in prop::collection::vec(
+            (prop::array::uniform3(-0.2..0.2f64), prop::array::uniform3(-100.0..100.0f64)),
+            2..10,
+        ),
         g in rvec(),
+        g_t in prop::array::uniform3(-100.0..100.0f64),
     ) {
         let c = rotation_from_vector(&centre);
-        let rs: Vec<Rotation3<f64>> = offsets.iter().map(|o| c * rotation_from_vector(&Vector3::from(*o))).collect();
+        let rs: Vec<Rotation3<f64>> = samples.iter().map(|(o, _)| c * rotation_from_vector(&Vector3::from(*o))).collect();
+        let ts: Vec<Vector3<f64>> = samples.iter().map(|(_, t)| Vector3::from(*t)).collect();
         let geo = geodesic_mean(&rs, None).unwrap();
         let cho = chordal_mean(&rs, None).unwrap();
         // chordal and geodesic means agree to second order in the spread (0.35 rad at most here)
@@ -126,8 +131,21 @@ proptest! {
         // zero residual at the mean: Σ log(meanᵀ R_i) = 0
         let s = rs.iter().fold(Vector3::zeros(), |a, r| a + vector_from_rotation(&(geo.inverse() * r)));
         prop_assert!(s.norm() < 1e-10);
-        let poses: Vec<Isometry3<f64>> = rs.iter().map(|r| Isometry3::from_parts(Vector3::new(1.0, 2.0, 3.0).into(), nalgebra::UnitQuaternion::from_rotation_matrix(r))).collect();
+        // the mean pose: each sample its own translation; the mean's translation is their arithmetic mean (computed
+        // here independently), its rotation the geodesic mean
+        let poses: Vec<Isometry3<f64>> = rs.iter().zip(&ts).map(|(r, t)| Isometry3::from_parts((*t).into(), nalgebra::UnitQuaternion::from_rotation_matrix(r))).collect();
         let mp = mean_pose(&poses, None).unwrap();
-        prop_assert!((mp.translation.vector - Vector3::new(1.0, 2.0, 3.0)).norm() < 1e-12);
+        let t_mean = ts.iter().sum::<Vector3<f64>>() / ts.len() as f64;
+        prop_assert!((mp.translation.vector - t_mean).norm() < 1e-12 * (1.0 + t_mean.norm()) * ts.len() as f64,
+            "mean translation {} vs {}", mp.translation.vector, t_mean);
+        prop_assert!(angle_between(&mp.rotation.to_rotation_matrix(), &geo) < 1e-9);
+        // and it moves with the samples: moving every pose by a rigid g moves the mean by g
+        let gp = Isometry3::from_parts(Vector3::from(g_t).into(), nalgebra::UnitQuaternion::from_rotation_matrix(&gr));
+        let moved_poses: Vec<Isometry3<f64>> = poses.iter().map(|p| gp * p).collect();
+        let mm = mean_pose(&moved_poses, None).unwrap();
+        let expected = gp * mp;
+        prop_assert!((mm.translation.vector - expected.translation.vector).norm() < 1e-9,
+            "moved mean {} vs {}", mm.translation.vector, expected.translation.vector);
+        prop_assert!(mm.rotation.angle_to(&expected.rotation) < 1e-9);
     }
 }

@@ -6,10 +6,9 @@ use lusar_sim::apparatus::{Apparatus, Job, Kind};
 use lusar_sim::truth::PartTruth;
 use lusar_sim::{DatasetOptions, Lab, Models, SimError, write_dataset};
 
+/// A dataset folder that does not exist yet, inside a fresh scratch folder.
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lusar-sim-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    lusar_testdata::scratch(name).join("dataset")
 }
 
 fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {

@@ -63,11 +63,9 @@ fn crop(img: &lusar_sim::GreyFrame, pts: &[[f64; 2]]) -> (GreyImage, [u32; 2]) {
 fn strips(rig: &str) {
     let (lab, frames) = frames(rig, Kind::Calibration, 12);
     if let Some(f) = frames.first() {
-        std::fs::write(
-            format!("{}/sim_probe_{rig}.png", std::env::temp_dir().display()),
-            f.left.to_png().unwrap(),
-        )
-        .unwrap();
+        let path = lusar_testdata::scratch("sim_probe").join(format!("sim_probe_{rig}.png"));
+        std::fs::write(&path, f.left.to_png().unwrap()).unwrap();
+        println!("first left frame: {}", path.display());
     }
     let (mut seen, mut found, mut sq, mut n, mut turned) = (0, 0, 0.0, 0usize, 0);
     let (mut bsq, mut bn, mut bworst) = (0.0, 0usize, 0.0f64);
@@ -187,11 +185,9 @@ fn segmentation_finds_the_rendered_wires() {
     let us = &lab.apparatus.ultrasound;
     if let Some(f) = frames.first() {
         let u = f.us.as_ref().unwrap();
-        std::fs::write(
-            format!("{}/sim_us.png", std::env::temp_dir().display()),
-            u.to_png().unwrap(),
-        )
-        .unwrap();
+        let path = lusar_testdata::scratch("sim_us").join("sim_us.png");
+        std::fs::write(&path, u.to_png().unwrap()).unwrap();
+        println!("first ultrasound frame: {}", path.display());
     }
     let mut seg = Segmenter::new(&segmentation_parameters(us), &lab.phantom).unwrap();
     let (mut ok, mut sq, mut n, mut worst) = (0, 0.0, 0usize, 0.0f64);

@@ -1,22 +1,13 @@
 //! Speed of the wire-echo segmentation on PLUS's fCal 1.2 calibration frames (820x616, 3 N patterns).
 //!
-//! `cargo bench -p lusar-ultrasound --bench segmentation`; the data come from `LUSAR_DATA` (default
-//! `shared/data` beside the repository). Target: at least 300 frames/s on one core (under 3.3 ms per frame).
+//! `cargo bench -p lusar-ultrasound --bench segmentation`; the data come through `lusar-testdata` (with `LUSAR_DATA`
+//! set a missing file fails; unset and absent, the bench prints SKIP). Target: at least 300 frames/s on one core (under 3.3 ms per frame).
 
 use std::hint::black_box;
-use std::path::PathBuf;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use lusar_ultrasound::segmentation::Segmenter;
 use lusar_ultrasound::{read_device_set, read_sequence};
-
-fn data_dir() -> PathBuf {
-    std::env::var_os("LUSAR_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data"))
-        })
-}
 
 /// This thread's CPU time (user + system) in seconds, from `/proc/thread-self/stat` (clock ticks of 1/100 s);
 /// `None` off Linux. Unlike criterion's wall-clock figures it does not grow when other processes share the cores.
@@ -57,16 +48,14 @@ fn cpu_time_per_frame(name: &str, segmenter: &mut Segmenter, frames: &[&[u8]], w
 }
 
 fn bench(c: &mut Criterion) {
-    let dir = data_dir();
-    let fcal = dir.join("plus-fcal-1.2");
-    let vlcus = dir.join("plus-segmentation");
-    if !fcal.is_dir() {
-        println!("SKIP: segmentation bench, plus-fcal-1.2 (set LUSAR_DATA)");
+    let Some([device, sequence]) = lusar_testdata::data_files([
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
+    ]) else {
         return;
-    }
-    let device =
-        read_device_set(fcal.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml")).unwrap();
-    let seq = read_sequence(fcal.join("fCal_Test_Calibration_3NWires.igs.mha")).unwrap();
+    };
+    let device = read_device_set(&device).unwrap();
+    let seq = read_sequence(&sequence).unwrap();
     let mut segmenter = Segmenter::new(
         device.segmentation.as_ref().unwrap(),
         device.phantom.as_ref().unwrap(),
@@ -87,14 +76,12 @@ fn bench(c: &mut Criterion) {
             black_box(s)
         })
     });
-    if vlcus.is_dir() {
-        let device = read_device_set(
-            vlcus.join("PlusDeviceSet_iCal_CalibrationOnly_VLCUS_FrameGrabber.xml"),
-        )
-        .unwrap();
-        let seq =
-            read_sequence(vlcus.join("SegmentationTest_VLCUS_RandomStepperMotionData2.igs.mha"))
-                .unwrap();
+    if let Some([device, sequence]) = lusar_testdata::data_files([
+        "plus-segmentation/PlusDeviceSet_iCal_CalibrationOnly_VLCUS_FrameGrabber.xml",
+        "plus-segmentation/SegmentationTest_VLCUS_RandomStepperMotionData2.igs.mha",
+    ]) {
+        let device = read_device_set(&device).unwrap();
+        let seq = read_sequence(&sequence).unwrap();
         let mut segmenter = Segmenter::new(
             device.segmentation.as_ref().unwrap(),
             device.phantom.as_ref().unwrap(),

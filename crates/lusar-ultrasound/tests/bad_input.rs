@@ -1,7 +1,5 @@
 //! Bad sequence files give typed errors naming the file, line and frame; never a panic, never unbounded memory.
 
-mod common;
-
 use std::path::{Path, PathBuf};
 
 use lusar_ultrasound::sequence::{FrameFields, PixelType};
@@ -36,7 +34,7 @@ fn small_sequence(frames: usize) -> Sequence {
 
 /// Header text and data bytes of `seq` written as `.mha`.
 fn mha_parts(seq: &Sequence, compress: bool) -> (String, Vec<u8>) {
-    let dir = common::scratch(&format!("parts-{compress}-{}", seq.frame_count()));
+    let dir = lusar_testdata::scratch(&format!("parts-{compress}-{}", seq.frame_count()));
     let p = dir.join("s.mha");
     write_sequence(
         &p,
@@ -61,7 +59,7 @@ fn mha_parts(seq: &Sequence, compress: bool) -> (String, Vec<u8>) {
 }
 
 fn write_file(tag: &str, name: &str, header: &str, data: &[u8]) -> PathBuf {
-    let p = common::scratch(tag).join(name);
+    let p = lusar_testdata::scratch(tag).join(name);
     let mut bytes = header.as_bytes().to_vec();
     bytes.extend_from_slice(data);
     std::fs::write(&p, bytes).unwrap();
@@ -347,7 +345,7 @@ fn malformed_header_lines() {
 #[test]
 fn nrrd_specific_errors() {
     let seq = small_sequence(2);
-    let dir = common::scratch("nrrd-bad");
+    let dir = lusar_testdata::scratch("nrrd-bad");
     let p = dir.join("s.nrrd");
     write_sequence(
         &p,
@@ -404,9 +402,15 @@ fn nrrd_specific_errors() {
 
 // ---- Random damage never panics ----
 
-fn valid_files() -> Vec<(Vec<u8>, SequenceFormat)> {
+/// The four encodings of `small_sequence(3)` as bytes, written once per test binary.
+fn valid_files() -> &'static [(Vec<u8>, SequenceFormat)] {
+    static FILES: std::sync::OnceLock<Vec<(Vec<u8>, SequenceFormat)>> = std::sync::OnceLock::new();
+    FILES.get_or_init(write_valid_files)
+}
+
+fn write_valid_files() -> Vec<(Vec<u8>, SequenceFormat)> {
     let seq = small_sequence(3);
-    let dir = common::scratch("fuzz-src");
+    let dir = lusar_testdata::scratch("fuzz-src");
     let mut out = Vec::new();
     for (name, compress, format) in [
         ("a.mha", true, SequenceFormat::MetaImage),
@@ -438,8 +442,8 @@ proptest! {
         edits in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8),
         cut in proptest::option::of(any::<prop::sample::Index>()),
     ) {
-        let files = valid_files();
-        let (mut bytes, format) = files[which].clone();
+        let (original, format) = &valid_files()[which];
+        let mut bytes = original.clone();
         for (i, b) in edits {
             let at = i.index(bytes.len());
             bytes[at] = b;
@@ -447,9 +451,34 @@ proptest! {
         if let Some(c) = cut {
             bytes.truncate(c.index(bytes.len()));
         }
-        let res = read_sequence_bytes(&bytes, format, &ReadOptions::default());
+        let res = read_sequence_bytes(&bytes, *format, &ReadOptions::default());
+        // An edit may write the byte that was there: then the file is the valid one and must read.
+        if bytes == *original {
+            prop_assert!(res.is_ok(), "the unmutated file was refused: {:?}", res.err());
+        }
         if let Ok(seq) = res {
             prop_assert_eq!(seq.pixels().len(), seq.frame_count() * seq.width() * seq.height() * seq.pixel_type().bytes());
+        }
+    }
+}
+
+/// The control of `random_mutations_never_panic`: each of its four files, unmutated, reads back to the sequence it
+/// was written from (a reader that refused everything would pass the fuzz test alone).
+#[test]
+fn unmutated_fuzz_sources_read_back() {
+    let seq = small_sequence(3);
+    for (bytes, format) in valid_files() {
+        let back = read_sequence_bytes(bytes, *format, &ReadOptions::default())
+            .unwrap_or_else(|e| panic!("{format:?}: {e}"));
+        assert_eq!(back.frame_count(), 3, "{format:?}");
+        assert_eq!((back.width(), back.height()), (8, 6), "{format:?}");
+        assert_eq!(back.pixels(), seq.pixels(), "{format:?}");
+        for i in 0..3 {
+            assert_eq!(
+                back.frame(i).unwrap().fields,
+                seq.frame(i).unwrap().fields,
+                "{format:?} frame {i}"
+            );
         }
     }
 }

@@ -1,8 +1,6 @@
 //! The ultrasound calibration solver on PLUS's real fCal 1.2 recording, from PLUS's own segmented points (this isolates
 //! the solver from the segmentation), compared with PLUS's ImageToProbe and validation error.
 
-mod common;
-
 use lusar_geometry::rotation::{angle_between, nearest_rotation};
 use lusar_ultrasound::calibration::{
     UsCalibration, WirePoint, reprojection_errors_3d, solve_closed_form, solve_known_spacing,
@@ -50,19 +48,22 @@ fn points(
 }
 
 fn load() -> Option<Data> {
-    let dir = common::data_dir("ultrasound calibration on plus-fcal-1.2")?.join("plus-fcal-1.2");
-    let set =
-        read_device_set(dir.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml")).unwrap();
+    let [config, result, cal, val] = lusar_testdata::data_files([
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+        "plus-fcal-1.2/FreehandCalibration3NWires.results.xml",
+        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
+        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
+    ])?;
+    let set = read_device_set(&config).unwrap();
     let phantom = set.phantom.unwrap();
     let geometry = NWireGeometry::new(&phantom).unwrap();
     let reference_from_phantom = set
         .coordinates
-        .rigid("reference_from_phantom", &dir)
+        .rigid("reference_from_phantom", &config)
         .unwrap();
-    let result =
-        read_calibration_result(dir.join("FreehandCalibration3NWires.results.xml")).unwrap();
-    let cal_seq = read_sequence(dir.join("fCal_Test_Calibration_3NWires.igs.mha")).unwrap();
-    let val_seq = read_sequence(dir.join("fCal_Test_Validation_3NWires.igs.mha")).unwrap();
+    let result = read_calibration_result(&result).unwrap();
+    let cal_seq = read_sequence(&cal).unwrap();
+    let val_seq = read_sequence(&val).unwrap();
     let r = result.probe_from_image.rows;
     Some(Data {
         calibration: points(

@@ -1,7 +1,5 @@
 //! PLUS device-set XML: the two data configs, and invalid phantoms.
 
-mod common;
-
 use std::path::Path;
 
 use approx::assert_relative_eq;
@@ -10,9 +8,9 @@ use lusar_ultrasound::config::{parse_device_set, read_device_set};
 
 #[test]
 fn fcal_device_set() {
-    let Some(path) =
-        common::data_file("plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml")
-    else {
+    let Some(path) = lusar_testdata::data_file(
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+    ) else {
         return;
     };
     let ds = read_device_set(&path).unwrap();
@@ -106,7 +104,7 @@ fn segmentation_device_sets() {
             1.22,
         ),
     ] {
-        let Some(path) = common::data_file(file) else {
+        let Some(path) = lusar_testdata::data_file(file) else {
             return;
         };
         let ds = read_device_set(&path).unwrap();

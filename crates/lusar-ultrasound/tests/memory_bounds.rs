@@ -2,8 +2,6 @@
 //! expands past the declared size is stopped. Memory is measured as the process's peak resident set (Linux),
 //! reset before each read, so this binary holds a single test.
 
-mod common;
-
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -27,12 +25,22 @@ fn reset_peak() -> bool {
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
 }
 
-/// How much the peak resident set grew while `f` ran (`None` if it cannot be measured here).
+/// How much the peak resident set grew while `f` ran (`None` if it cannot be measured here). On Linux the
+/// measurement is required: a kernel or sandbox that refuses it fails the test rather than skipping its memory half.
 fn rss_growth<T>(f: impl FnOnce() -> T) -> (T, Option<u64>) {
-    let before = if reset_peak() { peak_rss() } else { None };
+    let reset = reset_peak();
+    let before = if reset { peak_rss() } else { None };
     let out = f();
     let after = peak_rss();
-    (out, before.zip(after).map(|(b, a)| a.saturating_sub(b)))
+    let growth = before.zip(after).map(|(b, a)| a.saturating_sub(b));
+    if cfg!(target_os = "linux") {
+        assert!(
+            reset && growth.is_some(),
+            "peak RSS cannot be measured (/proc/self/clear_refs writable: {reset}, VmHWM readable: {})",
+            after.is_some()
+        );
+    }
+    (out, growth)
 }
 
 fn one_frame_mha(dir: &Path) -> (String, Vec<u8>) {
@@ -65,9 +73,23 @@ const MIB: u64 = 1 << 20;
 
 #[test]
 fn decompression_bombs_are_refused_with_bounded_memory() {
-    let dir = common::scratch("bombs");
+    let dir = lusar_testdata::scratch("bombs");
     let (header, data) = one_frame_mha(&dir);
     let opts = ReadOptions::default();
+
+    // The control: the measurement sees a 64 MiB buffer that is written (so that it is resident), so the bounds
+    // below measure something.
+    let ((), control) = rss_growth(|| {
+        let buf = vec![1u8; 64 * MIB as usize];
+        std::hint::black_box(&buf);
+    });
+    println!("64 MiB control: peak RSS grew {control:?} bytes");
+    if cfg!(target_os = "linux") {
+        assert!(
+            control.is_some_and(|g| g >= 60 * MIB),
+            "control grew {control:?}"
+        );
+    }
 
     // A tiny file claiming 4e15 bytes: over the limit, refused before allocating.
     let h = header.replace("DimSize = 8 6 1", "DimSize = 200000 200000 100000");

@@ -1,15 +1,13 @@
 //! The project's phantom TOML holds exactly what PLUS's PhantomDefinition holds.
 
-mod common;
-
 use lusar_ultrasound::config::phantom_toml::{parse_phantom_toml, phantom_to_toml};
 use lusar_ultrasound::read_device_set;
 
 #[test]
 fn fcal_phantom_round_trips_through_toml() {
-    let Some(p) =
-        common::data_file("plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml")
-    else {
+    let Some(p) = lusar_testdata::data_file(
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+    ) else {
         return;
     };
     let phantom = read_device_set(&p).unwrap().phantom.unwrap();

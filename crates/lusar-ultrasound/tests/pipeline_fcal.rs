@@ -1,14 +1,42 @@
 //! The whole ultrasound calibration from PLUS's real fCal recording: the project's own segmentation, N-wire geometry,
 //! solver and metrics, against PLUS's result.
 
-mod common;
-
 use lusar_geometry::rotation::{angle_between, nearest_rotation};
 use lusar_ultrasound::calibration::ScaleModel;
 use lusar_ultrasound::pipeline::{Objective, PipelineOptions, calibrate};
 use lusar_ultrasound::plus_results::read_calibration_result;
 use lusar_ultrasound::{read_device_set, read_sequence};
-use nalgebra::{Matrix3, Matrix4, Vector3};
+use nalgebra::{Matrix3, Matrix4, Vector2, Vector3};
+
+/// Agreement of each wire's in-plane error statistics on the validation frames with PLUS's (px, norm of the
+/// difference of the (x, y) means, and of the sds). Measured (2026-12-17): means 0.25-0.35 px apart, sds 0.036-0.055
+/// px apart (PLUS's means are 2.7-13 px, its sds 4-9 px): the bounds leave about 3x and catch a wire order, sign or
+/// axis mix-up, or statistics taken over the wrong frames.
+const IN_PLANE_MEAN_PX: f64 = 1.0;
+const IN_PLANE_SD_PX: f64 = 0.2;
+/// Distance of the in-plane objective's result from PLUS's (mm, degrees). Measured (2026-12-17): 3.79 mm, 5.46°.
+const IN_PLANE_OBJECTIVE_MM: f64 = 5.0;
+const IN_PLANE_OBJECTIVE_DEG: f64 = 7.0;
+
+/// PLUS's per-wire in-plane validation statistics from its results file: (mean x y, sd x y) in pixels, in file order
+/// (pattern by pattern, wire by wire). Read from the text, independently of the crate's reader (which skips them).
+fn plus_wire_stats(results: &std::path::Path) -> Vec<([f64; 2], [f64; 2])> {
+    let text = std::fs::read_to_string(results).unwrap();
+    let attr = |line: &str, key: &str| -> [f64; 2] {
+        let start = line.find(&format!("{key}=\"")).unwrap() + key.len() + 2;
+        let end = start + line[start..].find('"').unwrap();
+        let v: Vec<f64> = line[start..end]
+            .split_whitespace()
+            .map(|s| s.parse().unwrap())
+            .collect();
+        [v[0], v[1]]
+    };
+    text.lines()
+        .map(str::trim)
+        .filter(|l| l.starts_with("<Wire ") && l.contains("ValidationMeanPx"))
+        .map(|l| (attr(l, "ValidationMeanPx"), attr(l, "ValidationStdDevPx")))
+        .collect()
+}
 
 fn compare(ours: &Matrix4<f64>, plus: &Matrix4<f64>) -> (f64, f64) {
     let rot = |m: &Matrix4<f64>| {
@@ -28,15 +56,18 @@ fn compare(ours: &Matrix4<f64>, plus: &Matrix4<f64>) -> (f64, f64) {
 
 #[test]
 fn end_to_end_calibration_matches_plus() {
-    let Some(dir) = common::data_dir("ultrasound pipeline on plus-fcal-1.2") else {
+    let Some([config, result, cal, val]) = lusar_testdata::data_files([
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+        "plus-fcal-1.2/FreehandCalibration3NWires.results.xml",
+        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
+        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
+    ]) else {
         return;
     };
-    let dir = dir.join("plus-fcal-1.2");
-    let config = dir.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml");
     let set = read_device_set(&config).unwrap();
-    let cal = read_sequence(dir.join("fCal_Test_Calibration_3NWires.igs.mha")).unwrap();
-    let val = read_sequence(dir.join("fCal_Test_Validation_3NWires.igs.mha")).unwrap();
-    let plus = read_calibration_result(dir.join("FreehandCalibration3NWires.results.xml")).unwrap();
+    let cal = read_sequence(&cal).unwrap();
+    let val = read_sequence(&val).unwrap();
+    let plus = read_calibration_result(&result).unwrap();
     let r = plus.probe_from_image.rows;
     let plus_m = Matrix4::from_fn(|i, j| r[i][j]);
     let plus_val = plus.validation_error_mm.unwrap().0;
@@ -77,13 +108,28 @@ fn end_to_end_calibration_matches_plus() {
         "LM {} vs PLUS {plus_val} ± {se}",
         v.trimmed_mean
     );
-    // in-plane errors: every wire seen, means of a few pixels as PLUS reports (its calibration means are 0.2-2.5 px)
+    // in-plane errors on the validation frames: every wire seen in every frame, each wire's mean and sd as PLUS
+    // reports them for its own calibration (means of 2.7-13 px, sds of 4-9 px: the validation recording is offset
+    // from the calibration one)
+    let plus_wires = plus_wire_stats(&result);
+    assert_eq!(plus_wires.len(), 9);
     assert_eq!(report.in_plane.len(), 9);
-    for w in &report.in_plane {
-        assert!(
-            w.n == 94 && w.mean_px.norm() < 20.0 && w.sd_px.norm() < 20.0,
-            "{w:?}"
+    for (w, (pm, ps)) in report.in_plane.iter().zip(&plus_wires) {
+        let dm = (w.mean_px - Vector2::from(*pm)).norm();
+        let ds = (w.sd_px - Vector2::from(*ps)).norm();
+        println!(
+            "wire {}:{}: mean {:.3?} px (PLUS {pm:?}, off by {dm:.3}); sd {:.3?} px (PLUS {ps:?}, off by {ds:.3})",
+            w.pattern,
+            w.wire,
+            w.mean_px.as_slice(),
+            w.sd_px.as_slice()
         );
+        assert_eq!(w.n, 94, "{w:?}");
+        assert!(
+            dm < IN_PLANE_MEAN_PX,
+            "{w:?}: mean {dm} px from PLUS's {pm:?}"
+        );
+        assert!(ds < IN_PLANE_SD_PX, "{w:?}: sd {ds} px from PLUS's {ps:?}");
     }
 
     // the in-plane objective: all three echoes of every N, error in pixels
@@ -113,6 +159,33 @@ fn end_to_end_calibration_matches_plus() {
         means(&report)
     );
     assert!(vi.trimmed_mean <= plus_val);
+    assert_eq!(ri.in_plane.len(), 9);
+    let rms = |r: &lusar_ultrasound::pipeline::CalibrationReport| {
+        let s: f64 = r
+            .in_plane
+            .iter()
+            .map(|w| w.mean_px.norm_squared() + w.sd_px.norm_squared())
+            .sum();
+        (s / r.in_plane.len() as f64).sqrt()
+    };
+    println!(
+        "in-plane RMS on validation: in-plane objective {:.3} px, PRE3D objective {:.3} px",
+        rms(&ri),
+        rms(&report)
+    );
+    // The objective does what it says, out of sample: a smaller in-plane error on the validation frames than the
+    // PRE3D objective's (an option that is ignored gives the same figure).
+    assert!(
+        rms(&ri) < rms(&report),
+        "in-plane objective does not reduce the in-plane error"
+    );
+    // It lands away from PLUS's PRE3D optimum (measured 3.79 mm, 5.46 deg: beyond PLUS's 1 mm / 0.5 deg criterion and
+    // its own σ_rot of 0.4-0.6 deg, so the two objectives disagree on this recording), but within a bound that a
+    // diverged or mis-parametrised solve would leave.
+    assert!(
+        dt < IN_PLANE_OBJECTIVE_MM && da < IN_PLANE_OBJECTIVE_DEG,
+        "in-plane objective: {dt} mm, {da} deg from PLUS"
+    );
 
     // PLUS's linear method as the result: its covariance evaluated where it stands
     let linear = PipelineOptions {

@@ -1,12 +1,11 @@
 //! PLUS's calibration result and segmentation baselines.
 
-mod common;
-
 use lusar_ultrasound::plus_results::{read_calibration_result, read_segmentation_baseline};
 
 #[test]
 fn fcal_calibration_result() {
-    let Some(path) = common::data_file("plus-fcal-1.2/FreehandCalibration3NWires.results.xml")
+    let Some(path) =
+        lusar_testdata::data_file("plus-fcal-1.2/FreehandCalibration3NWires.results.xml")
     else {
         return;
     };
@@ -51,7 +50,7 @@ fn fcal_calibration_result() {
 
 #[test]
 fn segmentation_baselines() {
-    let Some(path) = common::data_file(
+    let Some(path) = lusar_testdata::data_file(
         "plus-segmentation/SegmentationTest_VLCUS_RandomStepperMotionData2_Segmentation_baseline.xml",
     ) else {
         return;
@@ -73,7 +72,7 @@ fn segmentation_baselines() {
             .all(|c| c.points_px.is_empty())
     );
 
-    let Some(bk) = common::data_file(
+    let Some(bk) = lusar_testdata::data_file(
         "plus-segmentation/SegmentationTest_BKMedical_RandomStepperMotionData2_Segmentation_baseline.xml",
     ) else {
         return;

@@ -17,7 +17,7 @@ fn rows(v: &[f64]) -> [[f64; 4]; 4] {
 }
 
 fn check_fcal(rel: &str, frames: usize) {
-    let Some(path) = common::data_file(rel) else {
+    let Some(path) = lusar_testdata::data_file(rel) else {
         return;
     };
     let text = std::fs::read(&path).unwrap();
@@ -103,7 +103,9 @@ fn fcal_validation_sequence() {
 
 #[test]
 fn streaming_reader_gives_the_same_frames() {
-    let Some(path) = common::data_file("plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha") else {
+    let Some(path) =
+        lusar_testdata::data_file("plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha")
+    else {
         return;
     };
     let whole = read_sequence(&path).unwrap();
@@ -121,7 +123,7 @@ fn streaming_reader_gives_the_same_frames() {
 
 #[test]
 fn vlcus_segmentation_sequence() {
-    let Some(path) = common::data_file(
+    let Some(path) = lusar_testdata::data_file(
         "plus-segmentation/SegmentationTest_VLCUS_RandomStepperMotionData2.igs.mha",
     ) else {
         return;
@@ -165,7 +167,7 @@ fn vlcus_segmentation_sequence() {
 
 #[test]
 fn bk_trimmed_segmentation_sequence() {
-    let Some(path) = common::data_file(
+    let Some(path) = lusar_testdata::data_file(
         "plus-segmentation/SegmentationTest_BKMedical_RandomStepperMotionData2_Trimmed.igs.mha",
     ) else {
         return;

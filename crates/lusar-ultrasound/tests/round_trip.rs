@@ -1,7 +1,5 @@
 //! Write → read gives the same sequence, byte for byte and field for field, in all four encodings.
 
-mod common;
-
 use std::collections::BTreeMap;
 
 use lusar_ultrasound::sequence::{
@@ -78,7 +76,7 @@ pub fn synthetic(pixel_type: PixelType, frames: usize) -> Sequence {
 }
 
 fn round_trip(seq: &Sequence, name: &str, compress: bool) -> Sequence {
-    let dir = common::scratch(&format!("rt-{name}-{compress}"));
+    let dir = lusar_testdata::scratch(&format!("rt-{name}-{compress}"));
     let path = dir.join(name);
     write_sequence(
         &path,
@@ -133,7 +131,9 @@ fn zero_and_one_frame_sequences_round_trip() {
 
 #[test]
 fn real_sequence_round_trips_through_both_formats() {
-    let Some(path) = common::data_file("plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha") else {
+    let Some(path) =
+        lusar_testdata::data_file("plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha")
+    else {
         return;
     };
     let seq = read_sequence(&path).unwrap();
@@ -146,7 +146,7 @@ fn real_sequence_round_trips_through_both_formats() {
 #[test]
 fn in_memory_bytes_read_like_files() {
     let seq = synthetic(PixelType::U8, 3);
-    let dir = common::scratch("bytes");
+    let dir = lusar_testdata::scratch("bytes");
     for (name, format) in [
         ("b.mha", SequenceFormat::MetaImage),
         ("b.nrrd", SequenceFormat::Nrrd),
@@ -164,7 +164,7 @@ fn in_memory_bytes_read_like_files() {
 #[test]
 fn never_overwrites_unless_asked() {
     let seq = synthetic(PixelType::U8, 2);
-    let dir = common::scratch("overwrite");
+    let dir = lusar_testdata::scratch("overwrite");
     let path = dir.join("o.mha");
     std::fs::write(&path, b"precious").unwrap();
     let err = write_sequence(&path, &seq, &WriteOptions::default()).unwrap_err();
@@ -191,7 +191,7 @@ fn never_overwrites_unless_asked() {
 #[test]
 fn detached_data_files_are_read() {
     let seq = synthetic(PixelType::U16, 3);
-    let dir = common::scratch("detached");
+    let dir = lusar_testdata::scratch("detached");
     // .mhd + .zraw, made from an .mha written by the writer.
     let mha = dir.join("s.mha");
     write_sequence(&mha, &seq, &WriteOptions::default()).unwrap();
@@ -233,7 +233,7 @@ fn detached_data_files_are_read() {
 
 #[test]
 fn writer_refuses_fields_that_would_not_read_back() {
-    let dir = common::scratch("refuse");
+    let dir = lusar_testdata::scratch("refuse");
     let mut seq = synthetic(PixelType::U8, 1);
     seq.fields_mut().insert("DimSize".into(), "1 2 3".into());
     assert!(matches!(

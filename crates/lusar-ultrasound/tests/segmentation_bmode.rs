@@ -1,8 +1,6 @@
 //! Wire-echo segmentation on full B-mode frames of the iCAL double-N phantom, against PLUS's segmentation
 //! baselines (`shared/data/plus-segmentation/SOURCE.md`): VLCUS (201 frames) and BK Medical (frames 0-5).
 
-mod common;
-
 use lusar_ultrasound::plus_results::{SegmentationCase, read_segmentation_baseline};
 use lusar_ultrasound::segmentation::{FrameSegmentation, Segmenter};
 use lusar_ultrasound::{read_device_set, read_sequence};
@@ -29,10 +27,12 @@ fn compare(
     baseline: &str,
     frames: usize,
 ) -> Option<Comparison> {
-    let dir = common::data_dir(rel_dir)?.join(rel_dir);
-    let device = read_device_set(dir.join(device)).unwrap();
-    let cases: Vec<SegmentationCase> = read_segmentation_baseline(dir.join(baseline)).unwrap();
-    let seq = read_sequence(dir.join(sequence)).unwrap();
+    let rels = [device, baseline, sequence].map(|f| format!("{rel_dir}/{f}"));
+    let [device, baseline, sequence] =
+        lusar_testdata::data_files(rels.each_ref().map(String::as_str))?;
+    let device = read_device_set(&device).unwrap();
+    let cases: Vec<SegmentationCase> = read_segmentation_baseline(&baseline).unwrap();
+    let seq = read_sequence(&sequence).unwrap();
     let mut segmenter = Segmenter::new(
         device.segmentation.as_ref().unwrap(),
         device.phantom.as_ref().unwrap(),
@@ -88,8 +88,10 @@ fn compare(
             }
             (false, true) => c.ours_only += 1,
             (true, false) => println!(
-                "{sequence} frame {}: PLUS ok, lusar {:?}",
-                case.frame_index, s.outcome
+                "{} frame {}: PLUS ok, lusar {:?}",
+                sequence.display(),
+                case.frame_index,
+                s.outcome
             ),
             (false, false) => {}
         }

@@ -1,7 +1,7 @@
 //! Wire-echo segmentation on PLUS's fCal 1.2 test data (3 N patterns, background suppressed), against the segmented
 //! points of PLUS's calibration result (`shared/data/plus-fcal-1.2/SOURCE.md`).
 
-mod common;
+use std::path::Path;
 
 use lusar_ultrasound::plus_results::{ResultFrame, read_calibration_result};
 use lusar_ultrasound::segmentation::Segmenter;
@@ -15,9 +15,8 @@ fn stats(v: &mut [f64]) -> (f64, f64, f64) {
 }
 
 /// Segments every frame of `sequence`, compares with PLUS's points; returns (successes, distances).
-fn run(segmenter: &mut Segmenter, sequence: &str, plus: &[ResultFrame]) -> (usize, Vec<f64>) {
-    let dir = common::data_dir(sequence).unwrap();
-    let seq = read_sequence(dir.join(sequence)).unwrap();
+fn run(segmenter: &mut Segmenter, sequence: &Path, plus: &[ResultFrame]) -> (usize, Vec<f64>) {
+    let seq = read_sequence(sequence).unwrap();
     assert_eq!(seq.frame_count(), plus.len());
     let mut ok = 0;
     let mut distances = Vec::new();
@@ -28,7 +27,12 @@ fn run(segmenter: &mut Segmenter, sequence: &str, plus: &[ResultFrame]) -> (usiz
             .unwrap();
         assert!(expected.segmentation_ok);
         let Ok(patterns) = &s.outcome else {
-            println!("{sequence} frame {}: {:?}", frame.index, s.outcome);
+            println!(
+                "{} frame {}: {:?}",
+                sequence.display(),
+                frame.index,
+                s.outcome
+            );
             continue;
         };
         ok += 1;
@@ -44,30 +48,27 @@ fn run(segmenter: &mut Segmenter, sequence: &str, plus: &[ResultFrame]) -> (usiz
 
 #[test]
 fn fcal_sequences_match_plus() {
-    let Some(dir) = common::data_dir("plus-fcal-1.2") else {
+    let Some([device, result, calibration, validation]) = lusar_testdata::data_files([
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+        "plus-fcal-1.2/FreehandCalibration3NWires.results.xml",
+        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
+        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
+    ]) else {
         return;
     };
-    let dir = dir.join("plus-fcal-1.2");
-    let device =
-        read_device_set(dir.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml")).unwrap();
-    let result =
-        read_calibration_result(dir.join("FreehandCalibration3NWires.results.xml")).unwrap();
+    let device = read_device_set(&device).unwrap();
+    let result = read_calibration_result(&result).unwrap();
     let mut segmenter = Segmenter::new(
         device.segmentation.as_ref().unwrap(),
         device.phantom.as_ref().unwrap(),
     )
     .unwrap();
     for (name, frames) in [
-        (
-            "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
-            &result.calibration_frames,
-        ),
-        (
-            "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
-            &result.validation_frames,
-        ),
+        (&calibration, &result.calibration_frames),
+        (&validation, &result.validation_frames),
     ] {
         let (ok, mut d) = run(&mut segmenter, name, frames);
+        let name = name.display();
         let n = d.len();
         let (median, p95, max) = stats(&mut d);
         println!(

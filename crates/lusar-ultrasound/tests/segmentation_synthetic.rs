@@ -1,8 +1,6 @@
 //! Synthetic fCal-like frames with echoes at known positions: the pixel convention, the labelling order, and the
 //! diagnostic picture.
 
-mod common;
-
 use std::path::Path;
 
 use lusar_ultrasound::config::parse_device_set;
@@ -130,7 +128,7 @@ fn echoes_are_found_at_their_centres_and_labelled_in_plus_order() {
         H as u32
     );
     assert_eq!(&png[png.len() - 8..png.len() - 4], b"IEND");
-    let dir = common::scratch("diagnostic");
+    let dir = lusar_testdata::scratch("diagnostic");
     let path = dir.join("frame.png");
     write_diagnostic_png(&path, &image, W, H, &r).unwrap();
     assert_eq!(std::fs::read(&path).unwrap(), png);

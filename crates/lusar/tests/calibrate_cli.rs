@@ -1,7 +1,7 @@
 //! `lusar calibrate camera` / `lusar calibrate stereo`: the whole command on OpenCV's stereo sample, point files,
 //! outputs that read back, and bad input that names the problem.
 //!
-//! Reads `LUSAR_DATA` (default `../shared/data` seen from the workspace root); tests that need it print `SKIP`.
+//! Data through `lusar-testdata`: with `LUSAR_DATA` set a missing file fails; unset and absent, tests print `SKIP`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -33,32 +33,24 @@ fn stderr(o: &Output) -> String {
 }
 
 fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lusar-calcli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lusar_testdata::scratch(name)
 }
 
+/// OpenCV's stereo sample folder (`lusar-testdata`: with `LUSAR_DATA` set a missing image fails).
 fn stereo_dir() -> Option<PathBuf> {
-    let d = std::env::var_os("LUSAR_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"))
-        .join("opencv-stereo");
-    if d.join("left01.jpg").is_file() {
-        Some(d)
-    } else {
-        println!(
-            "SKIP: OpenCV stereo sample not found at {} (set LUSAR_DATA)",
-            d.display()
-        );
-        None
-    }
+    let first = lusar_testdata::data_file("opencv-stereo/left01.jpg")?;
+    Some(first.parent()?.to_path_buf())
 }
 
+/// One side's 13 images; each must exist (a missing one fails when `LUSAR_DATA` is set).
 fn images(dir: &Path, side: &str) -> Vec<String> {
     PAIRS
         .iter()
-        .map(|i| dir.join(format!("{side}{i:02}.jpg")).display().to_string())
+        .map(|i| {
+            let p = dir.join(format!("{side}{i:02}.jpg"));
+            assert!(p.is_file(), "missing {}", p.display());
+            p.display().to_string()
+        })
         .collect()
 }
 

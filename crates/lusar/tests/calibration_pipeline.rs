@@ -2,7 +2,8 @@
 //! lusar-camera's mono and stereo calibration -> triangulation of every pair's corners.
 //!
 //! Compared with OpenCV's own regression values (`opencv-stereo/SOURCE.md`: `test_calibration.py`, left images,
-//! RMS 0.196334638, K and dist within L1 < 10 and < 0.05). Prints `SKIP` and passes without `LUSAR_DATA`.
+//! RMS 0.196334638, K and dist within L1 < 10 and < 0.05). With `LUSAR_DATA` set a missing
+//! file fails; unset and absent, the tests print `SKIP` (`lusar-testdata`).
 #![allow(clippy::excessive_precision)]
 
 use std::path::{Path, PathBuf};
@@ -29,23 +30,18 @@ const OPENCV_DIST: [f64; 5] = [
 /// Upstream tolerances: L1 norm of the K difference (px) and of the distortion difference.
 const K_L1_TOLERANCE: f64 = 10.0;
 const DIST_L1_TOLERANCE: f64 = 0.05;
+/// Bound on the squared Mahalanobis distance of our five distortion coefficients from OpenCV's under our 5x5
+/// covariance: the 99th percentile of χ² with 5 degrees of freedom. Measured (2026-12-17): 2.28.
+const DIST_MAHALANOBIS_SQ: f64 = 15.09;
+/// k1 within this of OpenCV's (the audit's figure, twice our σ_k1 of 0.005). Measured: 0.0048.
+const K1_TOLERANCE: f64 = 0.01;
 /// Triangulated neighbour spacing: 1 square within 1 % (task).
 const SPACING_TOLERANCE: f64 = 0.01;
 
+/// OpenCV's stereo sample folder (`lusar-testdata`: with `LUSAR_DATA` set a missing image fails).
 fn data_dir() -> Option<PathBuf> {
-    let d = std::env::var_os("LUSAR_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    let dir = d.join("opencv-stereo");
-    if dir.join("left01.jpg").is_file() {
-        Some(dir)
-    } else {
-        println!(
-            "SKIP: OpenCV stereo sample not found at {} (set LUSAR_DATA)",
-            dir.display()
-        );
-        None
-    }
+    let first = lusar_testdata::data_file("opencv-stereo/left01.jpg")?;
+    Some(first.parent()?.to_path_buf())
 }
 
 fn detect(dir: &Path, side: &str) -> Vec<CalibrationView> {
@@ -139,21 +135,34 @@ fn images_to_calibration_to_triangulated_board() {
     assert!(k_l1 < K_L1_TOLERANCE, "K L1 {k_l1}");
     // The upstream dist tolerance (L1 < 0.05) is tighter than the coefficients' own uncertainty from these 13 views
     // (σ_k2 ≈ 0.04, σ_k3 ≈ 0.08, strongly correlated): with our corners (0.07 px from OpenCV's) k2 and k3 move by
-    // ~1σ and the L1 is 0.13. That target is asserted, and fails, in the ignored test below; here each coefficient
-    // must agree with OpenCV's within 3 of its own σ.
-    for (i, (ours, theirs)) in c
-        .distortion()
-        .to_array()
-        .iter()
-        .zip(OPENCV_DIST)
-        .enumerate()
-    {
-        let sd = mono.intrinsics_std[5 + i];
-        assert!(
-            (ours - theirs).abs() < 3.0 * sd,
-            "dist {i}: {ours} vs OpenCV {theirs} (σ {sd})"
-        );
-    }
+    // ~1σ and the L1 is 0.13. That target is asserted, and fails, in the ignored test above. Here the five
+    // coefficients, jointly, must agree with OpenCV's under their own 5x5 covariance (per-coefficient 3σ would
+    // accept k3 = 0, the correlated directions are what the data pin down), and k1, the dominant term, absolutely.
+    let d = nalgebra::Vector5::from_iterator(
+        c.distortion()
+            .to_array()
+            .iter()
+            .zip(OPENCV_DIST)
+            .map(|(a, b)| a - b),
+    );
+    let cov: nalgebra::Matrix5<f64> = mono
+        .intrinsics_covariance
+        .fixed_view::<5, 5>(5, 5)
+        .into_owned();
+    let mahalanobis_sq = d.dot(&(cov.try_inverse().unwrap() * d));
+    println!(
+        "distortion vs OpenCV: d = {:?}, Mahalanobis² {mahalanobis_sq:.3}",
+        d.as_slice()
+    );
+    assert!(
+        mahalanobis_sq < DIST_MAHALANOBIS_SQ,
+        "distortion Mahalanobis² {mahalanobis_sq} (d = {d:?})"
+    );
+    assert!(
+        d[0].abs() < K1_TOLERANCE,
+        "k1 differs from OpenCV's by {}",
+        d[0]
+    );
     let default = calibrate_mono(&left, 640, 480, &MonoOptions::default()).unwrap();
     println!(
         "left with the default outlier rule: rms {:.5} px, dropped {:?}",

@@ -1,6 +1,6 @@
 //! End-to-end tests of the `lusar` binary: exit codes, one-line errors, outputs that never clobber.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn lusar(args: &[&str]) -> Output {
@@ -15,18 +15,7 @@ fn stderr(o: &Output) -> String {
 }
 
 fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lusar-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// The real datasets: `LUSAR_DATA`, or `../shared/data` seen from the workspace root.
-pub fn data_dir() -> Option<PathBuf> {
-    let d = std::env::var_os("LUSAR_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    d.is_dir().then_some(d)
+    lusar_testdata::scratch(name)
 }
 
 fn assert_one_line_error(o: &Output, code: i32, needle: &str) {
@@ -40,21 +29,90 @@ fn assert_one_line_error(o: &Output, code: i32, needle: &str) {
     assert!(e.contains(needle), "{e:?} should mention {needle:?}");
 }
 
+/// The subcommands `lusar <path> --help` lists under `Commands:` (clap's own `help` left out): the CLI's grammar as
+/// the binary itself reports it, so a subcommand added later is covered without editing this test.
+fn listed_subcommands(path: &[String]) -> Vec<String> {
+    let mut args: Vec<&str> = path.iter().map(String::as_str).collect();
+    args.push("--help");
+    let o = lusar(&args);
+    assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    let mut out = Vec::new();
+    let mut in_commands = false;
+    for line in text.lines() {
+        if line.trim_end() == "Commands:" {
+            in_commands = true;
+        } else if in_commands {
+            // Entries are indented by two spaces; deeper indentation continues a wrapped description.
+            match line.strip_prefix("  ") {
+                Some(entry) if !entry.starts_with(' ') => {
+                    let name = entry.split_whitespace().next().unwrap_or_default();
+                    if name != "help" {
+                        out.push(name.to_string());
+                    }
+                }
+                Some(_) => {}
+                // A blank line or the next heading ends the list.
+                None => in_commands = false,
+            }
+        }
+    }
+    out
+}
+
 #[test]
 fn help_and_version_for_every_subcommand() {
-    let o = lusar(&["--version"]);
-    assert!(o.status.success());
-    assert!(String::from_utf8_lossy(&o.stdout).contains(env!("CARGO_PKG_VERSION")));
-    for sub in [
-        vec!["--help"],
-        vec!["register", "--help"],
-        vec!["triangulate", "--help"],
+    // Walk the command tree from the top: every command path, found from the binary's own help.
+    let mut paths: Vec<Vec<String>> = vec![Vec::new()];
+    let mut i = 0;
+    while i < paths.len() {
+        let children = listed_subcommands(&paths[i]);
+        for c in children {
+            let mut p = paths[i].clone();
+            p.push(c);
+            assert!(p.len() <= 4, "command tree deeper than expected: {p:?}");
+            paths.push(p);
+        }
+        i += 1;
+    }
+    let names: Vec<String> = paths.iter().map(|p| p.join(" ")).collect();
+    println!("subcommands: {names:?}");
+    // The walk found the tree: every command known when this test was written is in it (new ones join by
+    // themselves).
+    for known in [
+        "detect",
+        "register",
+        "triangulate",
+        "track",
+        "track phantom",
+        "calibrate",
+        "calibrate camera",
+        "calibrate stereo",
+        "calibrate ultrasound",
+        "simulate",
     ] {
-        let o = lusar(&sub);
-        assert!(o.status.success(), "{sub:?}");
         assert!(
-            String::from_utf8_lossy(&o.stdout).contains("Usage"),
-            "{sub:?}"
+            names.iter().any(|n| n == known),
+            "{known:?} not in {names:?}"
+        );
+    }
+    for path in &paths {
+        let mut help: Vec<&str> = path.iter().map(String::as_str).collect();
+        help.push("--help");
+        let o = lusar(&help);
+        assert!(o.status.success(), "{help:?}: {}", stderr(&o));
+        let text = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(text.contains("Usage: lusar"), "{help:?}: {text}");
+        if let Some(last) = path.last() {
+            assert!(text.contains(last.as_str()), "{help:?}: {text}");
+        }
+        let mut version: Vec<&str> = path.iter().map(String::as_str).collect();
+        version.push("--version");
+        let o = lusar(&version);
+        assert!(o.status.success(), "{version:?}: {}", stderr(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains(env!("CARGO_PKG_VERSION")),
+            "{version:?}"
         );
     }
 }
@@ -140,12 +198,12 @@ fn register_bad_input_names_file_and_line() {
 
 #[test]
 fn triangulate_real_opencv_stereo_sample() {
-    let Some(data) = data_dir() else {
-        println!("SKIP: triangulate on opencv-stereo (set LUSAR_DATA)");
+    let Some(rig) =
+        lusar_testdata::data_file("opencv-stereo/opencv-4.10-reference/results_opencv-4.10.0.yml")
+    else {
         return;
     };
-    let reference = data.join("opencv-stereo/opencv-4.10-reference");
-    let rig = reference.join("results_opencv-4.10.0.yml");
+    let reference = rig.parent().unwrap().to_path_buf();
     let mut args = vec![
         "triangulate".to_string(),
         "--rig".into(),
@@ -238,14 +296,14 @@ fn triangulate_real_opencv_stereo_sample() {
 
 #[test]
 fn calibrate_ultrasound_on_plus_fcal() {
-    let Some(data) = data_dir() else {
-        println!("SKIP: calibrate ultrasound on plus-fcal-1.2 (set LUSAR_DATA)");
+    let Some([config, cal, val, plus_result]) = lusar_testdata::data_files([
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
+        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
+        "plus-fcal-1.2/FreehandCalibration3NWires.results.xml",
+    ]) else {
         return;
     };
-    let dir = data.join("plus-fcal-1.2");
-    let config = dir.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml");
-    let cal = dir.join("fCal_Test_Calibration_3NWires.igs.mha");
-    let val = dir.join("fCal_Test_Validation_3NWires.igs.mha");
     let d = tmpdir("uscal");
     let out = d.join("result.json");
     let base = [
@@ -268,10 +326,22 @@ fn calibrate_ultrasound_on_plus_fcal() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["calibration_frames"]["used"], 188);
-    let e = v["validation_error"]["trimmed_mean_95_mm"]
-        .as_f64()
-        .unwrap();
-    assert!(e > 0.5 && e < 1.4, "validation {e}");
+    // PLUS's own validation figure on this recording (its results file: 1.2468 mm), plus two standard errors of our
+    // mean (sd / sqrt(points), ~0.03 mm over ~280 PRE3Ds): the CLI's result is at least as good as PLUS's, within
+    // the noise of the figure itself.
+    let plus_val = lusar_ultrasound::plus_results::read_calibration_result(&plus_result)
+        .unwrap()
+        .validation_error_mm
+        .unwrap()
+        .0;
+    let ve = &v["validation_error"];
+    let e = ve["trimmed_mean_95_mm"].as_f64().unwrap();
+    let se = ve["sd_mm"].as_f64().unwrap() / ve["points"].as_f64().unwrap().sqrt();
+    println!("validation PRE3D 95% trimmed {e:.4} mm (PLUS {plus_val}, standard error {se:.4})");
+    assert!(
+        e > 0.0 && e <= plus_val + 2.0 * se,
+        "validation {e} mm vs PLUS {plus_val} + 2 × {se}"
+    );
     let xml = std::fs::read_to_string(d.join("result.plus.xml")).unwrap();
     assert!(xml.contains("From=\"Image\" To=\"Probe\""));
     // outputs are not overwritten without --force
@@ -295,14 +365,16 @@ fn calibrate_ultrasound_on_plus_fcal() {
 #[test]
 fn calibrate_ultrasound_writes_diagnostics_of_failed_frames() {
     use lusar_ultrasound::{Sequence, WriteOptions, read_sequence, write_sequence};
-    let Some(data) = data_dir() else {
-        println!("SKIP: ultrasound diagnostics on plus-fcal-1.2 (set LUSAR_DATA)");
+    let Some([config, cal, val]) = lusar_testdata::data_files([
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
+        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
+    ]) else {
         return;
     };
-    let dir = data.join("plus-fcal-1.2");
     let d = tmpdir("usdiag");
     // the validation sequence with frame 3 blanked: its segmentation must fail and be drawn
-    let val = read_sequence(dir.join("fCal_Test_Validation_3NWires.igs.mha")).unwrap();
+    let val = read_sequence(&val).unwrap();
     let mut edited = Sequence::new(val.width(), val.height(), val.pixel_type());
     for f in val.frames() {
         let blank = vec![0u8; f.image.len()];
@@ -320,13 +392,9 @@ fn calibrate_ultrasound_writes_diagnostics_of_failed_frames() {
         "calibrate",
         "ultrasound",
         "--plus-config",
-        dir.join("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml")
-            .to_str()
-            .unwrap(),
+        config.to_str().unwrap(),
         "--calibration",
-        dir.join("fCal_Test_Calibration_3NWires.igs.mha")
-            .to_str()
-            .unwrap(),
+        cal.to_str().unwrap(),
         "--validation",
         edited_path.to_str().unwrap(),
         "--diagnostics",
@@ -344,12 +412,13 @@ fn calibrate_ultrasound_writes_diagnostics_of_failed_frames() {
 
 #[test]
 fn detect_real_images_and_bad_input() {
-    let Some(data) = data_dir() else {
-        println!("SKIP: detect on opencv-stereo (set LUSAR_DATA)");
+    let Some([img, reference]) = lusar_testdata::data_files([
+        "opencv-stereo/left01.jpg",
+        "opencv-stereo/opencv-4.10-reference/corners_left/left01.txt",
+    ]) else {
         return;
     };
     let d = tmpdir("detect");
-    let img = data.join("opencv-stereo/left01.jpg");
     let draw = d.join("drawn");
     let o = lusar(&[
         "detect",
@@ -366,10 +435,7 @@ fn detect_real_images_and_bad_input() {
     assert_eq!(v["corners"].as_array().unwrap().len(), 54);
     assert_eq!(v["ids"][53], 53);
     // the corners agree with OpenCV's to well under a pixel
-    let reference = std::fs::read_to_string(
-        data.join("opencv-stereo/opencv-4.10-reference/corners_left/left01.txt"),
-    )
-    .unwrap();
+    let reference = std::fs::read_to_string(&reference).unwrap();
     let first: Vec<f64> = reference
         .lines()
         .next()

@@ -7,7 +7,7 @@ use lusar_camera::{CameraModel, Distortion, StereoRig};
 use lusar_tracking::PhantomFiducials;
 use lusar_tracking::ProbeMarker;
 use lusar_tracking::marker_toml::{phantom_fiducials_to_toml, probe_marker_to_toml};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 
 #[path = "../../lusar-tracking/tests/common/render.rs"]
 mod render;
@@ -48,6 +48,14 @@ T: !!opencv-matrix
    data: [ -5., 0.02, 0.05 ]
 ";
 
+/// Pose error allowed on the three rendered frames (probe 108 mm away). Measured (2026-12-17): translation at most
+/// 0.065 mm (optimal) and 0.104 mm (paper); rotation at most 0.160° (optimal) and 0.474° (paper). The bounds leave
+/// about 3x (2x for the paper's rotation) and catch a transposed or mis-ordered rotation (the true rotations are
+/// 13-17°, so R instead of Rᵀ is off by 26-32°) or a pose in the wrong frame.
+const TRANSLATION_TOLERANCE_MM: f64 = 0.5;
+const OPTIMAL_ROTATION_TOLERANCE_DEG: f64 = 0.5;
+const PAPER_ROTATION_TOLERANCE_DEG: f64 = 1.0;
+
 fn lusar(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lusar"))
         .args(args)
@@ -60,10 +68,7 @@ fn stderr(o: &Output) -> String {
 }
 
 fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lusar-track-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lusar_testdata::scratch(name)
 }
 
 fn assert_one_line_error(o: &Output, code: i32, needle: &str) {
@@ -75,6 +80,24 @@ fn assert_one_line_error(o: &Output, code: i32, needle: &str) {
         "error must be one line: {e:?}"
     );
     assert!(e.contains(needle), "{e:?} should mention {needle:?}");
+}
+
+/// Translation (mm) and rotation (degrees) between a written 4x4 `camera_from_probe` (row-major) and the truth.
+fn pose_error(m: &serde_json::Value, truth: &Isometry3<f64>) -> (f64, f64) {
+    let at = |i: usize, j: usize| m[i][j].as_f64().unwrap();
+    let t = Point3::new(at(0, 3), at(1, 3), at(2, 3));
+    let r = Matrix3::from_fn(at);
+    // The written rotation is orthonormal to rounding; the angle of R_truthᵀ R, from its trace.
+    assert!(
+        (r.transpose() * r - Matrix3::identity()).amax() < 1e-9,
+        "{r}"
+    );
+    let rel = truth.rotation.to_rotation_matrix().matrix().transpose() * r;
+    let cos = ((rel.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+    (
+        (t - Point3::from(truth.translation.vector)).norm(),
+        cos.acos().to_degrees(),
+    )
 }
 
 fn s(p: &Path) -> &str {
@@ -156,17 +179,16 @@ fn track_rendered_frames_writes_poses() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(v["frames_tracked"], 3);
-    for (f, truth) in v["frames"].as_array().unwrap().iter().zip(&truths) {
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), truths.len());
+    for (f, truth) in frames.iter().zip(&truths) {
         assert_eq!(f["status"], "tracked");
-        let m = &f["camera_from_probe"];
-        let t = Point3::new(
-            m[0][3].as_f64().unwrap(),
-            m[1][3].as_f64().unwrap(),
-            m[2][3].as_f64().unwrap(),
-        );
+        let (dt, da) = pose_error(&f["camera_from_probe"], truth);
+        println!("optimal: {dt:.4} mm, {da:.4} deg from the truth");
+        assert!(dt < TRANSLATION_TOLERANCE_MM, "translation off by {dt} mm");
         assert!(
-            (t - Point3::from(truth.translation.vector)).norm() < 0.5,
-            "{t}"
+            da < OPTIMAL_ROTATION_TOLERANCE_DEG,
+            "rotation off by {da} deg"
         );
         assert_eq!(f["covariance"].as_array().unwrap().len(), 6);
         assert!(f["points_used"].as_u64().unwrap() >= 20);
@@ -183,9 +205,18 @@ fn track_rendered_frames_writes_poses() {
     assert_eq!(v["method"], "paper");
     // The paper's method may refuse a frame as too uncertain (a reason is given); its tracked frames have an FRE.
     assert!(v["frames_tracked"].as_u64().unwrap() >= 1);
-    for f in v["frames"].as_array().unwrap() {
+    for (f, truth) in v["frames"].as_array().unwrap().iter().zip(&truths) {
         match f["status"].as_str().unwrap() {
-            "tracked" => assert!(f["fre_mm"].as_f64().unwrap() > 0.0),
+            "tracked" => {
+                assert!(f["fre_mm"].as_f64().unwrap() > 0.0);
+                let (dt, da) = pose_error(&f["camera_from_probe"], truth);
+                println!("paper: {dt:.4} mm, {da:.4} deg from the truth");
+                assert!(dt < TRANSLATION_TOLERANCE_MM, "translation off by {dt} mm");
+                assert!(
+                    da < PAPER_ROTATION_TOLERANCE_DEG,
+                    "rotation off by {da} deg"
+                );
+            }
             _ => assert!(f["reason"].as_str().unwrap().len() > 5),
         }
     }

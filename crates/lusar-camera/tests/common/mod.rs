@@ -1,17 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-
 use lusar_camera::{CameraModel, Distortion};
-
-/// The real-data folder: `LUSAR_DATA`, or `shared/data` beside the workspace root.
-pub fn data_dir() -> PathBuf {
-    match std::env::var_os("LUSAR_DATA") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data")),
-    }
-}
 
 /// The strong-distortion camera of the undistortion requirement: 640x480, fx = 500, k1 = -0.3 with realistic k2, p1,
 /// p2, k3 (the image corner sits at undistorted r ≈ 1.05, well inside the fold at r² ≈ 2.1).
