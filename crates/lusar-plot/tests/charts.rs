@@ -153,7 +153,7 @@ fn all_charts_render_write_and_decode() {
         assert_eq!(&back, img, "{name}: PNG round trip");
         // no silent overwrite
         assert!(matches!(
-            write_png(&path, &img, false),
+            write_png(&path, img, false),
             Err(PlotError::Exists { .. })
         ));
         write_png(&path, img, true).unwrap();
