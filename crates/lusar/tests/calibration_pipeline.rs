@@ -13,8 +13,9 @@ use lusar_camera::calibration::{
 };
 use lusar_geometry::triangulation::{Method, triangulate};
 use lusar_geometry::view::View;
+use lusar_vision::calibration_views::calibration_view;
 use lusar_vision::{BoardDetector, BoardSpec, CheckerboardDetector, GreyImage};
-use nalgebra::{Point2, Point3};
+use nalgebra::Point3;
 
 const PAIRS: [u32; 13] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14];
 /// OpenCV's regression RMS on the left images (upstream `test_calibration.py`).
@@ -57,18 +58,8 @@ fn detect(dir: &Path, side: &str) -> Vec<CalibrationView> {
                 .unwrap()
                 .unwrap_or_else(|| panic!("{name}: no board"));
             assert!(d.is_complete(), "{name}: {} corners", d.corners.len());
-            CalibrationView::with_ids(
-                format!("{i:02}"),
-                d.corners
-                    .iter()
-                    .map(|c| Point3::new(f64::from(c.col), f64::from(c.row), 0.0))
-                    .collect(),
-                d.corners
-                    .iter()
-                    .map(|c| Point2::new(c.xy[0], c.xy[1]))
-                    .collect(),
-                d.corners.iter().map(|c| c.id).collect(),
-            )
+            // The library's detections-to-views step, as `lusar calibrate` uses it (square = 1: board units).
+            calibration_view(format!("{i:02}"), &d, 1.0)
         })
         .collect()
 }
