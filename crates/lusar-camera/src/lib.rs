@@ -33,8 +33,12 @@
 //! [`intrinsics`] (the model and its parameters), [`distortion`], [`projection`] (with Jacobians), [`undistort`]
 //! (Newton inversion and maps), [`posed`] (the `View` for triangulation), [`stereo`], [`rectify`], [`formats`]
 //! (calibration records and their files: JSON, OpenCV and ROS YAML, point files; [`opencv_yaml`] is kept as a path),
-//! [`report`] (PNG charts of a calibration's residuals, coverage and uncertainty), [`calibration`] (mono and
-//! stereo calibration with parameter uncertainty).
+//! [`report`] (a calibration's residuals, coverage and uncertainty as report data; their PNG charts with the cargo
+//! feature `report`, off by default), [`calibration`] (mono and stereo calibration with parameter uncertainty).
+//!
+//! ## Features
+//! - `report`: `report::write_report`, the PNG charts (pulls in `lusar-plot` and `plotters`). Off by default; the
+//!   `lusar` CLI turns it on.
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),
@@ -67,6 +71,6 @@ pub use formats::{
 pub use intrinsics::{CameraModel, INTRINSIC_NAMES, IntrinsicParams, NUM_INTRINSICS};
 pub use posed::PosedCamera;
 pub use projection::{CameraProjection, Matrix2x10, WorldProjection};
-pub use rectify::{Rectification, RectifyScaling, Side};
-pub use stereo::StereoRig;
+pub use rectify::{Rectification, RectifyScaling};
+pub use stereo::{Side, StereoRig};
 pub use undistort::{PixelMap, UNDISTORT_TOLERANCE_PX};

@@ -42,7 +42,7 @@ use nalgebra::{Matrix3, Matrix3x4, Matrix4, Point2, Point3, Rotation3, Vector3, 
 
 use crate::error::{CameraError, Result};
 use crate::intrinsics::CameraModel;
-use crate::stereo::StereoRig;
+use crate::stereo::{Side, StereoRig};
 use crate::undistort::PixelMap;
 
 /// Border samples per pixel of edge length when the valid rectangles are found. The border of a strongly distorted
@@ -57,15 +57,6 @@ pub enum RectifyScaling {
     ValidOnly,
     /// OpenCV's `alpha = 1`: every source pixel of both images appears in the rectified images.
     AllSource,
-}
-
-/// Which camera of a rig.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Side {
-    /// The left camera.
-    Left,
-    /// The right camera.
-    Right,
 }
 
 /// The result of rectifying a stereo rig.

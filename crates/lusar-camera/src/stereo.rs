@@ -24,6 +24,25 @@ use crate::error::{CameraError, Result};
 use crate::intrinsics::CameraModel;
 use crate::posed::PosedCamera;
 
+/// Which camera of a rig: the one type for "left or right" across lusar (rectification, tracking observations).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Side {
+    /// The left camera (the rig's reference frame, and the frame of the poses).
+    Left,
+    /// The right camera.
+    Right,
+}
+
+impl Side {
+    /// `"left"` or `"right"`, for messages and files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Left => "left",
+            Side::Right => "right",
+        }
+    }
+}
+
 /// A stereo pair of cameras.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StereoRig {

@@ -63,7 +63,7 @@ impl Default for BoardTarget {
 }
 
 /// The probe's body (what occludes) and the look of its marker faces. The faces' geometry is the marker model
-/// (`lusar_tracking::ProbeMarker`).
+/// (`lusar_models::ProbeMarker`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ProbeBody {
@@ -71,7 +71,7 @@ pub struct ProbeBody {
     pub length_mm: f64,
     /// Half width of the body across the array (probe y, mm). Default 9: the preset's faces end at |y| ≈ 8.9 mm.
     pub half_width_mm: f64,
-    /// Height of the body's flat top above the array (mm). Default 14 (`lusar_tracking`'s preset).
+    /// Height of the body's flat top above the array (mm). Default 14 (`lusar_models`' preset, `PAPER_BODY_HEIGHT_MM`).
     pub height_mm: f64,
     /// Size of the tape on each face (mm, along and across). Default `[27, 9]`: the paper's 9 x 27 mm faces.
     pub tape_mm: [f64; 2],
@@ -92,8 +92,8 @@ impl Default for ProbeBody {
         Self {
             length_mm: 40.0,
             half_width_mm: 9.0,
-            height_mm: lusar_tracking::marker::PAPER_BODY_HEIGHT_MM,
-            tape_mm: lusar_tracking::marker::PAPER_FACE_SIZE_MM,
+            height_mm: lusar_models::marker::PAPER_BODY_HEIGHT_MM,
+            tape_mm: lusar_models::marker::PAPER_FACE_SIZE_MM,
             body: 0.12,
             tape: 0.65,
             dark: 0.08,
@@ -208,7 +208,7 @@ impl Transducer {
     }
 }
 
-/// The triple N-wire phantom's design (the phantom frame is `lusar_tracking::PhantomFiducials::paper`'s: fiducial
+/// The triple N-wire phantom's design (the phantom frame is `lusar_models::PhantomFiducials::paper`'s: fiducial
 /// centres on an 80 x 60 mm frame, z down into the phantom).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -13,7 +13,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use lusar_tracking::marker_toml::{phantom_fiducials_to_toml, probe_marker_to_toml};
+use lusar_models::marker_toml::{phantom_fiducials_to_toml, probe_marker_to_toml};
 use lusar_ultrasound::config::phantom_toml::phantom_to_toml;
 use lusar_ultrasound::homogeneous::HomogeneousMatrix;
 use lusar_ultrasound::sequence::{

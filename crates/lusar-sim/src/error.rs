@@ -50,9 +50,9 @@ pub enum SimError {
     /// A camera model refused the parameters or a pixel.
     #[error(transparent)]
     Camera(#[from] lusar_camera::CameraError),
-    /// A marker or fiducial model is inconsistent.
+    /// A marker or fiducial model is inconsistent, or its file could not be written.
     #[error(transparent)]
-    Tracking(#[from] lusar_tracking::TrackingError),
+    Models(#[from] lusar_models::ModelsError),
     /// The ultrasound layer refused something (phantom, sequence writing).
     #[error(transparent)]
     Ultrasound(#[from] lusar_ultrasound::UltrasoundError),

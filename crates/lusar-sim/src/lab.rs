@@ -4,7 +4,7 @@
 //! by [`seed_for`]`(seed, "<rig>/<kind>")`; rendering frame `i` seeds its noise and speckle from the part's seed and
 //! the frame's name, so every part and frame is reproducible on its own.
 
-use lusar_tracking::{PhantomFiducials, ProbeMarker};
+use lusar_models::{PhantomFiducials, ProbeMarker};
 use lusar_ultrasound::config::PhantomDefinition;
 use nalgebra::{Isometry3, Point3};
 use rand::SeedableRng;
@@ -30,7 +30,7 @@ use crate::truth::{
 /// Tolerance (mm) on a marker face's tape lying on the probe's body.
 const ON_BODY_TOLERANCE_MM: f64 = 0.05;
 
-/// The marker and fiducial models the lab renders (`lusar_tracking`'s types).
+/// The marker and fiducial models the lab renders (`lusar_models`' types).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Models {
     /// The probe's marker.

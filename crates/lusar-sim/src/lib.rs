@@ -8,9 +8,9 @@
 //! ## Conventions
 //! - **Transforms** are `a_from_b` (`camera_from_probe` maps probe coordinates to camera coordinates); files hold
 //!   them as row-major 4x4 matrices. `camera` is the rig's left camera; the right one is at `right_from_left`.
-//! - **Frames**: `probe` and `face` as `lusar_tracking` (probe: origin at the array's face, x along the array, z
+//! - **Frames**: `probe` and `face` as `lusar_models` (probe: origin at the array's face, x along the array, z
 //!   along the beam); `image` as `docs/conventions.md` (x along the array, y in depth, mm); `phantom` as
-//!   `lusar_tracking::PhantomFiducials::paper` (z down into the phantom); `board` origin at the first inner corner.
+//!   `lusar_models::PhantomFiducials::paper` (z down into the phantom); `board` origin at the first inner corner.
 //! - **Units:** mm and radians inside; degrees only in `_deg` fields. Pixel (0, 0) is the centre of the top-left
 //!   pixel.
 //! - **Randomness:** every draw comes from a `ChaCha8Rng` seeded from the dataset's seed and the part's name, so
@@ -21,7 +21,8 @@
 //! [`apparatus`] (every figure, the paper preset, TOML), [`rig`] (cameras and the focus model), [`phantom`] (the
 //! triple N-wire phantom), [`poses`] (samplers), [`scene`] (camera scenes and visibility), [`render`] (camera and
 //! ultrasound renderers), [`truth`] (ground-truth records), [`dataset`] (the whole dataset on disk), [`plus_xml`]
-//! (the PLUS device set), [`lab`] (planning and rendering parts), [`frame`] (8-bit images), [`error`].
+//! (the PLUS device set), [`lab`] (planning and rendering parts), [`stereo_pair`] (the probe through any stereo rig,
+//! for tests and benchmarks), [`frame`] (8-bit images), [`error`].
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),
@@ -39,6 +40,7 @@ pub mod poses;
 pub mod render;
 pub mod rig;
 pub mod scene;
+pub mod stereo_pair;
 mod toml_out;
 pub mod truth;
 
@@ -48,3 +50,4 @@ pub use error::{Result, SimError};
 pub use frame::GreyFrame;
 pub use lab::{Lab, Models};
 pub use rig::{Intrinsics, RigSpec};
+pub use stereo_pair::PairRenderer;

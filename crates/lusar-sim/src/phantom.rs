@@ -1,7 +1,7 @@
 //! The paper preset's triple N-wire phantom, built from [`PhantomDesign`] with `lusar_ultrasound`'s phantom types.
 //!
 //! ## Geometry (phantom frame, mm)
-//! The frame is `lusar_tracking::PhantomFiducials::paper`'s: fiducial centres on an 80 x 60 mm
+//! The frame is `lusar_models::PhantomFiducials::paper`'s: fiducial centres on an 80 x 60 mm
 //! frame, `z` pointing down into the phantom (the raised fiducial is at `z = −10`). Each N lies in a horizontal
 //! plane `z = depth`; its wires run along `y` from the front wall (`y = wall_y[0]`) to the back wall, each through
 //! its own pair of holes (9 wires, 18 holes). Wire 1 is at `x = centre + width/2` (the transducer's marked side:
@@ -11,7 +11,7 @@
 //! The phantom's fiducials are listed as its landmarks. Every N is checked with PLUS's rules
 //! (`lusar_ultrasound::config::check_n_wire`).
 
-use lusar_tracking::PhantomFiducials;
+use lusar_models::PhantomFiducials;
 use lusar_ultrasound::config::{
     Landmark, NWirePattern, PhantomDefinition, PhantomDescription, Wire,
 };

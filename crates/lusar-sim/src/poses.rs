@@ -19,7 +19,7 @@
 
 use lusar_camera::CameraModel;
 use lusar_geometry::rotation::{EulerOrder, rotation_from_euler};
-use lusar_tracking::ProbeMarker;
+use lusar_models::ProbeMarker;
 use lusar_ultrasound::config::PhantomDefinition;
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;

@@ -6,11 +6,11 @@
 //!   inner corner, x along the first row, z into the board), on its white margin, against the background.
 //! - Probe: a convex body (bottom `z = 0` at the array's face, flat top at `z = −height`, sides `|y| = half
 //!   width`, ends `|x| = length/2`, and one slanted plane per marker face, through the face, along its outward
-//!   normal). Each face plane carries its strip (`lusar_tracking::MarkerFace`, the strip's colouring by
+//!   normal). Each face plane carries its strip (`lusar_models::MarkerFace`, the strip's colouring by
 //!   `first_square`) on the tape rectangle centred on the strip; the rest of the body is plain.
-//! - Phantom fiducials: diffuse spheres (`lusar_tracking::PhantomFiducials`).
+//! - Phantom fiducials: diffuse spheres (`lusar_models::PhantomFiducials`).
 
-use lusar_tracking::{FaceColour, PhantomFiducials, ProbeMarker};
+use lusar_models::{FaceColour, PhantomFiducials, ProbeMarker};
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::apparatus::{BoardTarget, Imaging, ProbeBody};

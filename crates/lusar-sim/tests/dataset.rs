@@ -127,8 +127,8 @@ fn the_written_sequences_and_config_read_back() {
     let ph =
         lusar_ultrasound::config::phantom_toml::read_phantom_toml(d.join("phantom.toml")).unwrap();
     assert_eq!(ph.patterns, lab.phantom.patterns);
-    lusar_tracking::marker_toml::read_probe_marker(d.join("probe.toml")).unwrap();
-    lusar_tracking::marker_toml::read_phantom_fiducials(d.join("fiducials.toml")).unwrap();
+    lusar_models::marker_toml::read_probe_marker(d.join("probe.toml")).unwrap();
+    lusar_models::marker_toml::read_phantom_fiducials(d.join("fiducials.toml")).unwrap();
     let again = Apparatus::read_toml(d.join("apparatus.toml")).unwrap();
     assert_eq!(again, lab.apparatus);
     let _ = std::fs::remove_dir_all(d);

@@ -10,17 +10,17 @@ use lusar_tracking::detect::{DetectConfig, detect_marker};
 use lusar_tracking::{PoseConfig, PoseMethod, ProbeMarker, estimate_pose};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-#[path = "../tests/common/render.rs"]
-mod render;
+#[path = "../tests/common/mod.rs"]
+mod common;
 
 fn bench(c: &mut Criterion) {
-    let rig = render::bench_rig();
+    let rig = common::bench_rig();
     let marker = ProbeMarker::paper();
     let truth = Isometry3::from_parts(
         Translation3::new(1.0, -1.5, 108.0),
         UnitQuaternion::from_scaled_axis(Vector3::new(0.15, -0.1, 0.3)),
     );
-    let (l, r) = render::render_stereo(&rig, &marker, &truth, 1.0, 3);
+    let (l, r) = common::render_stereo(&rig, &truth, 3);
     let cfg = DetectConfig::default();
     let (obs, _) = detect_marker(&rig, &marker, &l, &r, None, &cfg).unwrap();
     assert!(

@@ -25,14 +25,9 @@ pub enum TrackingError {
         /// What is wrong.
         message: String,
     },
-    /// A marker or fiducial model is geometrically inconsistent.
-    #[error("invalid model `{model}`: {message}")]
-    InvalidModel {
-        /// The model's name.
-        model: String,
-        /// What is wrong with it.
-        message: String,
-    },
+    /// A marker or fiducial model (or its file) is refused (`lusar_models`).
+    #[error(transparent)]
+    Models(#[from] lusar_models::ModelsError),
     /// A refusal from the geometry layer (registration, triangulation, least squares).
     #[error(transparent)]
     Geometry(#[from] lusar_geometry::GeometryError),

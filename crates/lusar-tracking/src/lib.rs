@@ -1,8 +1,10 @@
 //! # lusar-tracking
 //!
-//! Marker models and stereo tracking: the probe's strip checkerboards ([`ProbeMarker`]) and the phantom's fiducials
-//! ([`PhantomFiducials`]), as plain data read from and written to TOML, with the paper's apparatus as presets.
-//! The simulator renders these same models; the tracker registers detections to them.
+//! Stereo tracking: finds the probe's strip checkerboards in a stereo pair, estimates `camera_from_probe` (with its
+//! covariance) by two methods, tracks it over frames with a predicted region of interest, and registers the
+//! phantom's fiducials (`camera_from_phantom`). The models it registers to, the probe's marker ([`ProbeMarker`]) and
+//! the phantom's fiducials ([`PhantomFiducials`]), live in `lusar_models` (re-exported here at their old paths:
+//! [`marker`], [`fiducials`], [`marker_toml`]), so the virtual lab renders them without compiling the tracker.
 //!
 //! ## Conventions
 //! - **Frames:** `probe` is the transducer's marker frame (the paper's T): origin at the centre of the array's
@@ -13,17 +15,16 @@
 //! - **Transforms** are `a_from_b`: [`MarkerFace::probe_from_face`] maps face coordinates to probe coordinates.
 //! - **Units:** millimetres and radians.
 //! - **Point ids:** a face's strip vertices have the local ids of `lusar_vision::strip` (row-major over the
-//!   `(squares_long + 1) x 3` vertex grid); the marker's id of a point is `face.id_offset + local id`, unique over
-//!   the marker.
-//!
+//!   `(squares_long + 1) x 3` vertex grid, as `lusar_models::MarkerFace::local_id_of`; `tests/strip_ids.rs` checks
+//!   that the two agree); the marker's id of a point is `face.id_offset + local id`, unique over the marker.
+//! - **Cameras:** [`Side`] is `lusar_camera::Side` (left or right camera of the rig).
 //! - **Poses:** `camera_from_probe` and `camera_from_phantom`, `camera` = the rig's left camera; covariances are
 //!   6x6 in `[rvec, tvec]` (rad, mm) of that transform, for the stated pixel noise σ.
 //! - **Never a wrong id:** ids come from the detector's own identification; a predicted region of interest can
 //!   only veto a detection ([`detect`]).
 //!
 //! ## Modules
-//! [`marker`] (probe marker model), [`fiducials`] (phantom fiducials), [`marker_toml`] (the TOML files),
-//! [`observation`] (what a frame shows), [`detect`] (strip search in a stereo pair, ROI), [`pose`] (methods,
+//! [`marker`], [`fiducials`], [`marker_toml`] (`lusar_models`' modules, re-exported), [`observation`] (what a frame shows), [`detect`] (strip search in a stereo pair, ROI), [`pose`] (methods,
 //! results, "not tracked"), [`paper`] (triangulate + register), [`optimal`] (stereo reprojection minimisation,
 //! Cramér-Rao bound), [`planar_pose`] (single-camera start), [`tracker`] (video), [`phantom`] (fiducials,
 //! `camera_from_phantom`), [`rig`] (rig files), [`error`].
@@ -35,9 +36,6 @@
 
 pub mod detect;
 pub mod error;
-pub mod fiducials;
-pub mod marker;
-pub mod marker_toml;
 pub mod observation;
 pub mod optimal;
 pub mod paper;
@@ -47,9 +45,23 @@ pub mod pose;
 pub mod rig;
 pub mod tracker;
 
+/// The probe marker model (`lusar_models::marker`, re-exported at its old path).
+pub mod marker {
+    pub use lusar_models::marker::*;
+}
+/// The phantom's fiducials (`lusar_models::fiducials`, re-exported at its old path).
+pub mod fiducials {
+    pub use lusar_models::fiducials::*;
+}
+/// The models' TOML files (`lusar_models::marker_toml`, re-exported at its old path).
+pub mod marker_toml {
+    pub use lusar_models::marker_toml::*;
+}
+
 pub use error::{Result, TrackingError};
-pub use fiducials::{Fiducial, PhantomFiducials};
-pub use marker::{FaceColour, MarkerFace, MarkerPoint, ProbeMarker};
+pub use lusar_models::{
+    FaceColour, Fiducial, MarkerFace, MarkerPoint, ModelsError, PhantomFiducials, ProbeMarker,
+};
 pub use observation::{MarkerObservations, PointObservation, Side};
 pub use pose::{
     NotTracked, PoseConfig, PoseEstimate, PoseMethod, PoseOutcome, SigmaSource, estimate_pose,

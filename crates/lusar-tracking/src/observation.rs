@@ -2,32 +2,16 @@
 //!
 //! ## Conventions
 //! Pixels are distorted image coordinates, `(0, 0)` the centre of the top-left pixel, x right, y down. Ids are the
-//! marker's ids (`face.id_offset + local id`, see [`crate::marker`]). A point seen by one camera only has the other
+//! marker's ids (`face.id_offset + local id`, see `lusar_models::marker`). A point seen by one camera only has the other
 //! side `None`; the paper's method uses only points seen by both, the optimal method uses every observation.
 
 use nalgebra::Point2;
 
 use crate::error::{Result, TrackingError};
-use crate::marker::ProbeMarker;
+use lusar_models::ProbeMarker;
 
-/// Which camera of the rig.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Side {
-    /// The left camera (the rig's and the poses' reference frame).
-    Left,
-    /// The right camera.
-    Right,
-}
-
-impl Side {
-    /// `"left"` or `"right"`, for messages and files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Side::Left => "left",
-            Side::Right => "right",
-        }
-    }
-}
+/// Which camera of the rig: `lusar_camera`'s one `Side`, re-exported here.
+pub use lusar_camera::Side;
 
 /// One identified marker point in a stereo frame.
 #[derive(Clone, Copy, Debug, PartialEq)]

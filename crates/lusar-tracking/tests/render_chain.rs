@@ -1,9 +1,8 @@
-//! The whole chain on pixels: render the strips through the narrow rig, detect, estimate the pose; and the tracker
-//! over a short sequence, with predictions good and adversarial.
+//! The whole chain on pixels: the virtual lab renders the probe through the narrow rig, then detect, estimate the pose;
+//! and the tracker over a short sequence, with predictions good and adversarial.
 
 mod common;
 
-use common::render::render_stereo;
 use common::*;
 use lusar_geometry::transform::difference;
 use lusar_tracking::{
@@ -71,7 +70,7 @@ fn rendered_pairs_give_the_pose() {
     let mut points = Vec::new();
     let mut corner_rms = Vec::new();
     for (k, truth) in poses.iter().enumerate().take(8) {
-        let (l, r) = render_stereo(&rig, &marker, truth, 1.0, k as u64);
+        let (l, r) = render_stereo(&rig, truth, k as u64);
         let exact = exact_observations(&rig, &marker, truth);
         for (m, method) in [PoseMethod::Paper, PoseMethod::Optimal]
             .into_iter()
@@ -102,7 +101,7 @@ fn rendered_pairs_give_the_pose() {
                 );
                 tracked[m] += 1;
                 let (rot, pos) = difference(&p.camera_from_probe, truth);
-                errs[m].push((pos, rot.to_degrees()));
+                errs[m].push((k, pos, rot.to_degrees()));
             }
         }
     }
@@ -110,19 +109,21 @@ fn rendered_pairs_give_the_pose() {
     println!("corner RMS error per pose (px): {corner_rms:.3?}");
     for (m, name) in ["paper", "optimal"].iter().enumerate() {
         println!(
-            "{name}: tracked {}/8, (position mm, rotation deg) errors {:.3?}",
+            "{name}: tracked {}/8, (pose, position mm, rotation deg) errors {:.3?}",
             tracked[m], errs[m]
         );
     }
-    // Measured: 6/8. Pose 4: the strip detector finds no stereo point; pose 5: the left image shows only the
-    // symmetric 6x2 (dropped: no reference for its half turn), the right only the 7x2, and the single-camera start
-    // converges to a wrong minimum, which the reprojection check refuses. Every pose given is right.
-    assert!(tracked[1] >= 6, "optimal tracked only {}/8", tracked[1]);
-    for (pos, rot) in &errs[1] {
-        assert!(
-            *pos < 0.5 && *rot < 1.0,
-            "optimal error {pos:.3} mm {rot:.3} deg"
-        );
+    // Measured on the virtual lab's renders: 7/8 by both methods (45 stereo points on most poses); pose 4 is seen so
+    // obliquely that the strip detector finds 6 stereo points only, and neither method gives a pose from them.
+    // Every pose given is right, by either method (worst 0.16 mm / 0.77° paper, 0.14 mm / 0.58° optimal).
+    for (m, name) in ["paper", "optimal"].iter().enumerate() {
+        assert!(tracked[m] >= 7, "{name} tracked only {}/8", tracked[m]);
+        for (k, pos, rot) in &errs[m] {
+            assert!(
+                *pos < 0.5 && *rot < 1.0,
+                "{name}, pose {k}: error {pos:.3} mm {rot:.3} deg"
+            );
+        }
     }
 }
 
@@ -139,7 +140,7 @@ fn tracker_uses_the_roi_and_stays_right() {
             Translation3::new(0.4 * t, -0.3 * t, 110.0 + 0.5 * t),
             UnitQuaternion::from_scaled_axis(Vector3::new(0.02 * t, -0.01 * t, 0.03 * t)),
         );
-        let (l, r) = render_stereo(&rig, &marker, &truth, 1.0, 100 + i);
+        let (l, r) = render_stereo(&rig, &truth, 100 + i);
         let f = tracker.track(&l, &r).unwrap();
         check_ids(&f.observations, &exact_observations(&rig, &marker, &truth));
         let p = f.outcome.pose().expect("tracked");
@@ -151,9 +152,10 @@ fn tracker_uses_the_roi_and_stays_right() {
         vetoes += f.search.roi_vetoes;
     }
     println!("ROI: {hits} hits of {searches} searches, {vetoes} vetoes");
-    // Frames 2..6 have a prediction: 4 face searches each; most must be answered in the ROI.
+    // Frames 2..6 have a prediction: 4 face searches each; nearly all must be answered in the ROI (measured: 20 of
+    // 20 on the virtual lab's renders, none vetoed).
     assert!(
-        searches == 20 && 2 * hits >= searches,
+        searches == 20 && 5 * hits >= 4 * searches,
         "only {hits} ROI hits of {searches}"
     );
 }
@@ -165,7 +167,7 @@ fn adversarial_predictions_never_give_a_wrong_id() {
     let rig = narrow_rig();
     let marker = ProbeMarker::paper();
     let truth = reconstruction_poses(7)[2];
-    let (l, r) = render_stereo(&rig, &marker, &truth, 1.0, 5);
+    let (l, r) = render_stereo(&rig, &truth, 5);
     let exact = exact_observations(&rig, &marker, &truth);
     let s = marker.faces[0].square_mm;
     let wrong = [
@@ -197,6 +199,8 @@ fn adversarial_predictions_never_give_a_wrong_id() {
         }
     }
     println!("adversarial predictions: {vetoes} ROI detections vetoed");
+    // The wrong predictions must have been caught by the veto (measured: 26 vetoes), not merely missed the strips.
+    assert!(vetoes > 0, "no ROI detection was vetoed");
 }
 
 #[test]
@@ -206,7 +210,7 @@ fn timing_per_pose() {
     let marker = ProbeMarker::paper();
     for (k, truth) in reconstruction_poses(7).iter().enumerate().take(8) {
         let t0 = std::time::Instant::now();
-        let (l, r) = render_stereo(&rig, &marker, truth, 1.0, k as u64);
+        let (l, r) = render_stereo(&rig, truth, k as u64);
         let t1 = std::time::Instant::now();
         let (o, rep) =
             lusar_tracking::detect::detect_marker(&rig, &marker, &l, &r, None, &Default::default())

@@ -4,13 +4,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use lusar_camera::{CameraModel, Distortion, StereoRig};
-use lusar_tracking::PhantomFiducials;
-use lusar_tracking::ProbeMarker;
-use lusar_tracking::marker_toml::{phantom_fiducials_to_toml, probe_marker_to_toml};
+use lusar_models::marker_toml::{phantom_fiducials_to_toml, probe_marker_to_toml};
+use lusar_models::{PhantomFiducials, ProbeMarker};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-#[path = "../../lusar-tracking/tests/common/render.rs"]
-mod render;
+use lusar_sim::{Lab, PairRenderer, RigSpec};
 
 const RIG_YAML: &str = "%YAML:1.0
 ---
@@ -123,6 +121,9 @@ fn scene(
     let marker_path = d.join("probe.toml");
     std::fs::write(&marker_path, probe_marker_to_toml(&marker)).unwrap();
     let rig = rig();
+    // The virtual lab's probe through this rig, exposed as the lab's narrow rig focused at the poses' distance.
+    let lab = Lab::paper().unwrap();
+    let renderer = PairRenderer::new(&rig, lab.exposure(&RigSpec::narrow(108.0))).unwrap();
     let (mut ls, mut rs, mut ts) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..n {
         let t = i as f64;
@@ -130,10 +131,12 @@ fn scene(
             Translation3::new(0.5 * t, -0.3 * t, 108.0),
             UnitQuaternion::from_scaled_axis(Vector3::new(0.1, -0.05, 0.2 + 0.03 * t)),
         );
-        let (l, r) = render::render_stereo(&rig, &marker, &truth, 1.0, i as u64);
+        let (l, r) = renderer
+            .render_probe(&lab, &truth, None, i as u64)
+            .unwrap();
         let (lp, rp) = (d.join(format!("l{i}.png")), d.join(format!("r{i}.png")));
-        l.save_png(&lp).unwrap();
-        r.save_png(&rp).unwrap();
+        std::fs::write(&lp, l.to_png().unwrap()).unwrap();
+        std::fs::write(&rp, r.to_png().unwrap()).unwrap();
         ls.push(lp);
         rs.push(rp);
         ts.push(truth);

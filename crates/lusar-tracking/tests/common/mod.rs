@@ -1,11 +1,12 @@
-//! Shared test fixtures: the narrow rig, the 22 reconstruction-like poses, synthetic observations.
+//! Shared test fixtures: the narrow rig, the 22 reconstruction-like poses, synthetic observations, and stereo pairs
+//! rendered by the virtual lab (`lusar_sim::PairRenderer`) through a test's own rig.
 #![allow(dead_code)]
-
-pub mod render;
 
 use lusar_camera::{CameraModel, Distortion, StereoRig};
 use lusar_geometry::rotation::{EulerOrder, rotation_from_euler};
-use lusar_tracking::{MarkerObservations, PointObservation, ProbeMarker};
+use lusar_sim::{Lab, PairRenderer, RigSpec};
+use lusar_tracking::{MarkerObservations, PointObservation, ProbeMarker, Side};
+use lusar_vision::GreyImage;
 use nalgebra::{Isometry3, Point2, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -144,11 +145,63 @@ pub fn noisy(exact: &MarkerObservations, sigma: f64, rng: &mut ChaCha8Rng) -> Ma
     for p in pts {
         let p: PointObservation = p;
         if let Some(l) = p.left {
-            out.set(p.id, lusar_tracking::Side::Left, l);
+            out.set(p.id, Side::Left, l);
         }
         if let Some(r) = p.right {
-            out.set(p.id, lusar_tracking::Side::Right, r);
+            out.set(p.id, Side::Right, r);
         }
     }
     out
+}
+
+/// Distance (mm) at which the rendered pairs are focused: the tests' poses put the marker about this far away.
+pub const RENDER_FOCUS_MM: f64 = 110.0;
+
+/// The virtual lab's image of a frame as the detector takes it.
+pub fn grey(f: &lusar_sim::GreyFrame) -> GreyImage {
+    GreyImage::from_raw(f.width(), f.height(), f.data().to_vec()).unwrap()
+}
+
+/// The left and right images of the virtual lab's probe (`ProbeMarker::paper` on its body, with tape) at
+/// `camera_from_probe` (left camera) through `rig`, exposed as the lab's narrow rig focused at
+/// [`RENDER_FOCUS_MM`] (lighting, defocus and in-focus blur, vignetting, sensor noise); `seed` drives the noise.
+pub fn render_stereo(
+    rig: &StereoRig,
+    camera_from_probe: &Isometry3<f64>,
+    seed: u64,
+) -> (GreyImage, GreyImage) {
+    let lab = Lab::paper().unwrap();
+    assert_eq!(lab.models.marker, ProbeMarker::paper());
+    let renderer =
+        PairRenderer::new(rig, lab.exposure(&RigSpec::narrow(RENDER_FOCUS_MM))).unwrap();
+    let (l, r) = renderer
+        .render_probe(&lab, camera_from_probe, None, seed)
+        .unwrap();
+    (grey(&l), grey(&r))
+}
+
+/// The speed benchmark's rig (narrow, distorted), shared by `benches/track.rs` and `tests/roi_path.rs`.
+pub fn bench_rig() -> StereoRig {
+    let cam = |fx: f64, k1: f64| {
+        CameraModel::new(
+            720,
+            486,
+            fx,
+            fx,
+            359.5,
+            242.5,
+            0.0,
+            Distortion::from_array([k1, 0.12, 0.0, 0.0, 0.0]),
+        )
+        .unwrap()
+    };
+    StereoRig::new(
+        cam(430.0, -0.30),
+        cam(429.0, -0.29),
+        Isometry3::from_parts(
+            Translation3::new(-5.0, 0.02, 0.05),
+            UnitQuaternion::identity(),
+        ),
+    )
+    .unwrap()
 }

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use lusar_geometry::transform::to_row_major;
-use lusar_tracking::marker_toml::{read_phantom_fiducials, read_probe_marker};
+use lusar_models::marker_toml::{read_phantom_fiducials, read_probe_marker};
 use lusar_tracking::phantom::{
     PhantomConfig, PhantomOutcome, phantom_from_images, phantom_from_picked, read_picked,
 };

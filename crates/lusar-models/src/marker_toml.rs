@@ -28,7 +28,8 @@
 //! `lusar_geometry::transform::from_row_major` requires). Unknown keys are errors. Written files use Rust's
 //! shortest round-trip float form, so a model reads back to the same numbers (the pose's
 //! rotation to rounding: it is stored as a quaternion). Errors name the file and, for syntax
-//! errors, the line; the model is then checked ([`ProbeMarker::validate`], [`PhantomFiducials::validate`]).
+//! errors, the line; the model is then checked ([`ProbeMarker::validate`], [`PhantomFiducials::validate`]), and a
+//! model that fails is a [`ModelsError::InvalidFile`] whose cause is the validation's [`ModelsError::InvalidModel`].
 
 use std::path::Path;
 
@@ -36,7 +37,7 @@ use lusar_geometry::transform::{from_row_major, to_row_major};
 use nalgebra::Point3;
 use serde::Deserialize;
 
-use crate::error::{Result, TrackingError};
+use crate::error::{ModelsError, Result};
 use crate::fiducials::{Fiducial, PhantomFiducials};
 use crate::marker::{FaceColour, MarkerFace, ProbeMarker};
 
@@ -85,11 +86,18 @@ fn line_of(text: &str, offset: usize) -> usize {
         + 1
 }
 
-fn config_error(source: &Path, line: Option<usize>, message: impl Into<String>) -> TrackingError {
-    TrackingError::Config {
+fn config_error(source: &Path, line: Option<usize>, message: impl Into<String>) -> ModelsError {
+    ModelsError::Config {
         path: source.to_path_buf(),
         line,
         message: message.into(),
+    }
+}
+
+fn invalid_file(source: &Path, e: ModelsError) -> ModelsError {
+    ModelsError::InvalidFile {
+        path: source.to_path_buf(),
+        source: Box::new(e),
     }
 }
 
@@ -122,13 +130,12 @@ pub fn parse_probe_marker(text: &str, source: &Path) -> Result<ProbeMarker> {
         .face
         .iter()
         .map(|f| {
-            let probe_from_face = from_row_major(&f.probe_from_face).map_err(|e| {
-                config_error(
-                    source,
-                    None,
-                    format!("face `{}`: probe_from_face: {e}", f.name),
-                )
-            })?;
+            let probe_from_face =
+                from_row_major(&f.probe_from_face).map_err(|e| ModelsError::FacePose {
+                    path: source.to_path_buf(),
+                    face: f.name.clone(),
+                    source: e,
+                })?;
             Ok(MarkerFace {
                 name: f.name.clone(),
                 squares_long: f.squares[0],
@@ -144,9 +151,7 @@ pub fn parse_probe_marker(text: &str, source: &Path) -> Result<ProbeMarker> {
         name: file.name.unwrap_or_else(|| source.display().to_string()),
         faces,
     };
-    marker
-        .validate()
-        .map_err(|e| config_error(source, None, e.to_string()))?;
+    marker.validate().map_err(|e| invalid_file(source, e))?;
     Ok(marker)
 }
 
@@ -175,13 +180,12 @@ pub fn parse_phantom_fiducials(text: &str, source: &Path) -> Result<PhantomFiduc
             })
             .collect(),
     };
-    set.validate()
-        .map_err(|e| config_error(source, None, e.to_string()))?;
+    set.validate().map_err(|e| invalid_file(source, e))?;
     Ok(set)
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    let io = |e: std::io::Error| TrackingError::Io {
+    let io = |e: std::io::Error| ModelsError::Io {
         path: path.to_path_buf(),
         source: e,
     };
@@ -263,11 +267,11 @@ pub fn phantom_fiducials_to_toml(set: &PhantomFiducials) -> String {
 }
 
 /// Writes text to `path` atomically (`lusar_io::write_atomic`); an existing file is replaced only if `overwrite`.
-pub fn write_text_atomic(path: &Path, text: &str, overwrite: bool) -> Result<()> {
+fn write_text_atomic(path: &Path, text: &str, overwrite: bool) -> Result<()> {
     lusar_io::write_atomic(path, text.as_bytes(), overwrite).map_err(|e| match e {
-        lusar_io::WriteError::Exists { path } => TrackingError::Exists { path },
-        lusar_io::WriteError::Io { path, source } => TrackingError::Io { path, source },
-        lusar_io::WriteError::NotAFile { path } => TrackingError::Io {
+        lusar_io::WriteError::Exists { path } => ModelsError::Exists { path },
+        lusar_io::WriteError::Io { path, source } => ModelsError::Io { path, source },
+        lusar_io::WriteError::NotAFile { path } => ModelsError::Io {
             path,
             source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
         },
@@ -334,55 +338,90 @@ mod tests {
         assert_eq!(back, f);
     }
 
+    /// The whole one-line message (the error and its causes), as the CLI prints it.
+    fn message(e: ModelsError) -> String {
+        crate::error::message_chain(&e)
+    }
+
     #[test]
     fn errors_name_the_line_and_the_problem() {
         let text = probe_marker_to_toml(&ProbeMarker::paper())
             .replace("square_mm = 3.175", "square_mm = \"x\"");
-        let e = parse_probe_marker(&text, Path::new("m.toml"))
-            .unwrap_err()
-            .to_string();
+        let e = message(parse_probe_marker(&text, Path::new("m.toml")).unwrap_err());
         assert!(e.starts_with("m.toml:7:"), "{e}");
 
+        // An inconsistent model: the file is named and the validation's refusal is kept as the cause.
         let text =
             probe_marker_to_toml(&ProbeMarker::paper()).replace("id_offset = 100", "id_offset = 5");
-        let e = parse_probe_marker(&text, Path::new("m.toml"))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("share ids"), "{e}");
+        let e = parse_probe_marker(&text, Path::new("m.toml")).unwrap_err();
+        match &e {
+            ModelsError::InvalidFile { path, source } => {
+                assert_eq!(path, Path::new("m.toml"));
+                assert!(matches!(**source, ModelsError::InvalidModel { .. }), "{source:?}");
+            }
+            other => panic!("expected InvalidFile, got {other:?}"),
+        }
+        let e = message(e);
+        assert!(e.starts_with("m.toml: invalid model") && e.contains("share ids"), "{e}");
 
         let text = phantom_fiducials_to_toml(&PhantomFiducials::paper());
-        let e = parse_probe_marker(&text, Path::new("f.toml"))
-            .unwrap_err()
-            .to_string();
+        let e = message(parse_probe_marker(&text, Path::new("f.toml")).unwrap_err());
         assert!(e.contains("expected `probe-marker`"), "{e}");
 
         let sheared = "kind = \"probe-marker\"\n[[face]]\nname = \"a\"\nsquares = [6, 2]\nsquare_mm = 3.0\n\
                        probe_from_face = [[1.5, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], \
                        [0.0, 0.0, 0.0, 1.0]]\n";
-        let e = parse_probe_marker(sheared, Path::new("m.toml"))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("probe_from_face"), "{e}");
+        let e = parse_probe_marker(sheared, Path::new("m.toml")).unwrap_err();
+        assert!(
+            matches!(&e, ModelsError::FacePose { face, .. } if face == "a"),
+            "{e:?}"
+        );
+        let e = message(e);
+        assert!(e.starts_with("m.toml: face `a`: probe_from_face: "), "{e}");
 
-        let e = parse_probe_marker("kind = \"probe-marker\"\nbogus = 1\n", mem())
-            .unwrap_err()
-            .to_string();
+        let e = message(parse_probe_marker("kind = \"probe-marker\"\nbogus = 1\n", mem()).unwrap_err());
         assert!(e.contains("bogus"), "{e}");
+
+        let e = message(
+            parse_phantom_fiducials(
+                &phantom_fiducials_to_toml(&PhantomFiducials::paper())
+                    .replace("diameter_mm = 6.0\n", ""),
+                Path::new("f.toml"),
+            )
+            .unwrap_err(),
+        );
+        assert_eq!(e, "f.toml: missing diameter_mm");
+    }
+
+    #[test]
+    fn a_missing_file_names_itself_and_keeps_the_os_error() {
+        let dir = lusar_testdata::scratch("models-missing");
+        let path = dir.join("absent.toml");
+        let e = read_probe_marker(&path).unwrap_err();
+        assert!(matches!(&e, ModelsError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound));
+        let m = message(e);
+        // The path once, then the operating system's message once (not repeated by the chain).
+        assert!(m.starts_with(&format!("{}: ", path.display())), "{m}");
+        assert_eq!(m.matches(&path.display().to_string()).count(), 1, "{m}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn writing_is_atomic_and_does_not_overwrite() {
-        let dir = std::env::temp_dir().join(format!("lusar-tracking-toml-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = lusar_testdata::scratch("models-toml");
         let path = dir.join("probe.toml");
-        let _ = std::fs::remove_file(&path);
         write_probe_marker(&path, &ProbeMarker::paper(), false).unwrap();
         assert!(matches!(
             write_probe_marker(&path, &ProbeMarker::paper(), false),
-            Err(TrackingError::Exists { .. })
+            Err(ModelsError::Exists { .. })
         ));
         write_probe_marker(&path, &ProbeMarker::paper(), true).unwrap();
         assert_same_marker(&read_probe_marker(&path).unwrap(), &ProbeMarker::paper());
+        let fiducials = dir.join("fiducials.toml");
+        write_phantom_fiducials(&fiducials, &PhantomFiducials::paper(), false).unwrap();
+        assert_eq!(read_phantom_fiducials(&fiducials).unwrap(), PhantomFiducials::paper());
+        // Nothing but the two files is left behind (no temporary file).
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

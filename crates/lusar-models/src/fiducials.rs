@@ -18,7 +18,7 @@
 
 use nalgebra::{Matrix3, Point3};
 
-use crate::error::{Result, TrackingError};
+use crate::error::{ModelsError, Result};
 
 /// Fewest fiducials that fix a rigid pose.
 pub const MIN_FIDUCIALS: usize = 3;
@@ -60,7 +60,7 @@ impl PhantomFiducials {
     /// Checks the set: enough fiducials, unique names, finite positions, spheres that do not overlap, not collinear.
     pub fn validate(&self) -> Result<()> {
         let bad = |message: String| {
-            Err(TrackingError::InvalidModel {
+            Err(ModelsError::InvalidModel {
                 model: self.name.clone(),
                 message,
             })

@@ -3,7 +3,8 @@
 //! ## Model
 //! A [`MarkerFace`] is a checkerboard of `squares_long x squares_short` squares of side `square_mm`. Its vertex
 //! grid has `(squares_long + 1) x (squares_short + 1)` points; vertex `(c, r)` has the local id
-//! `r * (squares_long + 1) + c` (the ids of `lusar_vision::strip` for 2-row strips) and the face position
+//! `r * (squares_long + 1) + c` ([`MarkerFace::local_id_of`], [`MarkerFace::vertex`]: the ids `lusar_vision::strip`
+//! gives a 2-row strip's points, which `lusar-tracking`'s `tests/strip_ids.rs` checks) and the face position
 //! `(c · square_mm, r · square_mm, 0)`. In the probe frame it is `probe_from_face · (c s, r s, 0)`. The face's
 //! outward normal (towards a camera that sees its front) is `−z` of the face frame, `probe_from_face · (0, 0, −1)`.
 //! Vertices with `0 < c < squares_long` and `0 < r < squares_short` are inner saddle points; the others lie on the
@@ -16,14 +17,15 @@
 //! The pick-up transducer carries a 6x2 and a 7x2 board of 3.175 mm (1/8 inch) squares on two flat 9 x 27 mm faces.
 //! The paper does not give the faces' poses; the preset puts them on the two upper sides of the body, one each side
 //! of the array's plane, each inclined [`PAPER_FACE_TILT_DEG`] from the top plane so that a camera above the probe
-//! sees both, with each board centred on its face. Override it with a TOML file (`marker_toml`) for a real probe.
+//! sees both, with each board centred on its face. Override it with a TOML file ([`crate::marker_toml`]) for a real
+//! probe.
 
 use nalgebra::{
     Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
 };
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, TrackingError};
+use crate::error::{ModelsError, Result};
 
 /// Two points of different faces closer than this (mm) mean the faces overlap: an inconsistent model.
 pub const MIN_POINT_SEPARATION_MM: f64 = 0.5;
@@ -48,7 +50,7 @@ pub const PAPER_SECOND_FACE_ID_OFFSET: u32 = 100;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FaceColour {
-    /// Dark (black) first square, the default, as `lusar_vision::board`.
+    /// Dark (black) first square, the default (as `lusar_vision::board`).
     Dark,
     /// Light (white) first square.
     Light,
@@ -114,13 +116,22 @@ impl MarkerFace {
         ]
     }
 
+    /// The local id of vertex `(c, r)` (column along the long side, row across): `r * (squares_long + 1) + c`,
+    /// `None` outside the grid.
+    pub fn local_id_of(&self, c: u32, r: u32) -> Option<u32> {
+        (c < self.vertex_cols() && r < self.vertex_rows()).then(|| r * self.vertex_cols() + c)
+    }
+
+    /// The vertex `(c, r)` of a local id (the inverse of [`MarkerFace::local_id_of`]), `None` past the last vertex.
+    pub fn vertex(&self, local_id: u32) -> Option<(u32, u32)> {
+        (local_id < self.num_points())
+            .then(|| (local_id % self.vertex_cols(), local_id / self.vertex_cols()))
+    }
+
     /// The face position of a local vertex id, or `None` past the last vertex.
     pub fn face_point(&self, local_id: u32) -> Option<Point2<f64>> {
-        (local_id < self.num_points()).then(|| {
-            let c = local_id % self.vertex_cols();
-            let r = local_id / self.vertex_cols();
-            Point2::new(f64::from(c) * self.square_mm, f64::from(r) * self.square_mm)
-        })
+        self.vertex(local_id)
+            .map(|(c, r)| Point2::new(f64::from(c) * self.square_mm, f64::from(r) * self.square_mm))
     }
 
     /// The probe-frame position of a local vertex id.
@@ -131,13 +142,8 @@ impl MarkerFace {
 
     /// Whether a local vertex is an inner saddle point (not on the border).
     pub fn is_inner(&self, local_id: u32) -> bool {
-        let c = local_id % self.vertex_cols();
-        let r = local_id / self.vertex_cols();
-        local_id < self.num_points()
-            && c > 0
-            && c < self.squares_long
-            && r > 0
-            && r < self.squares_short
+        self.vertex(local_id)
+            .is_some_and(|(c, r)| c > 0 && c < self.squares_long && r > 0 && r < self.squares_short)
     }
 
     /// The face's outward unit normal in the probe frame.
@@ -154,7 +160,7 @@ impl MarkerFace {
     /// Checks the face on its own (sizes, square, id range).
     pub fn validate(&self, model: &str) -> Result<()> {
         let bad = |message: String| {
-            Err(TrackingError::InvalidModel {
+            Err(ModelsError::InvalidModel {
                 model: model.to_string(),
                 message: format!("face `{}`: {message}", self.name),
             })
@@ -205,7 +211,7 @@ impl ProbeMarker {
     /// Checks the whole model: every face, unique names, disjoint id ranges, no overlapping faces.
     pub fn validate(&self) -> Result<()> {
         let bad = |message: String| {
-            Err(TrackingError::InvalidModel {
+            Err(ModelsError::InvalidModel {
                 model: self.name.clone(),
                 message,
             })
@@ -377,6 +383,29 @@ mod tests {
             f.face_point(8),
             Some(Point2::new(PAPER_SQUARE_MM, PAPER_SQUARE_MM))
         );
+    }
+
+    #[test]
+    fn vertex_ids_are_row_major_and_invertible() {
+        for f in &ProbeMarker::paper().faces {
+            let cols = f.squares_long + 1;
+            let mut expected = 0;
+            for r in 0..f.vertex_rows() {
+                for c in 0..cols {
+                    assert_eq!(f.local_id_of(c, r), Some(expected));
+                    assert_eq!(f.vertex(expected), Some((c, r)));
+                    expected += 1;
+                }
+            }
+            assert_eq!(expected, f.num_points());
+            assert_eq!(f.vertex(expected), None);
+            assert_eq!(f.local_id_of(cols, 0), None);
+            assert_eq!(f.local_id_of(0, f.vertex_rows()), None);
+            // The 7x2 face: vertex (3, 2) is 2 * 8 + 3.
+            if f.squares_long == 7 {
+                assert_eq!(f.local_id_of(3, 2), Some(19));
+            }
+        }
     }
 
     #[test]
