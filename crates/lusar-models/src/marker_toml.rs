@@ -357,12 +357,18 @@ mod tests {
         match &e {
             ModelsError::InvalidFile { path, source } => {
                 assert_eq!(path, Path::new("m.toml"));
-                assert!(matches!(**source, ModelsError::InvalidModel { .. }), "{source:?}");
+                assert!(
+                    matches!(**source, ModelsError::InvalidModel { .. }),
+                    "{source:?}"
+                );
             }
             other => panic!("expected InvalidFile, got {other:?}"),
         }
         let e = message(e);
-        assert!(e.starts_with("m.toml: invalid model") && e.contains("share ids"), "{e}");
+        assert!(
+            e.starts_with("m.toml: invalid model") && e.contains("share ids"),
+            "{e}"
+        );
 
         let text = phantom_fiducials_to_toml(&PhantomFiducials::paper());
         let e = message(parse_probe_marker(&text, Path::new("f.toml")).unwrap_err());
@@ -379,7 +385,8 @@ mod tests {
         let e = message(e);
         assert!(e.starts_with("m.toml: face `a`: probe_from_face: "), "{e}");
 
-        let e = message(parse_probe_marker("kind = \"probe-marker\"\nbogus = 1\n", mem()).unwrap_err());
+        let e =
+            message(parse_probe_marker("kind = \"probe-marker\"\nbogus = 1\n", mem()).unwrap_err());
         assert!(e.contains("bogus"), "{e}");
 
         let e = message(
@@ -398,7 +405,9 @@ mod tests {
         let dir = lusar_testdata::scratch("models-missing");
         let path = dir.join("absent.toml");
         let e = read_probe_marker(&path).unwrap_err();
-        assert!(matches!(&e, ModelsError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound));
+        assert!(
+            matches!(&e, ModelsError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound)
+        );
         let m = message(e);
         // The path once, then the operating system's message once (not repeated by the chain).
         assert!(m.starts_with(&format!("{}: ", path.display())), "{m}");
@@ -419,7 +428,10 @@ mod tests {
         assert_same_marker(&read_probe_marker(&path).unwrap(), &ProbeMarker::paper());
         let fiducials = dir.join("fiducials.toml");
         write_phantom_fiducials(&fiducials, &PhantomFiducials::paper(), false).unwrap();
-        assert_eq!(read_phantom_fiducials(&fiducials).unwrap(), PhantomFiducials::paper());
+        assert_eq!(
+            read_phantom_fiducials(&fiducials).unwrap(),
+            PhantomFiducials::paper()
+        );
         // Nothing but the two files is left behind (no temporary file).
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
         std::fs::remove_dir_all(&dir).unwrap();

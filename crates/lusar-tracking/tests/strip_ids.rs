@@ -41,5 +41,8 @@ fn model_and_detector_number_the_vertices_alike() {
         }
     }
     // Every vertex of 2 paper faces and 20 others was compared.
-    assert_eq!(checked, 21 + 24 + (3..=12).map(|n| 2 * 3 * (n + 1)).sum::<u32>());
+    assert_eq!(
+        checked,
+        21 + 24 + (3..=12).map(|n| 2 * 3 * (n + 1)).sum::<u32>()
+    );
 }

@@ -131,9 +131,7 @@ fn scene(
             Translation3::new(0.5 * t, -0.3 * t, 108.0),
             UnitQuaternion::from_scaled_axis(Vector3::new(0.1, -0.05, 0.2 + 0.03 * t)),
         );
-        let (l, r) = renderer
-            .render_probe(&lab, &truth, None, i as u64)
-            .unwrap();
+        let (l, r) = renderer.render_probe(&lab, &truth, None, i as u64).unwrap();
         let (lp, rp) = (d.join(format!("l{i}.png")), d.join(format!("r{i}.png")));
         std::fs::write(&lp, l.to_png().unwrap()).unwrap();
         std::fs::write(&rp, r.to_png().unwrap()).unwrap();

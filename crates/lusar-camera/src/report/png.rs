@@ -46,7 +46,6 @@ impl CalibrationReportData {
         }
         Ok(())
     }
-
 }
 
 fn plot_error(path: &Path, e: lusar_plot::PlotError) -> CameraError {

@@ -1,4 +1,4 @@
-//! Renderers: camera images ([`camera`]: [`radiance`] by ray casting ([`cast`]) of planar patterns ([`pattern`])
+//! Renderers: camera images ([`camera`]: [`radiance`] by ray casting (`cast`) of planar patterns ([`pattern`])
 //! through per-pixel rays ([`rays`]), then the [`sensor`]), and ultrasound B-mode frames ([`ultrasound`]);
 //! [`threads`] runs rows in parallel.
 

@@ -172,8 +172,7 @@ pub fn render_stereo(
 ) -> (GreyImage, GreyImage) {
     let lab = Lab::paper().unwrap();
     assert_eq!(lab.models.marker, ProbeMarker::paper());
-    let renderer =
-        PairRenderer::new(rig, lab.exposure(&RigSpec::narrow(RENDER_FOCUS_MM))).unwrap();
+    let renderer = PairRenderer::new(rig, lab.exposure(&RigSpec::narrow(RENDER_FOCUS_MM))).unwrap();
     let (l, r) = renderer
         .render_probe(&lab, camera_from_probe, None, seed)
         .unwrap();
