@@ -141,7 +141,15 @@ mod tests {
 
     #[test]
     fn preset_is_valid() {
-        PhantomFiducials::paper().validate().unwrap();
+        let f = PhantomFiducials::paper();
+        f.validate().unwrap();
+        assert_eq!(f.fiducials.len(), PAPER_FIDUCIAL_CENTRES_MM.len());
+        assert_eq!(f.diameter_mm, PAPER_FIDUCIAL_DIAMETER_MM);
+        assert_eq!(f.fiducials[3].name, "F4");
+        assert_eq!(f.fiducials[3].position, Point3::new(0.0, 45.0, -10.0));
+        let names: std::collections::BTreeSet<&str> =
+            f.fiducials.iter().map(|x| x.name.as_str()).collect();
+        assert_eq!(names.len(), f.fiducials.len(), "names are unique");
     }
 
     #[test]
