@@ -61,6 +61,36 @@ pub enum TrackingError {
     /// An input value is unusable (non-finite pixel, bad configuration value, unknown fiducial name, ...).
     #[error("{0}")]
     InvalidInput(String),
+    /// A record file (tracked pose sequence, phantom registration) is not valid JSON, or does not have the
+    /// record's structure; the cause is serde_json's message with its line and column.
+    #[error("{path}: not a readable {what} file", path = .path.display())]
+    Json {
+        /// The file (or the source name given for a string).
+        path: PathBuf,
+        /// Which record (`"tracked pose sequence"`, `"phantom registration"`).
+        what: &'static str,
+        /// The parser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A record (tracked pose sequence, phantom registration) is unsupported or inconsistent: another format or
+    /// version, a matrix that is not rigid, a covariance that is not symmetric, a non-finite value, ...
+    #[error(
+        "{path}{frame}: {message}",
+        path = .path.display(),
+        frame = .frame.map(|f| format!(": frame {f}")).unwrap_or_default()
+    )]
+    Record {
+        /// The file (or the source name given for a string).
+        path: PathBuf,
+        /// The 0-based frame the problem is in, for per-frame records.
+        frame: Option<usize>,
+        /// What is wrong (names the field).
+        message: String,
+        /// The geometric refusal behind it, when there is one (a matrix that is not a rotation).
+        #[source]
+        source: Option<lusar_geometry::GeometryError>,
+    },
     /// The output file exists and overwriting was not asked for.
     #[error("{path}: exists (not overwritten)", path = .path.display())]
     Exists {

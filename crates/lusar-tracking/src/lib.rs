@@ -26,7 +26,8 @@
 //! [`observation`] (what a frame shows), [`detect`] (strip search in a stereo pair, ROI), [`pose`] (methods,
 //! results, "not tracked"), [`paper`] (triangulate + register), [`optimal`] (stereo reprojection minimisation,
 //! Cramér-Rao bound), [`planar_pose`] (single-camera start), [`tracker`] (video), [`phantom`] (fiducials,
-//! `camera_from_phantom`), [`rig`] (rig files), [`error`].
+//! `camera_from_phantom`), [`rig`] (rig files), [`tracked_sequence`] and [`phantom_record`] (the record files the
+//! next stages read: the tracked pose sequence, the phantom registration), [`error`].
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),
@@ -42,17 +43,27 @@ pub mod observation;
 pub mod optimal;
 pub mod paper;
 pub mod phantom;
+pub mod phantom_record;
 pub mod planar_pose;
 pub mod pose;
+mod record_file;
 pub mod rig;
+pub mod tracked_sequence;
 pub mod tracker;
 
 pub use error::{Result, TrackingError};
 pub use fiducials::{Fiducial, PhantomFiducials};
 pub use marker::{FaceColour, MarkerFace, MarkerPoint, ProbeMarker};
 pub use observation::{MarkerObservations, PointObservation, Side};
+pub use phantom_record::{
+    FiducialRecord, PhantomRegistration, RegistrationMethod, RegistrationStatus,
+    read_phantom_registration, write_phantom_registration,
+};
 pub use pose::{
     NotTracked, PoseConfig, PoseEstimate, PoseMethod, PoseOutcome, SigmaSource, estimate_pose,
 };
 pub use rig::read_rig;
+pub use tracked_sequence::{
+    FrameStatus, TrackedFrame, TrackedSequence, read_tracked_sequence, write_tracked_sequence,
+};
 pub use tracker::{FrameResult, Prediction, Tracker, TrackerConfig, track_frame};

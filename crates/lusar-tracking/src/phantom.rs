@@ -109,6 +109,8 @@ pub struct PhantomPose {
     pub sigma_px: f64,
     /// The fiducials used with their pixels.
     pub fiducials: Vec<PickedFiducial>,
+    /// Each used fiducial's triangulated centre (left-camera coordinates, mm), in the order of `fiducials`.
+    pub triangulated_mm: Vec<Point3<f64>>,
     /// Each used fiducial's residual distance after registration (mm).
     pub residuals_mm: Vec<f64>,
 }
@@ -307,6 +309,7 @@ pub fn phantom_from_picked(
         fre_mm: fit.fre_mm,
         sigma_px: config.sigma_px,
         fiducials: used,
+        triangulated_mm: measured,
         residuals_mm,
     }))
 }

@@ -215,6 +215,39 @@ pub enum UltrasoundError {
     /// The ultrasound calibration cannot be computed from its input (too few points, degenerate geometry, ...).
     #[error("ultrasound calibration: {0}")]
     Calibration(String),
+    /// A record file (the ultrasound calibration) is not valid JSON, or does not have the record's structure; the
+    /// cause is serde_json's message with its line and column.
+    #[error("{path}: not a readable {what} file", path = .path.display())]
+    Json {
+        /// The file (or the source name given for a string).
+        path: PathBuf,
+        /// Which record (`"ultrasound calibration"`).
+        what: &'static str,
+        /// The parser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A record is unsupported or inconsistent: another format or version, a matrix that is not rigid, a covariance
+    /// that is not symmetric, counts that disagree, a non-finite value, ...
+    #[error("{path}: {message}", path = .path.display())]
+    Record {
+        /// The file (or the source name given for a string).
+        path: PathBuf,
+        /// What is wrong (names the field).
+        message: String,
+        /// The geometric refusal behind it, when there is one (a matrix that is not a rotation).
+        #[source]
+        source: Option<GeometryError>,
+    },
+    /// Tracking results that cannot be merged into a sequence (counts that differ, a transform that is not rigid).
+    #[error("{message}")]
+    Merge {
+        /// What is wrong (names the frame).
+        message: String,
+        /// The geometric refusal behind it, when there is one.
+        #[source]
+        source: Option<GeometryError>,
+    },
 }
 
 fn witness_text(witness: Option<usize>) -> String {

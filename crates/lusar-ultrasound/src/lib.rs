@@ -10,6 +10,10 @@
 //! - [`segmentation`]: wire-echo segmentation of N-wire phantom frames (PLUS's method): dot candidates, candidate
 //!   lines, N-pattern labelling, diagnostic pictures.
 //! - [`homogeneous`]: the row-major 4x4 matrices PLUS stores; [`naming`]: PLUS `AToB` ↔ lusar `b_from_a`.
+//! - [`merge`]: a PLUS sequence whose probe and reference transforms come from a camera tracker (poses given as
+//!   plain matrices), with untracked frames marked `INVALID`.
+//! - [`pipeline`]: segmentation to calibration with its metrics; [`calibration::record`]: the calibration record
+//!   file (`write_us_calibration`, `read_us_calibration`).
 //!
 //! ## Conventions
 //! - Transforms are named `a_from_b` in lusar; PLUS's `AToB` is lusar's `b_from_a`
@@ -30,6 +34,7 @@ pub mod calibration;
 pub mod config;
 pub mod error;
 pub mod homogeneous;
+pub mod merge;
 pub mod naming;
 pub mod nwire;
 pub mod pipeline;
@@ -37,9 +42,11 @@ pub mod plus_results;
 pub mod segmentation;
 pub mod sequence;
 
+pub use calibration::{UsCalibrationRecord, read_us_calibration, write_us_calibration};
 pub use config::{DeviceSet, read_device_set};
 pub use error::{Location, Result, UltrasoundError};
 pub use homogeneous::HomogeneousMatrix;
+pub use merge::{MergeOptions, MergeSummary, merge_tracking};
 pub use segmentation::{
     FrameSegmentation, LabelledPattern, SegmentationConfig, SegmentationFailure, Segmenter,
     segment_frame,

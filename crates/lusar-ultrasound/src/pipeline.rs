@@ -1,8 +1,9 @@
 //! End to end: a PLUS device set and tracked N-wire sequences to a calibration with its metrics.
 //!
 //! # Steps
-//! 1. Each frame of a sequence is segmented ([`crate::segmentation::Segmenter`]); frames whose segmentation fails,
-//!    or whose probe or reference transform is missing or not OK, are skipped and counted with the reason.
+//! 1. Frames whose probe or reference transform is missing, not rigid or not OK (PLUS's `INVALID`: the tracker
+//!    did not see the tool) are skipped with the reason; the others are segmented
+//!    ([`crate::segmentation::Segmenter`]), and frames whose segmentation fails are skipped with the reason.
 //! 2. `probe_from_phantom = (tracker_from_probe)⁻¹ · tracker_from_reference · reference_from_phantom`
 //!    (PLUS: `inv(ProbeToTracker) · ReferenceToTracker · PhantomToReference`), and each N gives a middle-wire point
 //!    ([`crate::calibration::wire_points`]).
@@ -119,11 +120,8 @@ pub fn observe(
     };
     for frame in sequence.frames() {
         let i = frame.index;
-        let seg = segmenter.segment(frame.image, w, h)?;
-        if let Some(f) = seg.failure() {
-            out.skipped.push((i, format!("segmentation: {f}")));
-            continue;
-        }
+        // The transforms first: a frame the tracker did not see (status INVALID) is skipped for that reason,
+        // whatever its image shows, and is not segmented.
         let poses = frame
             .rigid_transform(&options.probe_transform)
             .and_then(|p| Ok((p, frame.rigid_transform(&options.reference_transform)?)));
@@ -134,6 +132,11 @@ pub fn observe(
                 continue;
             }
         };
+        let seg = segmenter.segment(frame.image, w, h)?;
+        if let Some(f) = seg.failure() {
+            out.skipped.push((i, format!("segmentation: {f}")));
+            continue;
+        }
         let probe_from_phantom =
             tracker_from_probe.inverse() * tracker_from_reference * reference_from_phantom;
         let mut echoes = vec![None; geometry.patterns.len()];

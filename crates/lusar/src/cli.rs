@@ -32,6 +32,45 @@ pub enum Command {
     Calibrate(CalibrateCommand),
     /// Render the virtual lab's dataset (stereo images, ultrasound sequences, ground truth) of an apparatus.
     Simulate(SimulateArgs),
+    /// Edit PLUS sequences (`merge`: per-frame poses from `lusar track` and `lusar track phantom`).
+    #[command(subcommand)]
+    Sequence(SequenceCommand),
+}
+
+/// What to do with a PLUS sequence.
+#[derive(Debug, Subcommand)]
+pub enum SequenceCommand {
+    /// Write a copy of a PLUS sequence whose probe and reference transforms come from lusar's tracking: per frame
+    /// ProbeToTracker = camera_from_probe (OK), or identity with status INVALID where the probe was not tracked;
+    /// ReferenceToTracker = camera_from_phantom. The tracker is the rig's left camera; calibrate the result with a
+    /// device set whose PhantomToReference is the identity.
+    Merge(MergeArgs),
+}
+
+/// Arguments of `lusar sequence merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The ultrasound sequence (.mha, .mhd, .nrrd), frame i taken with stereo frame i.
+    #[arg(long, value_name = "SEQ")]
+    pub sequence: PathBuf,
+    /// The tracked pose sequence `lusar track -o` wrote (one frame per ultrasound frame).
+    #[arg(long, value_name = "TRACK.json")]
+    pub track: PathBuf,
+    /// The phantom registration `lusar track phantom -o` wrote.
+    #[arg(long, value_name = "PHANTOM.json")]
+    pub phantom: PathBuf,
+    /// The merged sequence (.mha or .nrrd; written atomically, never overwritten without --force).
+    #[arg(short, long, value_name = "OUT")]
+    pub output: PathBuf,
+    /// Overwrite the output file if it exists.
+    #[arg(long)]
+    pub force: bool,
+    /// Name of the probe's transform (PLUS name).
+    #[arg(long, default_value = "ProbeToTracker", value_name = "NAME")]
+    pub probe_transform: String,
+    /// Name of the phantom's reference transform (PLUS name).
+    #[arg(long, default_value = "ReferenceToTracker", value_name = "NAME")]
+    pub reference_transform: String,
 }
 
 /// Dataset parts `lusar simulate --only` selects.

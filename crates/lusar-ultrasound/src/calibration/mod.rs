@@ -28,6 +28,10 @@
 //! [`in_plane_errors`] gives each echo's offset from where its wire crosses the image (pixels);
 //! [`reproducibility`] the spread of the image corners mapped through calibrations of disjoint subsets;
 //! [`solve_with_rejection`] removes gross outliers (mislabelled echoes) by iterative k-sigma rejection.
+//!
+//! # Record
+//! [`record`]: the calibration with its covariance, metrics and frames as a file (`write_us_calibration`,
+//! `read_us_calibration`), what `lusar calibrate ultrasound -o` writes.
 
 mod closed_form;
 mod in_plane;
@@ -36,6 +40,7 @@ mod metrics;
 mod outliers;
 mod plus_output;
 mod points;
+pub mod record;
 mod refine;
 mod reproducibility;
 
@@ -48,6 +53,10 @@ pub use outliers::{
 };
 pub use plus_output::image_to_probe_xml;
 pub use points::{FrameEchoes, WirePoint, wire_points};
+pub use record::{
+    CalibrationSources, ErrorRecord, FramesRecord, UsCalibrationRecord, WireErrorRecord,
+    read_us_calibration, write_us_calibration,
+};
 pub use refine::{RefinedCalibration, ScaleModel, assess, check_refinement_jacobians, refine};
 pub use reproducibility::{Reproducibility, reproducibility};
 

@@ -2,98 +2,18 @@
 
 use std::path::PathBuf;
 
-use lusar_geometry::transform::to_row_major;
-use lusar_ultrasound::calibration::{ScaleModel, image_to_probe_xml};
-use lusar_ultrasound::config::phantom_toml::read_phantom_toml;
-use lusar_ultrasound::pipeline::{
-    CalibrationReport, ErrorSummary, Objective, Observations, PipelineOptions, calibrate,
+use lusar_ultrasound::calibration::{
+    CalibrationSources, ScaleModel, UsCalibrationRecord, image_to_probe_xml, write_us_calibration,
 };
+use lusar_ultrasound::config::phantom_toml::read_phantom_toml;
+use lusar_ultrasound::pipeline::{Objective, Observations, PipelineOptions, calibrate};
 use lusar_ultrasound::segmentation::Segmenter;
 use lusar_ultrasound::segmentation::diagnostic::{encode_png_rgb, render_diagnostic};
 use lusar_ultrasound::{read_device_set, read_sequence};
-use serde::Serialize;
 
 use crate::cli::{ObjectiveArg, ScaleArg, UltrasoundArgs};
 use crate::failure::{BadInput, Failure, JobFailed};
 use crate::io::{check_output, write_atomic};
-
-#[derive(Serialize)]
-struct Errors {
-    mean_mm: f64,
-    sd_mm: f64,
-    trimmed_mean_95_mm: f64,
-    max_mm: f64,
-    points: usize,
-}
-
-impl From<&ErrorSummary> for Errors {
-    fn from(e: &ErrorSummary) -> Self {
-        Errors {
-            mean_mm: e.all.mean,
-            sd_mm: e.all.sd,
-            trimmed_mean_95_mm: e.trimmed_mean,
-            max_mm: e.max,
-            points: e.all.n,
-        }
-    }
-}
-
-#[derive(Serialize)]
-struct Frames {
-    file: String,
-    frames: usize,
-    used: usize,
-    skipped: Vec<(usize, String)>,
-}
-
-impl Frames {
-    fn new(file: &std::path::Path, o: &Observations) -> Self {
-        Frames {
-            file: file.display().to_string(),
-            frames: o.frames,
-            used: o.used_frames,
-            skipped: o.skipped.clone(),
-        }
-    }
-}
-
-#[derive(Serialize)]
-struct WireOut {
-    pattern: usize,
-    wire: usize,
-    mean_px: [f64; 2],
-    sd_px: [f64; 2],
-    n: usize,
-}
-
-#[derive(Serialize)]
-struct Output {
-    conventions: &'static str,
-    /// Rigid part, row-major 4x4: image-plane mm (sx·x, sy·y, 0) to probe mm.
-    probe_from_image: [[f64; 4]; 4],
-    spacing_mm_per_px: [f64; 2],
-    /// PLUS's ImageToProbe (pixels to probe mm), row-major.
-    image_to_probe: [[f64; 4]; 4],
-    /// Standard deviations of [rx, ry, rz] (deg), [tx, ty, tz] (mm), [sx, sy] (mm/px).
-    sd_rotation_deg: [f64; 3],
-    sd_translation_mm: [f64; 3],
-    sd_spacing_mm_per_px: [f64; 2],
-    /// Covariance of [rvec (rad), tvec (mm), sx, sy], row-major 8x8.
-    covariance: Vec<Vec<f64>>,
-    scale_model: &'static str,
-    calibration_frames: Frames,
-    validation_frames: Option<Frames>,
-    outliers_rejected: usize,
-    calibration_error: Errors,
-    validation_error: Option<Errors>,
-    /// The closed-form (linear, PLUS's method) solution's validation error, for comparison.
-    closed_form_validation_error: Option<Errors>,
-    in_plane_error: Vec<WireOut>,
-    /// Mean distance (mm) of the image corners (TL, TR, BR, BL) and centre mapped through calibrations of disjoint
-    /// thirds of the calibration frames from their centroid.
-    reproducibility_mm: Option<[f64; 5]>,
-    solver: String,
-}
 
 fn parse_spacing(s: &str) -> anyhow::Result<[f64; 2]> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
@@ -110,53 +30,6 @@ fn parse_spacing(s: &str) -> anyhow::Result<[f64; 2]> {
         anyhow::bail!("--spacing must be positive, got {s:?}");
     }
     Ok([x, y])
-}
-
-fn output(report: &CalibrationReport, args: &UltrasoundArgs, model: ScaleModel) -> Output {
-    let c = &report.refined.calibration;
-    let m = c.image_to_probe();
-    let sd = report.refined.std_devs();
-    let cov = &report.refined.covariance;
-    Output {
-        conventions: "lusar: a_from_b maps b coordinates to a; mm; pixels (0,0) = centre of the first pixel; matrices row-major",
-        probe_from_image: to_row_major(&c.probe_from_image),
-        spacing_mm_per_px: c.spacing_mm,
-        image_to_probe: std::array::from_fn(|r| std::array::from_fn(|k| m[(r, k)])),
-        sd_rotation_deg: [sd[0].to_degrees(), sd[1].to_degrees(), sd[2].to_degrees()],
-        sd_translation_mm: [sd[3], sd[4], sd[5]],
-        sd_spacing_mm_per_px: [sd[6], sd[7]],
-        covariance: (0..cov.nrows())
-            .map(|r| (0..cov.ncols()).map(|k| cov[(r, k)]).collect())
-            .collect(),
-        scale_model: match model {
-            ScaleModel::Known => "known",
-            ScaleModel::Isotropic => "isotropic",
-            ScaleModel::Anisotropic => "anisotropic",
-        },
-        calibration_frames: Frames::new(&args.calibration, &report.calibration),
-        validation_frames: report
-            .validation
-            .as_ref()
-            .zip(args.validation.as_ref())
-            .map(|(o, p)| Frames::new(p, o)),
-        outliers_rejected: report.kept.iter().filter(|k| !**k).count(),
-        calibration_error: (&report.calibration_error).into(),
-        validation_error: report.validation_error.as_ref().map(Into::into),
-        closed_form_validation_error: report.closed_form_validation_error.as_ref().map(Into::into),
-        in_plane_error: report
-            .in_plane
-            .iter()
-            .map(|w| WireOut {
-                pattern: w.pattern,
-                wire: w.wire,
-                mean_px: [w.mean_px.x, w.mean_px.y],
-                sd_px: [w.sd_px.x, w.sd_px.y],
-                n: w.n,
-            })
-            .collect(),
-        reproducibility_mm: report.reproducibility.as_ref().map(|r| r.spread_mm),
-        solver: report.refined.summary.to_string(),
-    }
 }
 
 /// Writes `<which>_frameNNNN.png` for every frame whose segmentation failed; returns how many.
@@ -197,6 +70,7 @@ fn write_diagnostics(
     Ok(n)
 }
 
+/// Runs `lusar calibrate ultrasound`.
 pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
     let plus_xml: Option<PathBuf> = args.plus_xml.clone().or_else(|| {
         args.out
@@ -281,10 +155,15 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
             );
         }
     }
-    let out = output(&report, args, model);
-    let json = serde_json::to_string_pretty(&out).job_failed()?;
+    let sources = CalibrationSources {
+        plus_config: args.plus_config.display().to_string(),
+        phantom: args.phantom.as_ref().map(|p| p.display().to_string()),
+        calibration: args.calibration.display().to_string(),
+        validation: args.validation.as_ref().map(|p| p.display().to_string()),
+    };
+    let out = UsCalibrationRecord::from_report(&report, &options, &sources);
     if let Some(o) = &args.out.output {
-        write_atomic(o, json.as_bytes(), args.out.force).bad_input()?;
+        write_us_calibration(o, &out, args.out.force).bad_input()?;
     }
     if let Some(x) = &plus_xml {
         let error = report
@@ -296,11 +175,15 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         write_atomic(x, xml.as_bytes(), args.out.force).bad_input()?;
     }
     if args.out.json {
-        say!("{json}");
+        say!("{}", out.to_json_string().job_failed()?);
     } else {
         say!(
             "ultrasound calibration ({}): {} of {} calibration frames used, {} outliers rejected",
-            out.scale_model,
+            match out.scale_model {
+                ScaleModel::Known => "known spacing",
+                ScaleModel::Isotropic => "isotropic",
+                ScaleModel::Anisotropic => "anisotropic",
+            },
             out.calibration_frames.used,
             out.calibration_frames.frames,
             out.outliers_rejected

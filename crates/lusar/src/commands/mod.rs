@@ -4,11 +4,12 @@ mod calibrate_camera;
 mod calibrate_ultrasound;
 mod detect;
 mod register;
+mod sequence;
 mod simulate;
 mod track;
 mod triangulate;
 
-use crate::cli::{CalibrateCommand, Cli, Command};
+use crate::cli::{CalibrateCommand, Cli, Command, SequenceCommand};
 use crate::failure::Failure;
 
 /// Runs the parsed command.
@@ -22,6 +23,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Calibrate(CalibrateCommand::Camera(args)) => calibrate_camera::run_camera(&args),
         Command::Calibrate(CalibrateCommand::Stereo(args)) => calibrate_camera::run_stereo(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Sequence(SequenceCommand::Merge(args)) => sequence::run_merge(&args),
     }
 }
 

@@ -5,59 +5,20 @@
 
 use std::path::Path;
 
-use lusar_geometry::transform::to_row_major;
 use lusar_tracking::marker_toml::{read_phantom_fiducials, read_probe_marker};
 use lusar_tracking::phantom::{
-    PhantomConfig, PhantomOutcome, phantom_from_images, phantom_from_picked, read_picked,
+    PhantomConfig, phantom_from_images, phantom_from_picked, read_picked,
 };
 use lusar_tracking::{
-    PoseConfig, PoseMethod, PoseOutcome, Prediction, SigmaSource, Tracker, TrackerConfig, read_rig,
+    PhantomRegistration, PoseConfig, PoseMethod, Prediction, RegistrationMethod, SigmaSource,
+    TrackedFrame, TrackedSequence, Tracker, TrackerConfig, read_rig, write_phantom_registration,
+    write_tracked_sequence,
 };
 use lusar_vision::GreyImage;
-use nalgebra::{Isometry3, Matrix6};
-use serde::Serialize;
 
 use crate::cli::{OutputArgs, PhantomArgs, PredictionArg, TrackArgs, TrackCommand, TrackMethodArg};
-use crate::failure::{BadInput, Failure};
-use crate::io::{check_output, write_atomic};
-
-const UNITS: &str = "mm and radians; pixels (0, 0) = centre of the top-left pixel";
-const CONVENTIONS: &str = "camera = the rig's left camera; 4x4 matrices row-major; covariance 6x6 row-major over \
-                           [rx, ry, rz, tx, ty, tz] (rotation vector, translation) of the pose";
-
-#[derive(Serialize)]
-struct FrameOut {
-    frame: usize,
-    left: String,
-    right: String,
-    status: &'static str,
-    reason: Option<String>,
-    camera_from_probe: Option<[[f64; 4]; 4]>,
-    covariance: Option<[[f64; 6]; 6]>,
-    sigma_px: Option<f64>,
-    sigma_source: Option<&'static str>,
-    fre_mm: Option<f64>,
-    reprojection_rms_px: Option<f64>,
-    points_used: usize,
-    points_detected: usize,
-    roi_hits: usize,
-    full_searches: usize,
-}
-
-#[derive(Serialize)]
-struct TrackOut {
-    units: &'static str,
-    conventions: &'static str,
-    rig: String,
-    marker: String,
-    method: &'static str,
-    frames_tracked: usize,
-    frames: Vec<FrameOut>,
-}
-
-fn rows6(m: &Matrix6<f64>) -> [[f64; 6]; 6] {
-    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
-}
+use crate::failure::{BadInput, Failure, JobFailed};
+use crate::io::check_output;
 
 fn load(path: &Path, frame: usize) -> Result<GreyImage, Failure> {
     GreyImage::load(path)
@@ -65,12 +26,18 @@ fn load(path: &Path, frame: usize) -> Result<GreyImage, Failure> {
         .bad_input()
 }
 
-fn finish(out: &OutputArgs, json: String, summary: String) -> Result<(), Failure> {
+/// Writes the record with `write` (when -o is given) and prints the JSON or the summary.
+fn finish(
+    out: &OutputArgs,
+    json: impl FnOnce() -> lusar_tracking::Result<String>,
+    write: impl FnOnce(&Path) -> lusar_tracking::Result<()>,
+    summary: String,
+) -> Result<(), Failure> {
     if let Some(o) = &out.output {
-        write_atomic(o, json.as_bytes(), out.force).bad_input()?;
+        write(o).bad_input()?;
     }
     if out.json {
-        crate::io::print_line(&json);
+        crate::io::print_line(&json().job_failed()?);
     } else {
         crate::io::print_line(&summary);
     }
@@ -135,86 +102,42 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
             .track(&l, &r)
             .map_err(|e| anyhow::anyhow!("frame {i} ({} / {}): {e}", lp.display(), rp.display()))
             .bad_input()?;
-        let p = f.outcome.pose();
-        frames.push(FrameOut {
-            frame: i,
-            left: lp.display().to_string(),
-            right: rp.display().to_string(),
-            status: if p.is_some() {
-                "tracked"
-            } else {
-                "not tracked"
-            },
-            reason: match &f.outcome {
-                PoseOutcome::NotTracked(why) => Some(why.to_string()),
-                PoseOutcome::Tracked(_) => None,
-            },
-            camera_from_probe: p.map(|p| to_row_major(&p.camera_from_probe)),
-            covariance: p.map(|p| rows6(&p.covariance)),
-            sigma_px: p.map(|p| p.sigma_px),
-            sigma_source: p.map(|p| match p.sigma_source {
-                SigmaSource::Known => "known",
-                SigmaSource::Estimated => "estimated",
-            }),
-            fre_mm: p.and_then(|p| p.fre_mm),
-            reprojection_rms_px: p.map(|p| p.reprojection_rms_px),
-            points_used: p.map_or(0, |p| p.points_used),
-            points_detected: f.observations.points().len(),
-            roi_hits: f.search.roi_hits,
-            full_searches: f.search.full_searches,
-        });
+        frames.push(TrackedFrame::from_result(
+            i,
+            lp.display().to_string(),
+            rp.display().to_string(),
+            &f,
+        ));
     }
-    let tracked = frames
-        .iter()
-        .filter(|f| f.camera_from_probe.is_some())
-        .count();
-    let out = TrackOut {
-        units: UNITS,
-        conventions: CONVENTIONS,
-        rig: rig_path.display().to_string(),
-        marker: marker_path.display().to_string(),
-        method: method.name(),
-        frames_tracked: tracked,
+    let record = TrackedSequence::new(
+        rig_path.display().to_string(),
+        marker_path.display().to_string(),
+        method,
         frames,
-    };
-    let json = serde_json::to_string_pretty(&out).map_err(|e| Failure::Job(e.into()))?;
+    );
+    let tracked = record.frames_tracked();
     let summary = format!(
         "{tracked} of {} frames tracked ({})",
-        out.frames.len(),
+        record.frames.len(),
         method.name()
     );
-    finish(&args.out, json, summary)?;
+    finish(
+        &args.out,
+        || record.to_json_string(),
+        |o| write_tracked_sequence(o, &record, args.out.force),
+        summary,
+    )?;
     if tracked == 0 {
         return Err(Failure::Job(anyhow::anyhow!(
             "no frame tracked: {}",
-            out.frames
+            record
+                .frames
                 .first()
                 .and_then(|f| f.reason.clone())
                 .unwrap_or_default()
         )));
     }
     Ok(())
-}
-
-#[derive(Serialize)]
-struct FiducialOut {
-    name: String,
-    left: [f64; 2],
-    right: [f64; 2],
-    residual_mm: f64,
-}
-
-#[derive(Serialize)]
-struct PhantomOut {
-    units: &'static str,
-    conventions: &'static str,
-    status: &'static str,
-    reason: Option<String>,
-    camera_from_phantom: Option<[[f64; 4]; 4]>,
-    covariance: Option<[[f64; 6]; 6]>,
-    sigma_px: f64,
-    fre_mm: Option<f64>,
-    fiducials: Vec<FiducialOut>,
 }
 
 fn run_phantom(args: &PhantomArgs) -> Result<(), Failure> {
@@ -244,57 +167,40 @@ fn run_phantom(args: &PhantomArgs) -> Result<(), Failure> {
             )));
         }
     };
-    let (status, reason, pose) = match &outcome {
-        PhantomOutcome::Registered(p) => ("registered", None, Some(p)),
-        PhantomOutcome::NotRegistered(why) => ("not registered", Some(why.to_string()), None),
+    let method = if args.picked.is_some() {
+        RegistrationMethod::Picked
+    } else {
+        RegistrationMethod::Automatic
     };
-    let out = PhantomOut {
-        units: UNITS,
-        conventions: CONVENTIONS,
-        status,
-        reason: reason.clone(),
-        camera_from_phantom: pose.map(|p| to_row_major(&p.camera_from_phantom)),
-        covariance: pose.map(|p| rows6(&p.covariance)),
-        sigma_px: args.sigma,
-        fre_mm: pose.map(|p| p.fre_mm),
-        fiducials: pose
-            .map(|p| {
-                p.fiducials
-                    .iter()
-                    .zip(&p.residuals_mm)
-                    .map(|(f, r)| FiducialOut {
-                        name: f.name.clone(),
-                        left: [f.left.x, f.left.y],
-                        right: [f.right.x, f.right.y],
-                        residual_mm: *r,
-                    })
-                    .collect()
-            })
-            .unwrap_or_default(),
-    };
-    let json = serde_json::to_string_pretty(&out).map_err(|e| Failure::Job(e.into()))?;
-    let summary = match pose {
-        Some(p) => {
-            let t: Isometry3<f64> = p.camera_from_phantom;
-            format!(
-                "phantom registered: FRE {:.3} mm over {} fiducials, origin at ({:.2}, {:.2}, {:.2}) mm",
-                p.fre_mm,
-                p.fiducials.len(),
-                t.translation.x,
-                t.translation.y,
-                t.translation.z
-            )
-        }
-        None => format!(
-            "phantom not registered: {}",
-            reason.clone().unwrap_or_default()
+    let record = PhantomRegistration::from_outcome(
+        &outcome,
+        &model,
+        method,
+        args.sigma,
+        args.rig.display().to_string(),
+        args.fiducials.display().to_string(),
+    );
+    let reason = record.reason.clone().unwrap_or_default();
+    let summary = match record.camera_from_phantom {
+        Some(m) => format!(
+            "phantom registered: FRE {:.3} mm over {} fiducials, origin at ({:.2}, {:.2}, {:.2}) mm",
+            record.fre_mm.unwrap_or(f64::NAN),
+            record.fiducials.len(),
+            m[0][3],
+            m[1][3],
+            m[2][3]
         ),
+        None => format!("phantom not registered: {reason}"),
     };
-    finish(&args.out, json, summary)?;
-    if pose.is_none() {
+    finish(
+        &args.out,
+        || record.to_json_string(),
+        |o| write_phantom_registration(o, &record, args.out.force),
+        summary,
+    )?;
+    if !record.is_registered() {
         return Err(Failure::Job(anyhow::anyhow!(
-            "phantom not registered: {}",
-            reason.unwrap_or_default()
+            "phantom not registered: {reason}"
         )));
     }
     Ok(())
