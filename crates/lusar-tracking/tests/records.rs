@@ -61,7 +61,7 @@ fn tracked(frame: usize) -> TrackedFrame {
         camera_from_probe: Some(awkward_pose(frame)),
         covariance: Some(awkward_covariance()),
         sigma_px: Some(0.1 + 0.2),
-        sigma_source: Some(if frame % 2 == 0 {
+        sigma_source: Some(if frame.is_multiple_of(2) {
             SigmaSource::Known
         } else {
             SigmaSource::Estimated

@@ -442,7 +442,7 @@ pub struct TrackArgs {
     /// Motion model used to search each frame near the predicted marker first.
     #[arg(long, value_enum, default_value = "constant-velocity")]
     pub prediction: PredictionArg,
-    /// Output options.
+    /// Output options: -o FILE writes the tracked pose sequence (docs/formats.md, `lusar-tracked-sequence`).
     #[command(flatten)]
     pub out: OutputArgs,
 }
@@ -457,7 +457,7 @@ pub enum TrackCommand {
 /// Arguments of `lusar track phantom`.
 #[derive(Debug, Args)]
 pub struct PhantomArgs {
-    /// Stereo rig as OpenCV FileStorage YAML.
+    /// Stereo rig: the project's JSON (.json) or OpenCV FileStorage YAML.
     #[arg(long, value_name = "FILE")]
     pub rig: PathBuf,
     /// Phantom fiducial model (TOML, kind = "phantom-fiducials").

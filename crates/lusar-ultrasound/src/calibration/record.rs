@@ -376,10 +376,9 @@ impl UsCalibrationRecord {
             ));
         }
         let scale = [sx, sy, 0.5 * (sx + sy), 1.0];
-        for r in 0..4 {
-            for c in 0..4 {
-                let expected = if r < 3 { p[r][c] * scale[c] } else { p[r][c] };
-                let got = self.image_to_probe[r][c];
+        for (r, (p_row, m_row)) in p.iter().zip(&self.image_to_probe).enumerate() {
+            for (c, ((pv, got), sc)) in p_row.iter().zip(m_row).zip(scale).enumerate() {
+                let expected = if r < 3 { pv * sc } else { *pv };
                 if !((got - expected).abs() <= IMAGE_TO_PROBE_TOLERANCE * (1.0 + expected.abs())) {
                     return Err(bad(
                         source,
@@ -396,21 +395,19 @@ impl UsCalibrationRecord {
             return Err(bad(source, "covariance: non-finite element".into()));
         }
         let big = cov.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-        for r in 0..8 {
-            if cov[r][r] < 0.0 {
+        for (r, row) in cov.iter().enumerate() {
+            if row[r] < 0.0 {
                 return Err(bad(
                     source,
-                    format!("covariance: negative variance {} at [{r}][{r}]", cov[r][r]),
+                    format!("covariance: negative variance {} at [{r}][{r}]", row[r]),
                 ));
             }
-            for c in r + 1..8 {
-                if (cov[r][c] - cov[c][r]).abs() > COVARIANCE_SYMMETRY_TOLERANCE * big {
+            for (c, v) in row.iter().enumerate().skip(r + 1) {
+                let w = cov[c][r];
+                if (v - w).abs() > COVARIANCE_SYMMETRY_TOLERANCE * big {
                     return Err(bad(
                         source,
-                        format!(
-                            "covariance: not symmetric: [{r}][{c}] = {}, [{c}][{r}] = {}",
-                            cov[r][c], cov[c][r]
-                        ),
+                        format!("covariance: not symmetric: [{r}][{c}] = {v}, [{c}][{r}] = {w}"),
                     ));
                 }
             }

@@ -1,0 +1,481 @@
+//! The chain the paper's experiment stands on, run on the virtual lab through the CLI, from tracked (never true)
+//! poses: `lusar simulate` (calibration parts) → `lusar track phantom` (the rendered fiducials, detected as blobs)
+//! → `lusar track` (the probe's strips in every stereo frame) → `lusar sequence merge` (the lab's ultrasound frames
+//! with the tracked poses) → `lusar calibrate ultrasound`, whose record's `probe_from_image` is compared with the
+//! lab's truth. A second rendering of the calibration part (another seed: other probe poses, another phantom
+//! placement) goes through the same chain and is the validation sequence. The camera calibration is the lab's true
+//! rig (written as a `lusar-rig` file from `truth.json`): the chain under test starts at the tracker.
+//!
+//! The calibration minimises the in-plane error of every echo (`--objective in-plane`): with the default PRE3D
+//! objective (the middle-wire points only, three per frame near the image's centre line) the rotation is poorly
+//! determined, and even the lab's true poses give 1.8° on the wide rig's part (seed 1). Run with `--nocapture` for
+//! the figures, with the true-pose calibration beside them.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use lusar_camera::{CalibratedRig, CameraModel, Distortion, StereoRig};
+use lusar_geometry::transform::{difference, from_row_major};
+use lusar_sim::truth::{CameraTruth, PartTruth};
+use lusar_tracking::{
+    FrameStatus, PhantomRegistration, PoseMethod, RegistrationMethod, RegistrationStatus,
+    TrackedFrame, TrackedSequence, read_phantom_registration, read_tracked_sequence,
+    write_phantom_registration, write_tracked_sequence,
+};
+use lusar_ultrasound::{read_sequence, read_us_calibration};
+
+/// The seed of the calibration sequences.
+const CALIBRATION_SEED: &str = "1";
+/// The seed of the validation sequences (other poses, another phantom placement).
+const VALIDATION_SEED: &str = "2";
+/// Frames of the validation sequences (a subset of the part's 30 keeps the test quick).
+const VALIDATION_FRAMES: &str = "15";
+/// The calibration's objective (see the module documentation).
+const OBJECTIVE: &str = "in-plane";
+
+/// Largest error of `probe_from_image` on the wide rig: the figure (0.5 mm, 0.5°).
+const WIDE_MAX_TRANSLATION_MM: f64 = 0.5;
+/// See [`WIDE_MAX_TRANSLATION_MM`].
+const WIDE_MAX_ROTATION_DEG: f64 = 0.5;
+/// Largest error on the narrow rig (5 mm baseline, so its depth error is ~15x the wide rig's, in the phantom
+/// registration and every probe pose alike). Measured with seed 1: see the test's output and the closing note of
+/// the branch; the bound keeps a margin above the measurement.
+const NARROW_MAX_TRANSLATION_MM: f64 = 0.5;
+/// See [`NARROW_MAX_TRANSLATION_MM`].
+const NARROW_MAX_ROTATION_DEG: f64 = 0.5;
+
+fn lusar(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lusar"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn run_ok(args: &[&str]) -> String {
+    let o = lusar(args);
+    assert!(
+        o.status.success(),
+        "lusar {}: exit {:?}: {}",
+        args.first().unwrap_or(&""),
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn camera(c: &CameraTruth) -> CameraModel {
+    let k = c.intrinsics;
+    CameraModel::new(
+        c.width,
+        c.height,
+        k[0],
+        k[1],
+        k[2],
+        k[3],
+        k[4],
+        Distortion::from_array([k[5], k[6], k[7], k[8], k[9]]),
+    )
+    .unwrap()
+}
+
+/// The lab's rig, as a user would have it from a stereo calibration: a `lusar-rig` file.
+fn write_rig(truth: &PartTruth, path: &Path) {
+    let rig = StereoRig::new(
+        camera(&truth.left_camera),
+        camera(&truth.right_camera),
+        from_row_major(&truth.right_from_left).unwrap(),
+    )
+    .unwrap();
+    CalibratedRig::from_stereo_rig(&rig)
+        .write_json(path, false)
+        .unwrap();
+}
+
+/// The lab's calibration parts (narrow-100 and wide) of `seed`, rendered once per test process and seed.
+fn lab(seed: &str) -> &'static Path {
+    static LABS: std::sync::OnceLock<[PathBuf; 2]> = std::sync::OnceLock::new();
+    let labs = LABS.get_or_init(|| {
+        let root = lusar_testdata::scratch("chain-lab");
+        [
+            (CALIBRATION_SEED, None),
+            (VALIDATION_SEED, Some(VALIDATION_FRAMES)),
+        ]
+        .map(|(seed, frames)| {
+            let d = root.join(format!("lab-{seed}"));
+            let mut args = vec![
+                "simulate",
+                "paper",
+                "--out",
+                s(&d),
+                "--seed",
+                seed,
+                "--only",
+                "calibration",
+            ];
+            if let Some(n) = frames {
+                args.extend(["--max-frames", n]);
+            }
+            run_ok(&args);
+            d
+        })
+    });
+    if seed == CALIBRATION_SEED {
+        &labs[0]
+    } else {
+        &labs[1]
+    }
+}
+
+/// The images of a part, in frame order.
+fn images(part: &Path, truth: &PartTruth) -> (Vec<String>, Vec<String>) {
+    truth
+        .frames
+        .iter()
+        .map(|f| {
+            (
+                s(&part.join(&f.left_image)).to_string(),
+                s(&part.join(&f.right_image)).to_string(),
+            )
+        })
+        .unzip()
+}
+
+/// What tracking gave on one part.
+#[allow(dead_code)] // the figures are read through `Debug`, printed with --nocapture
+#[derive(Debug)]
+struct Tracking {
+    /// The merged sequence.
+    merged: PathBuf,
+    frames: usize,
+    tracked: usize,
+    /// Frames not tracked (they must be skipped as INVALID).
+    untracked: Vec<usize>,
+    phantom_translation_mm: f64,
+    phantom_rotation_deg: f64,
+    phantom_fre_mm: f64,
+}
+
+/// `lusar track phantom`, `lusar track` and `lusar sequence merge` on the calibration part of `rig` in `lab`.
+fn track_part(lab: &Path, rig_name: &str, work: &Path) -> Tracking {
+    let part = lab.join(rig_name).join("calibration");
+    let truth = PartTruth::read(&part.join("truth.json")).unwrap();
+    let rig = work.join("rig.json");
+    write_rig(&truth, &rig);
+
+    // The phantom, from its rendered fiducials in the first stereo frame (it does not move during the part).
+    let phantom = work.join("phantom.json");
+    run_ok(&[
+        "track",
+        "phantom",
+        "--rig",
+        s(&rig),
+        "--fiducials",
+        s(&lab.join("fiducials.toml")),
+        "--left",
+        s(&part.join(&truth.frames[0].left_image)),
+        "--right",
+        s(&part.join(&truth.frames[0].right_image)),
+        "-o",
+        s(&phantom),
+    ]);
+    let registration = read_phantom_registration(&phantom).unwrap();
+    assert_eq!(registration.method, RegistrationMethod::Automatic);
+    let camera_from_phantom = registration
+        .camera_from_phantom_isometry()
+        .unwrap()
+        .unwrap();
+    let (pr, pt) = difference(
+        &camera_from_phantom,
+        &from_row_major(&truth.camera_from_phantom.unwrap()).unwrap(),
+    );
+
+    // The probe in every stereo frame.
+    let track = work.join("track.json");
+    let (lefts, rights) = images(&part, &truth);
+    let marker = lab.join("probe.toml");
+    let mut args = vec!["track", "--rig", s(&rig), "--marker", s(&marker), "--left"];
+    args.extend(lefts.iter().map(String::as_str));
+    args.push("--right");
+    args.extend(rights.iter().map(String::as_str));
+    args.extend(["-o", s(&track)]);
+    run_ok(&args);
+    let tracked = read_tracked_sequence(&track).unwrap();
+    assert_eq!(tracked.frames.len(), truth.frames.len());
+    let n_tracked = tracked.frames_tracked();
+
+    // The lab's ultrasound frames with the tracked poses.
+    let merged = work.join("merged.mha");
+    let us = part.join("us.mha");
+    let say = run_ok(&[
+        "sequence",
+        "merge",
+        "--sequence",
+        s(&us),
+        "--track",
+        s(&track),
+        "--phantom",
+        s(&phantom),
+        "-o",
+        s(&merged),
+    ]);
+    assert!(say.contains(&format!("{n_tracked} tracked")), "{say}");
+    // The merged file carries the tracked poses, not the lab's true ones, and marks the others INVALID.
+    let original = read_sequence(&us).unwrap();
+    let merged_seq = read_sequence(&merged).unwrap();
+    assert_eq!(merged_seq.frame_count(), original.frame_count());
+    for ((f, o), t) in merged_seq
+        .frames()
+        .zip(original.frames())
+        .zip(&tracked.frames)
+    {
+        assert_eq!(f.image, o.image, "frame {}: the image is kept", f.index);
+        let probe = &f.fields.transforms["ProbeToTracker"];
+        match t.camera_from_probe {
+            Some(rows) => {
+                assert_eq!(probe.matrix.rows, rows, "frame {}", f.index);
+                assert_ne!(
+                    probe.matrix, o.fields.transforms["ProbeToTracker"].matrix,
+                    "frame {}: a tracked pose is never exactly the truth",
+                    f.index
+                );
+            }
+            None => assert_eq!(probe.status.as_word(), Some("INVALID"), "frame {}", f.index),
+        }
+    }
+    Tracking {
+        merged,
+        frames: truth.frames.len(),
+        tracked: n_tracked,
+        untracked: tracked
+            .frames
+            .iter()
+            .filter(|f| f.status == FrameStatus::NotTracked)
+            .map(|f| f.frame)
+            .collect(),
+        phantom_translation_mm: pt,
+        phantom_rotation_deg: pr.to_degrees(),
+        phantom_fre_mm: registration.fre_mm.unwrap(),
+    }
+}
+
+/// What `lusar calibrate ultrasound` gave.
+#[allow(dead_code)] // the figures are read through `Debug`, printed with --nocapture
+#[derive(Debug)]
+struct Calibration {
+    translation_mm: f64,
+    rotation_deg: f64,
+    used: usize,
+    validation_used: usize,
+    calibration_pre3d_mm: f64,
+    validation_pre3d_mm: f64,
+    validation_pre3d_trimmed_mm: f64,
+}
+
+/// `lusar calibrate ultrasound` on the sequences; the result compared with the truth of `rig`. `invalid` are the
+/// frames of each sequence that must be skipped as INVALID.
+fn calibrate(
+    rig_name: &str,
+    calibration: &Path,
+    validation: &Path,
+    invalid: [&[usize]; 2],
+    work: &Path,
+) -> Calibration {
+    let lab = lab(CALIBRATION_SEED);
+    let truth = PartTruth::read(&lab.join(rig_name).join("calibration/truth.json")).unwrap();
+    let result = work.join("uscal.json");
+    run_ok(&[
+        "calibrate",
+        "ultrasound",
+        "--plus-config",
+        s(&lab.join("plus-config.xml")),
+        "--calibration",
+        s(calibration),
+        "--validation",
+        s(validation),
+        "--objective",
+        OBJECTIVE,
+        "-o",
+        s(&result),
+    ]);
+    let rec = read_us_calibration(&result).unwrap();
+    let validation_frames = rec.validation_frames.as_ref().unwrap();
+    // Every untracked frame is skipped as INVALID, with the reason; none is silently dropped.
+    for (frames, expected) in [&rec.calibration_frames, validation_frames]
+        .iter()
+        .zip(invalid)
+    {
+        let skipped_invalid: Vec<usize> = frames
+            .skipped
+            .iter()
+            .filter(|(_, why)| why.contains("INVALID"))
+            .map(|(i, _)| *i)
+            .collect();
+        assert_eq!(skipped_invalid, expected, "{}", frames.file);
+    }
+    let (r, t) = difference(
+        &rec.probe_from_image_isometry().unwrap(),
+        &from_row_major(&truth.probe_from_image.unwrap()).unwrap(),
+    );
+    let v = rec.validation_error.as_ref().unwrap();
+    Calibration {
+        translation_mm: t,
+        rotation_deg: r.to_degrees(),
+        used: rec.calibration_frames.used,
+        validation_used: validation_frames.used,
+        calibration_pre3d_mm: rec.calibration_error.mean_mm,
+        validation_pre3d_mm: v.mean_mm,
+        validation_pre3d_trimmed_mm: v.trimmed_mean_95_mm,
+    }
+}
+
+fn check(rig: &str, max_t: f64, max_r: f64) {
+    let work = lusar_testdata::scratch(&format!("chain-{rig}"));
+    let (cal_dir, val_dir) = (work.join("calibration"), work.join("validation"));
+    std::fs::create_dir_all(&cal_dir).unwrap();
+    std::fs::create_dir_all(&val_dir).unwrap();
+    let cal = track_part(lab(CALIBRATION_SEED), rig, &cal_dir);
+    let val = track_part(lab(VALIDATION_SEED), rig, &val_dir);
+    println!("{rig} calibration part: {cal:?}");
+    println!("{rig} validation part: {val:?}");
+    let tracked = calibrate(
+        rig,
+        &cal.merged,
+        &val.merged,
+        [&cal.untracked, &val.untracked],
+        &work,
+    );
+    println!("{rig} from tracked poses: {tracked:?}");
+    // For comparison, the same calibration on the lab's own files (true poses); not asserted.
+    let truth_dir = work.join("true-poses");
+    std::fs::create_dir_all(&truth_dir).unwrap();
+    let true_poses = calibrate(
+        rig,
+        &lab(CALIBRATION_SEED).join(rig).join("calibration/us.mha"),
+        &lab(VALIDATION_SEED).join(rig).join("calibration/us.mha"),
+        [&[], &[]],
+        &truth_dir,
+    );
+    println!("{rig} from the lab's true poses: {true_poses:?}");
+    // Most frames must be tracked and used, or the figures say little.
+    for part in [&cal, &val] {
+        assert!(
+            part.tracked * 2 >= part.frames,
+            "{rig}: only {} of {} frames tracked",
+            part.tracked,
+            part.frames
+        );
+    }
+    assert!(
+        tracked.used * 2 >= cal.frames,
+        "{rig}: only {} frames used",
+        tracked.used
+    );
+    assert!(
+        tracked.translation_mm < max_t && tracked.rotation_deg < max_r,
+        "{rig}: probe_from_image off by {:.3} mm / {:.3} deg (limits {max_t} mm / {max_r} deg)",
+        tracked.translation_mm,
+        tracked.rotation_deg
+    );
+}
+
+#[test]
+fn tracked_chain_calibrates_the_wide_rig() {
+    check("wide", WIDE_MAX_TRANSLATION_MM, WIDE_MAX_ROTATION_DEG);
+}
+
+#[test]
+fn tracked_chain_calibrates_the_narrow_rig() {
+    check(
+        "narrow-100",
+        NARROW_MAX_TRANSLATION_MM,
+        NARROW_MAX_ROTATION_DEG,
+    );
+}
+
+/// Merging the lab's own true poses (as tracking records) into its ultrasound sequence gives the lab's file back
+/// byte for byte: a merged sequence is exactly what the lab writes.
+#[test]
+fn merging_the_true_poses_gives_the_labs_own_file() {
+    let lab = lab(CALIBRATION_SEED);
+    let part = lab.join("wide").join("calibration");
+    let truth = PartTruth::read(&part.join("truth.json")).unwrap();
+    let work = lusar_testdata::scratch("chain-identity");
+    let frames = truth
+        .frames
+        .iter()
+        .map(|f| TrackedFrame {
+            frame: f.index,
+            left: f.left_image.clone(),
+            right: f.right_image.clone(),
+            status: FrameStatus::Tracked,
+            reason: None,
+            camera_from_probe: f.camera_from_probe,
+            covariance: Some([[0.0; 6]; 6]),
+            sigma_px: Some(0.1),
+            sigma_source: Some(lusar_tracking::SigmaSource::Known),
+            fre_mm: None,
+            reprojection_rms_px: Some(0.0),
+            points_used: 0,
+            points_detected: 0,
+            roi_searches: 0,
+            roi_hits: 0,
+            roi_vetoes: 0,
+            full_searches: 0,
+            symmetric_dropped: 0,
+        })
+        .collect();
+    let track = work.join("true-track.json");
+    write_tracked_sequence(
+        &track,
+        &TrackedSequence::new("truth", "truth", PoseMethod::Optimal, frames),
+        false,
+    )
+    .unwrap();
+    let phantom = work.join("true-phantom.json");
+    write_phantom_registration(
+        &phantom,
+        &PhantomRegistration {
+            rig: "truth".into(),
+            fiducial_model: "truth".into(),
+            method: RegistrationMethod::Picked,
+            status: RegistrationStatus::Registered,
+            reason: None,
+            camera_from_phantom: truth.camera_from_phantom,
+            covariance: Some([[0.0; 6]; 6]),
+            sigma_px: 0.3,
+            fre_mm: Some(0.0),
+            fiducials: vec![lusar_tracking::FiducialRecord {
+                name: "F1".into(),
+                model_mm: [0.0; 3],
+                triangulated_mm: [0.0; 3],
+                left: [0.0; 2],
+                right: [0.0; 2],
+                residual_mm: 0.0,
+            }],
+        },
+        false,
+    )
+    .unwrap();
+    let merged = work.join("merged.mha");
+    let us = part.join("us.mha");
+    run_ok(&[
+        "sequence",
+        "merge",
+        "--sequence",
+        s(&us),
+        "--track",
+        s(&track),
+        "--phantom",
+        s(&phantom),
+        "-o",
+        s(&merged),
+    ]);
+    assert!(
+        std::fs::read(&merged).unwrap() == std::fs::read(&us).unwrap(),
+        "the merged sequence differs from the lab's own"
+    );
+}
