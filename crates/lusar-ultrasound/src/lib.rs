@@ -49,11 +49,11 @@ pub use calibration::{UsCalibrationRecord, read_us_calibration, write_us_calibra
 pub use config::{DeviceSet, read_device_set};
 pub use error::{Location, Result, UltrasoundError};
 pub use homogeneous::HomogeneousMatrix;
+pub use merge::{MergeOptions, MergeSummary, merge_tracking};
 pub use point_target::{
     CalibrationWithCovariance, PointEstimate, PointStatistics, PointStatus, PointTargetConfig,
     ReconstructionConfig, TrackedPose, point_statistics, reconstruct_points,
 };
-pub use merge::{MergeOptions, MergeSummary, merge_tracking};
 pub use segmentation::{
     FrameSegmentation, LabelledPattern, SegmentationConfig, SegmentationFailure, Segmenter,
     segment_frame,

@@ -35,6 +35,38 @@ pub enum Command {
     /// Edit PLUS sequences (`merge`: per-frame poses from `lusar track` and `lusar track phantom`).
     #[command(subcommand)]
     Sequence(SequenceCommand),
+    /// Reconstruct a point target (the pinhead): segment it in each ultrasound frame and map it into the camera
+    /// frame through the tracked `camera_from_probe` and `probe_from_image`, each estimate with its propagated
+    /// covariance; accuracy and precision against `--reference`.
+    Reconstruct(ReconstructArgs),
+}
+
+/// Arguments of `lusar reconstruct`.
+#[derive(Debug, Args)]
+pub struct ReconstructArgs {
+    /// The ultrasound sequence (.mha, .mhd, .nrrd; 8-bit B-mode), frame i taken with stereo frame i.
+    #[arg(long, value_name = "SEQ")]
+    pub sequence: PathBuf,
+    /// The tracked pose sequence `lusar track -o` wrote (one frame per ultrasound frame).
+    #[arg(long, value_name = "TRACK.json")]
+    pub track: PathBuf,
+    /// The ultrasound calibration `lusar calibrate ultrasound -o` wrote.
+    #[arg(long, value_name = "CAL.json")]
+    pub us_calibration: PathBuf,
+    /// Radius (mm) of a spherical target: the echo comes from its front surface, so the centre is this much deeper
+    /// along the beam (the paper's pinhead: 1.25). Off when not given.
+    #[arg(long, value_name = "MM")]
+    pub sphere_radius: Option<f64>,
+    /// Standard deviation (mm) of the target's distance from the image plane, entered into each estimate's
+    /// covariance (the elevation slab; one frame cannot observe it).
+    #[arg(long, value_name = "MM", default_value_t = 0.0)]
+    pub elevation_sd: f64,
+    /// A reference position of the target in the camera frame, `X,Y,Z` (mm): reports accuracy against it.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub reference: Option<String>,
+    /// Outputs.
+    #[command(flatten)]
+    pub out: OutputArgs,
 }
 
 /// What to do with a PLUS sequence.

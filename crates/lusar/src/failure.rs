@@ -43,39 +43,6 @@ pub fn one_line(err: &anyhow::Error) -> String {
     parts.join(": ")
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[derive(Debug)]
-    struct Wrapped(std::io::Error, bool);
-    impl std::fmt::Display for Wrapped {
-        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-            if self.1 {
-                write!(f, "cannot read a.png: {}", self.0)
-            } else {
-                write!(f, "cannot read a.png")
-            }
-        }
-    }
-    impl std::error::Error for Wrapped {
-        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-            Some(&self.0)
-        }
-    }
-
-    #[test]
-    fn causes_are_shown_once_on_one_line() {
-        let io = || std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
-        let shown = anyhow::Error::new(Wrapped(io(), true)).context("frame 3");
-        assert_eq!(one_line(&shown), "frame 3: cannot read a.png: no such file");
-        let kept = anyhow::Error::new(Wrapped(io(), false)).context("frame 3");
-        assert_eq!(one_line(&kept), "frame 3: cannot read a.png: no such file");
-        let multi = anyhow::anyhow!("line one\nline two");
-        assert_eq!(one_line(&multi), "line one line two");
-    }
-}
-
 /// Shorthand: turns any error into a bad-input failure.
 pub trait BadInput<T> {
     /// Marks the error as bad input (exit code 2).
@@ -128,5 +95,38 @@ pub fn report_clap(err: clap::Error) -> ExitCode {
             eprintln!("lusar: error: {first} (see 'lusar --help')");
             ExitCode::from(EXIT_BAD_INPUT)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug)]
+    struct Wrapped(std::io::Error, bool);
+    impl std::fmt::Display for Wrapped {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            if self.1 {
+                write!(f, "cannot read a.png: {}", self.0)
+            } else {
+                write!(f, "cannot read a.png")
+            }
+        }
+    }
+    impl std::error::Error for Wrapped {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[test]
+    fn causes_are_shown_once_on_one_line() {
+        let io = || std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let shown = anyhow::Error::new(Wrapped(io(), true)).context("frame 3");
+        assert_eq!(one_line(&shown), "frame 3: cannot read a.png: no such file");
+        let kept = anyhow::Error::new(Wrapped(io(), false)).context("frame 3");
+        assert_eq!(one_line(&kept), "frame 3: cannot read a.png: no such file");
+        let multi = anyhow::anyhow!("line one\nline two");
+        assert_eq!(one_line(&multi), "line one line two");
     }
 }

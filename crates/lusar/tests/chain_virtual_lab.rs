@@ -2,7 +2,8 @@
 //! poses: `lusar simulate` (calibration parts) → `lusar track phantom` (the rendered fiducials, detected as blobs)
 //! → `lusar track` (the probe's strips in every stereo frame) → `lusar sequence merge` (the lab's ultrasound frames
 //! with the tracked poses) → `lusar calibrate ultrasound`, whose record's `probe_from_image` is compared with the
-//! lab's truth. A second rendering of the calibration part (another seed: other probe poses, another phantom
+//! lab's truth; then `lusar track` and `lusar reconstruct` on the reconstruction part, through that calibration,
+//! put the pinhead where the lab has it. A second rendering of the calibration part (another seed: other probe poses, another phantom
 //! placement) goes through the same chain and is the validation sequence. The camera calibration is the lab's true
 //! rig (written as a `lusar-rig` file from `truth.json`): the chain under test starts at the tracker.
 //!
@@ -22,6 +23,7 @@ use lusar_tracking::{
     TrackedFrame, TrackedSequence, read_phantom_registration, read_tracked_sequence,
     write_phantom_registration, write_tracked_sequence,
 };
+use lusar_ultrasound::point_target::read_reconstruction;
 use lusar_ultrasound::{read_sequence, read_us_calibration};
 
 /// The seed of the calibration sequences.
@@ -30,6 +32,15 @@ const CALIBRATION_SEED: &str = "1";
 const VALIDATION_SEED: &str = "2";
 /// Frames of the validation sequences (a subset of the part's 30 keeps the test quick).
 const VALIDATION_FRAMES: &str = "15";
+/// Elevation standard deviation (mm) given to `lusar reconstruct`: the lab slides each reconstruction pose to within
+/// ±0.2 mm of the pinhead (uniform), whose sd is 0.2/√3.
+const PINHEAD_ELEVATION_SD_MM: &str = "0.115";
+/// Largest accuracy (|mean − truth|, mm) of the pinhead through the chain's tracked calibration. Measured (seed 1):
+/// 0.189 mm narrow-100, 0.092 mm wide; the floor from segmentation alone is 0.1 mm (`point_target`'s lab test).
+/// Without the front-surface correction the mean sits ~1.1 mm (one radius) shallow, beyond this bound.
+const PINHEAD_MAX_ACCURACY_MM: f64 = 0.4;
+/// Largest distance (mm) of any one estimate from the truth (measured RMS 0.22 mm narrow, 0.14 mm wide).
+const PINHEAD_MAX_DISTANCE_MM: f64 = 0.8;
 /// The calibration's objective (see the module documentation).
 const OBJECTIVE: &str = "in-plane";
 
@@ -116,8 +127,10 @@ fn lab(seed: &str) -> &'static Path {
                 "--only",
                 "calibration",
             ];
-            if let Some(n) = frames {
-                args.extend(["--max-frames", n]);
+            match frames {
+                Some(n) => args.extend(["--max-frames", n]),
+                // The calibration seed's lab also holds the pinhead's reconstruction part.
+                None => args.extend(["--only", "reconstruction"]),
             }
             run_ok(&args);
             d
@@ -150,6 +163,8 @@ fn images(part: &Path, truth: &PartTruth) -> (Vec<String>, Vec<String>) {
 struct Tracking {
     /// The merged sequence.
     merged: PathBuf,
+    /// The tracked pose sequence.
+    track: PathBuf,
     frames: usize,
     tracked: usize,
     /// Frames not tracked (they must be skipped as INVALID).
@@ -161,7 +176,12 @@ struct Tracking {
 
 /// `lusar track phantom`, `lusar track` and `lusar sequence merge` on the calibration part of `rig` in `lab`.
 fn track_part(lab: &Path, rig_name: &str, work: &Path) -> Tracking {
-    let part = lab.join(rig_name).join("calibration");
+    track_kind(lab, rig_name, "calibration", work)
+}
+
+/// As [`track_part`] for any part (`calibration`, `reconstruction`).
+fn track_kind(lab: &Path, rig_name: &str, kind: &str, work: &Path) -> Tracking {
+    let part = lab.join(rig_name).join(kind);
     let truth = PartTruth::read(&part.join("truth.json")).unwrap();
     let rig = work.join("rig.json");
     write_rig(&truth, &rig);
@@ -248,6 +268,7 @@ fn track_part(lab: &Path, rig_name: &str, work: &Path) -> Tracking {
     }
     Tracking {
         merged,
+        track,
         frames: truth.frames.len(),
         tracked: n_tracked,
         untracked: tracked
@@ -379,6 +400,70 @@ fn check(rig: &str, max_t: f64, max_r: f64) {
         "{rig}: probe_from_image off by {:.3} mm / {:.3} deg (limits {max_t} mm / {max_r} deg)",
         tracked.translation_mm,
         tracked.rotation_deg
+    );
+    reconstruct(rig, &work);
+}
+
+/// `lusar track` on the reconstruction part of `rig`, then `lusar reconstruct` through the calibration the chain
+/// made from tracked poses (`work/uscal.json`): the pinhead's estimates against the lab's true position.
+fn reconstruct(rig: &str, work: &Path) {
+    let lab = lab(CALIBRATION_SEED);
+    let dir = work.join("reconstruction");
+    std::fs::create_dir_all(&dir).unwrap();
+    let tracking = track_kind(lab, rig, "reconstruction", &dir);
+    let part = lab.join(rig).join("reconstruction");
+    let truth = PartTruth::read(&part.join("truth.json")).unwrap();
+    let pinhead = truth.frames[0].pinhead.as_ref().unwrap();
+    let true_camera_mm = pinhead.camera_mm;
+    let out = dir.join("points.json");
+    let reference = format!(
+        "{},{},{}",
+        true_camera_mm[0], true_camera_mm[1], true_camera_mm[2]
+    );
+    let radius = format!("{}", pinhead.radius_mm);
+    let say = run_ok(&[
+        "reconstruct",
+        "--sequence",
+        s(&part.join("us.mha")),
+        "--track",
+        s(&tracking.track),
+        "--us-calibration",
+        s(&work.join("uscal.json")),
+        "--sphere-radius",
+        &radius,
+        "--elevation-sd",
+        PINHEAD_ELEVATION_SD_MM,
+        "--reference",
+        &reference,
+        "-o",
+        s(&out),
+    ]);
+    println!("{rig} reconstruction: {say}");
+    let rec = read_reconstruction(&out).unwrap();
+    assert_eq!(rec.frames.len(), truth.frames.len());
+    // Every tracked frame is reconstructed (the lab always shows the pinhead), every other one says why.
+    assert_eq!(rec.reconstructed, tracking.tracked, "{rig}: {say}");
+    for f in &rec.frames {
+        let untracked = tracking.untracked.contains(&f.frame);
+        assert_eq!(
+            f.status == "not-tracked",
+            untracked,
+            "{rig} frame {}",
+            f.frame
+        );
+    }
+    // The estimates are near the truth: their mean (the paper's accuracy) and each one.
+    let r = rec.reference.as_ref().unwrap();
+    assert!(
+        r.accuracy_mm < PINHEAD_MAX_ACCURACY_MM && r.max_distance_mm < PINHEAD_MAX_DISTANCE_MM,
+        "{rig}: accuracy {:.3} mm, worst {:.3} mm",
+        r.accuracy_mm,
+        r.max_distance_mm
+    );
+    let precision = rec.precision_mm.unwrap();
+    assert!(
+        precision > 0.0 && precision < PINHEAD_MAX_DISTANCE_MM,
+        "{rig}: precision {precision}"
     );
 }
 

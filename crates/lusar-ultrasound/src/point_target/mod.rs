@@ -8,6 +8,7 @@
 //!   tracking's 6x6, the calibration's 8x8 and the image point's covariances.
 //! - [`stats`]: accuracy and precision as the paper defines them, the mean and RMS distances, per-axis errors.
 //! - [`reconstruct_points`]: the three together over a sequence, one [`PointEstimate`] per frame.
+//! - [`record`]: the file `lusar reconstruct` writes (per-frame estimates with covariances, statistics).
 //!
 //! # Conventions
 //! Transforms `a_from_b`; mm and radians; pixels `(x, y)` = (column, row) with (0, 0) the centre of the top-left
@@ -16,12 +17,16 @@
 
 mod blobs;
 pub mod map;
+pub mod record;
 pub mod segment;
 pub mod stats;
 
 pub use map::{
     CalibrationWithCovariance, ImagePoint, MapJacobians, MappedPoint, TrackedPose, map_point,
     map_with_jacobians,
+};
+pub use record::{
+    ReconstructionRecord, ReconstructionSources, read_reconstruction, write_reconstruction,
 };
 pub use segment::{
     BlobCandidate, PointTarget, PointTargetConfig, PointTargetFailure, PointTargetSegmentation,

@@ -3,6 +3,7 @@
 mod calibrate_camera;
 mod calibrate_ultrasound;
 mod detect;
+mod reconstruct;
 mod register;
 mod sequence;
 mod simulate;
@@ -24,6 +25,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Calibrate(CalibrateCommand::Stereo(args)) => calibrate_camera::run_stereo(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Sequence(SequenceCommand::Merge(args)) => sequence::run_merge(&args),
+        Command::Reconstruct(args) => reconstruct::run(&args),
     }
 }
 
