@@ -9,7 +9,7 @@ use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, RigRays};
 use lusar_tracking::Side;
 use lusar_tracking::detect::{DetectConfig, detect_marker, strip_spec};
-use lusar_vision::{DetectorConfig, GreyImage, detect_strip};
+use lusar_vision::{GreyImage, StripConfig, detect_strip};
 
 /// A detected point farther than this from its true pixel is a wrong id (as the tests).
 const WRONG_ID_PX: f64 = 2.0;
@@ -89,7 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .iter()
                     .filter(|p| p.face.as_deref() == Some(&face.name) && p.visible)
                     .count();
-                let d = detect_strip(img, &strip_spec(face)?, &DetectorConfig::default())?;
+                let d = detect_strip(img, &strip_spec(face)?, &StripConfig::default())?;
                 line += &format!(
                     " {name}{} {:2}/{vis:2}",
                     face.squares_long,

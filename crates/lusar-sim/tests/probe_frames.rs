@@ -5,7 +5,7 @@ use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, RigRays};
 use lusar_sim::plus_xml::segmentation_parameters;
 use lusar_ultrasound::segmentation::Segmenter;
-use lusar_vision::{DetectorConfig, GreyImage, StripSpec, detect_strip};
+use lusar_vision::{GreyImage, StripConfig, StripSpec, detect_strip};
 
 /// A strip point further than this from its truth is a wrong id.
 const WRONG_ID_PX: f64 = 2.0;
@@ -89,7 +89,7 @@ fn strips(rig: &str) {
                 // otherwise pass for a partial view of this one, a documented limit of detect_strip).
                 let (g, [ox, oy]) = crop(img, &pts.iter().map(|p| p.xy).collect::<Vec<_>>());
                 let spec = StripSpec::new(face.squares_long, face.square_mm).unwrap();
-                let Some(mut det) = detect_strip(&g, &spec, &DetectorConfig::default()).unwrap()
+                let Some(mut det) = detect_strip(&g, &spec, &StripConfig::default()).unwrap()
                 else {
                     continue;
                 };

@@ -398,6 +398,7 @@ fn detect_image(
     report: &mut SearchReport,
 ) -> Result<Vec<(u32, Point2<f64>)>> {
     let predicted = predicted_camera_from_probe.map(|t| predicted_pixels(camera, t, marker));
+    let strip_config = lusar_vision::StripConfig::from(&config.detector);
     let mut out = Vec::new();
     // Paint-outs of the faces found so far, and the whole image with them painted (made when first needed).
     let mut masks: Vec<Mask> = Vec::new();
@@ -427,7 +428,7 @@ fn detect_image(
                 mk.apply(&mut sub, roi.x0, roi.y0);
             }
             report.roi_searches += 1;
-            if let Some(det) = detect_strip(&sub, &spec, &config.detector)? {
+            if let Some(det) = detect_strip(&sub, &spec, &strip_config)? {
                 let pts = to_points(&det, face, f64::from(roi.x0), f64::from(roi.y0));
                 // A symmetric face's labelling is decided later (`resolve_symmetric`), so either turn agrees.
                 let turned: Vec<(u32, Point2<f64>)> = pts
@@ -454,7 +455,7 @@ fn detect_image(
                 *applied = masks.len();
                 &*w
             };
-            found = detect_strip(searched, &spec, &config.detector)?
+            found = detect_strip(searched, &spec, &strip_config)?
                 .map(|d| to_points(&d, face, 0.0, 0.0));
         }
         if let Some(pts) = found {

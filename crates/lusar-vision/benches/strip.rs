@@ -8,7 +8,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use lusar_vision::{DetectorConfig, GreyImage, StripSpec, detect_strip};
+use lusar_vision::{GreyImage, StripConfig, StripSpec, detect_strip};
 
 #[allow(dead_code, clippy::all)]
 #[path = "../tests/common/render.rs"]
@@ -35,7 +35,7 @@ fn scene(n: u32, sq: f64, tilt: [f64; 2], roll: f64, shift: [f64; 2], seed: u64)
 }
 
 fn bench(c: &mut Criterion) {
-    let cfg = DetectorConfig::default();
+    let cfg = StripConfig::default();
     let mut g = c.benchmark_group("strip_720x486");
     g.sample_size(30)
         .warm_up_time(Duration::from_millis(300))

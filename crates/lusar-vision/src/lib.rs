@@ -51,7 +51,6 @@ pub mod refine;
 pub mod saddle;
 pub mod scratch;
 pub mod strip;
-mod strip_border;
 
 pub use blob::{Blob, BlobConfig, detect_blobs};
 pub use board::{BoardSpec, SquareColour};
@@ -62,4 +61,6 @@ pub use detector::{
 pub use error::{Result, VisionError};
 pub use image::{GreyImage, Roi};
 pub use refine::RefineMethod;
-pub use strip::{StripDetection, StripPoint, StripSpec, detect_strip, detect_strip_in};
+pub use strip::{
+    StripConfig, StripDetection, StripPoint, StripSpec, detect_strip, detect_strip_in,
+};

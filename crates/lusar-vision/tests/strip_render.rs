@@ -8,7 +8,7 @@ mod common;
 
 use common::render::{Scene, render};
 use lusar_vision::{
-    DetectorConfig, GreyImage, Roi, SquareColour, StripSpec, VisionError, detect_strip,
+    GreyImage, Roi, SquareColour, StripConfig, StripSpec, VisionError, detect_strip,
     detect_strip_in,
 };
 use std::time::Instant;
@@ -60,7 +60,7 @@ struct Stats {
 /// Checks every id against the truth (a wrong id fails), returns errors.
 fn check(name: &str, img: &GreyImage, truth: &[Option<[f64; 2]>], sp: &StripSpec) -> Option<Stats> {
     let t0 = Instant::now();
-    let det = detect_strip(img, sp, &DetectorConfig::default()).unwrap();
+    let det = detect_strip(img, sp, &StripConfig::default()).unwrap();
     let dt = t0.elapsed();
     let Some(det) = det else {
         println!("{name}: nothing ({dt:?})");
@@ -170,7 +170,7 @@ fn wrong_length_gives_nothing() {
     for (n, other) in [(6u32, 7u32), (7, 6)] {
         let s = scene(n, 15.0, [10.0, 5.0], 20.0, 1.0, 3);
         let r = render(&s);
-        let det = detect_strip(&r.image, &spec(other), &DetectorConfig::default()).unwrap();
+        let det = detect_strip(&r.image, &spec(other), &StripConfig::default()).unwrap();
         assert!(det.is_none(), "{n}x2 reported as {other}x2");
     }
 }
@@ -211,7 +211,7 @@ fn no_strip_nothing_quickly() {
     for (name, img) in [("blank", blank), ("natural", natural), ("noise", noisy)] {
         for n in [6, 7] {
             let t0 = Instant::now();
-            let det = detect_strip(&img, &spec(n), &DetectorConfig::default()).unwrap();
+            let det = detect_strip(&img, &spec(n), &StripConfig::default()).unwrap();
             let dt = t0.elapsed();
             println!(
                 "{name} {n}x2: {:?} in {dt:?}",
@@ -310,7 +310,7 @@ fn cut_longer_strip_is_not_a_shorter_one() {
                 [sign * along, 0.0]
             };
             let r = render(&s);
-            let det = detect_strip(&r.image, &spec(6), &DetectorConfig::default()).unwrap();
+            let det = detect_strip(&r.image, &spec(6), &StripConfig::default()).unwrap();
             assert!(
                 det.is_none(),
                 "cut 7x2 (roll {roll}, shift {:?}) reported as a 6x2 with {} points",
@@ -333,7 +333,7 @@ fn cut_longer_strip_is_not_a_shorter_one() {
 fn region_search_matches_the_whole_image() {
     let s = scene(7, 15.0, [10.0, 5.0], 20.0, 1.0, 3);
     let r = render(&s);
-    let cfg = DetectorConfig::default();
+    let cfg = StripConfig::default();
     let whole = detect_strip(&r.image, &spec(7), &cfg)
         .unwrap()
         .expect("whole image: strip");

@@ -1,11 +1,11 @@
-//! A strip's border vertices as intersections of fitted edge lines (step 5 of [`crate::strip`]).
+//! Step 5 of [`crate::strip`]: a strip's border vertices as intersections of fitted edge lines.
 //!
 //! ## Mathematics
 //! Every border vertex is where two straight edges of the printed pattern meet, so it is computed as the
 //! intersection of two lines, each fitted (total least squares) to sub-pixel edge points: the 50 % crossings of
 //! short grey-level profiles across the edge, measured where the edge is (away from the vertices' blur).
 //! - A **long-border vertex** of inner column `k` (vertex row 0 or 2): the column's edge line (through the inner
-//!   corner `q_k`, fitted to the edge between the column's two squares, [`crate::strip`]'s `column_dir`) meets the
+//!   corner `q_k`, fitted to the edge between the column's two squares, the measured row's `column_dir`) meets the
 //!   long border's line, fitted *locally* to the edge points of the border segments within
 //!   [`LOCAL_SQUARES`] squares of the vertex (lens distortion bends a long border slightly).
 //! - An **end column's row vertex**: the row edge between the end column's two squares (through the last inner
@@ -19,8 +19,8 @@
 //! refiner's window takes in that second edge and is pulled up to 0.2 square outward.
 //!
 //! Each long border is first measured at the predicted positions (`q_k ± v_k`), a line is fitted to all its points,
-//! and it is measured again centred on that line, so the profiles (reaching only [`crate::strip`]'s `BEYOND_REACH`
-//! past the border, clear of the probe body's edge) straddle the edge even when the prediction was off.
+//! and it is measured again centred on that line, so the profiles (reaching only [`BEYOND_REACH`] past the border,
+//! clear of the probe body's edge) straddle the edge even when the prediction was off.
 //!
 //! ## Validation (a wrong vertex biases the pose solvers, a missing one only costs a point)
 //! - Only segments between columns whose across vector was measured are used (an unmeasured one is a guess).
@@ -30,85 +30,82 @@
 //!   distance from its inner corner ([`LENGTH_RATIO`]), and in line with the other vertices of its border: its
 //!   distance from its base and its offset along the row within [`MAX_LENGTH_DEVIATION`] of the other columns'
 //!   trend (`consistent_lengths`).
-//! - Strips dimmer than [`MIN_CONTRAST_RATIO`] times the detector's smallest contrast get none.
+//! - Strips dimmer than [`super::StripConfig::border_contrast_ratio`] times the detector's smallest contrast get
+//!   none.
 
 use crate::image::GreyImage;
-use crate::strip::{
-    BEYOND_REACH, EDGE_PROFILE_REACH, EDGE_PROFILE_STEP_PX, EDGE_SAMPLES, P, add, fit_line,
-    intersect, line_dist, mul, norm, sub,
-};
+
+use super::edges::{BEYOND_REACH, EDGE_PROFILE_REACH, EDGE_PROFILE_STEP_PX, EDGE_SAMPLES};
+use super::plane::{P, add, fit_line, intersect, line_dist, mul, norm, sub};
 
 /// An edge across a border segment is measured when its two sides differ by at least this fraction of the square
 /// contrast: the light squares of the probe's strips differ from its mid-grey tape by only ~0.25 of the
 /// dark-light contrast (30 of 120 grey levels on the virtual lab's views), several times the noise.
-pub const EDGE_MIN_CONTRAST: f32 = 0.15;
+const EDGE_MIN_CONTRAST: f32 = 0.15;
 /// A column edge (between a dark and a light square) is measured where its sides differ by this fraction of the
 /// square contrast.
-pub const COLUMN_MIN_CONTRAST: f32 = 0.35;
+const COLUMN_MIN_CONTRAST: f32 = 0.35;
 /// Where (fractions of the segment from the inner corner to the border) a column edge is measured: near the
 /// inner corner, whose X-junction blurs both sides alike, and short of the border, whose T-junction with the
 /// tape does not (a light square barely changes next to the mid-grey tape, a dark one brightens), which pulls the
 /// crossings and turns the line.
-pub const COLUMN_SAMPLES: [f64; 4] = [0.15, 0.3, 0.45, 0.6];
+const COLUMN_SAMPLES: [f64; 4] = [0.15, 0.3, 0.45, 0.6];
 /// Squares either side of a long-border vertex whose border segments give its local line: two squares cover
 /// both colours on each side, short enough for lens distortion's curvature to stay below the edge noise.
-pub const LOCAL_SQUARES: i64 = 2;
-/// Border vertices are measured only on strips whose square contrast is at least this many times the detector's
-/// smallest visible contrast: on dimmer strips (the virtual lab's faces turned from the light, 20-25 grey levels
-/// against 12) the light squares' and the tape's steps sink into the noise and the measured column and border
-/// lines put vertices up to 3.6 px off.
-pub const MIN_CONTRAST_RATIO: f32 = 2.0;
+const LOCAL_SQUARES: i64 = 2;
 /// Fewest edge points for a local border line.
-pub const MIN_LINE_POINTS: usize = 4;
+const MIN_LINE_POINTS: usize = 4;
 /// Edge points farther than this fraction of a square from their line are outliers (e.g. a profile caught by the
 /// probe body's edge); they are dropped, worst first, before the line is refitted.
-pub const OUTLIER_SQUARES: f64 = 0.04;
+const OUTLIER_SQUARES: f64 = 0.04;
 /// A fitted line whose points' RMS distance exceeds this fraction of a square is not trusted (the rendered views'
 /// edge points scatter by ~0.01 square).
-pub const MAX_FIT_RMS: f64 = 0.02;
+const MAX_FIT_RMS: f64 = 0.02;
 /// A vertex farther than this fraction of a square from its prediction is rejected: the predictions (inner corner
 /// plus measured square vectors) are good to ~0.15 square, a vertex on the wrong structure is ~0.4 square off.
-pub const MAX_PREDICTION_SHIFT: f64 = 0.3;
+const MAX_PREDICTION_SHIFT: f64 = 0.3;
 /// Shortest and longest ratio of a vertex's distance from its inner corner to the square side along that
 /// direction's prediction.
-pub const LENGTH_RATIO: (f64, f64) = (0.75, 1.3);
+const LENGTH_RATIO: (f64, f64) = (0.75, 1.3);
 
 /// Largest relative departure of a border vertex's distance from its base (see `consistent_lengths`) from what
 /// the other columns give: perspective changes the square lengths by a few per cent per square on the virtual
 /// lab's views, a vertex caught by the probe body's edge (0.4 square beyond the border) is ~30 % off.
-pub const MAX_LENGTH_DEVIATION: f64 = 0.1;
+const MAX_LENGTH_DEVIATION: f64 = 0.1;
 
 /// One border vertex in the observed row's coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BorderVertex {
+pub(crate) struct BorderVertex {
     /// Observed column: `0..m` the inner corners' columns, `-1` and `m` the end columns.
-    pub col: i64,
+    pub(crate) col: i64,
     /// Side: `-1` (the `-v` long border), `0` (the inner row), `1` (the `+v` long border).
-    pub side: i64,
+    pub(crate) side: i64,
     /// Pixel position.
-    pub xy: P,
+    pub(crate) xy: P,
     /// Whether both lines through it were measured next to it (`false`: an outer corner of a square with no
     /// contrast against the tape, from lines measured elsewhere).
-    pub measured: bool,
+    pub(crate) measured: bool,
 }
 
 /// The observed row (see [`border_vertices`]).
-pub struct Row<'a> {
+pub(crate) struct Row<'a> {
     /// Refined inner corners, in order.
-    pub q: &'a [P],
+    pub(crate) q: &'a [P],
     /// Square vectors along the row at each corner.
-    pub u: &'a [P],
+    pub(crate) u: &'a [P],
     /// Square vectors across (towards `+v`) at each corner.
-    pub v: &'a [P],
+    pub(crate) v: &'a [P],
     /// Direction of each corner's column edge, where measured.
-    pub column_dir: &'a [Option<P>],
+    pub(crate) column_dir: &'a [Option<P>],
     /// Whether the board ends (tape) beyond the first / last inner corner.
-    pub ends: [bool; 2],
+    pub(crate) ends: [bool; 2],
     /// Dark-light contrast of the squares (grey levels).
-    pub contrast: f32,
-    /// The detector's smallest visible contrast (grey levels; its `min_contrast`, raised with the image noise):
-    /// strips of less than [`MIN_CONTRAST_RATIO`] times it get no border vertices.
-    pub min_contrast: f32,
+    pub(crate) contrast: f32,
+    /// The detector's smallest visible contrast (grey levels; its `min_contrast`, raised with the image noise).
+    pub(crate) min_contrast: f32,
+    /// Strips whose `contrast` is under this many times `min_contrast` get no border vertices
+    /// ([`super::StripConfig::border_contrast_ratio`]).
+    pub(crate) contrast_ratio: f32,
 }
 
 /// An edge point with the square (observed index: square `j` lies between columns `j` and `j + 1`) it was
@@ -316,10 +313,10 @@ fn plausible(x: P, pred: P, from: P, expected: f64, s: f64) -> bool {
 }
 
 /// All border vertices of an identified row that can be measured (see the module documentation).
-pub fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
+pub(crate) fn border_vertices(img: &GreyImage, row: &Row) -> Vec<BorderVertex> {
     let m = row.m();
     let mut out = Vec::new();
-    if m < 1 || row.contrast < MIN_CONTRAST_RATIO * row.min_contrast {
+    if m < 1 || row.contrast < row.contrast_ratio * row.min_contrast {
         return out;
     }
     let mut long_pts: [Vec<EdgePoint>; 2] = [Vec::new(), Vec::new()];
