@@ -8,11 +8,10 @@ use lusar_camera::{
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 fn views() -> PointViews {
-    let board = BoardSpec {
-        cols: 3,
-        rows: 2,
-        square_size: 25.0 / 3.0,
-    };
+    let board = BoardSpec::new(3, 2)
+        .unwrap()
+        .with_square_size(25.0 / 3.0)
+        .unwrap();
     let view = |name: &str, k: f64| PointView {
         name: name.into(),
         points: (0..6)
@@ -154,11 +153,10 @@ fn json_errors() {
 
 #[test]
 fn opencv_txt_views() {
-    let board = BoardSpec {
-        cols: 3,
-        rows: 2,
-        square_size: 30.0,
-    };
+    let board = BoardSpec::new(3, 2)
+        .unwrap()
+        .with_square_size(30.0)
+        .unwrap();
     let txt = "244.1 94.2\n274.5 94.0\n304.9,93.8\n\n244.0 124.6\n274.4 124.4\n304.8 124.2\n";
     let v = PointViews::view_from_opencv_txt_str(txt, "left01.txt", "left01", &board).unwrap();
     assert_eq!(v.points.len(), 6);

@@ -60,6 +60,16 @@ pub enum GeometryError {
     /// Any other invalid argument.
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
+    /// A board specification that is impossible (too few or too many corners on an axis, a bad square size).
+    #[error("invalid board {cols}x{rows} inner corners: {reason}")]
+    InvalidBoard {
+        /// Inner corners per row.
+        cols: u32,
+        /// Inner corners per column.
+        rows: u32,
+        /// What is required.
+        reason: &'static str,
+    },
 }
 
 /// Shorthand for results of this crate.

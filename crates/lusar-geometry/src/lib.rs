@@ -1,7 +1,8 @@
 //! # lusar-geometry
 //!
 //! The mathematics under every other lusar crate: rigid transforms, corresponding-point registration, triangulation,
-//! a sparse Levenberg-Marquardt solver and the paper's statistics.
+//! a sparse Levenberg-Marquardt solver and the paper's statistics; and the checkerboard specification shared by
+//! detection and calibration ([`board`]).
 //!
 //! ## Conventions
 //! - Transforms are named `a_from_b` (`camera_from_probe` maps probe coordinates to camera coordinates) and are
@@ -17,6 +18,7 @@
 )]
 
 pub mod average;
+pub mod board;
 pub mod error;
 pub mod lsq;
 pub mod registration;

@@ -5,6 +5,7 @@
 
 use std::path::PathBuf;
 
+use lusar_geometry::GeometryError;
 use thiserror::Error;
 
 /// Everything that can go wrong in `lusar-vision`.
@@ -46,13 +47,17 @@ pub enum VisionError {
         /// Bytes needed.
         expected: usize,
     },
-    /// The board specification is impossible (too few corners on an axis, too many corners).
-    #[error("invalid board {cols}x{rows} inner corners: {reason}")]
-    InvalidBoard {
-        /// Inner corners per row.
-        cols: u32,
-        /// Inner corners per column.
-        rows: u32,
+    /// The board specification is impossible (too few corners on an axis, too many corners, a bad square size):
+    /// [`crate::BoardSpec::validate`]'s error.
+    #[error(transparent)]
+    Board(#[from] GeometryError),
+    /// The strip specification is impossible (not two squares across, too few or too many along).
+    #[error("invalid strip {squares_long}x{squares_short} squares: {reason}")]
+    InvalidStrip {
+        /// Squares along the strip.
+        squares_long: u32,
+        /// Squares across.
+        squares_short: u32,
         /// What is required.
         reason: &'static str,
     },

@@ -2,6 +2,7 @@
 
 mod common;
 
+use lusar_geometry::GeometryError;
 use lusar_vision::{BoardSpec, DetectorConfig, GreyImage, VisionError, detect_board};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -71,11 +72,12 @@ fn invalid_boards_and_configs_are_errors() {
         let b = BoardSpec {
             cols: c,
             rows: r,
+            square_size: 1.0,
             first_square: lusar_vision::SquareColour::Dark,
         };
         assert!(matches!(
             detect_board(&img, &b, &DetectorConfig::default()),
-            Err(VisionError::InvalidBoard { .. })
+            Err(VisionError::Board(GeometryError::InvalidBoard { .. }))
         ));
     }
     for cfg in [

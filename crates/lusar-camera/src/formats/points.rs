@@ -33,6 +33,9 @@ use serde::{Deserialize, Serialize};
 use super::atomic::{read_text, write_atomic};
 use crate::error::{CameraError, Result};
 
+/// The board of OpenCV-style text files: lusar-geometry's, shared with the detector (`lusar_vision::BoardSpec`).
+pub use lusar_geometry::board::BoardSpec;
+
 /// `format` of a JSON point file.
 pub const POINTS_FORMAT: &str = "lusar-points";
 /// The JSON version handled.
@@ -71,34 +74,6 @@ pub struct PointViews {
     pub image_size: Option<(u32, u32)>,
     /// The views.
     pub views: Vec<PointView>,
-}
-
-/// A chessboard's inner-corner grid for OpenCV-style text files.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BoardSpec {
-    /// Inner corners per row (OpenCV's `patternSize.width`).
-    pub cols: u32,
-    /// Inner corners per column (`patternSize.height`).
-    pub rows: u32,
-    /// Square side (mm or board units).
-    pub square_size: f64,
-}
-
-impl BoardSpec {
-    /// Number of corners.
-    pub fn num_points(&self) -> usize {
-        self.cols as usize * self.rows as usize
-    }
-
-    /// Board coordinates of corner `id` (row-major).
-    pub fn point(&self, id: u32) -> [f64; 3] {
-        let cols = self.cols.max(1);
-        [
-            f64::from(id % cols) * self.square_size,
-            f64::from(id / cols) * self.square_size,
-            0.0,
-        ]
-    }
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -443,7 +418,7 @@ impl PointViews {
     }
 
     /// Reads one OpenCV-style text file (`x y` per line) as a view named `name`; `source` names it in errors. The
-    /// file must hold exactly `board.num_points()` corners.
+    /// file must hold exactly `board.len()` corners.
     pub fn view_from_opencv_txt_str(
         text: &str,
         source: impl AsRef<Path>,
@@ -451,17 +426,9 @@ impl PointViews {
         board: &BoardSpec,
     ) -> Result<PointView> {
         let source = source.as_ref();
-        if !(board.square_size.is_finite() && board.square_size > 0.0)
-            || board.cols == 0
-            || board.rows == 0
-        {
-            return Err(record_error(
-                source,
-                0,
-                "board",
-                format!("{board:?} is not a usable board"),
-            ));
-        }
+        board
+            .validate()
+            .map_err(|e| record_error(source, 0, "board", e.to_string()))?;
         let mut points = Vec::new();
         let mut lines = Vec::new();
         for (i, raw) in text.lines().enumerate() {
@@ -504,7 +471,7 @@ impl PointViews {
             });
             lines.push(ln);
         }
-        if points.len() != board.num_points() {
+        if points.len() != board.len() {
             return Err(record_error(
                 source,
                 lines.last().copied().unwrap_or(0),
@@ -514,7 +481,7 @@ impl PointViews {
                     points.len(),
                     board.cols,
                     board.rows,
-                    board.num_points()
+                    board.len()
                 ),
             ));
         }

@@ -43,9 +43,9 @@ impl StripSpec {
         if self.squares_short != SQUARES_SHORT
             || !(MIN_SQUARES_LONG..=MAX_SQUARES_LONG).contains(&self.squares_long)
         {
-            return Err(VisionError::InvalidBoard {
-                cols: self.squares_long,
-                rows: self.squares_short,
+            return Err(VisionError::InvalidStrip {
+                squares_long: self.squares_long,
+                squares_short: self.squares_short,
                 reason: "a strip needs 2 squares across and 3..=1000 along",
             });
         }
