@@ -10,7 +10,7 @@ venv="${LUSAR_VENV:-$root/target/venv}"
 if [ ! -x "$venv/bin/python" ]; then python3 -m venv "$venv"; fi
 "$venv/bin/python" -c "import cv2, numpy" 2>/dev/null || "$venv/bin/pip" install -q opencv-python-headless==4.10.0.84 numpy
 cd "$root"
-# The rendered images are written by a test.
-cargo test -q -p lusar-vision --test ground_truth write_rendered_cases >/dev/null
+# The rendered images are written by an example.
+cargo run -q --profile bench -p lusar-vision --example rendered_cases -- "$root/target/vision-gt" >/dev/null
 cargo build -q --profile bench -p lusar-vision --example vision_bench
 exec "$venv/bin/python" "$root/bench/vision/compare_opencv.py" --bin "$root/target/release/examples/vision_bench" "$@"

@@ -1,6 +1,7 @@
 //! Strip-marker detection time per 720x486 frame (the da Vinci's SD frame size): the probe's 6x2 and 7x2 strips
 //! rendered through a distorted camera (10-20 px squares, blur 0.7 px, noise 2 grey levels; the poses of
-//! `tests/strip_render.rs`), full views and views cut by the image edge, and a frame with no strip.
+//! `tests/strip_render.rs`), full views and views cut by the image edge, and frames with no strip (blank, rendered
+//! background with noise 2 and 30 grey levels, natural-like: the images of `no_strip_gives_nothing`).
 //!
 //! `cargo bench -p lusar-vision --bench strip`. The target (issue 3) is under 1 ms per frame.
 
@@ -13,6 +14,10 @@ use lusar_vision::{GreyImage, StripConfig, StripSpec, detect_strip};
 #[allow(dead_code, clippy::all)]
 #[path = "../tests/common/render.rs"]
 mod render;
+
+#[allow(dead_code)]
+#[path = "../tests/common/natural.rs"]
+mod natural;
 
 use render::{Scene, render};
 
@@ -65,8 +70,19 @@ fn bench(c: &mut Criterion) {
     }
     let blank = GreyImage::filled(720, 486, 128).unwrap_or_else(|_| unreachable!());
     let empty = render(&scene(7, 15.0, [0.0, 0.0], 0.0, [5000.0, 5000.0], 9)).image;
+    let noisy = render(&Scene {
+        noise: 30.0,
+        ..scene(7, 15.0, [0.0, 0.0], 0.0, [5000.0, 5000.0], 9)
+    })
+    .image;
+    let natural = natural::natural_like(720, 486, 5);
     let spec = StripSpec::new(7, 3.175).unwrap_or_else(|_| unreachable!());
-    for (name, img) in [("blank", &blank), ("no_strip_noise2", &empty)] {
+    for (name, img) in [
+        ("blank", &blank),
+        ("no_strip_noise2", &empty),
+        ("no_strip_noise30", &noisy),
+        ("natural", &natural),
+    ] {
         g.bench_function(name, |b| {
             b.iter(|| detect_strip(black_box(img), &spec, &cfg))
         });

@@ -115,11 +115,7 @@ fn invalid_boards_and_configs_are_errors() {
 
 #[test]
 fn unreadable_non_image_and_empty_inputs_are_typed_errors() {
-    let dir = std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../target/vision-bad-input"
-    ));
-    std::fs::create_dir_all(dir).unwrap();
+    let dir = lusar_testdata::scratch("vision-bad-input");
     assert!(matches!(
         GreyImage::load(dir.join("does-not-exist.png")),
         Err(VisionError::Io { .. })

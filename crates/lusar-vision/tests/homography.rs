@@ -3,13 +3,16 @@
 //! its RMS residual (in pixels: normalised units × fx) measures how well the corners fit a plane seen through the
 //! calibrated camera. Ours are compared with OpenCV's `findChessboardCorners + cornerSubPix(5x5)` on the same images.
 //!
-//! Reads `LUSAR_DATA`; prints `SKIP` and passes if it is absent.
+//! The sample is found through `lusar-testdata` (`LUSAR_DATA` set: a missing file fails; unset and absent: SKIP).
 
 mod common;
 
 use lusar_camera::{CameraModel, StereoRig};
 use lusar_vision::{BoardSpec, DetectorConfig, GreyImage, RefineMethod, detect_board};
 use nalgebra::{DMatrix, Matrix3, Point2, Vector3};
+
+/// Largest ratio of our RMS homography residual to OpenCV's, for either refiner (measured 0.92 and 0.94).
+const MAX_RATIO_TO_OPENCV: f64 = 1.05;
 
 /// RMS homography residual (pixels) of 54 pixel corners in id order.
 fn residual(cam: &CameraModel, corners: &[[f64; 2]], cols: usize) -> f64 {
@@ -81,20 +84,25 @@ fn homography_residuals_ours_vs_opencv() {
             ..DetectorConfig::default()
         };
         let (mut ours, mut theirs) = (Vec::new(), Vec::new());
-        for name in common::stereo_names() {
+        let names = common::stereo_names();
+        for name in &names {
             let cam = if name.starts_with("left") {
                 &rig.left
             } else {
                 &rig.right
             };
             let img = GreyImage::load(dir.join(format!("{name}.jpg"))).unwrap();
-            let det = detect_board(&img, &board, &cfg).unwrap().unwrap();
-            if !det.is_complete() {
-                continue;
-            }
+            let det = detect_board(&img, &board, &cfg)
+                .unwrap()
+                .unwrap_or_else(|| panic!("{method:?} {name}: no board"));
+            assert!(
+                det.is_complete(),
+                "{method:?} {name}: {} of 54 corners",
+                det.corners.len()
+            );
             let mine: Vec<[f64; 2]> = det.corners.iter().map(|c| c.xy).collect();
             ours.push(residual(cam, &mine, 9));
-            theirs.push(residual(cam, &common::opencv_corners(&dir, &name), 9));
+            theirs.push(residual(cam, &common::opencv_corners(&dir, name), 9));
         }
         let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
         println!(
@@ -105,11 +113,11 @@ fn homography_residuals_ours_vs_opencv() {
             rms(&theirs),
             common::median(&theirs)
         );
-        if method == DetectorConfig::default().refine {
-            assert!(
-                rms(&ours) <= rms(&theirs) * 1.05,
-                "our corners fit worse than OpenCV's"
-            );
-        }
+        // Measured: 0.193 px (gradient orthogonality, the default) and 0.196 px (saddle fit) against 0.209 px.
+        assert_eq!(ours.len(), names.len(), "{method:?}: views");
+        assert!(
+            rms(&ours) <= rms(&theirs) * MAX_RATIO_TO_OPENCV,
+            "{method:?}: our corners fit worse than OpenCV's"
+        );
     }
 }

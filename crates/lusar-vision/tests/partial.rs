@@ -67,8 +67,17 @@ fn board_cut_by_the_image_edge_keeps_its_ids() {
     );
 }
 
+/// Fewest corners an identified occluded view must give, and fewest such views of the three (measured: the tall
+/// occluder splits the board and gives nothing; the long thin one leaves 25 corners, the square one 45).
+const OCCLUDED_MIN_CORNERS: usize = 20;
+/// See [`OCCLUDED_MIN_CORNERS`].
+const OCCLUDED_MIN_VIEWS: usize = 2;
+/// Fewest corners over the three occluded views (measured 70).
+const OCCLUDED_MIN_TOTAL: usize = 60;
+
 #[test]
 fn occluded_board_keeps_its_ids_or_gives_nothing() {
+    let mut counts = Vec::new();
     for (k, rect) in [
         (250, 150, 60, 200),
         (150, 200, 400, 40),
@@ -93,8 +102,20 @@ fn occluded_board_keeps_its_ids_or_gives_nothing() {
         }
         let img = GreyImage::from_raw(640, 480, data).unwrap();
         let board = BoardSpec::new(scene.cols, scene.rows).unwrap();
-        check(&format!("occluded {rect:?}"), &img, &r.truth, &board);
+        counts.push(check(&format!("occluded {rect:?}"), &img, &r.truth, &board));
     }
+    let identified = counts
+        .iter()
+        .filter(|&&n| n >= OCCLUDED_MIN_CORNERS)
+        .count();
+    assert!(
+        identified >= OCCLUDED_MIN_VIEWS,
+        "corners per occluded view: {counts:?}"
+    );
+    assert!(
+        counts.iter().sum::<usize>() >= OCCLUDED_MIN_TOTAL,
+        "corners per occluded view: {counts:?}"
+    );
 }
 
 #[test]
@@ -119,8 +140,10 @@ fn interior_view_without_any_board_edge_gives_nothing() {
 }
 
 #[test]
-fn colour_symmetric_board_partial_view_is_right_or_nothing() {
-    // 8x6: cols + rows even, so a 180° turn keeps the colouring; cut views rely on the visible edges alone.
+fn colour_symmetric_board_with_a_cut_side_keeps_its_ids() {
+    // 8x6: cols + rows even, so a 180° turn keeps the colouring; with one side of the board (its outer squares)
+    // cut by the image edge, the ids rest on the three visible sides alone. Every inner corner is in view, and
+    // every one is found (measured: 48 of 48 in both views).
     for (k, shift) in [[-220.0, 0.0], [0.0, 150.0]].iter().enumerate() {
         let scene = Scene {
             square_px: 40.0,
@@ -131,12 +154,14 @@ fn colour_symmetric_board_partial_view_is_right_or_nothing() {
             ..Scene::default()
         };
         let r = render(&scene);
-        check(
+        let visible = r.truth.iter().filter(|t| t.is_some()).count();
+        let n = check(
             &format!("8x6 cut {shift:?}"),
             &r.image,
             &r.truth,
             &BoardSpec::new(8, 6).unwrap(),
         );
+        assert_eq!(n, visible, "8x6 cut {shift:?}: corners found");
     }
 }
 

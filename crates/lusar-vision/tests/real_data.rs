@@ -1,7 +1,7 @@
 //! The 26 real images of OpenCV's stereo sample: every corner found with OpenCV's id, positions within 0.1 px
 //! (median) and 0.5 px (worst) of OpenCV 4.10's `findChessboardCorners + cornerSubPix(5x5)`.
 //!
-//! Reads `LUSAR_DATA` (default: `shared/data` beside the workspace root); prints `SKIP` and passes if it is absent.
+//! The sample is found through `lusar-testdata` (`LUSAR_DATA` set: a missing file fails; unset and absent: SKIP).
 
 mod common;
 

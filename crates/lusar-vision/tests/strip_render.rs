@@ -11,7 +11,6 @@ use lusar_vision::{
     GreyImage, Roi, SquareColour, StripConfig, StripSpec, VisionError, detect_strip,
     detect_strip_in,
 };
-use std::time::Instant;
 
 fn spec(n: u32) -> StripSpec {
     StripSpec::new(n, 3.175).unwrap()
@@ -59,11 +58,9 @@ struct Stats {
 
 /// Checks every id against the truth (a wrong id fails), returns errors.
 fn check(name: &str, img: &GreyImage, truth: &[Option<[f64; 2]>], sp: &StripSpec) -> Option<Stats> {
-    let t0 = Instant::now();
     let det = detect_strip(img, sp, &StripConfig::default()).unwrap();
-    let dt = t0.elapsed();
     let Some(det) = det else {
-        println!("{name}: nothing ({dt:?})");
+        println!("{name}: nothing");
         return None;
     };
     let vc = sp.squares_long + 1;
@@ -104,7 +101,7 @@ fn check(name: &str, img: &GreyImage, truth: &[Option<[f64; 2]>], sp: &StripSpec
         }
     }
     println!(
-        "{name}: {} of {} points ({} inferred), inner RMS {:.3} px, border RMS {:.3} px, inferred RMS {:.3} ({dt:?})",
+        "{name}: {} of {} points ({} inferred), inner RMS {:.3} px, border RMS {:.3} px, inferred RMS {:.3}",
         st.found,
         sp.len(),
         st.inferred.len(),
@@ -175,9 +172,13 @@ fn wrong_length_gives_nothing() {
     }
 }
 
+/// Fewest points over the eight views of `partial_strips_never_wrong` (measured 174: every view identified, the
+/// 7x2s cut at their far end with 21 of 24 points).
+const PARTIAL_MIN_POINTS: usize = 165;
+
 #[test]
 fn partial_strips_never_wrong() {
-    let mut reported = 0;
+    let (mut reported, mut views, mut identified) = (0, 0, 0);
     for n in [6u32, 7] {
         for (shift, roll) in [
             (-300.0, 0.0),
@@ -190,16 +191,24 @@ fn partial_strips_never_wrong() {
             let r = render(&s);
             let truth = vertex_truth(&s);
             let name = format!("{n}x2 partial shift {shift} roll {roll}");
+            views += 1;
             if let Some(st) = check(&name, &r.image, &truth, &spec(n)) {
                 reported += st.found;
+                identified += 1;
             }
         }
     }
-    println!("partial: {reported} points reported in total");
+    println!("partial: {identified} of {views} views, {reported} points reported in total");
+    assert_eq!(identified, views, "views identified");
+    assert!(
+        reported >= PARTIAL_MIN_POINTS,
+        "{reported} points, at least {PARTIAL_MIN_POINTS} expected"
+    );
 }
 
+/// Blank, natural-like and noise images hold no strip (their detection time is measured in `benches/strip.rs`).
 #[test]
-fn no_strip_nothing_quickly() {
+fn no_strip_gives_nothing() {
     let blank = GreyImage::filled(640, 480, 128).unwrap();
     let natural = common::natural_like(640, 480, 5);
     let mut noise = Scene {
@@ -210,15 +219,12 @@ fn no_strip_nothing_quickly() {
     let noisy = render(&noise).image;
     for (name, img) in [("blank", blank), ("natural", natural), ("noise", noisy)] {
         for n in [6, 7] {
-            let t0 = Instant::now();
             let det = detect_strip(&img, &spec(n), &StripConfig::default()).unwrap();
-            let dt = t0.elapsed();
-            println!(
-                "{name} {n}x2: {:?} in {dt:?}",
-                det.as_ref().map(|d| d.points.len())
+            assert!(
+                det.is_none(),
+                "{name} {n}x2: false strip with {:?} points",
+                det.map(|d| d.points.len())
             );
-            assert!(det.is_none(), "{name}: false strip");
-            assert!(dt.as_secs_f64() < 1.0, "{name}: slow");
         }
     }
 }
@@ -297,6 +303,9 @@ fn random_partial_never_wrong() {
 /// 6x2 whose tape lies just past the image edge. Searched as a 6x2 it must give nothing at every step (the end
 /// beyond the last inner corner is then out of the image or shows the pattern continuing, never tape); searched as
 /// a 7x2, every id it gives must be right.
+/// Fewest of the 48 steps of `cut_longer_strip_is_not_a_shorter_one` identified as the 7x2 they are (measured 48).
+const CUT_MIN_AS_SEVEN: usize = 46;
+
 #[test]
 fn cut_longer_strip_is_not_a_shorter_one() {
     let (mut as_seven, mut steps) = (0, 0);
@@ -325,6 +334,11 @@ fn cut_longer_strip_is_not_a_shorter_one() {
         }
     }
     println!("cut 7x2: {as_seven} of {steps} steps identified as 7x2, none as 6x2");
+    // Measured: all 48 (a cut 7x2 keeps an end with tape and at least three inner corners at every step).
+    assert!(
+        as_seven >= CUT_MIN_AS_SEVEN,
+        "only {as_seven} of {steps} steps identified as 7x2"
+    );
 }
 
 /// The region search (for video: around the predicted pose) finds the same points as the whole-image search, in
