@@ -3,16 +3,16 @@
 //! ## Method
 //! 1. 4-connected components brighter than `median + min_contrast` (the image's median grey: the background).
 //! 2. Each component is cut at its own half maximum: `b + ½ (peak − b)`, `b` the median grey of the outline of its
-//!    bounding box grown by [`CENTROID_GROW_PX`]; the 4-connected region above it around the peak is the blob. A
+//!    bounding box grown by `CENTROID_GROW_PX`; the 4-connected region above it around the peak is the blob. A
 //!    threshold per blob, not per image: a sphere lit less (farther from the light, a darker part of the image)
 //!    is not lost to a brighter one (an image-wide threshold half way to the brightest structure lost the dimmest
 //!    of the virtual lab's four fiducials, contrast 29 against 158). Regions touching the image border are dropped
 //!    (their centre would be biased), so are those whose area is outside `[π r_min², π r_max²]`.
 //! 3. Shape: the region's second central moments give its ellipse (semi-axes `a ≥ b`, `a = 2√λ₁`,
 //!    `b = 2√λ₂` for a uniform ellipse); kept when `b / a ≥ min_axis_ratio` (a sphere images as a near-circle, an
-//!    ellipse away from the centre of a wide-angle lens) and `area / (π a b)` is within [`FILL_TOLERANCE`] of 1
+//!    ellipse away from the centre of a wide-angle lens) and `area / (π a b)` is within `FILL_TOLERANCE` of 1
 //!    (an ellipse, not a ring or a blot).
-//! 4. Centre: the grey-level-weighted centroid over the component's bounding box grown by [`CENTROID_GROW_PX`],
+//! 4. Centre: the grey-level-weighted centroid over the component's bounding box grown by `CENTROID_GROW_PX`,
 //!    with weights `max(I − background, 0)`, `background` the median grey of that box's outline. This uses the
 //!    blob's anti-aliased edge, so the centre is sub-pixel (about 0.02 px on a rendered disc of radius 6 px).
 //!
@@ -26,9 +26,9 @@ use crate::image::GreyImage;
 
 /// Largest relative departure of `area / (π a b)` from 1 for an ellipse (a digitised disc of radius 2 px is within
 /// ~15 %).
-pub const FILL_TOLERANCE: f64 = 0.25;
+pub(crate) const FILL_TOLERANCE: f64 = 0.25;
 /// Growth (px) of a blob's bounding box for its centroid: covers the anti-aliased edge below the threshold.
-pub const CENTROID_GROW_PX: u32 = 2;
+pub(crate) const CENTROID_GROW_PX: u32 = 2;
 
 /// Options of [`detect_blobs`].
 #[derive(Debug, Clone, PartialEq)]

@@ -18,4 +18,4 @@
 //! The detector ignores [`BoardSpec::square_size`] (it works in pixels); an invalid board is a
 //! [`crate::VisionError::Board`].
 
-pub use lusar_geometry::board::{BoardSpec, MAX_CORNERS_PER_AXIS, SquareColour};
+pub use lusar_geometry::board::{BoardSpec, SquareColour};

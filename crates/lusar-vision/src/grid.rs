@@ -2,10 +2,10 @@
 //!
 //! ## Method
 //! 1. **Links.** For each candidate `c` with edge directions `e1, e2`, each of the four rays `±e1, ±e2` is linked to
-//!    the nearest candidate `q` (among the [`NEIGHBOURS_SEARCHED`] nearest) such that `q - c` lies within
-//!    [`LINK_ANGLE_TOLERANCE_RAD`] of the ray, one of `q`'s own edge directions is parallel to `q - c` within the
+//!    the nearest candidate `q` (among the `NEIGHBOURS_SEARCHED` nearest) such that `q - c` lies within
+//!    `LINK_ANGLE_TOLERANCE_RAD` of the ray, one of `q`'s own edge directions is parallel to `q - c` within the
 //!    same tolerance, and the segment `c q` is a single edge: sampled at five points along it, the two sides
-//!    (offset perpendicular by a fifth of its length) differ by at least [`EDGE_CONTRAST_FRACTION`] of the corners'
+//!    (offset perpendicular by a fifth of its length) differ by at least `EDGE_CONTRAST_FRACTION` of the corners'
 //!    contrast, always with the same sign. The sign test rejects links that skip a corner: the squares on each side
 //!    swap colour at every corner passed. Only mutual links are kept.
 //! 2. **Growing by ids.** From a seed with four links the grid grows breadth-first: each node carries its local
@@ -14,10 +14,10 @@
 //!    would get two ids, or an id two candidates, is a conflict: the component is rejected (a dropped board is better
 //!    than a wrong id).
 //! 3. **Geometric check.** A node whose second difference along a row or column exceeds
-//!    [`MAX_SECOND_DIFFERENCE`] of the local spacing is dropped.
+//!    `MAX_SECOND_DIFFERENCE` of the local spacing is dropped.
 //! 4. **Prediction.** Missing ids (holes, and rows or columns beyond the current extent) are predicted by quadratic
 //!    extrapolation along rows/columns (`p(k+1) = 3p(k) - 3p(k-1) + p(k-2)`, or linear with two nodes) and accepted
-//!    only if a saddle is confirmed there by [`crate::saddle::ring_contrast`] and the edge test to the neighbour.
+//!    only if a saddle is confirmed there by `crate::saddle::ring_contrast` and the edge test to the neighbour.
 //!
 //! These steps only use local square-size estimates (neighbour distances), so they apply to any grid-like target,
 //! including 2-row strips.
@@ -28,22 +28,22 @@ use crate::saddle::{RING_RADIUS_PX, ResponseMap, Saddle, ring_contrast};
 
 /// Candidates examined per candidate when linking: the four edge neighbours and four diagonals, plus room for
 /// distractors and foreshortening.
-pub const NEIGHBOURS_SEARCHED: usize = 10;
+pub(crate) const NEIGHBOURS_SEARCHED: usize = 10;
 /// Angle tolerance of a link (radians, 15°): barrel distortion bends an edge between neighbouring corners by a few
 /// degrees; the diagonal neighbours lie 30° or more off an edge even at 60° of perspective.
-pub const LINK_ANGLE_TOLERANCE_RAD: f32 = 0.26;
+pub(crate) const LINK_ANGLE_TOLERANCE_RAD: f32 = 0.26;
 /// Fraction of the smaller corner contrast that the two sides of a linked edge must differ by.
-pub const EDGE_CONTRAST_FRACTION: f32 = 0.35;
+pub(crate) const EDGE_CONTRAST_FRACTION: f32 = 0.35;
 /// Largest second difference `|p(k+1) - 2p(k) + p(k-1)|` as a fraction of the mean spacing (barrel distortion and
 /// strong perspective give well under 0.15; a node on a wrong candidate gives about 0.5 or more).
-pub const MAX_SECOND_DIFFERENCE: f64 = 0.3;
+pub(crate) const MAX_SECOND_DIFFERENCE: f64 = 0.3;
 /// Neighbourhood (in ids, Chebyshev) of the local affine fit used to check each node.
-pub const AFFINE_RADIUS: i32 = 2;
+pub(crate) const AFFINE_RADIUS: i32 = 2;
 /// Largest allowed miss of the local affine prediction, as a fraction of the local spacing. Over two squares a 60°
 /// perspective bends the grid by about 0.15 spacing; barrel distortion by less.
-pub const MAX_AFFINE_MISFIT: f64 = 0.35;
+pub(crate) const MAX_AFFINE_MISFIT: f64 = 0.35;
 /// Shortest link (pixels): closer candidates are duplicates of one corner.
-pub const MIN_LINK_PX: f32 = 3.5;
+pub(crate) const MIN_LINK_PX: f32 = 3.5;
 /// Edge neighbours are searched up to this multiple of the nearest candidate's distance: the two axes of a square
 /// seen at 60° differ by 2x, and the nearest candidate is at least the shorter axis away.
 const NEIGHBOUR_REACH: f32 = 3.0;
@@ -97,7 +97,7 @@ pub struct Grid {
 
 /// `sqrt(x² + y²)` without libm's slow, overflow-proof `hypot` (pixel coordinates never overflow).
 #[inline]
-pub fn len2d(x: f64, y: f64) -> f64 {
+pub(crate) fn len2d(x: f64, y: f64) -> f64 {
     (x * x + y * y).sqrt()
 }
 
@@ -186,7 +186,12 @@ impl Buckets {
 }
 
 /// The edge test between two corner positions: `Some(sign)` if the segment is one edge with a consistent side.
-pub fn edge_between(map: &ResponseMap, a: [f32; 2], b: [f32; 2], min_step: f32) -> Option<f32> {
+pub(crate) fn edge_between(
+    map: &ResponseMap,
+    a: [f32; 2],
+    b: [f32; 2],
+    min_step: f32,
+) -> Option<f32> {
     let d = sub(b, a);
     let len = norm(d);
     if !(len > 1.0) {
@@ -262,7 +267,7 @@ pub fn link(map: &ResponseMap, cands: &[Saddle], max_link_px: f32) -> Links {
 
 /// The result of growing one connected component.
 #[derive(Debug, Clone)]
-pub struct Component {
+pub(crate) struct Component {
     /// Candidate index by id.
     pub ids: IdMap<GridId, usize>,
     /// Whether growing met a conflict (then the component must not be trusted).
@@ -276,7 +281,7 @@ fn unit(v: [f32; 2]) -> [f32; 2] {
 
 /// Grows the component of `seed` by ids (see the module documentation). `None` if the seed does not have two
 /// opposite pairs of links.
-pub fn grow(cands: &[Saddle], links: &Links, seed: usize) -> Option<Component> {
+pub(crate) fn grow(cands: &[Saddle], links: &Links, seed: usize) -> Option<Component> {
     let p = |k: usize| [cands[k].x, cands[k].y];
     let nb = &links.neighbours[seed];
     if nb.len() < 2 {
@@ -358,7 +363,7 @@ impl Grid {
     }
 
     /// Mean distance from `id` to its present 4-neighbours (the local square size), `None` without neighbours.
-    pub fn local_spacing(&self, id: GridId) -> Option<f64> {
+    pub(crate) fn local_spacing(&self, id: GridId) -> Option<f64> {
         let p = self.nodes.get(&id)?;
         let mut sum = 0.0;
         let mut n = 0;
@@ -372,7 +377,7 @@ impl Grid {
     }
 
     /// Shortest distance from `id` to a present 4-neighbour.
-    pub fn min_spacing(&self, id: GridId) -> Option<f64> {
+    pub(crate) fn min_spacing(&self, id: GridId) -> Option<f64> {
         let p = self.nodes.get(&id)?;
         [(1, 0), (-1, 0), (0, 1), (0, -1)]
             .iter()
@@ -383,7 +388,7 @@ impl Grid {
 
     /// Position predicted for `id` from the nodes before it along a row or column (quadratic from three, linear
     /// from two), averaged over the directions available; `None` if no direction has two nodes.
-    pub fn predict(&self, id: GridId) -> Option<[f64; 2]> {
+    pub(crate) fn predict(&self, id: GridId) -> Option<[f64; 2]> {
         let mut sum = [0.0; 2];
         let mut n = 0.0;
         for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
@@ -412,7 +417,7 @@ impl Grid {
     /// Removes outer rows and columns holding fewer than half the nodes of the grid's full width (height) while the
     /// grid is larger than `long x short` (either way round): stray nodes linked onto a board's outside. A grid that
     /// is still too large afterwards is the wrong board, and `false` is returned.
-    pub fn trim_to(&mut self, long: i32, short: i32) -> bool {
+    pub(crate) fn trim_to(&mut self, long: i32, short: i32) -> bool {
         loop {
             let Some((i0, j0, i1, j1)) = self.bounds() else {
                 return false;
@@ -449,7 +454,7 @@ impl Grid {
     /// The position of `id` predicted by an affine map `(i, j) -> (x, y)` fitted by least squares to the other nodes
     /// within [`AFFINE_RADIUS`] ids, and the fitted map's shorter axis length (the local spacing); `None` with fewer
     /// than four nodes or a degenerate fit.
-    pub fn affine_prediction(&self, id: GridId) -> Option<([f64; 2], f64)> {
+    pub(crate) fn affine_prediction(&self, id: GridId) -> Option<([f64; 2], f64)> {
         // Normal equations of [i j 1] -> x and -> y, ids relative to `id`.
         let mut m = [[0.0f64; 3]; 3];
         let mut bx = [0.0f64; 3];
@@ -506,7 +511,7 @@ impl Grid {
     /// Removes, worst first, nodes that miss the affine prediction from their neighbours (see
     /// [`Grid::affine_prediction`]) by more than [`MAX_AFFINE_MISFIT`] of the local spacing. A node on the wrong
     /// corner misses by about one spacing; lens distortion and perspective over two squares by far less.
-    pub fn drop_misfits(&mut self) -> usize {
+    pub(crate) fn drop_misfits(&mut self) -> usize {
         let mut dropped = 0;
         loop {
             let worst = self
@@ -532,7 +537,7 @@ impl Grid {
 
     /// Drops nodes whose second difference along a row or column is too large (see [`MAX_SECOND_DIFFERENCE`]).
     /// Returns how many were dropped.
-    pub fn drop_inconsistent(&mut self) -> usize {
+    pub(crate) fn drop_inconsistent(&mut self) -> usize {
         let mut bad = Vec::new();
         for (&(i, j), p) in &self.nodes {
             for (di, dj) in [(1, 0), (0, 1)] {
@@ -559,7 +564,7 @@ impl Grid {
 
 /// Checks that `pos` (pixels) is an X-junction whose edges run along the grid axes `ai`, `aj` (unit image vectors):
 /// returns the ring contrast. The ring radius is capped at a quarter of the local spacing for small squares.
-pub fn confirm_saddle(
+pub(crate) fn confirm_saddle(
     map: &ResponseMap,
     pos: [f64; 2],
     ai: [f32; 2],

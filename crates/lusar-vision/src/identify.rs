@@ -28,14 +28,14 @@ use crate::saddle::ResponseMap;
 
 /// How far beyond a side, in squares, the margin is sampled: past the outer row of squares (which ends at 1.0) by a
 /// fifth of a square, so margins down to a third of a square (OpenCV's sample board) are seen.
-pub const MARGIN_SAMPLE_SQUARES: f64 = 1.2;
+pub(crate) const MARGIN_SAMPLE_SQUARES: f64 = 1.2;
 /// A margin sample counts as bright (or dark) if it lies this fraction of the local contrast above (below) the
 /// local mid-level.
-pub const MARGIN_DECISION_FRACTION: f32 = 0.25;
+pub(crate) const MARGIN_DECISION_FRACTION: f32 = 0.25;
 /// Where, in squares beyond a side, a continuing board's next row of squares is sampled (its centre).
-pub const FAR_SAMPLE_SQUARES: f64 = 1.5;
+pub(crate) const FAR_SAMPLE_SQUARES: f64 = 1.5;
 /// Smallest contrast (grey levels) between the last two rows of squares for a side to be judged at all.
-pub const MIN_SIDE_CONTRAST: f32 = 10.0;
+pub(crate) const MIN_SIDE_CONTRAST: f32 = 10.0;
 
 /// Three consecutive nodes on a line perpendicular to a side, the third optional.
 type NodeLine = ([f64; 2], [f64; 2], Option<[f64; 2]>);
@@ -64,7 +64,7 @@ pub struct Placement {
 
 impl Placement {
     /// The board `(c, r)` of local `(a, b)`.
-    pub fn map(&self, a: i64, b: i64) -> (i64, i64) {
+    pub(crate) fn map(&self, a: i64, b: i64) -> (i64, i64) {
         match self.turns {
             0 => (self.ox + a, self.oy + b),
             1 => (self.ox - b, self.oy + a),

@@ -3,7 +3,7 @@
 //! ## Conventions
 //! Row-major, one byte per pixel, no padding: pixel `(x, y)` is `data[y * width + x]`. Pixel `(0, 0)` is the centre
 //! of the top-left pixel, x to the right, y down (OpenCV's convention): the pixel `(x, y)` covers the square
-//! `[x - 0.5, x + 0.5] x [y - 0.5, y + 0.5]`, and [`GreyImage::bilinear`] at integer coordinates returns the pixel's
+//! `[x - 0.5, x + 0.5] x [y - 0.5, y + 0.5]`, and `GreyImage::bilinear` at integer coordinates returns the pixel's
 //! value exactly. Colour files are converted to luma by the `image` crate (Rec. 709 weights).
 
 use std::path::Path;
@@ -129,7 +129,7 @@ impl GreyImage {
 
     /// The pixel at `(x, y)` with coordinates clamped into the image (edge pixels repeat outwards).
     #[inline]
-    pub fn get_clamped(&self, x: i64, y: i64) -> u8 {
+    pub(crate) fn get_clamped(&self, x: i64, y: i64) -> u8 {
         let xi = x.clamp(0, self.width as i64 - 1) as usize;
         let yi = y.clamp(0, self.height as i64 - 1) as usize;
         self.data[yi * self.width as usize + xi]
@@ -138,7 +138,7 @@ impl GreyImage {
     /// Bilinear interpolation at `(x, y)` (pixel centres at integers), edge pixels repeated outwards; `NaN` input
     /// gives the top-left pixel's neighbourhood rather than a panic.
     #[inline]
-    pub fn bilinear(&self, x: f32, y: f32) -> f32 {
+    pub(crate) fn bilinear(&self, x: f32, y: f32) -> f32 {
         let x = if x.is_finite() { x } else { 0.0 };
         let y = if y.is_finite() { y } else { 0.0 };
         // Floor without a libm call (the x86-64 baseline has no rounding instruction); huge values saturate.
@@ -207,7 +207,7 @@ impl GreyImage {
     }
 
     /// A copy of the pixels in `roi` (clipped to the image); `None` if nothing of it is inside.
-    pub fn crop(&self, roi: Roi) -> Option<GreyImage> {
+    pub(crate) fn crop(&self, roi: Roi) -> Option<GreyImage> {
         let r = roi.clipped(self.width, self.height)?;
         let (x0, w) = (r.x as usize, r.width as usize);
         let sw = self.width as usize;
@@ -220,7 +220,7 @@ impl GreyImage {
 
     /// Whether `(x, y)` lies at least `margin` pixels inside the image's pixel centres.
     #[inline]
-    pub fn contains(&self, x: f32, y: f32, margin: f32) -> bool {
+    pub(crate) fn contains(&self, x: f32, y: f32, margin: f32) -> bool {
         x >= margin
             && y >= margin
             && x <= self.width as f32 - 1.0 - margin
@@ -244,7 +244,7 @@ pub struct Roi {
 
 impl Roi {
     /// The whole of `image`.
-    pub fn full(image: &GreyImage) -> Self {
+    pub(crate) fn full(image: &GreyImage) -> Self {
         Roi {
             x: 0,
             y: 0,
@@ -254,7 +254,7 @@ impl Roi {
     }
 
     /// The part inside a `width x height` image, `None` if nothing is left.
-    pub fn clipped(&self, width: u32, height: u32) -> Option<Roi> {
+    pub(crate) fn clipped(&self, width: u32, height: u32) -> Option<Roi> {
         let x1 = self.x.saturating_add(self.width).min(width);
         let y1 = self.y.saturating_add(self.height).min(height);
         (self.x < x1 && self.y < y1).then(|| Roi {
@@ -267,7 +267,12 @@ impl Roi {
 
     /// The pixels within `margin` of the box `[x0, x1] x [y0, y1]` (pixel positions), clipped to a `width x height`
     /// image; `None` if that is empty or a bound is not finite.
-    pub fn around([x0, y0, x1, y1]: [f32; 4], margin: f32, width: u32, height: u32) -> Option<Roi> {
+    pub(crate) fn around(
+        [x0, y0, x1, y1]: [f32; 4],
+        margin: f32,
+        width: u32,
+        height: u32,
+    ) -> Option<Roi> {
         if !(x0.is_finite() && y0.is_finite() && x1.is_finite() && y1.is_finite()) {
             return None;
         }
@@ -298,7 +303,7 @@ impl Roi {
     }
 
     /// Number of pixels.
-    pub fn area(&self) -> usize {
+    pub(crate) fn area(&self) -> usize {
         self.width as usize * self.height as usize
     }
 }

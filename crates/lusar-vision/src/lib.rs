@@ -49,7 +49,7 @@ pub mod identify;
 pub mod image;
 pub mod refine;
 pub mod saddle;
-pub mod scratch;
+mod scratch;
 pub mod strip;
 
 pub use blob::{Blob, BlobConfig, detect_blobs};

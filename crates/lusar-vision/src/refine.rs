@@ -22,9 +22,9 @@
 use crate::image::GreyImage;
 
 /// Iterations allowed before giving up (both refiners settle in 2-6 on real corners).
-pub const MAX_ITERATIONS: usize = 25;
+pub(crate) const MAX_ITERATIONS: usize = 25;
 /// Convergence: the step below which the estimate is considered settled (pixels); far below the accuracy reached.
-pub const CONVERGED_STEP_PX: f64 = 5e-3;
+pub(crate) const CONVERGED_STEP_PX: f64 = 5e-3;
 
 /// Which sub-pixel refiner to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,7 +37,7 @@ pub enum RefineMethod {
 
 /// A refined corner.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Refined {
+pub(crate) struct Refined {
     /// x (pixels).
     pub x: f64,
     /// y (pixels).
@@ -48,7 +48,7 @@ pub struct Refined {
 
 /// Refines the saddle near `(x, y)` with half window `half` (pixels); `None` if the refiner fails (flat patch,
 /// no saddle, or the estimate leaves the window).
-pub fn refine(
+pub(crate) fn refine(
     image: &GreyImage,
     x: f64,
     y: f64,

@@ -13,7 +13,7 @@
 //! `Bxy(0) = C / (π σ²)`.
 //!
 //! Candidates are the 3x3 local maxima of `R` above `max(RESPONSE_FLOOR, rel · max R)`. Each is then checked on a ring
-//! of radius [`RING_RADIUS_PX`] of `B`: the four samples on the bisectors of its two edges must form two opposite
+//! of radius `RING_RADIUS_PX` of `B`: the four samples on the bisectors of its two edges must form two opposite
 //! pairs (bright, bright / dark, dark) with a contrast of at least `min_contrast`, and the four samples on the edges
 //! themselves must lie near the mean (an edge passes through them). Blobs, edges, noise and texture fail one of these.
 //!
@@ -26,17 +26,17 @@ use crate::scratch;
 
 /// Radius of the validation ring (pixels). 3 px keeps the bisector samples (at 2.1 px from each edge of a right-angled
 /// corner) inside squares as small as 8 px, and clear of the edge blur (σ up to 1.5 px) of larger ones.
-pub const RING_RADIUS_PX: f32 = 3.0;
+pub(crate) const RING_RADIUS_PX: f32 = 3.0;
 /// Smallest absolute saddle response kept, in grey levels² (after the binomial smoothing). An ideal corner of contrast
 /// `C` gives `R ≈ (C/π)² ≈ 0.1 C²`; 10 corresponds to a contrast of about 10 grey levels, below any usable corner.
-pub const RESPONSE_FLOOR: f32 = 10.0;
+pub(crate) const RESPONSE_FLOOR: f32 = 10.0;
 /// Largest allowed asymmetry `|q1 - q3|` (and `|q2 - q4|`) of opposite bisector samples, as a fraction of the
 /// contrast: opposite squares of an X-junction have the same colour; perspective and light gradients make them
 /// differ by much less than half the contrast.
-pub const RING_SYMMETRY_TOLERANCE: f32 = 0.5;
+pub(crate) const RING_SYMMETRY_TOLERANCE: f32 = 0.5;
 /// Largest allowed distance of an on-edge ring sample from the ring's mean, as a fraction of the contrast (an edge
 /// sampled at its centre gives the mean; curvature and blur shift it by a fraction of that).
-pub const RING_EDGE_TOLERANCE: f32 = 0.45;
+pub(crate) const RING_EDGE_TOLERANCE: f32 = 0.45;
 /// The eight ring samples of the direction-free pre-check: radius 2 (the response border of 2 px keeps them inside).
 const PRECHECK_OFFSETS: [(isize, isize); 8] = [
     (2, 0),
@@ -56,13 +56,13 @@ const PRECHECK_CONTRAST_FRACTION: f32 = 0.4;
 /// the spread), while noise's opposite samples are unrelated.
 const PRECHECK_ASYMMETRY: f32 = 0.75;
 /// Row step of the noise estimate (every 4th row is plenty for a median).
-pub const NOISE_ROW_STEP: usize = 4;
+pub(crate) const NOISE_ROW_STEP: usize = 4;
 /// The smallest ring contrast is at least this many times the noise level of [`noise_level`]: the ring contrast of
 /// pure noise after the smoothing has σ ≈ 0.3 σ_noise ≈ 0.3 × the level, so 2.5 × the level is about 8 of its σ.
 pub const NOISE_CONTRAST_FACTOR: f32 = 2.5;
 /// Hard cap on candidates kept (strongest first): bounds the work on texture or noise; a 30x30-corner board with
 /// as many distractors fits well within it.
-pub const MAX_CANDIDATES: usize = 2000;
+pub(crate) const MAX_CANDIDATES: usize = 2000;
 
 /// One saddle candidate (full-resolution pixels).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,7 +83,7 @@ pub struct Saddle {
 ///
 /// All positions taken and returned are in the **full-resolution** image's pixels; at half resolution (`scale` 2)
 /// pixel `(x, y)` of the level is centred at `(2x + 0.5, 2y + 0.5)`. The map covers the level's pixels
-/// `x0..x0 + width`, `y0..y0 + height` (the whole level unless made by [`ResponseMap::compute_roi`]); its buffers are
+/// `x0..x0 + width`, `y0..y0 + height` (the whole level unless made by `ResponseMap::compute_roi`); its buffers are
 /// indexed from that origin. The smoothing reads the image beyond the region (edges repeated only at the image's
 /// border), so a region's map equals the whole image's map inside it.
 #[derive(Debug)]
@@ -179,7 +179,7 @@ impl ResponseMap {
 
     /// As [`ResponseMap::compute_level`], over the region `roi` of `image` only (pixels of `image`, i.e. of the
     /// level); a region reaching beyond the image is clipped to it (an empty one gives an empty map).
-    pub fn compute_roi(image: &GreyImage, scale: usize, roi: Roi) -> Self {
+    pub(crate) fn compute_roi(image: &GreyImage, scale: usize, roi: Roi) -> Self {
         let roi = roi.clipped(image.width(), image.height()).unwrap_or(Roi {
             x: 0,
             y: 0,
@@ -263,7 +263,7 @@ impl ResponseMap {
 
     /// Full-resolution position of the map pixel `(x, y)` (indices into the region).
     #[inline]
-    pub fn to_full(&self, x: f32, y: f32) -> (f32, f32) {
+    pub(crate) fn to_full(&self, x: f32, y: f32) -> (f32, f32) {
         let s = self.scale as f32;
         (
             s * (x + self.x0 as f32) + 0.5 * (s - 1.0),
@@ -272,7 +272,7 @@ impl ResponseMap {
     }
 
     /// The full-resolution box `[x0, y0, x1, y1]` (pixel positions) that the map's region covers.
-    pub fn full_bounds(&self) -> [f32; 4] {
+    pub(crate) fn full_bounds(&self) -> [f32; 4] {
         let s = self.scale as f32;
         let (x0, y0) = (s * self.x0 as f32, s * self.y0 as f32);
         [
@@ -285,7 +285,7 @@ impl ResponseMap {
 
     /// Bilinear sample of the smoothed image at a full-resolution position (edges of the region repeated).
     #[inline]
-    pub fn sample(&self, x: f32, y: f32) -> f32 {
+    pub(crate) fn sample(&self, x: f32, y: f32) -> f32 {
         let s = self.scale as f32;
         let off = 0.5 * (s - 1.0);
         let x = if x.is_finite() {
@@ -354,7 +354,7 @@ fn lane_max(v: &[f32]) -> f32 {
 }
 
 /// The two asymptotic directions of the quadratic form `[[a, b], [b, c]]` (unit vectors), `None` unless `b² > ac`.
-pub fn asymptotes(a: f32, c: f32, b: f32) -> Option<[[f32; 2]; 2]> {
+pub(crate) fn asymptotes(a: f32, c: f32, b: f32) -> Option<[[f32; 2]; 2]> {
     let m = 0.5 * (a + c);
     let hd = 0.5 * (a - c);
     let amp = (hd * hd + b * b).sqrt();
@@ -370,7 +370,7 @@ pub fn asymptotes(a: f32, c: f32, b: f32) -> Option<[[f32; 2]; 2]> {
 
 /// The ring test at `(x, y)` with edge directions `edges`: the contrast (grey levels, >= 0) if the ring looks like an
 /// X-junction, else `None`.
-pub fn ring_contrast(
+pub(crate) fn ring_contrast(
     map: &ResponseMap,
     x: f32,
     y: f32,
@@ -409,7 +409,7 @@ pub fn ring_contrast(
 }
 
 /// Robust noise level of an image (grey levels): the median of `|I(x+1, y) - I(x, y)|` over every
-/// [`NOISE_ROW_STEP`]-th row. Flat regions dominate any real image, so edges and corners do not move the median; for
+/// `NOISE_ROW_STEP`-th row. Flat regions dominate any real image, so edges and corners do not move the median; for
 /// Gaussian noise of σ it is `0.95 σ`.
 pub fn noise_level(image: &GreyImage) -> f32 {
     let w = image.width() as usize;
@@ -431,7 +431,7 @@ pub fn noise_level(image: &GreyImage) -> f32 {
     0.0
 }
 
-/// Finds saddle candidates in a response map (strongest first, at most [`MAX_CANDIDATES`]).
+/// Finds saddle candidates in a response map (strongest first, at most `MAX_CANDIDATES`).
 ///
 /// `relative_threshold` is the fraction of the largest response a peak must reach, `min_contrast` the smallest ring
 /// contrast (grey levels).
@@ -442,7 +442,7 @@ pub fn find_saddles(map: &ResponseMap, relative_threshold: f32, min_contrast: f3
 /// As [`find_saddles`], also returning how many response peaks passed the direction-free pre-check (evidence of
 /// X-junction-like structure even where the validation ring is too large for the squares, e.g. 8 px squares at half
 /// resolution).
-pub fn find_saddles_counted(
+pub(crate) fn find_saddles_counted(
     map: &ResponseMap,
     relative_threshold: f32,
     min_contrast: f32,
@@ -453,7 +453,7 @@ pub fn find_saddles_counted(
 
 /// What [`search_saddles`] found.
 #[derive(Debug, Clone, Default)]
-pub struct SaddleSearch {
+pub(crate) struct SaddleSearch {
     /// The candidates, strongest first (at most [`MAX_CANDIDATES`]).
     pub saddles: Vec<Saddle>,
     /// How many response peaks passed the direction-free pre-check.
@@ -472,7 +472,7 @@ const SCAN_BLOCK: usize = 16;
 /// centres then passes (centred on the pixel, two opposite samples fall either side of an edge), at the price of
 /// more noise peaks passing too (the interpolation averages their samples). The strip search, which has no grid to
 /// predict a missed corner from, uses it; the board search does not (its "not found" path stays fast on noise).
-pub fn search_saddles(
+pub(crate) fn search_saddles(
     map: &ResponseMap,
     relative_threshold: f32,
     min_contrast: f32,

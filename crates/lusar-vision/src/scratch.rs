@@ -7,14 +7,14 @@
 use std::cell::RefCell;
 
 /// Buffers kept per thread: two maps (half and full resolution) of two buffers each.
-pub const MAX_POOLED: usize = 4;
+pub(crate) const MAX_POOLED: usize = 4;
 
 thread_local! {
     static POOL: RefCell<Vec<Vec<f32>>> = const { RefCell::new(Vec::new()) };
 }
 
 /// A buffer of exactly `len` elements with **unspecified contents** (the caller writes every element it reads).
-pub fn take(len: usize) -> Vec<f32> {
+pub(crate) fn take(len: usize) -> Vec<f32> {
     let reused = POOL.with(|p| {
         let mut p = p.borrow_mut();
         // The smallest pooled buffer that is large enough, else the largest one (it grows once).
@@ -42,7 +42,7 @@ pub fn take(len: usize) -> Vec<f32> {
 }
 
 /// Returns a buffer to this thread's pool (dropped if the pool is full).
-pub fn give(v: Vec<f32>) {
+pub(crate) fn give(v: Vec<f32>) {
     if v.capacity() == 0 {
         return;
     }

@@ -31,7 +31,7 @@
 //! ## Method
 //! 1. (`row`) Saddle candidates ([`crate::saddle`]; at half resolution, and at full resolution only when that
 //!    finds no complete row, near the half resolution's X-junction-like peaks), linked into collinear runs of evenly
-//!    spaced saddles joined by one edge each ([`crate::grid::edge_between`]); the longest run is the strip's inner
+//!    spaced saddles joined by one edge each (`crate::grid::edge_between`); the longest run is the strip's inner
 //!    row.
 //! 2. (`measure`) Inner corners are refined by [`crate::refine`] (half window [`StripConfig::window_ratio`]
 //!    (0.4) x the spacing, then again with that ratio of the smaller of the along and across square sides once the
