@@ -50,9 +50,8 @@ pub mod identify;
 pub mod image;
 pub mod refine;
 pub mod saddle;
-pub mod scratch;
+mod scratch;
 pub mod strip;
-mod strip_border;
 
 pub use blob::{Blob, BlobConfig, detect_blobs};
 pub use board::{BoardSpec, SquareColour};
@@ -63,4 +62,6 @@ pub use detector::{
 pub use error::{Result, VisionError};
 pub use image::{GreyImage, Roi};
 pub use refine::RefineMethod;
-pub use strip::{StripDetection, StripPoint, StripSpec, detect_strip, detect_strip_in};
+pub use strip::{
+    StripConfig, StripDetection, StripPoint, StripSpec, detect_strip, detect_strip_in,
+};

@@ -2,6 +2,7 @@
 
 mod common;
 
+use lusar_geometry::GeometryError;
 use lusar_vision::{BoardSpec, DetectorConfig, GreyImage, VisionError, detect_board};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -71,11 +72,12 @@ fn invalid_boards_and_configs_are_errors() {
         let b = BoardSpec {
             cols: c,
             rows: r,
+            square_size: 1.0,
             first_square: lusar_vision::SquareColour::Dark,
         };
         assert!(matches!(
             detect_board(&img, &b, &DetectorConfig::default()),
-            Err(VisionError::InvalidBoard { .. })
+            Err(VisionError::Board(GeometryError::InvalidBoard { .. }))
         ));
     }
     for cfg in [
@@ -113,11 +115,7 @@ fn invalid_boards_and_configs_are_errors() {
 
 #[test]
 fn unreadable_non_image_and_empty_inputs_are_typed_errors() {
-    let dir = std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../target/vision-bad-input"
-    ));
-    std::fs::create_dir_all(dir).unwrap();
+    let dir = lusar_testdata::scratch("vision-bad-input");
     assert!(matches!(
         GreyImage::load(dir.join("does-not-exist.png")),
         Err(VisionError::Io { .. })

@@ -8,10 +8,9 @@ mod common;
 
 use common::render::{Scene, render};
 use lusar_vision::{
-    DetectorConfig, GreyImage, Roi, SquareColour, StripSpec, VisionError, detect_strip,
+    GreyImage, Roi, SquareColour, StripConfig, StripSpec, VisionError, detect_strip,
     detect_strip_in,
 };
-use std::time::Instant;
 
 fn spec(n: u32) -> StripSpec {
     StripSpec::new(n, 3.175).unwrap()
@@ -59,11 +58,9 @@ struct Stats {
 
 /// Checks every id against the truth (a wrong id fails), returns errors.
 fn check(name: &str, img: &GreyImage, truth: &[Option<[f64; 2]>], sp: &StripSpec) -> Option<Stats> {
-    let t0 = Instant::now();
-    let det = detect_strip(img, sp, &DetectorConfig::default()).unwrap();
-    let dt = t0.elapsed();
+    let det = detect_strip(img, sp, &StripConfig::default()).unwrap();
     let Some(det) = det else {
-        println!("{name}: nothing ({dt:?})");
+        println!("{name}: nothing");
         return None;
     };
     let vc = sp.squares_long + 1;
@@ -104,7 +101,7 @@ fn check(name: &str, img: &GreyImage, truth: &[Option<[f64; 2]>], sp: &StripSpec
         }
     }
     println!(
-        "{name}: {} of {} points ({} inferred), inner RMS {:.3} px, border RMS {:.3} px, inferred RMS {:.3} ({dt:?})",
+        "{name}: {} of {} points ({} inferred), inner RMS {:.3} px, border RMS {:.3} px, inferred RMS {:.3}",
         st.found,
         sp.len(),
         st.inferred.len(),
@@ -170,14 +167,18 @@ fn wrong_length_gives_nothing() {
     for (n, other) in [(6u32, 7u32), (7, 6)] {
         let s = scene(n, 15.0, [10.0, 5.0], 20.0, 1.0, 3);
         let r = render(&s);
-        let det = detect_strip(&r.image, &spec(other), &DetectorConfig::default()).unwrap();
+        let det = detect_strip(&r.image, &spec(other), &StripConfig::default()).unwrap();
         assert!(det.is_none(), "{n}x2 reported as {other}x2");
     }
 }
 
+/// Fewest points over the eight views of `partial_strips_never_wrong` (measured 174: every view identified, the
+/// 7x2s cut at their far end with 21 of 24 points).
+const PARTIAL_MIN_POINTS: usize = 165;
+
 #[test]
 fn partial_strips_never_wrong() {
-    let mut reported = 0;
+    let (mut reported, mut views, mut identified) = (0, 0, 0);
     for n in [6u32, 7] {
         for (shift, roll) in [
             (-300.0, 0.0),
@@ -190,16 +191,24 @@ fn partial_strips_never_wrong() {
             let r = render(&s);
             let truth = vertex_truth(&s);
             let name = format!("{n}x2 partial shift {shift} roll {roll}");
+            views += 1;
             if let Some(st) = check(&name, &r.image, &truth, &spec(n)) {
                 reported += st.found;
+                identified += 1;
             }
         }
     }
-    println!("partial: {reported} points reported in total");
+    println!("partial: {identified} of {views} views, {reported} points reported in total");
+    assert_eq!(identified, views, "views identified");
+    assert!(
+        reported >= PARTIAL_MIN_POINTS,
+        "{reported} points, at least {PARTIAL_MIN_POINTS} expected"
+    );
 }
 
+/// Blank, natural-like and noise images hold no strip (their detection time is measured in `benches/strip.rs`).
 #[test]
-fn no_strip_nothing_quickly() {
+fn no_strip_gives_nothing() {
     let blank = GreyImage::filled(640, 480, 128).unwrap();
     let natural = common::natural_like(640, 480, 5);
     let mut noise = Scene {
@@ -210,15 +219,12 @@ fn no_strip_nothing_quickly() {
     let noisy = render(&noise).image;
     for (name, img) in [("blank", blank), ("natural", natural), ("noise", noisy)] {
         for n in [6, 7] {
-            let t0 = Instant::now();
-            let det = detect_strip(&img, &spec(n), &DetectorConfig::default()).unwrap();
-            let dt = t0.elapsed();
-            println!(
-                "{name} {n}x2: {:?} in {dt:?}",
-                det.as_ref().map(|d| d.points.len())
+            let det = detect_strip(&img, &spec(n), &StripConfig::default()).unwrap();
+            assert!(
+                det.is_none(),
+                "{name} {n}x2: false strip with {:?} points",
+                det.map(|d| d.points.len())
             );
-            assert!(det.is_none(), "{name}: false strip");
-            assert!(dt.as_secs_f64() < 1.0, "{name}: slow");
         }
     }
 }
@@ -297,6 +303,9 @@ fn random_partial_never_wrong() {
 /// 6x2 whose tape lies just past the image edge. Searched as a 6x2 it must give nothing at every step (the end
 /// beyond the last inner corner is then out of the image or shows the pattern continuing, never tape); searched as
 /// a 7x2, every id it gives must be right.
+/// Fewest of the 48 steps of `cut_longer_strip_is_not_a_shorter_one` identified as the 7x2 they are (measured 48).
+const CUT_MIN_AS_SEVEN: usize = 46;
+
 #[test]
 fn cut_longer_strip_is_not_a_shorter_one() {
     let (mut as_seven, mut steps) = (0, 0);
@@ -310,7 +319,7 @@ fn cut_longer_strip_is_not_a_shorter_one() {
                 [sign * along, 0.0]
             };
             let r = render(&s);
-            let det = detect_strip(&r.image, &spec(6), &DetectorConfig::default()).unwrap();
+            let det = detect_strip(&r.image, &spec(6), &StripConfig::default()).unwrap();
             assert!(
                 det.is_none(),
                 "cut 7x2 (roll {roll}, shift {:?}) reported as a 6x2 with {} points",
@@ -325,6 +334,11 @@ fn cut_longer_strip_is_not_a_shorter_one() {
         }
     }
     println!("cut 7x2: {as_seven} of {steps} steps identified as 7x2, none as 6x2");
+    // Measured: all 48 (a cut 7x2 keeps an end with tape and at least three inner corners at every step).
+    assert!(
+        as_seven >= CUT_MIN_AS_SEVEN,
+        "only {as_seven} of {steps} steps identified as 7x2"
+    );
 }
 
 /// The region search (for video: around the predicted pose) finds the same points as the whole-image search, in
@@ -333,7 +347,7 @@ fn cut_longer_strip_is_not_a_shorter_one() {
 fn region_search_matches_the_whole_image() {
     let s = scene(7, 15.0, [10.0, 5.0], 20.0, 1.0, 3);
     let r = render(&s);
-    let cfg = DetectorConfig::default();
+    let cfg = StripConfig::default();
     let whole = detect_strip(&r.image, &spec(7), &cfg)
         .unwrap()
         .expect("whole image: strip");
