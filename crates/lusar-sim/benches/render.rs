@@ -104,7 +104,7 @@ fn bench(c: &mut Criterion) {
     );
     stages(c, "720x486 probe frame", &scene, &probe, &rays, &e);
     let image_from_phantom = (cp * lab.probe_from_image).inverse() * cph;
-    let pin = lusar_sim::phantom::pinhead_centre(&a.phantom);
+    let pin = lusar_sim::nwire_phantom::pinhead_centre(&a.phantom);
     let us = UsScene {
         phantom: &lab.phantom,
         image_from_phantom,

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::apparatus::{Apparatus, Job, Kind};
 use crate::error::{Result, SimError, invalid};
 use crate::frame::GreyFrame;
-use crate::phantom::{phantom_definition, pinhead_centre};
+use crate::nwire_phantom::{phantom_definition, pinhead_centre};
 use crate::poses::{
     ProbePose, RigCameras, UsRequirement, nominal_camera_from_probe, nominal_phantom_from_probe,
     sample_board_views, sample_probe_sweep,

@@ -18,7 +18,7 @@
 //! - **Errors:** [`SimError`], naming the parameter (its path in the apparatus) or the file.
 //!
 //! ## Modules
-//! [`apparatus`] (every figure, the paper preset, TOML), [`rig`] (cameras and the focus model), [`phantom`] (the
+//! [`apparatus`] (every figure, the paper preset, TOML), [`rig`] (cameras and the focus model), [`nwire_phantom`] (the
 //! triple N-wire phantom), [`poses`] (samplers), [`scene`] (camera scenes and visibility), [`render`] (camera and
 //! ultrasound renderers), [`truth`] (ground-truth records), [`dataset`] (the whole dataset on disk), [`plus_xml`]
 //! (the PLUS device set), [`lab`] (planning and rendering parts), [`stereo_pair`] (the probe through any stereo rig,
@@ -34,7 +34,7 @@ pub mod dataset;
 pub mod error;
 pub mod frame;
 pub mod lab;
-pub mod phantom;
+pub mod nwire_phantom;
 pub mod plus_xml;
 pub mod poses;
 pub mod render;

@@ -1,11 +1,11 @@
-//! The phantom's fiducials on rendered probe views: `lusar_tracking::phantom::phantom_from_images` finds the four
+//! The phantom's fiducials on rendered probe views: `lusar_tracking::phantom_registration::phantom_from_images` finds the four
 //! spheres as bright blobs in both images, matches them to the model and registers `camera_from_phantom`, which is
 //! compared with the truth. Run with `--nocapture` for the figures.
 
 use lusar_geometry::transform::difference;
 use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, RigRays};
-use lusar_tracking::phantom::{PhantomConfig, PhantomOutcome, phantom_from_images};
+use lusar_tracking::phantom_registration::{PhantomConfig, PhantomOutcome, phantom_from_images};
 use lusar_vision::GreyImage;
 
 /// Frames per rig.

@@ -15,7 +15,7 @@ use lusar_sim::lab::{Lab, RigRays};
 use lusar_sim::truth::iso;
 use lusar_tracking::detect::{DetectConfig, detect_marker};
 use lusar_tracking::observation::Side;
-use lusar_tracking::optimal::cramer_rao_bound;
+use lusar_tracking::stereo_reprojection::cramer_rao_bound;
 use lusar_tracking::{PoseConfig, PoseMethod, estimate_pose};
 use lusar_vision::GreyImage;
 use nalgebra::{Matrix3, Matrix6, Vector6};
@@ -116,7 +116,10 @@ fn run_frame(
             (params_from_isometry(&p.camera_from_probe) - x_true, t, r)
         })
     };
-    let errors = match (pose(PoseMethod::Paper), pose(PoseMethod::Optimal)) {
+    let errors = match (
+        pose(PoseMethod::TriangulateRegister),
+        pose(PoseMethod::StereoReprojection),
+    ) {
         (Some(a), Some(b)) => Some([a, b]),
         _ => None,
     };

@@ -47,7 +47,7 @@ fn bench(c: &mut Criterion) {
         }
     }
     let paper = PoseConfig {
-        method: PoseMethod::Paper,
+        method: PoseMethod::TriangulateRegister,
         ..PoseConfig::default()
     };
     let optimal = PoseConfig::default();

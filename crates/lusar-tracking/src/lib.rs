@@ -24,11 +24,13 @@
 //!   only veto a detection ([`detect`]).
 //!
 //! ## Modules
-//! [`marker`], [`fiducials`], [`marker_toml`] (`lusar_models`' modules, re-exported), [`observation`] (what a frame shows), [`detect`] (strip search in a stereo pair, ROI), [`pose`] (methods,
-//! results, "not tracked"), [`paper`] (triangulate + register), [`optimal`] (stereo reprojection minimisation,
-//! Cramér-Rao bound), [`planar_pose`] (single-camera start), [`tracker`] (video), [`phantom`] (fiducials,
-//! `camera_from_phantom`), [`rig`] (rig files), [`tracked_sequence`] and [`phantom_record`] (the record files the
-//! next stages read: the tracked pose sequence, the phantom registration), [`error`].
+//! [`marker`], [`fiducials`], [`marker_toml`] (`lusar_models`' modules, re-exported), [`observation`] (what a frame
+//! shows), [`detect`] (strip search in a stereo pair, ROI), [`pose`] (methods, results, "not tracked"),
+//! [`triangulate_register`] (the paper's method: triangulate, then register), [`stereo_reprojection`] (minimise the
+//! reprojection error in both images; Cramér-Rao bound), [`planar_pose`] (single-camera start), [`tracker`]
+//! (video), [`phantom_registration`] (fiducials, `camera_from_phantom`), [`rig`] (rig files), [`tracked_sequence`]
+//! and [`phantom_record`] (the record files the next stages read: the tracked pose sequence, the phantom
+//! registration), [`error`].
 #![deny(missing_docs)]
 #![cfg_attr(
     not(test),
@@ -38,16 +40,16 @@
 pub mod detect;
 pub mod error;
 pub mod observation;
-pub mod optimal;
-pub mod paper;
-pub mod phantom;
 pub mod phantom_record;
+pub mod phantom_registration;
 pub mod planar_pose;
 pub mod pose;
 mod record_file;
 pub mod rig;
+pub mod stereo_reprojection;
 pub mod tracked_sequence;
 pub mod tracker;
+pub mod triangulate_register;
 
 /// The probe marker model (`lusar_models::marker`, re-exported at its old path).
 pub mod marker {

@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
 use crate::fiducials::PhantomFiducials;
-use crate::phantom::PhantomOutcome;
+use crate::phantom_registration::PhantomOutcome;
 use crate::record_file::{
     check_covariance, check_finite, check_header, check_non_negative, parse, read_text,
     record_error, rigid, rows6, to_json, write_text,

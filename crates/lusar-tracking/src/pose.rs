@@ -6,7 +6,7 @@
 //! - Its 6x6 covariance is in the pose parameters `[rx, ry, rz, tx, ty, tz]` of `camera_from_probe` (rotation vector
 //!   in radians, translation in mm; `lusar_geometry::transform`), first-order, for pixel noise of standard deviation
 //!   [`PoseEstimate::sigma_px`] per axis.
-//! - Two methods ([`PoseMethod`]): [`crate::paper`] (triangulate, then absolute orientation) and [`crate::optimal`]
+//! - Two methods ([`PoseMethod`]): [`crate::triangulate_register`] (triangulate, then absolute orientation) and [`crate::stereo_reprojection`]
 //!   (stereo reprojection-error minimisation). [`estimate_pose`] runs the chosen one.
 //! - Too little information is not an error: [`PoseOutcome::NotTracked`] says why ([`NotTracked`]). Errors are for
 //!   unusable input (a non-finite pixel, an invalid configuration).
@@ -16,7 +16,7 @@ use nalgebra::{Isometry3, Matrix6, Point3};
 use crate::error::{Result, TrackingError};
 use crate::marker::ProbeMarker;
 use crate::observation::MarkerObservations;
-use crate::{optimal, paper};
+use crate::{stereo_reprojection, triangulate_register};
 
 /// Default corner noise (px per axis) assumed for covariances: the strip detector's vertices are within about
 /// 0.05 px (inner) to 0.2 px (border) RMS on rendered strips (`lusar_vision::strip`), so 0.1 px is a middle figure.
@@ -39,18 +39,20 @@ pub const MIN_POINT_SPREAD_MM: f64 = 1.0;
 /// Which pose estimator.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PoseMethod {
-    /// The paper's: triangulate the stereo points, register the model to them (absolute orientation).
-    Paper,
-    /// Minimise the reprojection error of the model points in both images at once.
-    Optimal,
+    /// The paper's method: triangulate the stereo points, register the model to them (absolute orientation).
+    /// Its word in files and on the command line is `"paper"`.
+    TriangulateRegister,
+    /// Minimise the reprojection error of the model points in both images at once (the statistically optimal
+    /// estimator under independent pixel noise). Its word in files and on the command line is `"optimal"`.
+    StereoReprojection,
 }
 
 impl PoseMethod {
-    /// `"paper"` or `"optimal"`.
+    /// The method's word in files and on the command line: `"paper"` or `"optimal"`.
     pub fn name(self) -> &'static str {
         match self {
-            PoseMethod::Paper => "paper",
-            PoseMethod::Optimal => "optimal",
+            PoseMethod::TriangulateRegister => "paper",
+            PoseMethod::StereoReprojection => "optimal",
         }
     }
 }
@@ -67,7 +69,7 @@ pub enum SigmaSource {
 /// Options of the pose estimators.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PoseConfig {
-    /// The estimator. Default [`PoseMethod::Optimal`] (the better one, see `docs/tracking.md`).
+    /// The estimator. Default [`PoseMethod::StereoReprojection`] (the better one, see `docs/tracking.md`).
     pub method: PoseMethod,
     /// Corner noise (px per axis) for the covariances. Default [`DEFAULT_CORNER_SIGMA_PX`].
     pub corner_sigma_px: f64,
@@ -94,7 +96,7 @@ pub struct PoseConfig {
 impl Default for PoseConfig {
     fn default() -> Self {
         PoseConfig {
-            method: PoseMethod::Optimal,
+            method: PoseMethod::StereoReprojection,
             corner_sigma_px: DEFAULT_CORNER_SIGMA_PX,
             sigma: SigmaSource::Known,
             weighted_registration: false,
@@ -236,8 +238,12 @@ pub fn estimate_pose(
 ) -> Result<PoseOutcome> {
     config.validate()?;
     match config.method {
-        PoseMethod::Paper => paper::estimate(rig, marker, observations, config),
-        PoseMethod::Optimal => optimal::estimate(rig, marker, observations, config),
+        PoseMethod::TriangulateRegister => {
+            triangulate_register::estimate(rig, marker, observations, config)
+        }
+        PoseMethod::StereoReprojection => {
+            stereo_reprojection::estimate(rig, marker, observations, config)
+        }
     }
 }
 

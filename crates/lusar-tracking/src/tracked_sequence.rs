@@ -258,15 +258,18 @@ struct FileIn {
 /// The file's word for a method.
 fn method_name(m: PoseMethod) -> &'static str {
     match m {
-        PoseMethod::Paper => "paper",
-        PoseMethod::Optimal => "optimal",
+        PoseMethod::TriangulateRegister => "paper",
+        PoseMethod::StereoReprojection => "optimal",
     }
 }
 
 fn method_from_name(name: &str) -> Option<PoseMethod> {
-    [PoseMethod::Paper, PoseMethod::Optimal]
-        .into_iter()
-        .find(|m| method_name(*m) == name)
+    [
+        PoseMethod::TriangulateRegister,
+        PoseMethod::StereoReprojection,
+    ]
+    .into_iter()
+    .find(|m| method_name(*m) == name)
 }
 
 impl TrackedSequence {

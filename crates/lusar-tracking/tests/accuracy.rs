@@ -8,7 +8,7 @@ mod common;
 
 use common::*;
 use lusar_geometry::transform::params_from_isometry;
-use lusar_tracking::optimal::cramer_rao_bound;
+use lusar_tracking::stereo_reprojection::cramer_rao_bound;
 use lusar_tracking::{PoseConfig, PoseMethod, ProbeMarker, estimate_pose};
 use nalgebra::{Matrix3, Matrix6, Vector6};
 use rand::SeedableRng;
@@ -39,9 +39,9 @@ fn optimal_beats_paper_and_reaches_the_crb() {
     let marker = ProbeMarker::paper();
     let poses = reconstruction_poses(7);
     let methods = [
-        (PoseMethod::Paper, false),
-        (PoseMethod::Paper, true),
-        (PoseMethod::Optimal, false),
+        (PoseMethod::TriangulateRegister, false),
+        (PoseMethod::TriangulateRegister, true),
+        (PoseMethod::StereoReprojection, false),
     ];
     let mut acc: Vec<Acc> = methods.iter().map(|_| Acc::default()).collect();
     let mut crb_sum = Matrix6::zeros();

@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use lusar_geometry::lsq::{DEFAULT_CHECK_STEP, check_jacobians};
 use lusar_geometry::transform::params_from_isometry;
-use lusar_tracking::optimal::ReprojectionResidual;
+use lusar_tracking::stereo_reprojection::ReprojectionResidual;
 use lusar_tracking::{
     MarkerObservations, NotTracked, PoseConfig, PoseMethod, PoseOutcome, ProbeMarker, Side,
     TrackerConfig, estimate_pose, track_frame,
@@ -79,7 +79,10 @@ fn partial_views_give_larger_covariance_then_a_reason() {
     for p in full.points() {
         mono.clear(p.id, Side::Right);
     }
-    for method in [PoseMethod::Paper, PoseMethod::Optimal] {
+    for method in [
+        PoseMethod::TriangulateRegister,
+        PoseMethod::StereoReprojection,
+    ] {
         let a = sd_pos(&estimate_pose(&rig, &marker, &full, &cfg(method)).unwrap());
         let b = sd_pos(&estimate_pose(&rig, &marker, &one_face, &cfg(method)).unwrap());
         println!("{method:?}: position sd full {a:.4}, one face {b:.4} mm");
@@ -87,12 +90,12 @@ fn partial_views_give_larger_covariance_then_a_reason() {
         // Part of a strip: a larger covariance still (optimal), or too uncertain to be called tracked (paper).
         let o = estimate_pose(&rig, &marker, &part, &cfg(method)).unwrap();
         match method {
-            PoseMethod::Optimal => {
+            PoseMethod::StereoReprojection => {
                 let c = sd_pos(&o);
                 println!("{method:?}: part of a strip (6 points) position sd {c:.4} mm");
                 assert!(b < c);
             }
-            PoseMethod::Paper => {
+            PoseMethod::TriangulateRegister => {
                 println!("{method:?}: part of a strip: {o:?}");
                 assert!(matches!(
                     o,
@@ -102,7 +105,7 @@ fn partial_views_give_larger_covariance_then_a_reason() {
         }
     }
     // One camera: the paper's method cannot, the optimal one can (larger covariance).
-    let o = estimate_pose(&rig, &marker, &mono, &cfg(PoseMethod::Paper)).unwrap();
+    let o = estimate_pose(&rig, &marker, &mono, &cfg(PoseMethod::TriangulateRegister)).unwrap();
     assert!(
         matches!(
             o,
@@ -110,14 +113,17 @@ fn partial_views_give_larger_covariance_then_a_reason() {
         ),
         "{o:?}"
     );
-    let o = estimate_pose(&rig, &marker, &mono, &cfg(PoseMethod::Optimal)).unwrap();
+    let o = estimate_pose(&rig, &marker, &mono, &cfg(PoseMethod::StereoReprojection)).unwrap();
     let d = sd_pos(&o);
     println!("optimal, left camera only: position sd {d:.4} mm");
     let (rot, pos) =
         lusar_geometry::transform::difference(&o.pose().unwrap().camera_from_probe, &truth);
     assert!(pos < 5.0 * d + 0.01 && rot < 0.05, "{pos} {rot}");
     // Too little: nothing, two points, one row (collinear).
-    for method in [PoseMethod::Paper, PoseMethod::Optimal] {
+    for method in [
+        PoseMethod::TriangulateRegister,
+        PoseMethod::StereoReprojection,
+    ] {
         let o = estimate_pose(&rig, &marker, &MarkerObservations::new(), &cfg(method)).unwrap();
         assert_eq!(o, PoseOutcome::NotTracked(NotTracked::NoMarker));
         let mut two = MarkerObservations::new();

@@ -105,7 +105,7 @@ fn sequence() -> TrackedSequence {
     TrackedSequence::new(
         "rig.json",
         "probe.toml",
-        PoseMethod::Paper,
+        PoseMethod::TriangulateRegister,
         vec![tracked(0), not_tracked(1), tracked(2), tracked(3)],
     )
 }

@@ -72,9 +72,12 @@ fn rendered_pairs_give_the_pose() {
     for (k, truth) in poses.iter().enumerate().take(8) {
         let (l, r) = render_stereo(&rig, truth, k as u64);
         let exact = exact_observations(&rig, &marker, truth);
-        for (m, method) in [PoseMethod::Paper, PoseMethod::Optimal]
-            .into_iter()
-            .enumerate()
+        for (m, method) in [
+            PoseMethod::TriangulateRegister,
+            PoseMethod::StereoReprojection,
+        ]
+        .into_iter()
+        .enumerate()
         {
             let cfg = TrackerConfig {
                 pose: PoseConfig {
@@ -223,7 +226,10 @@ fn timing_per_pose() {
             o.points().len(),
             rep
         );
-        for m in [PoseMethod::Paper, PoseMethod::Optimal] {
+        for m in [
+            PoseMethod::TriangulateRegister,
+            PoseMethod::StereoReprojection,
+        ] {
             let t3 = std::time::Instant::now();
             let out = lusar_tracking::estimate_pose(
                 &rig,

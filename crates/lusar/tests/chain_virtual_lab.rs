@@ -516,7 +516,7 @@ fn merging_the_true_poses_gives_the_labs_own_file() {
     let track = work.join("true-track.json");
     write_tracked_sequence(
         &track,
-        &TrackedSequence::new("truth", "truth", PoseMethod::Optimal, frames),
+        &TrackedSequence::new("truth", "truth", PoseMethod::StereoReprojection, frames),
         false,
     )
     .unwrap();

@@ -130,7 +130,7 @@ fn setup(d: &Path) -> (PathBuf, PathBuf, PathBuf) {
         &TrackedSequence::new(
             "rig.json",
             "probe.toml",
-            PoseMethod::Optimal,
+            PoseMethod::StereoReprojection,
             vec![frame(0, true), frame(1, false), frame(2, true)],
         ),
         false,
@@ -216,7 +216,7 @@ fn merge_bad_input_is_one_line_and_writes_nothing() {
         &TrackedSequence::new(
             "rig.json",
             "probe.toml",
-            PoseMethod::Optimal,
+            PoseMethod::StereoReprojection,
             vec![frame(0, true), frame(1, true)],
         ),
         false,

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use lusar_models::marker_toml::{read_phantom_fiducials, read_probe_marker};
-use lusar_tracking::phantom::{
+use lusar_tracking::phantom_registration::{
     PhantomConfig, phantom_from_images, phantom_from_picked, read_picked,
 };
 use lusar_tracking::{
@@ -69,8 +69,8 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
     let rig = read_rig(rig_path).bad_input()?;
     let marker = read_probe_marker(marker_path).bad_input()?;
     let method = match args.method {
-        TrackMethodArg::Paper => PoseMethod::Paper,
-        TrackMethodArg::Optimal => PoseMethod::Optimal,
+        TrackMethodArg::Paper => PoseMethod::TriangulateRegister,
+        TrackMethodArg::Optimal => PoseMethod::StereoReprojection,
     };
     let config = TrackerConfig {
         pose: PoseConfig {

@@ -16,7 +16,7 @@
 //!   phantom is "not registered" (ambiguous) rather than guessed.
 //!
 //! ## Registration
-//! As the paper's probe method ([`crate::paper::fit_rigid`]): refined triangulation with covariance, absolute
+//! As the paper's probe method ([`crate::triangulate_register::fit_rigid`]): refined triangulation with covariance, absolute
 //! orientation (unweighted, or weighted by the triangulation covariances), covariance by first-order propagation.
 
 use std::path::Path;
@@ -33,8 +33,8 @@ use serde::Deserialize;
 use crate::detect::check_image_sizes;
 use crate::error::{Result, TrackingError};
 use crate::fiducials::PhantomFiducials;
-use crate::paper::{MIN_STEREO_POINTS, fit_rigid};
 use crate::pose::NotTracked;
+use crate::triangulate_register::{MIN_STEREO_POINTS, fit_rigid};
 
 /// Default fiducial-centre noise (px per axis): a blob centroid is good to ~0.05 px on clean discs, a hand-picked
 /// centre to a few tenths; 0.3 px covers both.

@@ -45,12 +45,12 @@ use nalgebra::{Isometry3, Matrix2x6, Matrix3, Matrix6, Point2, Point3, Vector6};
 use crate::error::Result;
 use crate::marker::ProbeMarker;
 use crate::observation::{MarkerObservations, Side};
-use crate::paper::MIN_STEREO_POINTS;
 use crate::planar_pose::planar_pose;
 use crate::pose::{
     MIN_POINT_SPREAD_MM, MIN_POSE_POINTS, NotTracked, PoseConfig, PoseEstimate, PoseMethod,
     PoseOutcome, SigmaSource, conditioning_failure, line_spread_mm,
 };
+use crate::triangulate_register::MIN_STEREO_POINTS;
 
 /// An observation farther than this (px) from its reprojection at the fitted pose is a misplaced or misidentified
 /// corner (a square is ~10 px on the narrow rig): it is dropped and the pose refitted once.
@@ -459,7 +459,7 @@ pub fn refine(
         }));
     }
     Ok(PoseOutcome::Tracked(PoseEstimate {
-        method: PoseMethod::Optimal,
+        method: PoseMethod::StereoReprojection,
         camera_from_probe,
         covariance,
         sigma_px: variance.sqrt(),

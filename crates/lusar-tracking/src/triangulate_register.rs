@@ -31,11 +31,11 @@ use nalgebra::{Matrix3, Matrix3x6, Matrix6, Point3, Vector6};
 use crate::error::Result;
 use crate::marker::ProbeMarker;
 use crate::observation::MarkerObservations;
-use crate::optimal::reprojection_rms;
 use crate::pose::{
     MIN_POINT_SPREAD_MM, NotTracked, PoseConfig, PoseEstimate, PoseMethod, PoseOutcome,
     SigmaSource, conditioning_failure, line_spread_mm,
 };
+use crate::stereo_reprojection::reprojection_rms;
 
 /// Fewest stereo points for the paper's method: three non-collinear points fix a rigid pose.
 pub const MIN_STEREO_POINTS: usize = 3;
@@ -242,7 +242,7 @@ pub fn register_points(
     let ids: Vec<u32> = points.iter().map(|p| p.id).collect();
     let rms = reprojection_rms(rig, marker, observations, &ids, &camera_from_probe);
     Ok(PoseOutcome::Tracked(PoseEstimate {
-        method: PoseMethod::Paper,
+        method: PoseMethod::TriangulateRegister,
         camera_from_probe,
         covariance,
         sigma_px,
