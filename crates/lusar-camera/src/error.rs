@@ -121,13 +121,24 @@ pub enum CameraError {
     /// Calibration: the least-squares solver or its covariance failed.
     #[error("calibration solver: {0}")]
     CalibrationSolver(String),
+    /// Calibration: a step of the solver (named by `context`) refused or failed, for the geometric reason kept as
+    /// its source.
+    #[error("calibration solver: {context}: {source}")]
+    Solver {
+        /// Which step (`"mono refinement"`, `"covariance"`, `"outlier statistics"`, ...).
+        context: String,
+        /// The geometry crate's error.
+        #[source]
+        source: lusar_geometry::GeometryError,
+    },
     /// A file could not be read.
-    #[error("cannot read {path}: {message}")]
+    #[error("cannot read {}: {source}", .path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The operating system's message.
-        message: String,
+        /// The operating system's error.
+        #[source]
+        source: Cause,
     },
     /// A file is not valid YAML (or not the expected structure); the message holds the parser's line and column.
     #[error("{path}: YAML error: {message}")]
@@ -199,13 +210,45 @@ pub enum CameraError {
         path: PathBuf,
     },
     /// A file could not be written (or a chart not drawn into it).
-    #[error("cannot write {path}: {message}")]
+    #[error("cannot write {}: {source}", .path.display())]
     Write {
         /// The file.
         path: PathBuf,
-        /// The operating system's, encoder's or plotter's message.
-        message: String,
+        /// The operating system's, encoder's or plotter's error.
+        #[source]
+        source: Cause,
     },
+}
+
+/// Another library's error (the operating system's, an encoder's, a plotter's) kept as the cause of a
+/// [`CameraError`]: shared, so the error stays `Clone`, and compared by its message, so it stays `PartialEq` (as
+/// the crate's hot-path errors need).
+#[derive(Debug, Clone)]
+pub struct Cause(pub std::sync::Arc<dyn std::error::Error + Send + Sync + 'static>);
+
+impl Cause {
+    /// Keeps `e` as a cause.
+    pub fn new(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self(std::sync::Arc::new(e))
+    }
+}
+
+impl PartialEq for Cause {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.to_string() == other.0.to_string()
+    }
+}
+
+impl std::fmt::Display for Cause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for Cause {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
 }
 
 /// Shorthand for results of this crate.

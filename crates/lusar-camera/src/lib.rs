@@ -62,7 +62,7 @@ pub use calibration::{
     calibrate_mono, calibrate_stereo, refine_stereo,
 };
 pub use distortion::Distortion;
-pub use error::{CameraError, Result};
+pub use error::{CameraError, Cause, Result};
 /// OpenCV FileStorage YAML reading (moved into [`formats`]; this path is kept).
 pub use formats::opencv_yaml;
 pub use formats::{

@@ -90,7 +90,7 @@ impl BoardSpec {
             return bad("needs at least 2 inner corners on each axis");
         }
         if self.cols > MAX_CORNERS_PER_AXIS || self.rows > MAX_CORNERS_PER_AXIS {
-            return bad("more than MAX_CORNERS_PER_AXIS inner corners on an axis");
+            return bad("more than 1000 inner corners on an axis (MAX_CORNERS_PER_AXIS)");
         }
         if !(self.square_size.is_finite() && self.square_size > 0.0) {
             return bad("the square size must be positive and finite");
@@ -130,6 +130,29 @@ impl BoardSpec {
         ]
     }
 
+    /// Distances between horizontally and vertically neighbouring corners of a complete, row-major list of the
+    /// board's corners (`points[id]`): the measured square sizes, e.g. of a triangulated board. `None` when the
+    /// list does not hold [`BoardSpec::len`] points.
+    pub fn neighbour_distances(&self, points: &[nalgebra::Point3<f64>]) -> Option<Vec<f64>> {
+        if points.len() != self.len() {
+            return None;
+        }
+        let (cols, rows) = (self.cols as usize, self.rows as usize);
+        let mut d = Vec::with_capacity(2 * points.len());
+        for r in 0..rows {
+            for c in 0..cols {
+                let i = r * cols + c;
+                if c + 1 < cols {
+                    d.push((points[i + 1] - points[i]).norm());
+                }
+                if r + 1 < rows {
+                    d.push((points[i + cols] - points[i]).norm());
+                }
+            }
+        }
+        Some(d)
+    }
+
     /// Colour of the square whose top-left corner (in board coordinates) is inner corner `(c, r)`; `c, r` may be
     /// `-1` or `cols - 1`, `rows - 1` for the outer squares.
     pub fn square_colour(&self, c: i64, r: i64) -> SquareColour {
@@ -149,6 +172,16 @@ impl BoardSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn neighbour_distances_are_the_square_sizes() {
+        let b = BoardSpec::new(3, 2).unwrap().with_square_size(2.5).unwrap();
+        let pts: Vec<nalgebra::Point3<f64>> = (0..6).map(|i| b.point(i).into()).collect();
+        let d = b.neighbour_distances(&pts).unwrap();
+        assert_eq!(d.len(), 2 * 2 + 3);
+        assert!(d.iter().all(|x| (x - 2.5).abs() < 1e-12), "{d:?}");
+        assert_eq!(b.neighbour_distances(&pts[..5]), None);
+    }
 
     #[test]
     fn ids_points_and_colours() {

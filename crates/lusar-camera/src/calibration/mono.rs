@@ -77,7 +77,10 @@ pub struct MonoCalibration {
 pub(crate) fn solver_error(
     context: &str,
 ) -> impl Fn(lusar_geometry::GeometryError) -> CameraError + '_ {
-    move |e| CameraError::CalibrationSolver(format!("{context}: {e}"))
+    move |e| CameraError::Solver {
+        context: context.to_string(),
+        source: e,
+    }
 }
 
 /// The initial camera matrix and how it was found.
@@ -391,7 +394,10 @@ fn finish(
             "the intrinsics and poses are not all determined by the views ({m}; block 0 is the intrinsics \
              [fx, fy, cx, cy, skew, k1, k2, p1, p2, k3], blocks 1.. the board poses)"
         )),
-        other => CameraError::CalibrationSolver(format!("covariance: {other}")),
+        other => CameraError::Solver {
+            context: "covariance".into(),
+            source: other,
+        },
     })?;
     let mut joint = cov.matrix().clone();
     if let Some(a) = map.aspect {

@@ -74,8 +74,9 @@ pub(crate) fn flag_outliers(
     corner_k: f64,
     view_k: f64,
 ) -> Result<Flags> {
-    let stat = |e: lusar_geometry::GeometryError| {
-        CameraError::CalibrationSolver(format!("outlier statistics: {e}"))
+    let stat = |e: lusar_geometry::GeometryError| CameraError::Solver {
+        context: "outlier statistics".into(),
+        source: e,
     };
     let mut components = Vec::new();
     for (v, (res, act)) in residuals.iter().zip(active).enumerate() {

@@ -12,7 +12,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
         lusar_io::WriteError::Exists { path } => CameraError::FileExists { path },
         e => CameraError::Write {
             path: e.path().to_path_buf(),
-            message: e.to_string(),
+            source: crate::error::Cause::new(e),
         },
     })
 }
@@ -21,6 +21,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
 pub(crate) fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| CameraError::Io {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source: crate::error::Cause::new(e),
     })
 }

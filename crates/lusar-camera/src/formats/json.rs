@@ -258,7 +258,7 @@ fn camera_from_body(b: &CameraBody, source: &Path, what: &str) -> Result<Calibra
 fn to_pretty<T: Serialize>(value: &T, path: &Path) -> Result<String> {
     let mut s = serde_json::to_string_pretty(value).map_err(|e| CameraError::Write {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source: crate::error::Cause::new(e),
     })?;
     s.push('\n');
     Ok(s)

@@ -218,7 +218,7 @@ impl PointViews {
         };
         let mut s = serde_json::to_string_pretty(&f).map_err(|e| CameraError::Write {
             path: "<points>".into(),
-            message: e.to_string(),
+            source: crate::error::Cause::new(e),
         })?;
         s.push('\n');
         Ok(s)

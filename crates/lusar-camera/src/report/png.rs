@@ -53,7 +53,7 @@ fn plot_error(path: &Path, e: lusar_plot::PlotError) -> CameraError {
         lusar_plot::PlotError::Exists { path } => CameraError::FileExists { path },
         other => CameraError::Write {
             path: path.to_path_buf(),
-            message: other.to_string(),
+            source: crate::error::Cause::new(other),
         },
     }
 }
@@ -69,7 +69,7 @@ pub fn write_report(
     data.check(dir)?;
     std::fs::create_dir_all(dir).map_err(|e| CameraError::Write {
         path: dir.to_path_buf(),
-        message: e.to_string(),
+        source: crate::error::Cause::new(e),
     })?;
     let mut written = Vec::new();
     let mut save = |name: &str,

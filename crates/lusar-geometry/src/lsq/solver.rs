@@ -204,12 +204,13 @@ impl Summary {
     }
 }
 
-impl fmt::Display for Summary {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
+impl Summary {
+    /// The summary without its wall-clock time: the same bytes for the same solve on any machine, for files that
+    /// must be reproducible (the [`fmt::Display`] form adds the time).
+    pub fn text_without_time(&self) -> String {
+        format!(
             "LM: {:?} after {} iterations ({} accepted); cost {:.6e} -> {:.6e} (rms {:.4e}); {} residuals, {} free \
-             parameters ({} eliminated); {:.3} ms",
+             parameters ({} eliminated)",
             self.termination,
             self.iterations,
             self.successful_steps,
@@ -219,6 +220,16 @@ impl fmt::Display for Summary {
             self.num_residuals,
             self.num_free_parameters,
             self.num_eliminated_parameters,
+        )
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}; {:.3} ms",
+            self.text_without_time(),
             self.total_time.as_secs_f64() * 1e3
         )
     }

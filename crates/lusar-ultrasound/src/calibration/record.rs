@@ -11,7 +11,8 @@
 //!   fixed parameters are zero), and the standard deviations `sd_rotation_deg`, `sd_translation_mm`,
 //!   `sd_spacing_mm_per_px` taken from its diagonal;
 //! - `scale_model` (`"known"`, `"isotropic"`, `"anisotropic"`), `objective` (`"pre3d"`, `"in-plane"`, `"linear"`),
-//!   `solver` (the least-squares summary, text);
+//!   `solver` (the least-squares summary, text, without its wall-clock time so that the same inputs give the same
+//!   bytes);
 //! - `plus_config`, `phantom` (the files used; `phantom` null when the device set's definition was used);
 //! - `calibration_frames` and `validation_frames` (null without a validation sequence): `file`, `frames` (in the
 //!   sequence), `used` (count), `used_frames` (their indices), `skipped` (`[index, reason]` pairs; every frame is
@@ -342,7 +343,7 @@ impl UsCalibrationRecord {
                 })
                 .collect(),
             reproducibility_mm: report.reproducibility.as_ref().map(|r| r.spread_mm),
-            solver: report.refined.summary.to_string(),
+            solver: report.refined.summary.text_without_time(),
         }
     }
 

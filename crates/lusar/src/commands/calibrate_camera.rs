@@ -157,7 +157,7 @@ fn mono_options(common: &BoardCalibrationArgs) -> Result<MonoOptions, Failure> {
 /// Calibration errors caused by the data (too few views, degenerate geometry) are bad input; the rest job failures.
 fn calibration_failure(e: CameraError) -> Failure {
     match e {
-        CameraError::CalibrationSolver(_) => {
+        CameraError::CalibrationSolver(_) | CameraError::Solver { .. } => {
             Failure::Job(anyhow::Error::from(e).context("calibration failed"))
         }
         other => Failure::BadInput(anyhow::Error::from(other).context("calibration refused")),

@@ -34,16 +34,40 @@ pub(crate) fn parse_board(s: &str) -> anyhow::Result<(usize, usize)> {
     let (c, r) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| anyhow::anyhow!("--board must be COLSxROWS (e.g. 9x6), got {s:?}"))?;
-    let c: usize = c
+    // Parsed as u32 (the detector's type): a count that does not fit is refused, never wrapped.
+    let c: u32 = c
         .trim()
         .parse()
         .map_err(|_| anyhow::anyhow!("--board: bad column count in {s:?}"))?;
-    let r: usize = r
+    let r: u32 = r
         .trim()
         .parse()
         .map_err(|_| anyhow::anyhow!("--board: bad row count in {s:?}"))?;
     if c < 2 || r < 2 {
         anyhow::bail!("--board needs at least 2x2 inner corners, got {s:?}");
     }
-    Ok((c, r))
+    lusar_geometry::board::BoardSpec::new(c, r).map_err(|e| anyhow::anyhow!("--board {s}: {e}"))?;
+    Ok((c as usize, r as usize))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_board;
+
+    #[test]
+    fn board_sizes_that_do_not_fit_are_refused_never_wrapped() {
+        assert_eq!(parse_board("9x6").unwrap(), (9, 6));
+        assert_eq!(parse_board("7X9").unwrap(), (7, 9));
+        for bad in [
+            "4294967305x6",
+            "9223372036854775835x2",
+            "1001x2",
+            "0x0",
+            "1x1",
+            "-3x4",
+            "9",
+        ] {
+            assert!(parse_board(bad).is_err(), "{bad} was accepted");
+        }
+    }
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 use lusar_geometry::stats::{mean_sd, median};
 use lusar_geometry::triangulation::{Method, triangulate};
 use lusar_geometry::view::View;
-use nalgebra::{Point2, Point3};
+use nalgebra::Point2;
 use serde::Serialize;
 
 use crate::cli::{MethodArg, TriangulateArgs};
@@ -47,23 +47,6 @@ fn pixels(path: &Path) -> anyhow::Result<Vec<Point2<f64>>> {
         .into_iter()
         .map(|r| Point2::new(r[0], r[1]))
         .collect())
-}
-
-/// Distances between horizontally and vertically neighbouring corners of a row-major board.
-fn neighbour_distances(points: &[Point3<f64>], cols: usize, rows: usize) -> Vec<f64> {
-    let mut d = Vec::new();
-    for r in 0..rows {
-        for c in 0..cols {
-            let i = r * cols + c;
-            if c + 1 < cols {
-                d.push((points[i + 1] - points[i]).norm());
-            }
-            if r + 1 < rows {
-                d.push((points[i + cols] - points[i]).norm());
-            }
-        }
-    }
-    d
 }
 
 pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
@@ -148,7 +131,9 @@ pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
         let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
         all_rms.push(rms);
         let spacing = board.and_then(|(c, rows)| {
-            let d = neighbour_distances(&pts, c, rows);
+            let d = lusar_geometry::board::BoardSpec::new(c as u32, rows as u32)
+                .ok()?
+                .neighbour_distances(&pts)?;
             all_spacing.extend_from_slice(&d);
             mean_sd(&d).ok().map(|m| [m.mean, m.sd])
         });
