@@ -9,6 +9,9 @@
 //! existence check is the fallback). Temporary names are `.{name}.tmp-{pid}-{n}`, unique per process and call,
 //! so concurrent writers (threads of one process, or several processes) never share one.
 //!
+//! ## Record files
+//! [`record`]: the `format` / `version` header every lusar record file starts with, and its JSON text.
+//!
 //! ## Conventions
 //! Errors name the target path; callers wrap [`WriteError`] in their own crate's error type.
 
@@ -17,6 +20,8 @@
     not(test),
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
+
+pub mod record;
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufWriter, ErrorKind, Write};

@@ -20,13 +20,6 @@ use crate::error::{Result, TrackingError};
 /// `(JᵀJ)⁻¹` is symmetric to rounding (~1e-16 relative), so 1e-9 only catches an edited or transposed element.
 pub(crate) const COVARIANCE_SYMMETRY_TOLERANCE: f64 = 1e-9;
 
-/// The first two keys of every record file.
-#[derive(Deserialize)]
-struct Header {
-    format: String,
-    version: u32,
-}
-
 /// A record error naming the source and, when given, the frame.
 pub(crate) fn record_error(source: &Path, frame: Option<usize>, message: String) -> TrackingError {
     TrackingError::Record {
@@ -37,38 +30,23 @@ pub(crate) fn record_error(source: &Path, frame: Option<usize>, message: String)
     }
 }
 
-/// Checks `format` and `version` before the rest is parsed, so that a file of another kind or a later version is
-/// refused by name rather than by its first unknown field.
+/// Checks `format` and `version` before the rest is parsed ([`lusar_io::record::check_header`]), so that a file of
+/// another kind or a later version is refused by name rather than by its first unknown field.
 pub(crate) fn check_header(
     text: &str,
     source: &Path,
     what: &'static str,
-    format: &str,
+    format: &'static str,
     version: u32,
 ) -> Result<()> {
-    let h: Header = serde_json::from_str(text).map_err(|e| TrackingError::Json {
-        path: source.to_path_buf(),
-        what,
-        source: e,
-    })?;
-    if h.format != format {
-        return Err(record_error(
-            source,
-            None,
-            format!("format is {:?}, not {format:?} (a {what} file)", h.format),
-        ));
-    }
-    if h.version != version {
-        return Err(record_error(
-            source,
-            None,
-            format!(
-                "{what} version {} is not supported (this reader knows version {version})",
-                h.version
-            ),
-        ));
-    }
-    Ok(())
+    lusar_io::record::check_header(text, what, format, version).map_err(|e| match e {
+        lusar_io::record::HeaderError::Json(e) => TrackingError::Json {
+            path: source.to_path_buf(),
+            what,
+            source: e,
+        },
+        other => record_error(source, None, other.to_string()),
+    })
 }
 
 /// Parses the whole record after [`check_header`].
@@ -86,13 +64,11 @@ pub(crate) fn parse<'de, T: Deserialize<'de>>(
 
 /// Pretty JSON with a final line break.
 pub(crate) fn to_json<T: Serialize>(value: &T, what: &'static str) -> Result<String> {
-    let mut s = serde_json::to_string_pretty(value).map_err(|e| TrackingError::Json {
+    lusar_io::record::to_pretty_json(value).map_err(|e| TrackingError::Json {
         path: format!("<{what}>").into(),
         what,
         source: e,
-    })?;
-    s.push('\n');
-    Ok(s)
+    })
 }
 
 /// Reads a whole text file.

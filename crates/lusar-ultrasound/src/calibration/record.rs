@@ -204,12 +204,6 @@ struct FileOut<'a> {
     record: &'a UsCalibrationRecord,
 }
 
-#[derive(Deserialize)]
-struct Header {
-    format: String,
-    version: u32,
-}
-
 fn bad(source: &Path, message: String) -> UltrasoundError {
     UltrasoundError::Record {
         path: source.to_path_buf(),
@@ -463,40 +457,24 @@ impl UsCalibrationRecord {
     /// The record as the file's JSON text (see the module documentation); refuses an invalid record.
     pub fn to_json_string(&self) -> Result<String> {
         self.validate(Path::new(WHAT))?;
-        let mut s = serde_json::to_string_pretty(&FileOut {
+        lusar_io::record::to_pretty_json(&FileOut {
             format: US_CALIBRATION_FORMAT,
             version: US_CALIBRATION_VERSION,
             units: US_CALIBRATION_UNITS,
             conventions: US_CALIBRATION_CONVENTIONS,
             record: self,
         })
-        .map_err(|e| json_error(Path::new(WHAT), e))?;
-        s.push('\n');
-        Ok(s)
+        .map_err(|e| json_error(Path::new(WHAT), e))
     }
 
     /// Reads the record from JSON text; `source` names it in errors.
     pub fn from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Self> {
         let source = source.as_ref();
-        let h: Header = serde_json::from_str(text).map_err(|e| json_error(source, e))?;
-        if h.format != US_CALIBRATION_FORMAT {
-            return Err(bad(
-                source,
-                format!(
-                    "format is {:?}, not {US_CALIBRATION_FORMAT:?} (an {WHAT} file)",
-                    h.format
-                ),
-            ));
-        }
-        if h.version != US_CALIBRATION_VERSION {
-            return Err(bad(
-                source,
-                format!(
-                    "{WHAT} version {} is not supported (this reader knows version {US_CALIBRATION_VERSION})",
-                    h.version
-                ),
-            ));
-        }
+        lusar_io::record::check_header(text, WHAT, US_CALIBRATION_FORMAT, US_CALIBRATION_VERSION)
+            .map_err(|e| match e {
+            lusar_io::record::HeaderError::Json(e) => json_error(source, e),
+            other => bad(source, other.to_string()),
+        })?;
         let rec: UsCalibrationRecord =
             serde_json::from_str(text).map_err(|e| json_error(source, e))?;
         rec.validate(source)?;

@@ -129,12 +129,6 @@ struct FileOut<'a> {
     record: &'a ReconstructionRecord,
 }
 
-#[derive(Deserialize)]
-struct Header {
-    format: String,
-    version: u32,
-}
-
 fn bad(source: &Path, message: String) -> UltrasoundError {
     UltrasoundError::Record {
         path: source.to_path_buf(),
@@ -377,40 +371,24 @@ impl ReconstructionRecord {
     /// The record as the file's JSON text; refuses an invalid record.
     pub fn to_json_string(&self) -> Result<String> {
         self.validate(Path::new(WHAT))?;
-        let mut s = serde_json::to_string_pretty(&FileOut {
+        lusar_io::record::to_pretty_json(&FileOut {
             format: RECONSTRUCTION_FORMAT,
             version: RECONSTRUCTION_VERSION,
             units: RECONSTRUCTION_UNITS,
             conventions: RECONSTRUCTION_CONVENTIONS,
             record: self,
         })
-        .map_err(|e| json_error(Path::new(WHAT), e))?;
-        s.push('\n');
-        Ok(s)
+        .map_err(|e| json_error(Path::new(WHAT), e))
     }
 
     /// Reads the record from JSON text; `source` names it in errors.
     pub fn from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Self> {
         let source = source.as_ref();
-        let h: Header = serde_json::from_str(text).map_err(|e| json_error(source, e))?;
-        if h.format != RECONSTRUCTION_FORMAT {
-            return Err(bad(
-                source,
-                format!(
-                    "format is {:?}, not {RECONSTRUCTION_FORMAT:?} (a {WHAT} file)",
-                    h.format
-                ),
-            ));
-        }
-        if h.version != RECONSTRUCTION_VERSION {
-            return Err(bad(
-                source,
-                format!(
-                    "{WHAT} version {} is not supported (this reader knows version {RECONSTRUCTION_VERSION})",
-                    h.version
-                ),
-            ));
-        }
+        lusar_io::record::check_header(text, WHAT, RECONSTRUCTION_FORMAT, RECONSTRUCTION_VERSION)
+            .map_err(|e| match e {
+            lusar_io::record::HeaderError::Json(e) => json_error(source, e),
+            other => bad(source, other.to_string()),
+        })?;
         let rec: Self = serde_json::from_str(text).map_err(|e| json_error(source, e))?;
         rec.validate(source)?;
         Ok(rec)
