@@ -72,7 +72,7 @@ fn board_of(common: &BoardCalibrationArgs) -> Result<lusar_vision::BoardSpec, Fa
     }
     let (cols, rows) = (c as u32, r as u32);
     lusar_vision::BoardSpec::new(cols, rows)
-        .map_err(|e| anyhow!("--board {cols}x{rows}: {e}"))
+        .map_err(|e| anyhow::Error::new(e).context(format!("--board {cols}x{rows}")))
         .bad_input()
 }
 

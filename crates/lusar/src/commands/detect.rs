@@ -46,10 +46,10 @@ pub fn run(args: &DetectArgs) -> Result<(), Failure> {
     let mut found_any = 0;
     for path in &args.images {
         let image = GreyImage::load(path)
-            .map_err(|e| anyhow::anyhow!("{e}"))
+            .map_err(anyhow::Error::new)
             .bad_input()?;
         let detection = detect_board(&image, &spec, &config)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+            .map_err(|e| anyhow::Error::new(e).context(path.display().to_string()))
             .bad_input()?;
         let out = ImageOut {
             file: path.display().to_string(),
@@ -80,7 +80,7 @@ pub fn run(args: &DetectArgs) -> Result<(), Failure> {
             let drawn = draw_detection(&image, d);
             drawn
                 .save_png(&tmp)
-                .map_err(|e| anyhow::anyhow!("{e}"))
+                .map_err(anyhow::Error::new)
                 .bad_input()?;
             std::fs::rename(&tmp, &target)
                 .map_err(|e| {

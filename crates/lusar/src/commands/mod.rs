@@ -46,7 +46,8 @@ pub(crate) fn parse_board(s: &str) -> anyhow::Result<(usize, usize)> {
     if c < 2 || r < 2 {
         anyhow::bail!("--board needs at least 2x2 inner corners, got {s:?}");
     }
-    lusar_geometry::board::BoardSpec::new(c, r).map_err(|e| anyhow::anyhow!("--board {s}: {e}"))?;
+    lusar_geometry::board::BoardSpec::new(c, r)
+        .map_err(|e| anyhow::Error::new(e).context(format!("--board {s}")))?;
     Ok((c as usize, r as usize))
 }
 

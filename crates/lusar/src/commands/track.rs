@@ -22,7 +22,7 @@ use crate::io::check_output;
 
 fn load(path: &Path, frame: usize) -> Result<GreyImage, Failure> {
     GreyImage::load(path)
-        .map_err(|e| anyhow::anyhow!("frame {frame}: {e}"))
+        .map_err(|e| anyhow::Error::new(e).context(format!("frame {frame}")))
         .bad_input()
 }
 

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use lusar_geometry::stats::{mean_sd, median};
+use lusar_geometry::stats::{mean_sd, median, rms as rms_of};
 use lusar_geometry::triangulation::{Method, triangulate};
 use lusar_geometry::view::View;
 use nalgebra::Point2;
@@ -128,7 +128,7 @@ pub fn run(args: &TriangulateArgs) -> Result<(), Failure> {
             pts.push(t.point);
         }
         let errs: Vec<f64> = out.iter().flat_map(|p| p.reprojection_px).collect();
-        let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
+        let rms = rms_of(&errs).unwrap_or(f64::NAN);
         all_rms.push(rms);
         let spacing = board.and_then(|(c, rows)| {
             let d = lusar_geometry::board::BoardSpec::new(c as u32, rows as u32)
