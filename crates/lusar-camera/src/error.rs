@@ -140,13 +140,15 @@ pub enum CameraError {
         #[source]
         source: Cause,
     },
-    /// A file is not valid YAML (or not the expected structure); the message holds the parser's line and column.
-    #[error("{path}: YAML error: {message}")]
+    /// A file is not valid YAML (or not the expected structure); the parser's error, kept as the source, holds the
+    /// line and column.
+    #[error("{path}: YAML error: {source}")]
     Yaml {
         /// The file (or the source name given for a string).
         path: PathBuf,
-        /// The parser's message.
-        message: String,
+        /// The YAML parser's error.
+        #[source]
+        source: Cause,
     },
     /// A required key is missing from a calibration file.
     #[error("{path}: missing key {key}")]
@@ -169,9 +171,23 @@ pub enum CameraError {
         /// What is wrong.
         reason: String,
     },
+    /// A key's value was read but the model built from it refused it (a camera matrix with a zero focal length, a
+    /// matrix that is not a rotation, a rig with no baseline); the refusal is kept as the source.
+    #[error("{path}:{line}: bad value for key {key}: {source}")]
+    RefusedKey {
+        /// The file.
+        path: PathBuf,
+        /// The key.
+        key: String,
+        /// 1-based line of the value (as for [`CameraError::BadKey`]; 0 if unknown).
+        line: u64,
+        /// Why the value was refused (a [`CameraError`] or a `lusar_geometry::GeometryError`).
+        #[source]
+        source: Cause,
+    },
     // --- Calibration files and reports (crate::formats, crate::report) ---
     /// A file is not valid JSON (or not the expected structure); `line` and `column` are serde_json's (1-based).
-    #[error("{path}:{line}:{column}: JSON error: {message}")]
+    #[error("{path}:{line}:{column}: JSON error: {source}")]
     Json {
         /// The file (or the source name given for a string).
         path: PathBuf,
@@ -179,8 +195,9 @@ pub enum CameraError {
         line: usize,
         /// 1-based column.
         column: usize,
-        /// The parser's message.
-        message: String,
+        /// The JSON parser's error.
+        #[source]
+        source: Cause,
     },
     /// A record of a file (a CSV or text line, a JSON view or point) is unusable.
     #[error("{path}:{line}: {what}: {reason}")]
@@ -193,6 +210,20 @@ pub enum CameraError {
         what: String,
         /// What is wrong.
         reason: String,
+    },
+    /// A record of a file was read but the model built from it refused it (a camera matrix, a calibration's
+    /// consistency, a board); the refusal is kept as the source.
+    #[error("{path}:{line}: {what}: {source}")]
+    RefusedRecord {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line (0 when the format gives none, as for a JSON value; `what` then says where).
+        line: u64,
+        /// Which record (`"rig"`, `"left.camera_matrix"`, `"board"`, ...).
+        what: String,
+        /// Why it was refused (a [`CameraError`], a board's error, ...).
+        #[source]
+        source: Cause,
     },
     /// An output path's extension names no calibration format.
     #[error(
@@ -230,6 +261,12 @@ impl Cause {
     /// Keeps `e` as a cause.
     pub fn new(e: impl std::error::Error + Send + Sync + 'static) -> Self {
         Self(std::sync::Arc::new(e))
+    }
+
+    /// The kept error as its own type, if it is a `T` (the cause a variant's `source()` returns is this wrapper;
+    /// this reaches the original error).
+    pub fn downcast_ref<T: std::error::Error + 'static>(&self) -> Option<&T> {
+        self.0.downcast_ref::<T>()
     }
 }
 

@@ -136,7 +136,7 @@ fn json_errors() {
     ));
     let missing = good.replacen("\"board\"", "\"bord\"", 1);
     assert!(
-        matches!(PointViews::from_json_str(&missing, "p.json"), Err(CameraError::Json { message, .. }) if message.contains("board"))
+        matches!(PointViews::from_json_str(&missing, "p.json"), Err(CameraError::Json { source, .. }) if source.to_string().contains("board"))
     );
     let mut v = views();
     v.views[1].points[3].id = 1;

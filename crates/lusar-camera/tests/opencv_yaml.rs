@@ -68,7 +68,17 @@ fn bad_key(r: Result<impl std::fmt::Debug, CameraError>) -> (String, u64, String
             assert_eq!(path.to_str().unwrap(), "test.yml");
             (key, line, reason)
         }
-        other => panic!("expected BadKey, got {other:?}"),
+        // A value the model refused keeps the refusal as its source; its text is the reason.
+        Err(CameraError::RefusedKey {
+            key,
+            line,
+            source,
+            path,
+        }) => {
+            assert_eq!(path.to_str().unwrap(), "test.yml");
+            (key, line, source.to_string())
+        }
+        other => panic!("expected BadKey or RefusedKey, got {other:?}"),
     }
 }
 
@@ -222,15 +232,18 @@ fn invalid_values_name_the_key() {
 fn malformed_yaml_and_missing_file() {
     let broken = MONO.replace("   cols: 3\n", "  cols: [3\n");
     match CameraModel::from_opencv_yaml_str(&broken, "test.yml") {
-        Err(CameraError::Yaml { path, message }) => {
+        Err(CameraError::Yaml { path, source }) => {
             assert_eq!(path.to_str().unwrap(), "test.yml");
+            let message = source.to_string();
             assert!(message.contains("line"), "{message}");
         }
         other => panic!("expected Yaml error, got {other:?}"),
     }
     let not_number = MONO.replace("rows: 4", "rows: four");
     match CameraModel::from_opencv_yaml_str(&not_number, "test.yml") {
-        Err(CameraError::Yaml { message, .. }) => assert!(message.contains("line 13"), "{message}"),
+        Err(CameraError::Yaml { source, .. }) => {
+            assert!(source.to_string().contains("line 13"), "{source}")
+        }
         other => panic!("expected Yaml error, got {other:?}"),
     }
     match CameraModel::from_opencv_yaml("/nonexistent/calib.yml") {
@@ -239,4 +252,37 @@ fn malformed_yaml_and_missing_file() {
         }
         other => panic!("expected Io error, got {other:?}"),
     }
+}
+
+#[test]
+fn a_refused_value_keeps_the_model_error_as_its_source() {
+    use lusar_camera::Cause;
+    use std::error::Error as _;
+    let zero_fx = MONO.replace("data: [ 800., 0.5,", "data: [ 0., 0.5,");
+    let err = CameraModel::from_opencv_yaml_str(&zero_fx, "test.yml").unwrap_err();
+    let cause = err
+        .source()
+        .expect("the refusal is kept as the source")
+        .downcast_ref::<Cause>()
+        .expect("kept in a Cause");
+    match cause.downcast_ref::<CameraError>() {
+        Some(CameraError::InvalidParameter { name, .. }) => assert_eq!(*name, "fx"),
+        other => panic!("expected the model's InvalidParameter, got {other:?}"),
+    }
+    // The message still shows the reason, after the file, line and key.
+    let text = err.to_string();
+    assert!(
+        text.starts_with(
+            "test.yml:8: bad value for key camera_matrix: invalid camera parameter fx"
+        ),
+        "{text}"
+    );
+    // A parser error keeps the parser's error.
+    let broken = MONO.replace("rows: 4", "rows: four");
+    let err = CameraModel::from_opencv_yaml_str(&broken, "test.yml").unwrap_err();
+    let cause = err.source().and_then(|s| s.downcast_ref::<Cause>());
+    assert!(
+        cause.is_some_and(|c| c.downcast_ref::<serde_saphyr::Error>().is_some()),
+        "{err:?}"
+    );
 }

@@ -109,8 +109,10 @@ pub(crate) fn buffer(chart: &Chart) -> Result<Vec<u8>> {
 
 /// The buffer as an image.
 pub(crate) fn into_image(chart: &Chart, buf: Vec<u8>) -> Result<RgbImage> {
-    RgbImage::from_raw(chart.width, chart.height, buf)
-        .ok_or_else(|| PlotError::Drawing("buffer size does not match the chart size".into()))
+    RgbImage::from_raw(chart.width, chart.height, buf).ok_or(PlotError::BufferSize {
+        width: chart.width,
+        height: chart.height,
+    })
 }
 
 /// `[min, max]` of finite values, widened to a non-empty range and padded by `pad` of its span on both sides.

@@ -31,7 +31,7 @@ pub mod xy;
 pub use bar::{Bar, bar_chart};
 pub use chart::{Chart, MIN_SIDE_PX};
 pub use colour::Rgb;
-pub use error::{PlotError, Result};
+pub use error::{Cause, PlotError, Result};
 pub use heatmap::{HeatMap, heat_map};
 pub use image::RgbImage;
 pub use png::{encode_png, write_png};

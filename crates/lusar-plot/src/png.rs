@@ -4,7 +4,7 @@ use std::path::Path;
 
 use image::RgbImage;
 
-use crate::error::{PlotError, Result};
+use crate::error::{Cause, PlotError, Result};
 
 /// Encodes `image` as PNG bytes.
 pub fn encode_png(image: &RgbImage) -> Result<Vec<u8>> {
@@ -16,7 +16,7 @@ pub fn encode_png(image: &RgbImage) -> Result<Vec<u8>> {
         )
         .map_err(|e| PlotError::Io {
             path: "<memory>".into(),
-            message: e.to_string(),
+            source: Cause::new(e),
         })?;
     Ok(bytes)
 }
@@ -28,7 +28,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
         lusar_io::WriteError::Exists { path } => PlotError::Exists { path },
         e => PlotError::Io {
             path: e.path().to_path_buf(),
-            message: e.to_string(),
+            source: Cause::new(e),
         },
     })
 }

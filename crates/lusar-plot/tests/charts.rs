@@ -367,3 +367,30 @@ fn bad_data_is_a_typed_error() {
         Err(PlotError::TooSmall { .. })
     ));
 }
+
+#[test]
+fn a_failed_write_keeps_the_file_systems_error_as_its_source() {
+    use std::error::Error as _;
+    let dir = lusar_testdata::scratch("write_cause");
+    let path = dir.join("no-such-folder").join("chart.png");
+    let img = lusar_plot::RgbImage::new(4, 4);
+    let err = write_png(&path, &img, false).unwrap_err();
+    assert!(matches!(&err, PlotError::Io { .. }), "{err:?}");
+    let cause = err
+        .source()
+        .and_then(|s| s.downcast_ref::<lusar_plot::Cause>())
+        .expect("the write error is kept as the source");
+    let io_text = match cause.downcast_ref::<lusar_io::WriteError>() {
+        Some(lusar_io::WriteError::Io { source, .. }) => {
+            assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+            source.to_string()
+        }
+        other => panic!("expected lusar_io's Io error, got {other:?}"),
+    };
+    // The message still names the file and the system's reason.
+    let text = err.to_string();
+    assert!(
+        text.contains("chart.png") && text.ends_with(&io_text),
+        "{text}"
+    );
+}

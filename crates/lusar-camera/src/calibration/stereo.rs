@@ -264,10 +264,16 @@ pub fn refine_stereo(
             "stereo bundle adjustment failed: {m}"
         )));
     }
-    let cov = covariance(&problem, &[theta_l, theta_r, extrinsic], &CovarianceOptions::default()).map_err(|e| {
-        CameraError::IllConditioned(format!(
-            "stereo covariance (blocks: 0 left intrinsics, 1 right intrinsics, 2 right_from_left): {e}"
-        ))
+    let cov = covariance(
+        &problem,
+        &[theta_l, theta_r, extrinsic],
+        &CovarianceOptions::default(),
+    )
+    .map_err(|e| CameraError::Solver {
+        context:
+            "stereo covariance (blocks: 0 left intrinsics, 1 right intrinsics, 2 right_from_left)"
+                .into(),
+        source: e,
     })?;
     let values = |id: BlockId| -> Result<Vec<f64>> {
         Ok(problem.values(id).map_err(solver_error("values"))?.to_vec())

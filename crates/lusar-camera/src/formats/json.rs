@@ -29,7 +29,7 @@ use super::matrix::{
 };
 use super::record::{CalibratedCamera, CalibratedRig, POSE_PARAM_NAMES};
 use crate::distortion::Distortion;
-use crate::error::{CameraError, Result};
+use crate::error::{CameraError, Cause, Result};
 use crate::intrinsics::{CameraModel, INTRINSIC_NAMES};
 
 /// `format` of a camera file.
@@ -156,12 +156,26 @@ struct RigFile {
     provenance: String,
 }
 
-fn json_error(source: &Path, e: &serde_json::Error) -> CameraError {
+fn json_error(source: &Path, e: serde_json::Error) -> CameraError {
     CameraError::Json {
         path: source.to_path_buf(),
         line: e.line(),
         column: e.column(),
-        message: e.to_string(),
+        source: Cause::new(e),
+    }
+}
+
+/// A JSON value the model refused, for the reason `e` (kept as the source).
+fn refused(
+    source: &Path,
+    what: impl Into<String>,
+    e: impl std::error::Error + Send + Sync + 'static,
+) -> CameraError {
+    CameraError::RefusedRecord {
+        path: source.to_path_buf(),
+        line: 0,
+        what: what.into(),
+        source: Cause::new(e),
     }
 }
 
@@ -175,7 +189,7 @@ fn bad(source: &Path, what: impl Into<String>, reason: impl Into<String>) -> Cam
 }
 
 fn check_header(text: &str, source: &Path, format: &str) -> Result<()> {
-    let h: Header = serde_json::from_str(text).map_err(|e| json_error(source, &e))?;
+    let h: Header = serde_json::from_str(text).map_err(|e| json_error(source, e))?;
     if h.format != format {
         return Err(bad(
             source,
@@ -240,7 +254,7 @@ fn camera_from_body(b: &CameraBody, source: &Path, what: &str) -> Result<Calibra
         &k,
         Distortion::from_array(b.distortion_coefficients),
     )
-    .map_err(|e| bad(source, format!("{what}.camera_matrix"), e.to_string()))?;
+    .map_err(|e| refused(source, format!("{what}.camera_matrix"), e))?;
     let cam = CalibratedCamera {
         model,
         intrinsic_sigmas: b.intrinsic_sigmas.map(SVector::from),
@@ -250,8 +264,7 @@ fn camera_from_body(b: &CameraBody, source: &Path, what: &str) -> Result<Calibra
         num_points: b.num_points,
         provenance: b.provenance.clone(),
     };
-    cam.validate()
-        .map_err(|e| bad(source, what, e.to_string()))?;
+    cam.validate().map_err(|e| refused(source, what, e))?;
     Ok(cam)
 }
 
@@ -282,7 +295,7 @@ impl CalibratedCamera {
     pub fn from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Self> {
         let source = source.as_ref();
         check_header(text, source, CAMERA_FORMAT)?;
-        let f: CameraFile = serde_json::from_str(text).map_err(|e| json_error(source, &e))?;
+        let f: CameraFile = serde_json::from_str(text).map_err(|e| json_error(source, e))?;
         camera_from_body(&f.camera, source, "camera")
     }
 
@@ -339,7 +352,7 @@ impl CalibratedRig {
     pub fn from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Self> {
         let source = source.as_ref();
         check_header(text, source, RIG_FORMAT)?;
-        let f: RigFile = serde_json::from_str(text).map_err(|e| json_error(source, &e))?;
+        let f: RigFile = serde_json::from_str(text).map_err(|e| json_error(source, e))?;
         if !f.pose_parameter_order.is_empty()
             && f.pose_parameter_order
                 .iter()
@@ -404,8 +417,7 @@ impl CalibratedRig {
             rectification,
             provenance: f.provenance,
         };
-        rig.validate()
-            .map_err(|e| bad(source, "rig", e.to_string()))?;
+        rig.validate().map_err(|e| refused(source, "rig", e))?;
         Ok(rig)
     }
 

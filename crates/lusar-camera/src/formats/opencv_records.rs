@@ -94,8 +94,7 @@ impl Parsed {
                 .map(|p| p.value.clone())
                 .unwrap_or_default(),
         };
-        cam.validate()
-            .map_err(|e| self.bad(sigmas.0, 0, e.to_string()))?;
+        cam.validate().map_err(|e| self.refused(sigmas.0, 0, e))?;
         Ok(cam)
     }
 }
@@ -206,8 +205,7 @@ impl CalibratedRig {
                 .map(|p| p.value.clone())
                 .unwrap_or_default(),
         };
-        out.validate()
-            .map_err(|e| p.bad("pose_sigmas", 0, e.to_string()))?;
+        out.validate().map_err(|e| p.refused("pose_sigmas", 0, e))?;
         Ok(out)
     }
 }

@@ -49,7 +49,7 @@ use serde_saphyr::Spanned;
 
 use super::atomic::read_text;
 use crate::distortion::Distortion;
-use crate::error::{CameraError, Result};
+use crate::error::{CameraError, Cause, Result};
 use crate::intrinsics::CameraModel;
 use crate::stereo::StereoRig;
 
@@ -173,7 +173,7 @@ pub(crate) fn parse(text: &str, source: &Path) -> Result<Parsed> {
     let body = text.strip_prefix(OPENCV_YAML_HEADER).unwrap_or(text);
     let raw: RawFile = serde_saphyr::from_str(body).map_err(|e| CameraError::Yaml {
         path: source.to_path_buf(),
-        message: e.to_string(),
+        source: Cause::new(e),
     })?;
     Ok(Parsed {
         path: source.to_path_buf(),
@@ -188,6 +188,21 @@ impl Parsed {
             key: key.to_string(),
             line,
             reason: reason.into(),
+        }
+    }
+
+    /// A key whose value the model refused, for the reason `e` (kept as the source).
+    pub(crate) fn refused(
+        &self,
+        key: &str,
+        line: u64,
+        e: impl std::error::Error + Send + Sync + 'static,
+    ) -> CameraError {
+        CameraError::RefusedKey {
+            path: self.path.clone(),
+            key: key.to_string(),
+            line,
+            source: Cause::new(e),
         }
     }
 
@@ -334,8 +349,7 @@ impl Parsed {
         let k = self.mat3(&km)?;
         let dm = self.required(d_keys)?;
         let d = self.distortion(&dm)?;
-        CameraModel::from_k(size.0, size.1, &k, d)
-            .map_err(|e| self.bad(km.key, km.line, e.to_string()))
+        CameraModel::from_k(size.0, size.1, &k, d).map_err(|e| self.refused(km.key, km.line, e))
     }
 }
 
@@ -422,8 +436,7 @@ impl StereoRig {
         }
         let t = Vector3::from_column_slice(tm.data);
         let right_from_left =
-            isometry_from_rt(&r, &t).map_err(|e| p.bad(rm.key, rm.line, e.to_string()))?;
-        StereoRig::new(left, right, right_from_left)
-            .map_err(|e| p.bad(tm.key, tm.line, e.to_string()))
+            isometry_from_rt(&r, &t).map_err(|e| p.refused(rm.key, rm.line, e))?;
+        StereoRig::new(left, right, right_from_left).map_err(|e| p.refused(tm.key, tm.line, e))
     }
 }

@@ -31,7 +31,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::atomic::{read_text, write_atomic};
-use crate::error::{CameraError, Result};
+use crate::error::{CameraError, Cause, Result};
 
 /// The board of OpenCV-style text files: lusar-geometry's, shared with the detector (`lusar_vision::BoardSpec`).
 pub use lusar_geometry::board::BoardSpec;
@@ -175,7 +175,7 @@ impl PointViews {
             path: source.to_path_buf(),
             line: e.line(),
             column: e.column(),
-            message: e.to_string(),
+            source: Cause::new(e),
         })?;
         if f.format != POINTS_FORMAT {
             return Err(record_error(
@@ -426,9 +426,12 @@ impl PointViews {
         board: &BoardSpec,
     ) -> Result<PointView> {
         let source = source.as_ref();
-        board
-            .validate()
-            .map_err(|e| record_error(source, 0, "board", e.to_string()))?;
+        board.validate().map_err(|e| CameraError::RefusedRecord {
+            path: source.to_path_buf(),
+            line: 0,
+            what: "board".into(),
+            source: Cause::new(e),
+        })?;
         let mut points = Vec::new();
         let mut lines = Vec::new();
         for (i, raw) in text.lines().enumerate() {

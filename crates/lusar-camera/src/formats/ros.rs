@@ -28,7 +28,7 @@ use super::json::DISTORTION_MODEL;
 use super::matrix::row_major;
 use super::record::CalibratedRig;
 use crate::distortion::Distortion;
-use crate::error::{CameraError, Result};
+use crate::error::{CameraError, Cause, Result};
 use crate::intrinsics::CameraModel;
 
 /// One camera's `camera_info`.
@@ -192,7 +192,7 @@ impl RosCameraInfo {
         };
         let raw: RawInfo = serde_saphyr::from_str(text).map_err(|e| CameraError::Yaml {
             path: source.to_path_buf(),
-            message: e.to_string(),
+            source: Cause::new(e),
         })?;
         let mat = |key: &str, m: &Spanned<RawMat>, rows: usize, cols: usize| -> Result<Vec<f64>> {
             let line = m.referenced.line();
@@ -257,12 +257,11 @@ impl RosCameraInfo {
                 ));
             }
         };
-        let model = CameraModel::from_k(w, h, &k, dist).map_err(|e| {
-            bad(
-                "camera_matrix",
-                raw.camera_matrix.referenced.line(),
-                e.to_string(),
-            )
+        let model = CameraModel::from_k(w, h, &k, dist).map_err(|e| CameraError::RefusedKey {
+            path: source.to_path_buf(),
+            key: "camera_matrix".into(),
+            line: raw.camera_matrix.referenced.line(),
+            source: Cause::new(e),
         })?;
         Ok(RosCameraInfo {
             camera_name: raw.camera_name,
