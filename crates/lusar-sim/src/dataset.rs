@@ -82,9 +82,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
 }
 
 fn json<T: serde::Serialize>(what: &str, v: &T) -> Result<Vec<u8>> {
-    let mut s = serde_json::to_string_pretty(v).map_err(|e| SimError::Encode {
+    let mut s = serde_json::to_string_pretty(v).map_err(|source| SimError::Serialize {
         what: what.into(),
-        message: e.to_string(),
+        source,
     })?;
     s.push('\n');
     Ok(s.into_bytes())

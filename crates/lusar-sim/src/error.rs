@@ -15,6 +15,15 @@ pub enum SimError {
         /// What is wrong, with the value.
         message: String,
     },
+    /// A camera of a rig refuses its parameters; `field` is the camera's path in the apparatus (`rigs[0].left`).
+    #[error("apparatus: {field}: {source}")]
+    InvalidCamera {
+        /// The camera's path in the apparatus (as in the TOML file).
+        field: String,
+        /// The camera model's refusal.
+        #[source]
+        source: lusar_camera::CameraError,
+    },
     /// The apparatus file could not be read or parsed.
     #[error("{path}{line}: {message}", path = .path.display(), line = .line.map(|l| format!(":{l}")).unwrap_or_default())]
     Config {
@@ -24,6 +33,16 @@ pub enum SimError {
         line: Option<usize>,
         /// What is wrong.
         message: String,
+    },
+    /// A JSON record (a part's `truth.json`) is not valid JSON or lacks the record's structure; the message shows
+    /// serde_json's text, with its line and column.
+    #[error("{path}:{line}: {source}", path = .path.display(), line = .source.line())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The parser's error.
+        #[source]
+        source: serde_json::Error,
     },
     /// A pose sampler could not find poses that satisfy its constraints (e.g. the probe outside every view).
     #[error("{what}: {message}")]
@@ -56,7 +75,31 @@ pub enum SimError {
     /// The ultrasound layer refused something (phantom, sequence writing).
     #[error(transparent)]
     Ultrasound(#[from] lusar_ultrasound::UltrasoundError),
-    /// Encoding an image or a JSON file failed.
+    /// Serialising a value (the apparatus, a truth or summary record) to JSON failed.
+    #[error("encoding {what}: {source}")]
+    Serialize {
+        /// What was being encoded.
+        what: String,
+        /// The serialiser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A transform's rows (in a truth record) are not a rigid transform.
+    #[error("encoding transform: {source}")]
+    Transform {
+        /// The geometry layer's refusal.
+        #[source]
+        source: lusar_geometry::GeometryError,
+    },
+    /// Encoding a PNG image failed.
+    #[error("encoding PNG: {source}")]
+    Png {
+        /// The encoder's error.
+        #[source]
+        source: image::ImageError,
+    },
+    /// Encoding an image or a JSON file failed for a reason no other library gave (a pixel buffer of the wrong
+    /// size, a worker that stopped).
     #[error("encoding {what}: {message}")]
     Encode {
         /// What was being encoded.

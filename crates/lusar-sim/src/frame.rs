@@ -54,10 +54,7 @@ impl GreyFrame {
                 self.height,
                 image::ExtendedColorType::L8,
             )
-            .map_err(|e| SimError::Encode {
-                what: "PNG".into(),
-                message: e.to_string(),
-            })?;
+            .map_err(|source| SimError::Png { source })?;
         Ok(out)
     }
 }

@@ -19,7 +19,7 @@ use lusar_geometry::rotation::{EulerOrder, rotation_from_euler};
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, invalid};
+use crate::error::{Result, SimError, invalid};
 
 /// The ten intrinsics in lusar's order (`fx, fy, cx, cy, skew, k1, k2, p1, p2, k3`), pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -383,8 +383,13 @@ impl RigSpec {
             }
         }
         for (side, i) in [("left", &self.left), ("right", &self.right)] {
-            i.camera(self.width, self.height)
-                .map_err(|e| invalid(format!("{at}.{side}"), e.to_string()))?;
+            i.camera(self.width, self.height).map_err(|e| match e {
+                SimError::Camera(source) => SimError::InvalidCamera {
+                    field: format!("{at}.{side}"),
+                    source,
+                },
+                other => other,
+            })?;
             if !(0.0..=f64::from(self.width)).contains(&i.cx)
                 || !(0.0..=f64::from(self.height)).contains(&i.cy)
             {

@@ -24,10 +24,7 @@ pub fn rows(iso: &Isometry3<f64>) -> Matrix4Rows {
 
 /// Rows back to a transform.
 pub fn iso(rows: &Matrix4Rows) -> Result<Isometry3<f64>> {
-    from_row_major(rows).map_err(|e| SimError::Encode {
-        what: "transform".into(),
-        message: e.to_string(),
-    })
+    from_row_major(rows).map_err(|source| SimError::Transform { source })
 }
 
 /// A camera's image size and intrinsics.
@@ -173,10 +170,9 @@ impl PartTruth {
             path: path.to_path_buf(),
             source: e,
         })?;
-        serde_json::from_str(&text).map_err(|e| SimError::Config {
+        serde_json::from_str(&text).map_err(|source| SimError::Json {
             path: path.to_path_buf(),
-            line: Some(e.line()),
-            message: e.to_string(),
+            source,
         })
     }
 }

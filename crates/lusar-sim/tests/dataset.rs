@@ -203,3 +203,37 @@ fn bad_parameters_give_clear_errors() {
     assert_eq!(a.board.views, 12);
     assert_eq!(a.rigs, Apparatus::paper().rigs);
 }
+
+#[test]
+fn errors_keep_their_cause_as_source() {
+    use std::error::Error as _;
+    // A camera the camera model refuses: the camera model's error is the source, the field stays in the message.
+    let mut a = Apparatus::paper();
+    a.rigs[0].left.fx = -5.0;
+    let e = a.validate().unwrap_err();
+    assert!(matches!(e, SimError::InvalidCamera { .. }), "{e}");
+    let text = e.to_string();
+    assert!(text.starts_with("apparatus: rigs[0].left: "), "{text}");
+    let cause = e.source().expect("the camera model's refusal is kept");
+    assert!(
+        cause.downcast_ref::<lusar_camera::CameraError>().is_some(),
+        "{cause:?}"
+    );
+    assert!(text.contains(&cause.to_string()), "{text}");
+
+    // A truth file that is not JSON: serde_json's error is the source; the message keeps the file and line.
+    let dir = lusar_testdata::scratch("sim-error-source");
+    let path = dir.join("truth.json");
+    std::fs::write(&path, "{\n  \"version\": 1,\n  oops\n}\n").unwrap();
+    let e = PartTruth::read(&path).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.starts_with(&format!("{}:3: ", path.display())),
+        "{text}"
+    );
+    let cause = e.source().expect("the parser's error is kept");
+    assert!(
+        cause.downcast_ref::<serde_json::Error>().is_some(),
+        "{cause:?}"
+    );
+}

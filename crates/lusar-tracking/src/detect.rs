@@ -7,7 +7,7 @@
 //!   (its board plus half a square, filled with the grey of its surroundings) before the next face is searched.
 //!   A face missed is searched once more after another face has been painted out (the other face's row may
 //!   have been the longest in the image).
-//! - Ids: `face.id_offset + strip id` (the strip's ids are the face's local ids, `crate::marker`).
+//! - Ids: `face.id_offset + strip id` (the strip's ids are the face's local ids, `lusar_models::marker`).
 //! - With a predicted pose, each face is first searched in the bounding box of its predicted vertices in that image,
 //!   grown by [`DetectConfig::roi_margin_squares`] squares. A detection there is accepted only if every one of its
 //!   points is nearer the predicted pixel of its own id than to that of any other marker point: the ids still come
@@ -25,13 +25,13 @@
 //! catches it when a prediction exists, the full-image search cannot.
 
 use lusar_camera::{CameraModel, StereoRig};
+use lusar_models::marker::{FaceColour, MarkerFace, ProbeMarker};
 use lusar_vision::{
     DetectorConfig, GreyImage, SquareColour, StripDetection, StripSpec, detect_strip,
 };
 use nalgebra::{Isometry3, Point2, Vector3};
 
 use crate::error::{Result, TrackingError};
-use crate::marker::{FaceColour, MarkerFace, ProbeMarker};
 use crate::observation::{MarkerObservations, Side};
 use crate::planar_pose::homography;
 
@@ -108,11 +108,9 @@ pub fn strip_spec(face: &MarkerFace) -> Result<StripSpec> {
             FaceColour::Light => SquareColour::Bright,
         },
     };
-    spec.validate().map_err(|e| {
-        TrackingError::InvalidInput(format!(
-            "face `{}` cannot be detected as a strip: {e}",
-            face.name
-        ))
+    spec.validate().map_err(|source| TrackingError::FaceStrip {
+        face: face.name.clone(),
+        source,
     })?;
     Ok(spec)
 }

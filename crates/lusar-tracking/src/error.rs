@@ -25,6 +25,25 @@ pub enum TrackingError {
         /// What is wrong.
         message: String,
     },
+    /// A JSON configuration file (picked fiducials) is not valid JSON or lacks the expected structure; the
+    /// message shows serde_json's text, with its line and column.
+    #[error("{path}:{line}: {source}", path = .path.display(), line = .source.line())]
+    ConfigJson {
+        /// The file (or the source name given for a string).
+        path: PathBuf,
+        /// The parser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A marker face cannot be detected as a checkerboard strip (its squares are not a valid strip).
+    #[error("face `{face}` cannot be detected as a strip: {source}")]
+    FaceStrip {
+        /// The face's name.
+        face: String,
+        /// The detector's refusal of the strip specification.
+        #[source]
+        source: lusar_vision::VisionError,
+    },
     /// A marker or fiducial model (or its file) is refused (`lusar_models`).
     #[error(transparent)]
     Models(#[from] lusar_models::ModelsError),

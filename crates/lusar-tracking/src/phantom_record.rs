@@ -24,11 +24,11 @@
 use std::path::Path;
 
 use lusar_geometry::transform::to_row_major;
+use lusar_models::fiducials::PhantomFiducials;
 use nalgebra::{Isometry3, Matrix6};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::fiducials::PhantomFiducials;
 use crate::phantom_registration::PhantomOutcome;
 use crate::record_file::{
     check_covariance, check_finite, check_header, check_non_negative, parse, read_text,

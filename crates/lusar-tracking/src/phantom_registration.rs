@@ -26,13 +26,13 @@ use lusar_geometry::registration::register_rigid;
 use lusar_geometry::transform::isometry_from_params;
 use lusar_geometry::triangulation::{Method, triangulate};
 use lusar_geometry::view::View;
+use lusar_models::fiducials::PhantomFiducials;
 use lusar_vision::{BlobConfig, GreyImage, detect_blobs};
 use nalgebra::{Isometry3, Matrix3, Matrix6, Point2, Point3};
 use serde::Deserialize;
 
 use crate::detect::check_image_sizes;
 use crate::error::{Result, TrackingError};
-use crate::fiducials::PhantomFiducials;
 use crate::pose::NotTracked;
 use crate::triangulate_register::{MIN_STEREO_POINTS, fit_rigid};
 
@@ -187,8 +187,10 @@ pub fn parse_picked_csv(text: &str, source: &Path) -> Result<Vec<PickedFiducial>
 
 /// Parses the JSON form (see the module documentation).
 pub fn parse_picked_json(text: &str, source: &Path) -> Result<Vec<PickedFiducial>> {
-    let parsed: JsonPicked = serde_json::from_str(text)
-        .map_err(|e| config_error(source, Some(e.line()), e.to_string()))?;
+    let parsed: JsonPicked = serde_json::from_str(text).map_err(|e| TrackingError::ConfigJson {
+        path: source.to_path_buf(),
+        source: e,
+    })?;
     parsed
         .fiducials
         .into_iter()
@@ -459,6 +461,7 @@ pub fn phantom_from_images(
                  {:.3} mm)",
                 top[0].0, top[1].0
             ),
+            source: None,
         }));
     }
     let picked: Vec<PickedFiducial> = top[0]

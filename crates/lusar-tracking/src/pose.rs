@@ -11,10 +11,10 @@
 //! - Too little information is not an error: [`PoseOutcome::NotTracked`] says why ([`NotTracked`]). Errors are for
 //!   unusable input (a non-finite pixel, an invalid configuration).
 
+use lusar_models::marker::ProbeMarker;
 use nalgebra::{Isometry3, Matrix6, Point3};
 
 use crate::error::{Result, TrackingError};
-use crate::marker::ProbeMarker;
 use crate::observation::MarkerObservations;
 use crate::{stereo_reprojection, triangulate_register};
 
@@ -150,8 +150,10 @@ pub enum NotTracked {
     },
     /// A pose was computed but is too uncertain, or its normal equations are singular.
     IllConditioned {
-        /// What is wrong (largest standard deviations, or the solver's refusal).
+        /// What is wrong (largest standard deviations, or which solver step refused).
         detail: String,
+        /// The geometry layer's refusal behind it, when there is one (the closed-form registration's).
+        source: Option<lusar_geometry::GeometryError>,
     },
 }
 
@@ -166,7 +168,24 @@ impl std::fmt::Display for NotTracked {
                 f,
                 "the points are collinear (spread {spread_mm:.3} mm across their line, need {MIN_POINT_SPREAD_MM})"
             ),
-            NotTracked::IllConditioned { detail } => write!(f, "ill-conditioned pose: {detail}"),
+            NotTracked::IllConditioned { detail, source } => {
+                write!(f, "ill-conditioned pose: {detail}")?;
+                match source {
+                    Some(e) => write!(f, ": {e}"),
+                    None => Ok(()),
+                }
+            }
+        }
+    }
+}
+
+impl std::error::Error for NotTracked {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            NotTracked::IllConditioned {
+                source: Some(e), ..
+            } => Some(e),
+            _ => None,
         }
     }
 }
@@ -273,6 +292,7 @@ pub(crate) fn conditioning_failure(cov: &Matrix6<f64>, config: &PoseConfig) -> O
     if sd.iter().any(|v| !v.is_finite() || *v < 0.0) {
         return Some(NotTracked::IllConditioned {
             detail: "the covariance is not finite and positive".into(),
+            source: None,
         });
     }
     let rot = sd[..3].iter().fold(0.0f64, |m, v| m.max(v.sqrt()));
@@ -283,6 +303,7 @@ pub(crate) fn conditioning_failure(cov: &Matrix6<f64>, config: &PoseConfig) -> O
                 "position sd {pos:.3} mm (limit {}), rotation sd {rot:.4} rad (limit {})",
                 config.max_position_sd_mm, config.max_rotation_sd_rad
             ),
+            source: None,
         });
     }
     None

@@ -40,10 +40,10 @@ use lusar_geometry::registration::register_rigid;
 use lusar_geometry::transform::{
     isometry_from_params, params_from_isometry, transform_point_with_jacobians,
 };
+use lusar_models::marker::ProbeMarker;
 use nalgebra::{Isometry3, Matrix2x6, Matrix3, Matrix6, Point2, Point3, Vector6};
 
 use crate::error::Result;
-use crate::marker::ProbeMarker;
 use crate::observation::{MarkerObservations, Side};
 use crate::planar_pose::planar_pose;
 use crate::pose::{
@@ -350,6 +350,7 @@ pub fn estimate(
     let Some(start) = start_pose(rig, marker, &obs) else {
         return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
             detail: "no starting pose (degenerate points)".into(),
+            source: None,
         }));
     };
     let first = refine(rig, marker, &obs, &ids, start, config)?;
@@ -427,6 +428,7 @@ pub fn refine(
         Err(detail) => {
             return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
                 detail: detail.into(),
+                source: None,
             }));
         }
     };
@@ -441,6 +443,7 @@ pub fn refine(
         return Ok(PoseOutcome::NotTracked(NotTracked::IllConditioned {
             detail: "the normal equations are singular: the pose is unobservable from these points"
                 .into(),
+            source: None,
         }));
     };
     let c = information_inv * variance;
@@ -456,6 +459,7 @@ pub fn refine(
             detail: format!(
                 "reprojection RMS {rms:.2} px: no pose fits the observations (a wrong start or ids)"
             ),
+            source: None,
         }));
     }
     Ok(PoseOutcome::Tracked(PoseEstimate {

@@ -11,12 +11,12 @@
 //! back to the whole image, so a prediction never makes an id.
 
 use lusar_camera::StereoRig;
+use lusar_models::marker::ProbeMarker;
 use lusar_vision::GreyImage;
 use nalgebra::Isometry3;
 
 use crate::detect::{DetectConfig, SearchReport, detect_marker};
 use crate::error::Result;
-use crate::marker::ProbeMarker;
 use crate::observation::MarkerObservations;
 use crate::pose::{PoseConfig, PoseOutcome, estimate_pose};
 

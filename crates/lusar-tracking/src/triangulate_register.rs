@@ -26,10 +26,10 @@ use lusar_geometry::transform::{
 };
 use lusar_geometry::triangulation::{Method, triangulate};
 use lusar_geometry::view::View;
+use lusar_models::marker::ProbeMarker;
 use nalgebra::{Matrix3, Matrix3x6, Matrix6, Point3, Vector6};
 
 use crate::error::Result;
-use crate::marker::ProbeMarker;
 use crate::observation::MarkerObservations;
 use crate::pose::{
     MIN_POINT_SPREAD_MM, NotTracked, PoseConfig, PoseEstimate, PoseMethod, PoseOutcome,
@@ -127,7 +127,8 @@ pub fn fit_rigid(
         return Err(NotTracked::Collinear { spread_mm });
     }
     let closed = register_rigid(model, measured).map_err(|e| NotTracked::IllConditioned {
-        detail: e.to_string(),
+        detail: "the closed-form registration refuses the points".into(),
+        source: Some(e),
     })?;
     let mut x = params_from_isometry(&closed.a_from_b);
     let jacobian = |x: &Vector6<f64>, b: &Point3<f64>| -> (Point3<f64>, Matrix3x6<f64>) {
@@ -139,6 +140,7 @@ pub fn fit_rigid(
         for (i, c) in unit_covariances.iter().enumerate() {
             weights.push(c.try_inverse().ok_or_else(|| NotTracked::IllConditioned {
                 detail: format!("point {i} has a singular triangulation covariance"),
+                source: None,
             })?);
         }
         for _ in 0..WEIGHTED_ITERATIONS {
@@ -154,6 +156,7 @@ pub fn fit_rigid(
                     .map(|c| c.solve(&g))
                     .ok_or_else(|| NotTracked::IllConditioned {
                         detail: "weighted registration: singular normal equations".into(),
+                        source: None,
                     })?;
             x += step;
             if step.amax() < WEIGHTED_STEP_TOLERANCE {
@@ -176,6 +179,7 @@ pub fn fit_rigid(
     }
     let a_inv = a.try_inverse().ok_or_else(|| NotTracked::IllConditioned {
         detail: "registration normal equations are singular".into(),
+        source: None,
     })?;
     let unit_covariance = if weighted {
         a_inv

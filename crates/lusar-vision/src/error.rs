@@ -20,12 +20,13 @@ pub enum VisionError {
         source: std::io::Error,
     },
     /// The file was read but is not an image this crate decodes (PNG, JPEG), or its data is corrupt.
-    #[error("cannot decode image file {path}: {reason}")]
+    #[error("cannot decode image file {path}: {source}")]
     Decode {
-        /// The file.
+        /// The file (empty for in-memory bytes).
         path: PathBuf,
-        /// The decoder's reason.
-        reason: String,
+        /// The decoder's error.
+        #[source]
+        source: image::ImageError,
     },
     /// The image has no pixels.
     #[error("image size {width}x{height} is empty: both dimensions must be positive")]
@@ -90,12 +91,13 @@ pub enum VisionError {
         image_height: u32,
     },
     /// Writing a diagnostic image failed.
-    #[error("cannot write image file {path}: {reason}")]
+    #[error("cannot write image file {path}: {source}")]
     Encode {
         /// The file.
         path: PathBuf,
-        /// The encoder's reason.
-        reason: String,
+        /// The encoder's (or the operating system's) error.
+        #[source]
+        source: image::ImageError,
     },
     /// A board's square size is not a positive length.
     #[error("square size {square} is not a positive length (mm)")]

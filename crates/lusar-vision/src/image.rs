@@ -62,9 +62,9 @@ impl GreyImage {
             source,
         })?;
         Self::decode(&bytes).map_err(|e| match e {
-            VisionError::Decode { reason, .. } => VisionError::Decode {
+            VisionError::Decode { source, .. } => VisionError::Decode {
                 path: path.to_path_buf(),
-                reason,
+                source,
             },
             other => other,
         })
@@ -72,9 +72,9 @@ impl GreyImage {
 
     /// Decodes an in-memory PNG or JPEG file as 8-bit grey (errors as [`GreyImage::load`], with an empty path).
     pub fn decode(bytes: &[u8]) -> Result<Self> {
-        let decoded = image::load_from_memory(bytes).map_err(|e| VisionError::Decode {
+        let decoded = image::load_from_memory(bytes).map_err(|source| VisionError::Decode {
             path: Default::default(),
-            reason: e.to_string(),
+            source,
         })?;
         let luma = decoded.into_luma8();
         let (width, height) = luma.dimensions();
@@ -92,9 +92,9 @@ impl GreyImage {
             image::ExtendedColorType::L8,
             image::ImageFormat::Png,
         )
-        .map_err(|e| VisionError::Encode {
+        .map_err(|source| VisionError::Encode {
             path: path.to_path_buf(),
-            reason: e.to_string(),
+            source,
         })
     }
 

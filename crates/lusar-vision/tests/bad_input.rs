@@ -181,3 +181,33 @@ fn tiny_and_random_images_never_panic() {
         let _ = detect_board(&img, &board96(), &cfg).unwrap();
     }
 }
+
+#[test]
+fn decode_and_encode_errors_keep_the_image_crate_error_as_their_source() {
+    use std::error::Error as _;
+    let dir = lusar_testdata::scratch("vision-error-source");
+    let text = dir.join("not-an-image.png");
+    std::fs::write(&text, "this is text, not a PNG").unwrap();
+    let err = GreyImage::load(&text).unwrap_err();
+    assert!(matches!(err, VisionError::Decode { .. }), "{err}");
+    let cause = err.source().expect("a decode error keeps its cause");
+    assert!(
+        cause.downcast_ref::<image::ImageError>().is_some(),
+        "{cause:?}"
+    );
+    assert!(err.to_string().contains("not-an-image.png"), "{err}");
+    assert!(err.to_string().contains(&cause.to_string()), "{err}");
+
+    // Writing into a folder that does not exist: the encoder's error is kept too.
+    let missing = dir.join("no-such-folder").join("out.png");
+    let err = GreyImage::filled(4, 4, 7)
+        .unwrap()
+        .save_png(&missing)
+        .unwrap_err();
+    assert!(matches!(err, VisionError::Encode { .. }), "{err}");
+    let cause = err.source().expect("an encode error keeps its cause");
+    assert!(
+        cause.downcast_ref::<image::ImageError>().is_some(),
+        "{cause:?}"
+    );
+}

@@ -49,6 +49,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
         Err(
             e @ (SimError::Exists { .. }
             | SimError::InvalidParameter { .. }
+            | SimError::InvalidCamera { .. }
             | SimError::Config { .. }),
         ) => {
             return Err(e).bad_input();
