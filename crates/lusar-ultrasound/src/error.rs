@@ -118,12 +118,24 @@ pub enum UltrasoundError {
         found: String,
     },
     /// A zlib or gzip stream that cannot be decompressed.
-    #[error("{at}: corrupt compressed pixel data: {message}")]
+    #[error("{at}: corrupt compressed pixel data: {stream} stream: {source}")]
     Corrupt {
         /// The file.
         at: Location,
+        /// The stream's encoding (`"zlib"`, `"gzip"`).
+        stream: &'static str,
         /// The decoder's complaint.
-        message: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Compressing the pixel data of a sequence being written failed.
+    #[error("{stream} compression of the pixel data failed: {source}")]
+    Compression {
+        /// The stream's encoding (`"zlib"`, `"gzip"`).
+        stream: &'static str,
+        /// The encoder's error.
+        #[source]
+        source: std::io::Error,
     },
     /// A per-frame field (`Seq_FrameNNNN_<Name>`) that cannot be parsed or is inconsistent with the header.
     #[error("{at}: frame {frame}: field `{field}`: {message}")]
@@ -150,7 +162,7 @@ pub enum UltrasoundError {
         witness: Option<usize>,
     },
     /// A frame's transform cannot be used as a rigid transform (status not OK, missing, or not rigid).
-    #[error("{at}: frame {frame}: transform `{name}`: {message}")]
+    #[error("{at}: frame {frame}: transform `{name}`: {message}{}", cause_text(.source))]
     Transform {
         /// The file the sequence came from.
         at: Location,
@@ -160,6 +172,9 @@ pub enum UltrasoundError {
         name: String,
         /// What is wrong.
         message: String,
+        /// The geometric refusal behind it, when there is one (a matrix that is not rigid).
+        #[source]
+        source: Option<GeometryError>,
     },
     /// The target of a write exists and the caller did not ask to overwrite it.
     #[error("{path}: exists; refusing to overwrite (set `overwrite: true` to replace it)", path = .path.display())]
@@ -171,12 +186,16 @@ pub enum UltrasoundError {
     #[error("invalid sequence: {0}")]
     InvalidSequence(String),
     /// An XML document that is not well-formed, or an element or attribute of a PLUS config that is invalid.
-    #[error("{at}: {message}")]
+    #[error("{at}: {message}{}", cause_text(.source))]
     Config {
         /// File and line.
         at: Location,
         /// What is wrong.
         message: String,
+        /// The error behind it, when there is one: the XML parser's ([`roxmltree::Error`]) for a document that is
+        /// not well-formed, a [`GeometryError`] for a transform that is not rigid.
+        #[source]
+        source: Option<Box<dyn std::error::Error + Send + Sync + 'static>>,
     },
     /// An N-wire pattern that breaks PLUS's N-wire rules.
     #[error("{at}: phantom pattern {pattern}: {message}")]
@@ -219,6 +238,18 @@ pub enum UltrasoundError {
     /// The ultrasound calibration cannot be computed from its input (too few points, degenerate geometry, ...).
     #[error("ultrasound calibration: {0}")]
     Calibration(String),
+    /// One group of a reproducibility study (a calibration from a subset of the frames) cannot be computed.
+    #[error("ultrasound calibration: group {group} of {groups}: {source}")]
+    CalibrationGroup {
+        /// 0-based index of the group.
+        group: usize,
+        /// Number of groups.
+        groups: usize,
+        /// Why the group's calibration failed: always an [`UltrasoundError`] (boxed as a trait object so that
+        /// `source()` is that error itself, which `downcast_ref::<UltrasoundError>()` recovers).
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync + 'static>,
+    },
     /// A record file (the ultrasound calibration) is not valid JSON, or does not have the record's structure; the
     /// cause is serde_json's message with its line and column.
     #[error("{path}: not a readable {what} file", path = .path.display())]
@@ -252,6 +283,14 @@ pub enum UltrasoundError {
         #[source]
         source: Option<GeometryError>,
     },
+}
+
+/// `": <cause>"` when there is a cause, so that the one-line message still ends with the cause's text.
+fn cause_text(source: &Option<impl fmt::Display>) -> String {
+    match source {
+        Some(cause) => format!(": {cause}"),
+        None => String::new(),
+    }
 }
 
 fn witness_text(witness: Option<usize>) -> String {

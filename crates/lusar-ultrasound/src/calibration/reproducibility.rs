@@ -60,8 +60,11 @@ where
                 .filter(|p| group_of(p.frame) == g)
                 .cloned()
                 .collect();
-            solve(&subset)
-                .map_err(|e| UltrasoundError::Calibration(format!("group {g} of {groups}: {e}")))
+            solve(&subset).map_err(|e| UltrasoundError::CalibrationGroup {
+                group: g,
+                groups,
+                source: Box::new(e),
+            })
         })
         .collect::<Result<Vec<_>>>()?;
     let (w, h) = (width_px - 1.0, height_px - 1.0);

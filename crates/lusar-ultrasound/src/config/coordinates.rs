@@ -71,11 +71,13 @@ impl CoordinateDefinitions {
             .by_lusar_name(lusar_name)
             .ok_or_else(|| UltrasoundError::Config {
                 at: Location::file(source),
+                source: None,
                 message: format!("no CoordinateDefinitions transform {lusar_name}"),
             })?;
         t.matrix.to_isometry().map_err(|e| UltrasoundError::Config {
             at: Location::line(source, t.line),
-            message: format!("transform {}: not rigid: {e}", t.plus_name()),
+            message: format!("transform {}: not rigid", t.plus_name()),
+            source: Some(Box::new(e)),
         })
     }
 }

@@ -56,6 +56,7 @@ pub fn parse_device_set(text: &str, source: &Path) -> Result<DeviceSet> {
     if root.tag_name().name() != "PlusConfiguration" {
         return Err(UltrasoundError::Config {
             at: Location::line(source, x.line(root)),
+            source: None,
             message: format!(
                 "root element is <{}>, not <PlusConfiguration>",
                 root.tag_name().name()

@@ -78,12 +78,14 @@ pub fn parse_phantom_toml(text: &str, source: &Path) -> Result<PhantomDefinition
         };
         UltrasoundError::Config {
             at,
+            source: None,
             message: e.message().to_string(),
         }
     })?;
     if file.pattern.is_empty() {
         return Err(UltrasoundError::Config {
             at: Location::file(source),
+            source: None,
             message: "no [[pattern]]".into(),
         });
     }
@@ -93,6 +95,7 @@ pub fn parse_phantom_toml(text: &str, source: &Path) -> Result<PhantomDefinition
         } else {
             Err(UltrasoundError::Config {
                 at: Location::file(source),
+                source: None,
                 message: format!("{what}: non-finite coordinate"),
             })
         }
@@ -159,6 +162,7 @@ pub fn read_phantom_toml(path: impl AsRef<Path>) -> Result<PhantomDefinition> {
     if len > MAX_PHANTOM_TOML_BYTES {
         return Err(UltrasoundError::Config {
             at: Location::file(path),
+            source: None,
             message: format!(
                 "{len} bytes is more than MAX_PHANTOM_TOML_BYTES ({MAX_PHANTOM_TOML_BYTES})"
             ),

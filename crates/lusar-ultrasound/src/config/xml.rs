@@ -20,12 +20,14 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
     if len > MAX_XML_BYTES {
         return Err(UltrasoundError::Config {
             at: Location::file(path),
+            source: None,
             message: format!("{len} bytes is more than MAX_XML_BYTES ({MAX_XML_BYTES})"),
         });
     }
     let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
     String::from_utf8(bytes).map_err(|_| UltrasoundError::Config {
         at: Location::file(path),
+        source: None,
         message: "not UTF-8 text".to_string(),
     })
 }
@@ -34,7 +36,8 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
 pub(crate) fn parse<'t>(text: &'t str, path: &Path) -> Result<Document<'t>> {
     Document::parse(text).map_err(|e| UltrasoundError::Config {
         at: Location::line(path, e.pos().row as usize),
-        message: format!("not well-formed XML: {e}"),
+        message: "not well-formed XML".to_string(),
+        source: Some(Box::new(e)),
     })
 }
 
@@ -55,6 +58,7 @@ impl<'a, 'input> Xml<'a, 'input> {
     pub fn error(&self, node: Node<'_, '_>, message: String) -> UltrasoundError {
         UltrasoundError::Config {
             at: Location::line(self.path, self.line(node)),
+            source: None,
             message,
         }
     }

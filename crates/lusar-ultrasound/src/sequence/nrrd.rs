@@ -349,8 +349,9 @@ pub(crate) fn encode(sequence: &Sequence, compress: bool) -> Result<(String, Cow
         enc.write_all(sequence.pixels())
             .and_then(|_| enc.finish())
             .map(Cow::Owned)
-            .map_err(|e| {
-                UltrasoundError::InvalidSequence(format!("gzip compression failed: {e}"))
+            .map_err(|source| UltrasoundError::Compression {
+                stream: "gzip",
+                source,
             })?
     } else {
         Cow::Borrowed(sequence.pixels())

@@ -223,13 +223,16 @@ impl<'r> FrameStream<'r> {
                 Ok(n) => filled += n,
                 Err(e) if e.kind() == ErrorKind::Interrupted => {}
                 Err(e) if e.kind() == ErrorKind::UnexpectedEof => break,
-                Err(e)
-                    if matches!(e.kind(), ErrorKind::InvalidData | ErrorKind::InvalidInput)
-                        && self.encoding != PixelEncoding::Raw =>
+                Err(source)
+                    if matches!(
+                        source.kind(),
+                        ErrorKind::InvalidData | ErrorKind::InvalidInput
+                    ) && self.encoding != PixelEncoding::Raw =>
                 {
                     return Err(UltrasoundError::Corrupt {
                         at: Location::file(&self.path),
-                        message: format!("{} stream: {e}", self.encoding_name()),
+                        stream: self.encoding_name(),
+                        source,
                     });
                 }
                 Err(e) => return Err(io_error(&self.path, e)),
