@@ -161,8 +161,9 @@ pub enum UltrasoundError {
         /// A frame that has the field, when the check was for consistency between frames.
         witness: Option<usize>,
     },
-    /// A frame's transform cannot be used as a rigid transform (status not OK, missing, or not rigid).
-    #[error("{at}: frame {frame}: transform `{name}`: {message}{}", cause_text(.source))]
+    /// A frame's transform cannot be used as a rigid transform (status not OK, or missing); a matrix that is not
+    /// rigid is [`UltrasoundError::TransformNotRigid`].
+    #[error("{at}: frame {frame}: transform `{name}`: {message}")]
     Transform {
         /// The file the sequence came from.
         at: Location,
@@ -172,9 +173,19 @@ pub enum UltrasoundError {
         name: String,
         /// What is wrong.
         message: String,
-        /// The geometric refusal behind it, when there is one (a matrix that is not rigid).
+    },
+    /// A frame's transform whose matrix is not a rigid transform.
+    #[error("{at}: frame {frame}: transform `{name}`: not a rigid transform: {source}")]
+    TransformNotRigid {
+        /// The file the sequence came from.
+        at: Location,
+        /// 0-based frame index.
+        frame: usize,
+        /// The PLUS transform name (`ProbeToTracker`).
+        name: String,
+        /// Why the matrix is refused.
         #[source]
-        source: Option<GeometryError>,
+        source: GeometryError,
     },
     /// The target of a write exists and the caller did not ask to overwrite it.
     #[error("{path}: exists; refusing to overwrite (set `overwrite: true` to replace it)", path = .path.display())]

@@ -26,7 +26,7 @@ const SCALED: HomogeneousMatrix = HomogeneousMatrix {
 };
 
 /// The error's source, which must exist and be a `T`; the message must end with the source's text.
-fn cause<'e, T: std::error::Error + 'static>(err: &'e UltrasoundError) -> &'e T {
+fn cause<T: std::error::Error + 'static>(err: &UltrasoundError) -> &T {
     let source = err
         .source()
         .unwrap_or_else(|| panic!("no source kept: {err}"));
@@ -98,7 +98,7 @@ fn frame_transform_not_rigid_keeps_the_geometry_error() {
         .rigid_transform("ProbeToTracker")
         .unwrap_err();
     assert!(
-        matches!(err, UltrasoundError::Transform { frame: 0, .. }),
+        matches!(err, UltrasoundError::TransformNotRigid { frame: 0, .. }),
         "{err}"
     );
     assert!(
@@ -108,7 +108,7 @@ fn frame_transform_not_rigid_keeps_the_geometry_error() {
     );
     let _: &GeometryError = cause(&err);
 
-    // A refusal with no underlying error (the status) has no source.
+    // A refusal with no underlying error (the status) is a `Transform` with no source.
     let mut seq = Sequence::new(2, 2, PixelType::U8);
     let mut fields = FrameFields::default();
     fields.transforms.insert(
@@ -124,6 +124,7 @@ fn frame_transform_not_rigid_keeps_the_geometry_error() {
         .unwrap()
         .rigid_transform("ProbeToTracker")
         .unwrap_err();
+    assert!(matches!(err, UltrasoundError::Transform { .. }), "{err}");
     assert!(err.source().is_none(), "{err}");
 }
 

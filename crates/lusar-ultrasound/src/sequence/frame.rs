@@ -10,7 +10,6 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use lusar_geometry::GeometryError;
 use nalgebra::Isometry3;
 
 use crate::error::{Location, Result, UltrasoundError};
@@ -164,15 +163,12 @@ impl<'a> Frame<'a> {
     /// transform when it is absent, when its status is not `OK` (a missing status counts as not OK), or when the
     /// matrix is not rigid (see [`HomogeneousMatrix::to_isometry`]).
     pub fn rigid_transform(&self, plus_name: &str) -> Result<Isometry3<f64>> {
-        let fail_because =
-            |message: String, source: Option<GeometryError>| UltrasoundError::Transform {
-                at: Location::file(self.source),
-                frame: self.index,
-                name: plus_name.to_string(),
-                message,
-                source,
-            };
-        let fail = |message: String| fail_because(message, None);
+        let fail = |message: String| UltrasoundError::Transform {
+            at: Location::file(self.source),
+            frame: self.index,
+            name: plus_name.to_string(),
+            message,
+        };
         let t = self
             .transform(plus_name)
             .ok_or_else(|| fail("not recorded for this frame".to_string()))?;
@@ -187,6 +183,11 @@ impl<'a> Frame<'a> {
         }
         t.matrix
             .to_isometry()
-            .map_err(|e| fail_because("not a rigid transform".to_string(), Some(e)))
+            .map_err(|source| UltrasoundError::TransformNotRigid {
+                at: Location::file(self.source),
+                frame: self.index,
+                name: plus_name.to_string(),
+                source,
+            })
     }
 }
