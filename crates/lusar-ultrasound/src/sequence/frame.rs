@@ -183,6 +183,11 @@ impl<'a> Frame<'a> {
         }
         t.matrix
             .to_isometry()
-            .map_err(|e| fail(format!("not a rigid transform: {e}")))
+            .map_err(|source| UltrasoundError::TransformNotRigid {
+                at: Location::file(self.source),
+                frame: self.index,
+                name: plus_name.to_string(),
+                source,
+            })
     }
 }
