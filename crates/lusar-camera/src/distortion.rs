@@ -53,7 +53,7 @@ pub struct Distortion {
 
 /// The distorted point and its Jacobians, as computed by [`Distortion::distort_with_jacobians`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DistortionJacobians {
+pub(crate) struct DistortionJacobians {
     /// The distorted normalised point `(xd, yd)`.
     pub distorted: Vector2<f64>,
     /// `∂(xd, yd) / ∂(x, y)`.
@@ -136,7 +136,7 @@ impl Distortion {
 
     /// The distorted point with its Jacobians with respect to the point and to the coefficients `(k1, k2, p1, p2, k3)`.
     #[inline]
-    pub fn distort_with_jacobians(&self, p: &Vector2<f64>) -> DistortionJacobians {
+    pub(crate) fn distort_with_jacobians(&self, p: &Vector2<f64>) -> DistortionJacobians {
         let (distorted, d_point) = self.distort_with_point_jacobian(p);
         let (x, y) = (p.x, p.y);
         let r2 = x * x + y * y;
@@ -158,7 +158,7 @@ impl Distortion {
     /// The derivative of the radial mapping `r ↦ r · radial(r²)` as a function of `s = r²`:
     /// `g(s) = 1 + 3 k1 s + 5 k2 s² + 7 k3 s³`.
     #[inline]
-    pub fn radial_mapping_slope(&self, r2: f64) -> f64 {
+    pub(crate) fn radial_mapping_slope(&self, r2: f64) -> f64 {
         1.0 + r2 * (3.0 * self.k1 + r2 * (5.0 * self.k2 + r2 * 7.0 * self.k3))
     }
 

@@ -18,7 +18,7 @@
 //! # New camera matrix
 //! Both rectified images share `K' = [[f, 0, c_x], [0, f, c_y], [0, 0, 1]]` (square pixels, no skew, OpenCV's
 //! `CALIB_ZERO_DISPARITY`: equal principal points) and the left image's size. The border of each original image is
-//! sampled every [`BORDER_SAMPLES_PER_PIXEL`]⁻¹ px, undistorted and rotated into the rectified frame; this gives, per
+//! sampled every 1/`BORDER_SAMPLES_PER_PIXEL` (1/4) px, undistorted and rotated into the rectified frame; this gives, per
 //! camera, an inner rectangle (every point inside comes from the image: OpenCV's `inner` rectangle of
 //! `icvGetRectangles`) and an outer one (the bounding box). [`RectifyScaling`] chooses between OpenCV's `alpha = 0`
 //! (the intersection of the inner rectangles fills the new image: every rectified pixel of both images has a source;
@@ -48,7 +48,7 @@ use crate::undistort::PixelMap;
 /// Border samples per pixel of edge length when the valid rectangles are found. The border of a strongly distorted
 /// image, undistorted, curves by about 1e-3 px⁻¹ (in new pixels per pixel²); at 1/4 px spacing the extremum of a
 /// sampled edge is then within ~1e-5 px of the true one.
-pub const BORDER_SAMPLES_PER_PIXEL: u32 = 4;
+pub(crate) const BORDER_SAMPLES_PER_PIXEL: u32 = 4;
 
 /// How the new camera matrix of the rectified images is scaled; see the module documentation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -13,7 +13,7 @@
 //! - **stop:** when the residual, measured in pixels as `|A (distort(x) - t)|`, is at most [`UNDISTORT_TOLERANCE_PX`].
 //!
 //! Where no such point exists (the pixel lies beyond the image of the fold radius, so the distortion is not invertible
-//! there) or it is not reached within [`UNDISTORT_MAX_ITERATIONS`], the result is
+//! there) or it is not reached within `UNDISTORT_MAX_ITERATIONS` (50), the result is
 //! [`CameraError::UndistortNotConverged`] with the best residual: never a silently wrong point.
 //!
 //! # Maps
@@ -33,7 +33,7 @@ pub const UNDISTORT_TOLERANCE_PX: f64 = 1e-10;
 
 /// Newton iterations before undistortion gives up. Inside the invertible region 3-6 suffice even for k1 = -0.3 at the
 /// image corners; the margin covers starts far from the solution near the fold.
-pub const UNDISTORT_MAX_ITERATIONS: usize = 50;
+pub(crate) const UNDISTORT_MAX_ITERATIONS: usize = 50;
 
 /// Step halvings per Newton iteration before the step is declared unusable (2⁻⁶⁰ of a step is below the rounding of
 /// the iterate).

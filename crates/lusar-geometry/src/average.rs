@@ -16,13 +16,13 @@ use crate::error::{GeometryError, Result};
 use crate::rotation::{nearest_rotation, rotation_from_vector, vector_from_rotation};
 
 /// Convergence threshold (radians) of the geodesic mean's update: well below the 1e-9 rad at which poses are reported.
-pub const GEODESIC_MEAN_TOLERANCE: f64 = 1e-13;
+pub(crate) const GEODESIC_MEAN_TOLERANCE: f64 = 1e-13;
 
 /// Iterations of the geodesic mean: it converges linearly with a small rate for clustered samples (a handful of steps).
-pub const GEODESIC_MEAN_MAX_ITERATIONS: usize = 100;
+pub(crate) const GEODESIC_MEAN_MAX_ITERATIONS: usize = 100;
 
 /// The largest angle (radians) a sample may lie from the mean for the mean to be meaningful.
-pub const MAX_SPREAD_RAD: f64 = std::f64::consts::FRAC_PI_2;
+pub(crate) const MAX_SPREAD_RAD: f64 = std::f64::consts::FRAC_PI_2;
 
 fn weights_or_ones(n: usize, weights: Option<&[f64]>) -> Result<Vec<f64>> {
     let w = match weights {

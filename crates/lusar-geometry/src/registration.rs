@@ -24,10 +24,10 @@ use crate::error::{GeometryError, Result};
 /// Minimum ratio of the second to the first principal spread (square roots of the scatter-matrix eigenvalues) of a
 /// point set. Below it the points are treated as collinear: the rotation about their line would be decided by noise at
 /// the 1e-6 relative level, i.e. not at all for data given to ~9 significant digits.
-pub const COLLINEARITY_TOLERANCE: f64 = 1e-6;
+pub(crate) const COLLINEARITY_TOLERANCE: f64 = 1e-6;
 
 /// Minimum RMS spread (mm) of a point set about its centroid: below it the points coincide.
-pub const COINCIDENCE_TOLERANCE_MM: f64 = 1e-9;
+pub(crate) const COINCIDENCE_TOLERANCE_MM: f64 = 1e-9;
 
 /// Gauss-Newton polishing steps after the closed form: the first removes the SVD's error, the second confirms.
 const POLISH_ITERATIONS: usize = 2;

@@ -117,7 +117,7 @@ pub fn left_jacobian(w: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// `R(w)` and `J_l(w)` together, sharing one evaluation of the trigonometric coefficients.
-pub fn rotation_and_left_jacobian(w: &Vector3<f64>) -> (Rotation3<f64>, Matrix3<f64>) {
+pub(crate) fn rotation_and_left_jacobian(w: &Vector3<f64>) -> (Rotation3<f64>, Matrix3<f64>) {
     let theta2 = w.norm_squared();
     let theta = theta2.sqrt();
     let (a, b, c) = if theta < SMALL_ANGLE {

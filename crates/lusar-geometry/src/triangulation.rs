@@ -16,7 +16,7 @@
 //! standard deviation `σ` per axis: `Σ = σ² G Gᵀ`, `G = ∂X̂ / ∂(pixels)` (3 x 2N). For the refined (maximum-likelihood)
 //! point `G Gᵀ = (Jᵀ J)⁻¹`, with `J` the 2N x 3 Jacobian of the projected pixels with respect to the point. For the linear
 //! and midpoint estimators `G` is obtained by central differences of the estimator itself (each pixel coordinate moved
-//! by [`PIXEL_STEP`]); those estimators are smooth, so this is exact to O(step²).
+//! by `PIXEL_STEP` (1e-4 px)); those estimators are smooth, so this is exact to O(step²).
 //!
 //! # Conventions
 //! Points are returned in the common world frame of the views (for a stereo rig: the left camera's frame). Pixels follow
@@ -29,17 +29,17 @@ use crate::view::View;
 
 /// Pixel step for the central-difference covariance of the linear and midpoint estimators: small enough that the
 /// O(h²) truncation is ~1e-8 relative, large enough that rounding (1e-16 / h) stays below 1e-12 relative.
-pub const PIXEL_STEP: f64 = 1e-4;
+pub(crate) const PIXEL_STEP: f64 = 1e-4;
 
 /// Smallest acceptable ratio of the smallest to the largest eigenvalue of the midpoint normal matrix (or the relevant
 /// singular values of the DLT): below it the rays are (nearly) parallel and depth is not determined.
-pub const PARALLEL_RAY_TOLERANCE: f64 = 1e-12;
+pub(crate) const PARALLEL_RAY_TOLERANCE: f64 = 1e-12;
 
 /// Gauss-Newton iterations for the refined method: it converges quadratically from the linear start, typically in 3-5.
-pub const MAX_REFINE_ITERATIONS: usize = 50;
+pub(crate) const MAX_REFINE_ITERATIONS: usize = 50;
 
 /// Relative step below which the refinement has converged (mm per mm of depth).
-pub const REFINE_STEP_TOLERANCE: f64 = 1e-12;
+pub(crate) const REFINE_STEP_TOLERANCE: f64 = 1e-12;
 
 /// Which triangulation method to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

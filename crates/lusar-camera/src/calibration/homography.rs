@@ -48,7 +48,7 @@ fn normalising_transform(points: impl Iterator<Item = (f64, f64)> + Clone) -> Op
 ///
 /// Errors ([`CameraError::IllConditioned`]) when the points are coincident or collinear (the smallest two eigenvalues
 /// of `AᵀA` coincide to within round-off), naming the view.
-pub fn board_to_image_homography(
+pub(crate) fn board_to_image_homography(
     view_name: &str,
     board: &[Point3<f64>],
     image: &[Point2<f64>],
@@ -129,4 +129,4 @@ pub fn board_to_image_homography(
 /// Ratio of the second-smallest to the largest eigenvalue of `AᵀA` below which the DLT's null space is taken to be
 /// more than one-dimensional (coincident or collinear points). With normalised coordinates the eigenvalues of a
 /// well-spread board are O(n); 1e-12 is far below any real configuration and far above round-off (1e-16).
-pub const HOMOGRAPHY_MIN_EIGEN_RATIO: f64 = 1e-12;
+pub(crate) const HOMOGRAPHY_MIN_EIGEN_RATIO: f64 = 1e-12;

@@ -3,7 +3,7 @@
 //! # Checks
 //! [`validate_views`] refuses, with a [`CameraError`] naming the view: fewer than [`MIN_VIEWS`] views; a view whose
 //! board and image point lists (or point ids) differ in length; fewer than [`MIN_POINTS_PER_VIEW`] points; a NaN or
-//! infinite coordinate; a board point off the plane `z = 0` by more than [`BOARD_PLANE_TOLERANCE`]; repeated point ids.
+//! infinite coordinate; a board point off the plane `z = 0` by more than `BOARD_PLANE_TOLERANCE` (1e-9); repeated point ids.
 //! [`check_stereo_pairing`] refuses left and right view lists that do not pair up (counts, names, point ids).
 
 use nalgebra::{Point2, Point3};
@@ -19,7 +19,7 @@ pub const MIN_POINTS_PER_VIEW: usize = 4;
 
 /// Largest `|z|` accepted for a board point (board units): the solver models a flat board at `z = 0`; this only
 /// allows for the round-off of points computed from a board spec.
-pub const BOARD_PLANE_TOLERANCE: f64 = 1e-9;
+pub(crate) const BOARD_PLANE_TOLERANCE: f64 = 1e-9;
 
 /// One view of a planar calibration board.
 #[derive(Debug, Clone, PartialEq)]

@@ -53,7 +53,7 @@
 //!
 //! **Initialisation.** `θ` from the mono calibrations; `η` the mean ([`lusar_geometry::average::mean_pose`]) of the
 //! per-view relative poses `T_r,v T_l,v⁻¹` after leaving out those more than
-//! [`stereo::RELATIVE_POSE_OUTLIER_K`] MADs from the first mean; `ξᵥ` the left mono poses.
+//! `RELATIVE_POSE_OUTLIER_K` (3) MADs from the first mean; `ξᵥ` the left mono poses.
 //!
 //! **What is optimised.** Everything, or with [`StereoOptions::fix_intrinsics`] only `η` and the `ξᵥ` (OpenCV's
 //! `CALIB_FIX_INTRINSIC`). Each camera's fixed components stay fixed.

@@ -5,7 +5,7 @@ use lusar_geometry::lsq::{
     BlockId, CovarianceOptions, Loss, Problem, Summary, TerminationReason, covariance, solve,
 };
 use lusar_geometry::transform::{isometry_from_params, params_from_isometry};
-use nalgebra::{DMatrix, Isometry3, Matrix3, Matrix6, Point2, SMatrix, Vector2, Vector6};
+use nalgebra::{DMatrix, Isometry3, Matrix3, Matrix6, SMatrix, Vector2, Vector6};
 
 use super::homography::board_to_image_homography;
 use super::input::{CalibrationView, MIN_POINTS_PER_VIEW, MIN_VIEWS, validate_views};
@@ -497,14 +497,4 @@ fn finish(
         fixed_components: fixed,
         map,
     })
-}
-
-/// The pixel residual of a board point for a calibrated camera and pose (a helper for reports and tests).
-pub fn reprojection_residual(
-    camera: &CameraModel,
-    camera_from_board: &Isometry3<f64>,
-    board: &nalgebra::Point3<f64>,
-    observed: &Point2<f64>,
-) -> Result<Vector2<f64>> {
-    Ok(camera.project(&(camera_from_board * board))? - observed)
 }

@@ -90,10 +90,10 @@ pub struct MonoOptions {
 
 /// Iteration limit of calibration solves: they converge in 5-20 iterations from the closed form; 100 leaves room
 /// for a poor start without running on when something is wrong.
-pub const DEFAULT_MAX_ITERATIONS: usize = 100;
+pub(crate) const DEFAULT_MAX_ITERATIONS: usize = 100;
 
 /// The solver options used by default.
-pub fn default_solver_options() -> SolverOptions {
+pub(crate) fn default_solver_options() -> SolverOptions {
     SolverOptions {
         max_iterations: DEFAULT_MAX_ITERATIONS,
         ..SolverOptions::default()

@@ -9,7 +9,7 @@
 //!   `ρ_v > median(ρ) + k_v · MAD(ρ)` (one-sided: a view that fits better than the others is not suspicious).
 //!
 //! Corners are flagged first; the view RMS values are computed over the corners that are not flagged, so that one
-//! bad corner does not cost its whole view. Both robust σ's are floored at [`MIN_ROBUST_SIGMA_PX`].
+//! bad corner does not cost its whole view. Both robust σ's are floored at `MIN_ROBUST_SIGMA_PX` (0.01 px).
 //!
 //! The calibration drops what is flagged, re-solves from the current values, and repeats up to
 //! `OutlierOptions::max_rounds` times or until nothing is flagged; each drop is recorded with its reason
@@ -22,7 +22,7 @@ use crate::error::{CameraError, Result};
 /// Floor of the robust standard deviations of the rule (px). Without it, residuals at round-off level (exact
 /// synthetic corners) or a set of near-identical view RMS values would make any difference an "outlier"; no corner
 /// detector localises to better than ~0.01 px, so differences below `k ×` this are not evidence of anything.
-pub const MIN_ROBUST_SIGMA_PX: f64 = 0.01;
+pub(crate) const MIN_ROBUST_SIGMA_PX: f64 = 0.01;
 
 /// Why something was dropped.
 #[derive(Debug, Clone, PartialEq)]

@@ -21,7 +21,7 @@ use crate::stereo::StereoRig;
 /// `right_from_left`: a view's relative pose is left out when its rotation angle or translation distance from the
 /// first mean exceeds the median by `k` robust standard deviations. 3: the relative poses of good views agree to
 /// ~0.1°, a view with a wrong pose in either camera is off by degrees.
-pub const RELATIVE_POSE_OUTLIER_K: f64 = 3.0;
+pub(crate) const RELATIVE_POSE_OUTLIER_K: f64 = 3.0;
 
 /// Summary statistics of the symmetric epipolar distances (px) of all corners seen in both images.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,7 +85,7 @@ pub struct StereoCalibration {
     pub views: Vec<StereoView>,
     /// `right_from_left` before the joint refinement (robust mean of the per-view relative poses).
     pub initial_right_from_left: Isometry3<f64>,
-    /// Views left out of that mean by [`RELATIVE_POSE_OUTLIER_K`].
+    /// Views left out of that mean by `RELATIVE_POSE_OUTLIER_K` (3) MADs.
     pub initial_outlier_views: Vec<String>,
     /// The solver run.
     pub summary: Summary,

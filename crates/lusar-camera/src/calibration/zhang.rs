@@ -17,7 +17,7 @@
 //!
 //! # Fallback
 //! The closed form is rejected when it is not a camera (`B` not definite, a focal length not positive, the
-//! principal point outside the image, an aspect ratio beyond [`MAX_INIT_ASPECT_RATIO`]). Then, as OpenCV's
+//! principal point outside the image, an aspect ratio beyond `MAX_INIT_ASPECT_RATIO` (2)). Then, as OpenCV's
 //! `initIntrinsicParams2D`, the principal point is put at the image centre and `a = 1/fx²`, `b = 1/fy²` solve the
 //! linear least-squares system of the same two constraints per view on the centred homographies
 //! (`h₁ ⊥ h₂` and `(h₁ + h₂) ⊥ (h₁ − h₂)` under `diag(a, b, 1)`). Unlike OpenCV (which takes `|a|`, `|b|`) a
@@ -37,7 +37,7 @@ use crate::error::{CameraError, Result};
 
 /// Largest `fx / fy` (or its inverse) accepted from the closed form; real sensors have square pixels to within a few
 /// percent, so a ratio of 2 is a failed closed form, not a camera.
-pub const MAX_INIT_ASPECT_RATIO: f64 = 2.0;
+pub(crate) const MAX_INIT_ASPECT_RATIO: f64 = 2.0;
 
 /// Which initialisation produced the camera matrix.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -81,7 +81,7 @@ fn pixel_normaliser(width: u32, height: u32) -> Matrix3<f64> {
 }
 
 /// Zhang's closed form; `None` when the result is not a camera (see the module documentation).
-pub fn zhang_camera_matrix(
+pub(crate) fn zhang_camera_matrix(
     homographies: &[Matrix3<f64>],
     width: u32,
     height: u32,
@@ -142,7 +142,7 @@ pub fn zhang_camera_matrix(
 ///
 /// Errors ([`CameraError::IllConditioned`]) when the system is singular or gives a non-positive `1/f²`: the views
 /// do not determine the focal length (all nearly parallel to the image plane).
-pub fn focal_lengths_at_principal_point(
+pub(crate) fn focal_lengths_at_principal_point(
     homographies: &[Matrix3<f64>],
     cx: f64,
     cy: f64,
@@ -200,10 +200,10 @@ pub fn focal_lengths_at_principal_point(
 
 /// The relative determinant (`det / |AᵀA|²_F`) of the 2x2 focal system below which it is taken as singular: the two
 /// focal lengths are then indistinguishable from the data (a 1e-10 relative determinant leaves ~5 digits).
-pub const FOCAL_SYSTEM_MIN_RELATIVE_DET: f64 = 1e-10;
+pub(crate) const FOCAL_SYSTEM_MIN_RELATIVE_DET: f64 = 1e-10;
 
 /// The pose `camera_from_board` from a homography and the camera matrix (see the module documentation).
-pub fn pose_from_homography(k: &Matrix3<f64>, h: &Matrix3<f64>) -> Option<Isometry3<f64>> {
+pub(crate) fn pose_from_homography(k: &Matrix3<f64>, h: &Matrix3<f64>) -> Option<Isometry3<f64>> {
     let m = k.try_inverse()? * h;
     let (m1, m2, m3) = (m.column(0), m.column(1), m.column(2));
     let mut lambda = 2.0 / (m1.norm() + m2.norm());

@@ -33,13 +33,13 @@ use crate::error::{CameraError, Cause, Result};
 use crate::intrinsics::{CameraModel, INTRINSIC_NAMES};
 
 /// `format` of a camera file.
-pub const CAMERA_FORMAT: &str = "lusar-camera";
+pub(crate) const CAMERA_FORMAT: &str = "lusar-camera";
 /// `format` of a rig file.
-pub const RIG_FORMAT: &str = "lusar-rig";
+pub(crate) const RIG_FORMAT: &str = "lusar-rig";
 /// The version these readers and writers handle.
-pub const JSON_VERSION: u32 = 1;
+pub(crate) const JSON_VERSION: u32 = 1;
 /// The only distortion model of this crate, by the name ROS and the Caltech toolbox use.
-pub const DISTORTION_MODEL: &str = "plumb_bob";
+pub(crate) const DISTORTION_MODEL: &str = "plumb_bob";
 
 /// The conventions written into every file.
 const CONVENTIONS: &str = "Matrices are lists of rows. Pixel (0,0) is the centre of the top-left pixel, x right, y down; \

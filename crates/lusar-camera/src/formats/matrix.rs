@@ -12,7 +12,7 @@ use crate::rectify::Rectification;
 pub const ROTATION_TOLERANCE: f64 = 1e-6;
 
 /// The rows of a matrix, as nested arrays.
-pub fn to_rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> [[f64; C]; R] {
+pub(crate) fn to_rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> [[f64; C]; R] {
     let mut out = [[0.0; C]; R];
     for (r, row) in out.iter_mut().enumerate() {
         for (c, v) in row.iter_mut().enumerate() {
@@ -34,7 +34,7 @@ pub fn row_major<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<
 
 /// A rotation from a matrix that must be orthonormal with determinant +1 (within [`ROTATION_TOLERANCE`]); the
 /// elements are kept as they are (no re-orthonormalisation, so a file's matrix reads back bit for bit).
-pub fn checked_rotation(m: &Matrix3<f64>) -> std::result::Result<Rotation3<f64>, String> {
+pub(crate) fn checked_rotation(m: &Matrix3<f64>) -> std::result::Result<Rotation3<f64>, String> {
     if m.iter().any(|v| !v.is_finite()) {
         return Err("non-finite element".into());
     }
@@ -49,7 +49,9 @@ pub fn checked_rotation(m: &Matrix3<f64>) -> std::result::Result<Rotation3<f64>,
 }
 
 /// A unit quaternion from `[w, x, y, z]` whose norm must be 1 within [`ROTATION_TOLERANCE`], kept as written.
-pub fn checked_quaternion(wxyz: &[f64; 4]) -> std::result::Result<UnitQuaternion<f64>, String> {
+pub(crate) fn checked_quaternion(
+    wxyz: &[f64; 4],
+) -> std::result::Result<UnitQuaternion<f64>, String> {
     let q = nalgebra::Quaternion::new(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
     if !(q.norm() - 1.0).abs().le(&ROTATION_TOLERANCE) {
         return Err(format!("quaternion norm {} is not 1", q.norm()));
@@ -58,13 +60,13 @@ pub fn checked_quaternion(wxyz: &[f64; 4]) -> std::result::Result<UnitQuaternion
 }
 
 /// `[w, x, y, z]` of a unit quaternion.
-pub fn quaternion_wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
+pub(crate) fn quaternion_wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
     [q.w, q.i, q.j, q.k]
 }
 
 /// The parts of a rectification as files hold them.
 #[derive(Debug, Clone, Copy)]
-pub struct RectificationParts {
+pub(crate) struct RectificationParts {
     /// `R1` (rectified_from_left).
     pub r1: Matrix3<f64>,
     /// `R2` (rectified_from_right).
@@ -82,7 +84,7 @@ pub struct RectificationParts {
 }
 
 /// A [`Rectification`] of these cameras from its parts; the error says which part is wrong.
-pub fn rectification_from_parts(
+pub(crate) fn rectification_from_parts(
     left: &CameraModel,
     right: &CameraModel,
     parts: &RectificationParts,

@@ -20,7 +20,7 @@
 //! `(col · square, row · square, 0)`. The view is named after the file stem.
 //!
 //! # Checks (every reader)
-//! Finite numbers, ids unique within a view, view names unique, at least [`MIN_POINTS_PER_VIEW`] points per view.
+//! Finite numbers, ids unique within a view, view names unique, at least `MIN_POINTS_PER_VIEW` (4) points per view.
 //! Errors are [`CameraError::BadRecord`] with the file and line (CSV and text: the line; JSON: serde_json's line and
 //! column for syntax errors, the view and point for the checks above).
 
@@ -37,13 +37,13 @@ use crate::error::{CameraError, Cause, Result};
 pub use lusar_geometry::board::BoardSpec;
 
 /// `format` of a JSON point file.
-pub const POINTS_FORMAT: &str = "lusar-points";
+pub(crate) const POINTS_FORMAT: &str = "lusar-points";
 /// The JSON version handled.
-pub const POINTS_VERSION: u32 = 1;
+pub(crate) const POINTS_VERSION: u32 = 1;
 /// Fewest points a view may have: a plane-to-image homography (Zhang's initialisation) needs four.
-pub const MIN_POINTS_PER_VIEW: usize = 4;
+pub(crate) const MIN_POINTS_PER_VIEW: usize = 4;
 /// The CSV header the writer emits (and the columns the reader requires).
-pub const CSV_HEADER: [&str; 7] = ["view", "id", "board_x", "board_y", "board_z", "u", "v"];
+pub(crate) const CSV_HEADER: [&str; 7] = ["view", "id", "board_x", "board_y", "board_z", "u", "v"];
 /// The comment that carries the image size in a CSV file.
 const CSV_SIZE_COMMENT: &str = "image_size:";
 

@@ -82,7 +82,7 @@ impl NormalEquations {
     }
 
     /// `max |gᵢ|`.
-    pub fn gradient_max_norm(&self) -> f64 {
+    pub(crate) fn gradient_max_norm(&self) -> f64 {
         self.g.iter().fold(0.0, |m, x| m.max(x.abs()))
     }
 }
@@ -104,7 +104,7 @@ impl Evaluator {
     }
 
     /// Scratch for cost-only evaluation of `problem` (no layout needed).
-    pub fn for_problem(problem: &Problem) -> Self {
+    pub(crate) fn for_problem(problem: &Problem) -> Self {
         let m = problem
             .residuals
             .iter()
@@ -129,7 +129,7 @@ impl Evaluator {
     }
 
     /// All raw residuals at `values`, appended to `out`.
-    pub fn raw_residuals(
+    pub(crate) fn raw_residuals(
         &mut self,
         problem: &Problem,
         values: &[f64],
