@@ -7,7 +7,7 @@ use crate::error::{CameraError, Result};
 
 /// Writes `bytes` to `path` atomically (`lusar_io::write_atomic`). Refuses with [`CameraError::FileExists`] when
 /// `path` exists and `overwrite` is false.
-pub fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
     lusar_io::write_atomic(path, bytes, overwrite).map_err(|e| match e {
         lusar_io::WriteError::Exists { path } => CameraError::FileExists { path },
         e => CameraError::Write {

@@ -5,11 +5,11 @@
 //! # Conventions
 //! - Matrices in files are row-major (nalgebra's column-major layout is never serialised: [`matrix`]).
 //! - Numbers are written so that they read back to the same bits.
-//! - Every writer is atomic ([`atomic::write_atomic`]) and refuses to replace a file unless `overwrite` is true.
+//! - Every writer is atomic (through `lusar_io::write_atomic`) and refuses to replace a file unless `overwrite` is true.
 //! - Every reader error is a [`crate::CameraError`] naming the file and the line (or, for JSON values that serde does
 //!   not locate, the record: view and point).
 
-pub mod atomic;
+pub(crate) mod atomic;
 pub mod json;
 pub mod matrix;
 pub mod opencv_records;
