@@ -21,10 +21,10 @@ use nalgebra::{Matrix3, Point3};
 use crate::error::{ModelsError, Result};
 
 /// Fewest fiducials that fix a rigid pose.
-pub const MIN_FIDUCIALS: usize = 3;
+pub(crate) const MIN_FIDUCIALS: usize = 3;
 /// Centred fiducial spread (mm, the second singular value of the centred positions): below this the set is too
 /// nearly collinear for the rotation about its line to be determined.
-pub const MIN_SPREAD_MM: f64 = 1.0;
+pub(crate) const MIN_SPREAD_MM: f64 = 1.0;
 /// Diameter (mm) of the preset's spherical fiducials.
 pub const PAPER_FIDUCIAL_DIAMETER_MM: f64 = 6.0;
 /// The preset's fiducial centres (mm, phantom frame): an irregular quadrilateral on the 80 x 60 mm top frame, the

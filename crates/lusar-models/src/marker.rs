@@ -28,11 +28,11 @@ use serde::{Deserialize, Serialize};
 use crate::error::{ModelsError, Result};
 
 /// Two points of different faces closer than this (mm) mean the faces overlap: an inconsistent model.
-pub const MIN_POINT_SEPARATION_MM: f64 = 0.5;
+pub(crate) const MIN_POINT_SEPARATION_MM: f64 = 0.5;
 /// Largest square accepted (mm): a probe marker's squares are a few millimetres; 100 mm is a typo.
-pub const MAX_SQUARE_MM: f64 = 100.0;
+pub(crate) const MAX_SQUARE_MM: f64 = 100.0;
 /// Most squares along a face's side: a strip or small board, not a wall.
-pub const MAX_SQUARES: u32 = 64;
+pub(crate) const MAX_SQUARES: u32 = 64;
 /// The paper's square size (mm): 1/8 inch.
 pub const PAPER_SQUARE_MM: f64 = 3.175;
 /// Width and length (mm) of each of the paper probe's flat faces.

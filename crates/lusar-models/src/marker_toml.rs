@@ -42,11 +42,11 @@ use crate::fiducials::{Fiducial, PhantomFiducials};
 use crate::marker::{FaceColour, MarkerFace, ProbeMarker};
 
 /// Largest marker file read (bytes): a marker has a few faces; anything larger is not a marker file.
-pub const MAX_MARKER_TOML_BYTES: u64 = 1 << 20;
+pub(crate) const MAX_MARKER_TOML_BYTES: u64 = 1 << 20;
 /// The `kind` of a probe-marker file.
-pub const PROBE_MARKER_KIND: &str = "probe-marker";
+pub(crate) const PROBE_MARKER_KIND: &str = "probe-marker";
 /// The `kind` of a phantom-fiducials file.
-pub const PHANTOM_FIDUCIALS_KIND: &str = "phantom-fiducials";
+pub(crate) const PHANTOM_FIDUCIALS_KIND: &str = "phantom-fiducials";
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -1,7 +1,7 @@
 //! The lab: the apparatus with its models, ready to plan and render the dataset's parts.
 //!
 //! A part is one [`Job`] (a kind recorded with a rig). Planning it samples its poses from a `ChaCha8Rng` seeded
-//! by [`seed_for`]`(seed, "<rig>/<kind>")`; rendering frame `i` seeds its noise and speckle from the part's seed and
+//! by `seed_for(seed, "<rig>/<kind>")`; rendering frame `i` seeds its noise and speckle from the part's seed and
 //! the frame's name, so every part and frame is reproducible on its own.
 
 use lusar_models::{PhantomFiducials, ProbeMarker};
@@ -50,7 +50,7 @@ impl Models {
 }
 
 /// A 64-bit seed for a named part or frame: FNV-1a of the name, mixed with `seed` by SplitMix64.
-pub fn seed_for(seed: u64, name: &str) -> u64 {
+pub(crate) fn seed_for(seed: u64, name: &str) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in name.bytes() {
         h ^= u64::from(b);

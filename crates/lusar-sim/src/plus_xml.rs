@@ -10,12 +10,12 @@ use lusar_ultrasound::config::{PhantomDefinition, SegmentationParameters};
 use crate::apparatus::Transducer;
 
 /// Radius of the morphological disc (mm): removes specks smaller than a wire echo (0.3 x 0.6 mm).
-pub const DISC_RADIUS_MM: f64 = 0.2;
+pub(crate) const DISC_RADIUS_MM: f64 = 0.2;
 /// Half-length of the morphological bars (mm): longer than a wire echo's lateral extent (~1 mm at -20 dB), so
 /// that echoes survive the top-hats and longer structures do not.
-pub const BAR_SIZE_MM: f64 = 1.0;
+pub(crate) const BAR_SIZE_MM: f64 = 1.0;
 /// Threshold after the morphology (% of the range): speckle grains survive the top-hats about 25 dB below a wire.
-pub const THRESHOLD_PERCENT: f64 = 40.0;
+pub(crate) const THRESHOLD_PERCENT: f64 = 40.0;
 /// Dot candidates kept per frame: 9 wires and room for bright speckle.
 pub const MAX_CANDIDATES: u32 = 30;
 

@@ -9,7 +9,7 @@
 //! - **Probe sweeps** (`phantom_from_probe`): position `centre + U(±cuboid/2)` per phantom axis, rotation
 //!   `R_x(a) R_y(b) R_z(c)` about the probe's origin with `a, b, c` uniform in `±range/2`; kept when at least one
 //!   marker face is wholly inside both images and faces the cameras, and the ultrasound shows what the sweep is
-//!   for (every wire echo inside the image by [`ECHO_MARGIN_MM`] for calibration and focus; for reconstruction the
+//!   for (every wire echo inside the image by `ECHO_MARGIN_MM` for calibration and focus; for reconstruction the
 //!   pose is first slid along its elevation axis so that the pinhead's centre is within
 //!   `pinhead_elevation_jitter_mm` of the image plane, and the pinhead must be inside the image).
 //! - **The rig** is placed once per sweep: it looks at the marker's centroid in the sweep's nominal pose from the
@@ -33,12 +33,12 @@ use crate::scene::board_scene;
 
 /// Every wire echo must be this far inside the ultrasound image (mm): the segmentation's morphological margins
 /// and its dot margin (about 1.9 mm with the written parameters) plus a little.
-pub const ECHO_MARGIN_MM: f64 = 2.2;
+pub(crate) const ECHO_MARGIN_MM: f64 = 2.2;
 /// A marker face counts as seen when the angle between its outward normal and the direction to the camera is below
 /// this (degrees).
-pub const MAX_FACE_VIEW_ANGLE_DEG: f64 = 75.0;
+pub(crate) const MAX_FACE_VIEW_ANGLE_DEG: f64 = 75.0;
 /// Marker points must be this far inside the images (pixels).
-pub const MARKER_MARGIN_PX: f64 = 4.0;
+pub(crate) const MARKER_MARGIN_PX: f64 = 4.0;
 
 fn uniform(rng: &mut ChaCha8Rng, half: f64) -> f64 {
     if half > 0.0 {
@@ -212,7 +212,7 @@ pub struct ProbePose {
 }
 
 /// Whether the marker is seen: at least one face wholly inside both images and facing the cameras.
-pub fn marker_seen(
+pub(crate) fn marker_seen(
     cams: &RigCameras,
     marker: &ProbeMarker,
     camera_from_probe: &Isometry3<f64>,

@@ -35,7 +35,7 @@ fn edge_points(corners: &[Point3<f64>], out: &mut Vec<Point3<f64>>, closed: bool
 }
 
 /// The board's outline `[x0, x1, y0, y1]` (mm, board frame: margin included).
-pub fn board_extent(b: &BoardTarget) -> [f64; 4] {
+pub(crate) fn board_extent(b: &BoardTarget) -> [f64; 4] {
     let s = b.square_mm;
     let [nx, ny] = b.squares;
     [
@@ -47,7 +47,7 @@ pub fn board_extent(b: &BoardTarget) -> [f64; 4] {
 }
 
 /// The inner corners of the board in the board frame, by id `r * cols + c`.
-pub fn board_corners(b: &BoardTarget) -> Vec<Point3<f64>> {
+pub(crate) fn board_corners(b: &BoardTarget) -> Vec<Point3<f64>> {
     let [nx, ny] = b.squares;
     let mut out = Vec::new();
     for r in 0..ny - 1 {
@@ -202,7 +202,7 @@ pub fn probe_scene(
 }
 
 /// Whether a point of a surface (camera frame) is the first thing its ray meets (not hidden by the scene).
-pub fn unoccluded(scene: &CameraScene, p: &Point3<f64>) -> bool {
+pub(crate) fn unoccluded(scene: &CameraScene, p: &Point3<f64>) -> bool {
     if !(p.z > 0.0) {
         return false;
     }

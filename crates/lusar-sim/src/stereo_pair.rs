@@ -5,7 +5,7 @@
 //! and tape, optionally the phantom's fiducials), rendered by the same renderer ([`crate::render::camera::render`])
 //! with the given [`Exposure`]. Poses are `camera_from_probe` and `camera_from_phantom` in the rig's left camera
 //! frame; the right image sees them at `right_from_left · camera_from_*`. The noise of the left and right images is
-//! seeded by [`seed_for`]`(seed, "left")` and `(seed, "right")`, so the same seed gives the same bytes.
+//! seeded by `seed_for(seed, "left")` and `(seed, "right")`, so the same seed gives the same bytes.
 
 use lusar_camera::StereoRig;
 use nalgebra::Isometry3;

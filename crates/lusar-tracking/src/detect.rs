@@ -18,7 +18,7 @@
 //!   only up to a half turn (its vertex 0 is the one nearer the image's top-left corner, a convention). Its
 //!   orientation is decided from the marker itself: the asymmetric face with the most points (either image) gives a
 //!   single-camera pose (homography), which predicts the symmetric face's vertices under both labellings; the one
-//!   [`SYMMETRY_MARGIN`] times closer wins, otherwise (or with no asymmetric face in view) the face is dropped.
+//!   `SYMMETRY_MARGIN` times closer wins, otherwise (or with no asymmetric face in view) the face is dropped.
 //!
 //! ## Limits (from `lusar_vision::strip`)
 //! A partial view of one strip's end can be taken for the other strip when that one is not in view; the ROI check
@@ -40,16 +40,16 @@ type IdPixels = Vec<(u32, Point2<f64>)>;
 
 /// A symmetric face's labelling (or its half turn) is accepted when its RMS distance to the reference prediction
 /// is this many times smaller than the other's.
-pub const SYMMETRY_MARGIN: f64 = 3.0;
+pub(crate) const SYMMETRY_MARGIN: f64 = 3.0;
 /// Smallest ROI side (px): `lusar_vision::strip` searches images under 64 px at full resolution only, which misses
 /// larger squares' corners; a little more leaves room for its borders.
-pub const MIN_ROI_SIDE_PX: f64 = 80.0;
+pub(crate) const MIN_ROI_SIDE_PX: f64 = 80.0;
 /// Default ROI margin (squares) around a face's predicted vertices: room for the strip's tape end (which the
 /// detector needs to see) and for a prediction off by about a square.
 pub const DEFAULT_ROI_MARGIN_SQUARES: f64 = 1.5;
 /// Margin (squares) painted out around a found face: covers its border vertices' surroundings, short of the other
 /// face's board on the paper probe (whose boards are ~1.4 squares apart at their nearest).
-pub const MASK_MARGIN_SQUARES: f64 = 0.5;
+pub(crate) const MASK_MARGIN_SQUARES: f64 = 0.5;
 
 /// Options of the marker search.
 #[derive(Clone, Debug, PartialEq)]
@@ -116,7 +116,11 @@ pub fn strip_spec(face: &MarkerFace) -> Result<StripSpec> {
 }
 
 /// Checks that both images have their camera's size.
-pub fn check_image_sizes(rig: &StereoRig, left: &GreyImage, right: &GreyImage) -> Result<()> {
+pub(crate) fn check_image_sizes(
+    rig: &StereoRig,
+    left: &GreyImage,
+    right: &GreyImage,
+) -> Result<()> {
     for (view, img, cam) in [("left", left, &rig.left), ("right", right, &rig.right)] {
         if img.width() != cam.width() || img.height() != cam.height() {
             return Err(TrackingError::ImageSize {
@@ -471,7 +475,7 @@ fn detect_image(
 
 /// Whether a face's pattern is unchanged by a half turn (`squares_long + squares_short` even): its detected ids
 /// are then known only up to that turn.
-pub fn is_symmetric(face: &MarkerFace) -> bool {
+pub(crate) fn is_symmetric(face: &MarkerFace) -> bool {
     (face.squares_long + face.squares_short).is_multiple_of(2)
 }
 

@@ -9,10 +9,10 @@
 //!   left/right blobs within [`PhantomConfig::max_epipolar_px`] of each other's epipolar lines, triangulated in
 //!   front of the rig. Fiducials are assigned to pairs (each blob used once) by depth-first search over the
 //!   assignments whose pairwise distances all agree with the model's within
-//!   [`PhantomConfig::distance_tolerance_mm`] plus [`DISTANCE_GATE_SIGMAS`] standard deviations of the measured
+//!   [`PhantomConfig::distance_tolerance_mm`] plus `DISTANCE_GATE_SIGMAS` standard deviations of the measured
 //!   distance (from the triangulation covariances at [`PhantomConfig::sigma_px`]); the assignment with the most
 //!   fiducials, then the lowest FRE of its rigid fit, wins.
-//!   When a different assignment of as many fiducials has an FRE within [`AMBIGUITY_RATIO`] of the best, the
+//!   When a different assignment of as many fiducials has an FRE within `AMBIGUITY_RATIO` of the best, the
 //!   phantom is "not registered" (ambiguous) rather than guessed.
 //!
 //! ## Registration
@@ -47,16 +47,16 @@ pub const DEFAULT_DISTANCE_TOLERANCE_MM: f64 = 3.0;
 /// Inter-fiducial distances may differ from the model's by [`PhantomConfig::distance_tolerance_mm`] plus this many
 /// of their own standard deviations (from the two triangulation covariances): the narrow rig's depth error grows
 /// as depth² / baseline, several millimetres for fiducials 150 mm away, which no fixed tolerance fits both rigs.
-pub const DISTANCE_GATE_SIGMAS: f64 = 4.0;
+pub(crate) const DISTANCE_GATE_SIGMAS: f64 = 4.0;
 /// A second assignment whose FRE is below this multiple of the best one's makes the match ambiguous.
-pub const AMBIGUITY_RATIO: f64 = 3.0;
+pub(crate) const AMBIGUITY_RATIO: f64 = 3.0;
 /// FRE floor (mm) of the ambiguity test: an exact fit (FRE ~0) must not make every other assignment "ambiguous"
 /// only because it is a few times a tiny number; 0.05 mm is below any stereo rig's fiducial error.
-pub const MIN_FRE_FOR_AMBIGUITY_MM: f64 = 0.05;
+pub(crate) const MIN_FRE_FOR_AMBIGUITY_MM: f64 = 0.05;
 /// Most blobs considered per image (the brightest): the assignment search is exponential in the candidates.
-pub const MAX_BLOBS: usize = 16;
+pub(crate) const MAX_BLOBS: usize = 16;
 /// Largest picked-fiducial file read (bytes).
-pub const MAX_PICKED_BYTES: u64 = 1 << 20;
+pub(crate) const MAX_PICKED_BYTES: u64 = 1 << 20;
 
 /// Options of the phantom registration.
 #[derive(Clone, Debug, PartialEq)]

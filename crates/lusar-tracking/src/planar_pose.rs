@@ -14,7 +14,7 @@ use lusar_geometry::rotation::nearest_rotation;
 use nalgebra::{Isometry3, Matrix3, Point2, SMatrix, Translation3, UnitQuaternion, Vector3};
 
 /// Fewest points for a homography.
-pub const MIN_HOMOGRAPHY_POINTS: usize = 4;
+pub(crate) const MIN_HOMOGRAPHY_POINTS: usize = 4;
 
 /// Hartley's normalisation: centroid to the origin, mean distance √2.
 fn normaliser(points: &[Point2<f64>]) -> Option<Matrix3<f64>> {

@@ -31,10 +31,10 @@ pub const DEFAULT_MAX_POSITION_SD_MM: f64 = 10.0;
 pub const DEFAULT_MAX_ROTATION_SD_RAD: f64 = 0.1;
 /// Fewest points (stereo points for the paper's method, distinct points for the optimal one) for a pose: three
 /// fix a rigid pose in stereo; four avoid the P3P ambiguity in one image.
-pub const MIN_POSE_POINTS: usize = 4;
+pub(crate) const MIN_POSE_POINTS: usize = 4;
 /// Smallest spread (mm) of the used points across their best-fit line: below it they are collinear (one row of a
 /// strip) and the rotation about that line is not determined.
-pub const MIN_POINT_SPREAD_MM: f64 = 1.0;
+pub(crate) const MIN_POINT_SPREAD_MM: f64 = 1.0;
 
 /// Which pose estimator.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -268,7 +268,7 @@ pub fn estimate_pose(
 
 /// The spread (mm) of points across their best-fit line: the square root of the middle eigenvalue of their
 /// scatter matrix divided by their number (0 for fewer than two points).
-pub fn line_spread_mm(points: &[Point3<f64>]) -> f64 {
+pub(crate) fn line_spread_mm(points: &[Point3<f64>]) -> f64 {
     if points.len() < 2 {
         return 0.0;
     }

@@ -54,9 +54,9 @@ use crate::triangulate_register::MIN_STEREO_POINTS;
 
 /// An observation farther than this (px) from its reprojection at the fitted pose is a misplaced or misidentified
 /// corner (a square is ~10 px on the narrow rig): it is dropped and the pose refitted once.
-pub const OUTLIER_PX: f64 = 1.0;
+pub(crate) const OUTLIER_PX: f64 = 1.0;
 /// ... or farther than this many corner-noise σ, when that is larger.
-pub const OUTLIER_SIGMAS: f64 = 6.0;
+pub(crate) const OUTLIER_SIGMAS: f64 = 6.0;
 
 // Levenberg-Marquardt of [`refine`]: the defaults of `lusar_geometry::lsq::SolverOptions` (whose general machinery
 // the pose used before; the same rules on one fixed-size 6-parameter block are several times faster).

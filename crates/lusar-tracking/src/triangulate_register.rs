@@ -38,7 +38,7 @@ use crate::pose::{
 use crate::stereo_reprojection::reprojection_rms;
 
 /// Fewest stereo points for the paper's method: three non-collinear points fix a rigid pose.
-pub const MIN_STEREO_POINTS: usize = 3;
+pub(crate) const MIN_STEREO_POINTS: usize = 3;
 /// Gauss-Newton iterations of the weighted registration (it starts at the closed form; 2-3 suffice).
 const WEIGHTED_ITERATIONS: usize = 10;
 /// The weighted registration stops when a step is smaller than this (rad or mm).

@@ -32,7 +32,7 @@ const PARALLEL_LINES_SINE: f64 = 1e-9;
 
 /// Echoes of wires 1 and 3 closer than this (pixels) give no usable ratio: the plane would pass through the
 /// crossing of the N, where the position along the diagonal is not determined.
-pub const MIN_OUTER_ECHO_DISTANCE_PX: f64 = 1.0;
+pub(crate) const MIN_OUTER_ECHO_DISTANCE_PX: f64 = 1.0;
 
 /// The fixed points of one N pattern.
 #[derive(Debug, Clone, PartialEq)]

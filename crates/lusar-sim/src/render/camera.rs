@@ -151,7 +151,7 @@ pub fn render(
 }
 
 /// The distance parameter `t` (ray `t · r`) of the nearest surface along `r`, if any: for visibility tests.
-pub fn first_hit(scene: &CameraScene, r: &Vector3<f64>) -> Option<f64> {
+pub(crate) fn first_hit(scene: &CameraScene, r: &Vector3<f64>) -> Option<f64> {
     let e = Exposure::geometry_only();
     Caster::new(scene, &e, 1.0).nearest(r).map(|(t, _)| t)
 }

@@ -10,7 +10,7 @@
 //! result does not depend on the order of evaluation or the number of threads.
 //!
 //! ## Inverse CDF
-//! A 64-bit word `x` gives `p = x / 2⁶⁴` uniform in `[0, 1)` and `z = Φ⁻¹(p)`. The top [`CELL_BITS`] bits pick one
+//! A 64-bit word `x` gives `p = x / 2⁶⁴` uniform in `[0, 1)` and `z = Φ⁻¹(p)`. The top `CELL_BITS` bits pick one
 //! of `N = 2^CELL_BITS` equal-probability cells `[i/N, (i+1)/N)`, the next 32 bits the position `f` inside it,
 //! and `z = T_i + f (T_{i+1} − T_i)` with `T_i = Φ⁻¹(i/N)` tabulated once. In the two outermost cells on each side,
 //! where `Φ⁻¹` is unbounded or steep, `z = Φ⁻¹(p)` is evaluated directly with `p` from 52 bits.
@@ -21,7 +21,7 @@
 //! ## Accuracy
 //! Linear interpolation errs by at most `h² / 8 · max |Φ⁻¹''|` in a cell of width `h = 1/N`, with
 //! `Φ⁻¹''(p) = z / φ(z)²`: 5e-6 σ for `|z| < 2`, 0.008 σ at worst (in the third cell from either end, `|z| ≈ 3.3`,
-//! reached by 1 draw in 2000), below [`MAX_TABLE_ERROR_SIGMA`] (tested). Moving a draw by `δ` moves its CDF by
+//! reached by 1 draw in 2000), below `MAX_TABLE_ERROR_SIGMA` (tested). Moving a draw by `δ` moves its CDF by
 //! `φ(z) δ`, so the drawn distribution's CDF is within 2e-5 of `Φ` everywhere. The sensor's noise has σ below 2.9 grey
 //! levels (paper preset: 0.4 at black, 1.3 at the background, 2.9 at white), so a draw is off by < 0.03 grey levels in the worst cell and by < 2e-5 grey levels in 95 % of
 //! draws: far below the 8-bit quantisation step (1 grey level) the image is rounded to.
@@ -29,11 +29,12 @@
 use std::sync::OnceLock;
 
 /// Bits of the word that pick the cell: 4096 cells, a 32 KiB table of `f64` that stays in the L1 cache.
-pub const CELL_BITS: u32 = 12;
+pub(crate) const CELL_BITS: u32 = 12;
 /// Cells at each end where `Φ⁻¹` is computed directly (the interpolation error grows as `1 / φ(z)²` there).
 const DIRECT_CELLS: usize = 2;
 /// Bound on `|z_table − Φ⁻¹(p)|` (σ) over all `p` (tested on a fine grid; the analysis gives 0.008).
-pub const MAX_TABLE_ERROR_SIGMA: f64 = 0.01;
+#[cfg(test)]
+pub(crate) const MAX_TABLE_ERROR_SIGMA: f64 = 0.01;
 
 const CELLS: usize = 1 << CELL_BITS;
 /// SplitMix64's increment, `2⁶⁴ / φ` rounded to odd.
@@ -92,7 +93,7 @@ const B: [f64; 5] = [
 const P_LOW: f64 = 0.02425;
 
 /// `Φ⁻¹(p)` for `0 < p < 1` (Acklam); `±∞` at 0 and 1.
-pub fn inverse_cdf(p: f64) -> f64 {
+pub(crate) fn inverse_cdf(p: f64) -> f64 {
     if !(p > 0.0) {
         return f64::NEG_INFINITY;
     }

@@ -89,7 +89,7 @@ pub struct WireCrossing {
 }
 
 /// The crossings of every wire with the plane `z = 0` of the image (wires parallel to the plane are skipped).
-pub fn wire_crossings(
+pub(crate) fn wire_crossings(
     phantom: &PhantomDefinition,
     image_from_phantom: &Isometry3<f64>,
     t: &Transducer,

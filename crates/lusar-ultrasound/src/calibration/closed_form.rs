@@ -9,7 +9,7 @@ use crate::error::{Result, UltrasoundError};
 
 /// Fewest correspondences for any solve: three non-collinear image points fix a plane's pose; the affine fit has
 /// 9 unknowns from 3 equations per point.
-pub const MIN_POINTS: usize = 3;
+pub(crate) const MIN_POINTS: usize = 3;
 
 fn check_points(points: &[WirePoint]) -> Result<()> {
     if points.len() < MIN_POINTS {

@@ -14,7 +14,7 @@ use crate::config::phantom::PhantomDefinition;
 use crate::error::{Result, UltrasoundError};
 
 /// Wires crossing the image plane at less than ~0.6 degrees have no well-defined crossing point.
-pub const MIN_WIRE_PLANE_SINE: f64 = 0.01;
+pub(crate) const MIN_WIRE_PLANE_SINE: f64 = 0.01;
 
 /// The in-plane error of one wire's echo in one frame.
 #[derive(Debug, Clone, PartialEq)]

@@ -44,13 +44,11 @@ pub mod record;
 mod refine;
 mod reproducibility;
 
-pub use closed_form::{MIN_POINTS, solve_closed_form, solve_known_spacing};
-pub use in_plane::{InPlaneError, MIN_WIRE_PLANE_SINE, in_plane_errors};
+pub use closed_form::{solve_closed_form, solve_known_spacing};
+pub use in_plane::{InPlaneError, in_plane_errors};
 pub use in_plane_refine::{check_in_plane_jacobians, refine_in_plane};
 pub use metrics::{reprojection_errors_3d, trimmed_mean};
-pub use outliers::{
-    DEFAULT_REJECTION_K, MAX_REJECTION_ROUNDS, RobustCalibration, solve_with_rejection,
-};
+pub use outliers::{DEFAULT_REJECTION_K, RobustCalibration, solve_with_rejection};
 pub use plus_output::image_to_probe_xml;
 pub use points::{FrameEchoes, WirePoint, wire_points};
 pub use record::{

@@ -11,7 +11,7 @@ use super::{UsCalibration, WirePoint, reprojection_errors_3d};
 use crate::error::{Result, UltrasoundError};
 
 /// Rounds of rejection: each round can only remove points, and two or three settle real data.
-pub const MAX_REJECTION_ROUNDS: usize = 10;
+pub(crate) const MAX_REJECTION_ROUNDS: usize = 10;
 
 /// The default `k`: 3 robust σ keeps 99.7 % of Gaussian errors.
 pub const DEFAULT_REJECTION_K: f64 = 3.0;

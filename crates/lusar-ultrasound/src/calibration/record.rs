@@ -54,7 +54,7 @@ ty, tz, sx, sy] (rotation vector of probe_from_image, its translation, the spaci
 
 /// Largest difference between `image_to_probe` and the product of `probe_from_image` and the spacing, relative to
 /// the element's size (plus one): both come from the same numbers, so anything beyond rounding is an edit.
-pub const IMAGE_TO_PROBE_TOLERANCE: f64 = 1e-9;
+pub(crate) const IMAGE_TO_PROBE_TOLERANCE: f64 = 1e-9;
 /// Largest `|C - Cᵀ|` element of the covariance, relative to its largest element: `(JᵀJ)⁻¹` is symmetric to
 /// rounding (~1e-16 relative), so 1e-9 only catches an edited or transposed element.
 pub const COVARIANCE_SYMMETRY_TOLERANCE: f64 = 1e-9;

@@ -28,7 +28,7 @@ use super::phantom::{Landmark, NWirePattern, PhantomDefinition, PhantomDescripti
 use crate::error::{Location, Result, UltrasoundError};
 
 /// Largest phantom file read (bytes): a phantom has tens of wires; anything larger is not a phantom file.
-pub const MAX_PHANTOM_TOML_BYTES: u64 = 1 << 20;
+pub(crate) const MAX_PHANTOM_TOML_BYTES: u64 = 1 << 20;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]

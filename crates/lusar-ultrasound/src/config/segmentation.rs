@@ -17,7 +17,7 @@ use super::xml::Xml;
 use crate::error::Result;
 
 /// The attributes read into typed fields.
-pub const KNOWN_ATTRIBUTES: &[&str] = &[
+pub(crate) const KNOWN_ATTRIBUTES: &[&str] = &[
     "ApproximateSpacingMmPerPixel",
     "MorphologicalOpeningCircleRadiusMm",
     "MorphologicalOpeningBarSizeMm",

@@ -10,7 +10,7 @@ use crate::homogeneous::HomogeneousMatrix;
 
 /// Largest XML file read (bytes). PLUS device sets are a few kB; the fCal calibration results are 1 MB; 64 MiB
 /// leaves room for long result files while refusing to load something that is not a PLUS XML file.
-pub const MAX_XML_BYTES: u64 = 64 * 1024 * 1024;
+pub(crate) const MAX_XML_BYTES: u64 = 64 * 1024 * 1024;
 
 /// Reads a text file of at most [`MAX_XML_BYTES`].
 pub(crate) fn read_text(path: &Path) -> Result<String> {

@@ -42,7 +42,7 @@ matrices row-major; covariances first-order (pose, calibration and image shares 
 
 /// Largest `|C - Cᵀ|` element of a covariance relative to its largest element: the propagated covariances are
 /// symmetric to rounding (~1e-16 relative), so 1e-9 only catches an edited element.
-pub const SYMMETRY_TOLERANCE: f64 = 1e-9;
+pub(crate) const SYMMETRY_TOLERANCE: f64 = 1e-9;
 
 const WHAT: &str = "point reconstruction";
 

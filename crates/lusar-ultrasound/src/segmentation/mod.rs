@@ -58,7 +58,7 @@ use lines::LineFinder;
 use morphology::Morphology;
 
 /// Checks that `image` holds `width * height` pixels and that neither is 0.
-pub fn check_image(image: &[u8], width: usize, height: usize) -> Result<()> {
+pub(crate) fn check_image(image: &[u8], width: usize, height: usize) -> Result<()> {
     let fail = |message: String| UltrasoundError::ImageBuffer {
         width,
         height,

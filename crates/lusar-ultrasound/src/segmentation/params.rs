@@ -30,11 +30,11 @@ pub const ORIGINAL_INTENSITY_RADIUS_PX: f64 = 3.0;
 
 /// Largest half-length (pixels) of the morphological bar accepted. The fCal setting is 26 px; a bar of thousands of
 /// pixels means a spacing typed in the wrong unit, and would make the clip margins swallow any real frame.
-pub const MAX_BAR_HALF_LENGTH_PX: usize = 1024;
+pub(crate) const MAX_BAR_HALF_LENGTH_PX: usize = 1024;
 
 /// Largest radius (pixels) of the morphological disc accepted (the fCal and iCAL settings are 2-3 px). The disc
 /// opening costs O(radius) per pixel; beyond this the parameters are wrong, not the image unusual.
-pub const MAX_DISC_RADIUS_PX: usize = 64;
+pub(crate) const MAX_DISC_RADIUS_PX: usize = 64;
 
 /// Largest number of dot candidates accepted: the labelling is combinatorial in the number of lines the
 /// candidates make; PLUS's configurations use 20-50.

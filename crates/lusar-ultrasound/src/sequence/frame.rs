@@ -124,15 +124,15 @@ impl FrameFields {
 }
 
 /// Per-frame field holding the acquisition time in seconds.
-pub const TIMESTAMP_FIELD: &str = "Timestamp";
+pub(crate) const TIMESTAMP_FIELD: &str = "Timestamp";
 /// Per-frame field holding the image status in MetaImage files.
-pub const IMAGE_STATUS_FIELD: &str = "ImageStatus";
+pub(crate) const IMAGE_STATUS_FIELD: &str = "ImageStatus";
 /// Per-frame field holding the image status in PLUS's NRRD files.
-pub const NRRD_IMAGE_STATUS_FIELD: &str = "Status";
+pub(crate) const NRRD_IMAGE_STATUS_FIELD: &str = "Status";
 /// Suffix of per-frame transform fields.
-pub const TRANSFORM_SUFFIX: &str = "Transform";
+pub(crate) const TRANSFORM_SUFFIX: &str = "Transform";
 /// Suffix of per-frame transform status fields.
-pub const TRANSFORM_STATUS_SUFFIX: &str = "TransformStatus";
+pub(crate) const TRANSFORM_STATUS_SUFFIX: &str = "TransformStatus";
 
 /// A view of one frame: its index, image bytes and fields. Borrowed from a [`super::Sequence`].
 #[derive(Debug, Clone, Copy)]

@@ -14,19 +14,19 @@ use crate::error::{Location, Result, UltrasoundError, io_error};
 use crate::homogeneous::HomogeneousMatrix;
 
 /// Prefix of every per-frame field in PLUS sequence headers.
-pub const FRAME_FIELD_PREFIX: &str = "Seq_Frame";
+pub(crate) const FRAME_FIELD_PREFIX: &str = "Seq_Frame";
 
 /// Longest header line read (bytes). A PLUS transform line is about 200 bytes; 64 KiB admits any plausible custom
 /// field while keeping a file without newlines from being read as one huge line.
-pub const MAX_HEADER_LINE_BYTES: usize = 64 * 1024;
+pub(crate) const MAX_HEADER_LINE_BYTES: usize = 64 * 1024;
 
 /// Largest text header read (bytes). PLUS writes about 8 lines of ~100 bytes per frame, so 256 MiB covers more than
 /// 300 000 frames; a binary file mistaken for a header stops here rather than filling memory.
-pub const MAX_HEADER_BYTES: u64 = 256 * 1024 * 1024;
+pub(crate) const MAX_HEADER_BYTES: u64 = 256 * 1024 * 1024;
 
 /// Most frames accepted in one sequence. A 30 Hz acquisition of 9 hours has ~1 million frames; PLUS recordings
 /// have thousands. Bounds the per-frame bookkeeping of files whose frames hold no pixels (`DimSize = 0 0 N`).
-pub const MAX_FRAMES: usize = 1_000_000;
+pub(crate) const MAX_FRAMES: usize = 1_000_000;
 
 /// How the pixel data is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

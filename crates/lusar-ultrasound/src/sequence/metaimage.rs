@@ -28,7 +28,7 @@ use crate::error::{Location, Result, UltrasoundError};
 
 /// Header fields that describe the data layout: read into the header's typed fields and written by the writer,
 /// never kept as custom fields.
-pub const LAYOUT_FIELDS: &[&str] = &[
+pub(crate) const LAYOUT_FIELDS: &[&str] = &[
     "ObjectType",
     "NDims",
     "DimSize",

@@ -43,8 +43,8 @@ use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 
 pub use frame::{Frame, FrameFields, FrameTransform, ImageStatus, TransformStatus};
-pub use header::{MAX_FRAMES, MAX_HEADER_BYTES, MAX_HEADER_LINE_BYTES};
-pub use pixels::{DEFLATE_MAX_RATIO, MAX_PIXEL_DATA_BYTES};
+pub(crate) use header::MAX_FRAMES;
+pub use pixels::MAX_PIXEL_DATA_BYTES;
 
 use crate::error::{Location, Result, UltrasoundError, io_error};
 use header::{DataLocation, LineReader, ParsedHeader};

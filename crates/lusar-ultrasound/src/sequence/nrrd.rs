@@ -34,7 +34,7 @@ use super::{PixelType, ReadOptions, Sequence};
 use crate::error::{Location, Result, UltrasoundError};
 
 /// NRRD fields that describe the data layout: read into the header's typed fields, written by the writer.
-pub const LAYOUT_FIELDS: &[&str] = &[
+pub(crate) const LAYOUT_FIELDS: &[&str] = &[
     "type",
     "dimension",
     "sizes",
@@ -51,7 +51,7 @@ pub const LAYOUT_FIELDS: &[&str] = &[
 ];
 
 /// NRRD space fields: kept as custom fields on reading, not written (the writer writes `spacings`).
-pub const SPACE_FIELDS: &[&str] = &[
+pub(crate) const SPACE_FIELDS: &[&str] = &[
     "space",
     "space dimension",
     "space origin",

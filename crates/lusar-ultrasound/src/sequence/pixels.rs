@@ -2,7 +2,7 @@
 //!
 //! Before anything is allocated the declared size `width * height * frames * bytes_per_pixel` is computed with
 //! overflow checks and compared with [`MAX_PIXEL_DATA_BYTES`] (or the caller's limit), with the bytes actually in
-//! the file (raw data), and with the most that the compressed bytes could expand to ([`DEFLATE_MAX_RATIO`]).
+//! the file (raw data), and with the most that the compressed bytes could expand to (`DEFLATE_MAX_RATIO`).
 //! Decompression then produces one frame at a time and stops one byte past the declared size, so a stream that
 //! expands further is reported without ever holding more than the declared size plus one byte.
 
@@ -22,11 +22,11 @@ pub const MAX_PIXEL_DATA_BYTES: u64 = 4 << 30;
 /// Deflate (zlib, gzip) cannot expand its input more than 1032:1: the longest match (258 bytes) costs at least
 /// two bits (zlib's technical notes, "Maximum compression factor"). A header whose declared size is more than this
 /// times the compressed size plus [`DEFLATE_SLACK_BYTES`] cannot be right, and is refused before decompressing.
-pub const DEFLATE_MAX_RATIO: u64 = 1032;
+pub(crate) const DEFLATE_MAX_RATIO: u64 = 1032;
 
 /// Allowance for stream headers and block overhead in the [`DEFLATE_MAX_RATIO`] check (bytes), so that tiny
 /// streams (a few bytes expanding to a few hundred) are not refused.
-pub const DEFLATE_SLACK_BYTES: u64 = 4096;
+pub(crate) const DEFLATE_SLACK_BYTES: u64 = 4096;
 
 /// Computes `width * height * frames * bytes_per_pixel`, refusing overflow and sizes above `limit`.
 pub(crate) fn declared_size(
