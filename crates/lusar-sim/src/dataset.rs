@@ -91,7 +91,7 @@ fn json<T: serde::Serialize>(what: &str, v: &T) -> Result<Vec<u8>> {
 }
 
 /// The jobs selected by `options`.
-pub fn selected_jobs(lab: &Lab, options: &DatasetOptions) -> Vec<Job> {
+pub(crate) fn selected_jobs(lab: &Lab, options: &DatasetOptions) -> Vec<Job> {
     lab.apparatus
         .jobs
         .iter()

@@ -167,7 +167,7 @@ pub fn sample_board_views(
 }
 
 /// The rig's nominal `camera_from_probe` (see the module doc).
-pub fn nominal_camera_from_probe(rig: &RigSpec, marker: &ProbeMarker) -> Isometry3<f64> {
+pub(crate) fn nominal_camera_from_probe(rig: &RigSpec, marker: &ProbeMarker) -> Isometry3<f64> {
     let pts = marker.points();
     let n = pts.len().max(1) as f64;
     let target = pts
@@ -186,7 +186,7 @@ pub fn nominal_camera_from_probe(rig: &RigSpec, marker: &ProbeMarker) -> Isometr
 }
 
 /// The sweep's nominal `phantom_from_probe` (probe axes = phantom axes at `centre_mm`).
-pub fn nominal_phantom_from_probe(sweep: &ProbeSweep) -> Isometry3<f64> {
+pub(crate) fn nominal_phantom_from_probe(sweep: &ProbeSweep) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::from(Vector3::from(sweep.centre_mm)),
         UnitQuaternion::identity(),
