@@ -206,42 +206,4 @@ fn adversarial_predictions_never_give_a_wrong_id() {
     assert!(vetoes > 0, "no ROI detection was vetoed");
 }
 
-#[test]
-#[ignore]
-fn timing_per_pose() {
-    let rig = narrow_rig();
-    let marker = ProbeMarker::paper();
-    for (k, truth) in reconstruction_poses(7).iter().enumerate().take(8) {
-        let t0 = std::time::Instant::now();
-        let (l, r) = render_stereo(&rig, truth, k as u64);
-        let t1 = std::time::Instant::now();
-        let (o, rep) =
-            lusar_tracking::detect::detect_marker(&rig, &marker, &l, &r, None, &Default::default())
-                .unwrap();
-        let t2 = std::time::Instant::now();
-        println!(
-            "pose {k}: render {:?} detect {:?} {} pts {:?}",
-            t1 - t0,
-            t2 - t1,
-            o.points().len(),
-            rep
-        );
-        for m in [
-            PoseMethod::TriangulateRegister,
-            PoseMethod::StereoReprojection,
-        ] {
-            let t3 = std::time::Instant::now();
-            let out = lusar_tracking::estimate_pose(
-                &rig,
-                &marker,
-                &o,
-                &PoseConfig {
-                    method: m,
-                    ..Default::default()
-                },
-            )
-            .unwrap();
-            println!("   {m:?} {:?} tracked {}", t3.elapsed(), out.is_tracked());
-        }
-    }
-}
+// Timing per pose (render, detect, both pose methods) lives in `benches/track.rs`, not in a test.
