@@ -251,42 +251,8 @@ pub enum CameraError {
     },
 }
 
-/// Another library's error (the operating system's, an encoder's, a plotter's) kept as the cause of a
-/// [`CameraError`]: shared, so the error stays `Clone`, and compared by its message, so it stays `PartialEq` (as
-/// the crate's hot-path errors need).
-#[derive(Debug, Clone)]
-pub struct Cause(pub std::sync::Arc<dyn std::error::Error + Send + Sync + 'static>);
-
-impl Cause {
-    /// Keeps `e` as a cause.
-    pub fn new(e: impl std::error::Error + Send + Sync + 'static) -> Self {
-        Self(std::sync::Arc::new(e))
-    }
-
-    /// The kept error as its own type, if it is a `T` (the cause a variant's `source()` returns is this wrapper;
-    /// this reaches the original error).
-    pub fn downcast_ref<T: std::error::Error + 'static>(&self) -> Option<&T> {
-        self.0.downcast_ref::<T>()
-    }
-}
-
-impl PartialEq for Cause {
-    fn eq(&self, other: &Self) -> bool {
-        self.0.to_string() == other.0.to_string()
-    }
-}
-
-impl std::fmt::Display for Cause {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        self.0.fmt(f)
-    }
-}
-
-impl std::error::Error for Cause {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        self.0.source()
-    }
-}
+/// Another library's error kept as the cause of a [`CameraError`] (`lusar_io::Cause`: shared, compared by message).
+pub use lusar_io::Cause;
 
 /// Shorthand for results of this crate.
 pub type Result<T> = std::result::Result<T, CameraError>;

@@ -9,6 +9,9 @@
 //! existence check is the fallback). Temporary names are `.{name}.tmp-{pid}-{n}`, unique per process and call,
 //! so concurrent writers (threads of one process, or several processes) never share one.
 //!
+//! ## Causes
+//! [`Cause`]: another library's error kept as the source of an error enum that must stay `Clone + PartialEq`.
+//!
 //! ## Record files
 //! [`record`]: the `format` / `version` header every lusar record file starts with, and its JSON text.
 //!
@@ -21,7 +24,10 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+mod cause;
 pub mod record;
+
+pub use cause::Cause;
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufWriter, ErrorKind, Write};
