@@ -37,15 +37,6 @@ fn progress(len: usize, what: &str) -> ProgressBar {
     bar
 }
 
-/// A note beside the progress bar (on stderr even when the bar is hidden).
-fn note(bar: &ProgressBar, message: String) {
-    if bar.is_hidden() {
-        eprintln!("{message}");
-    } else {
-        bar.println(message);
-    }
-}
-
 /// Detects the board in one image (complete or partial boards are both kept).
 fn detect(
     path: &Path,
@@ -318,7 +309,8 @@ fn camera_views(args: &CameraCalibrationArgs) -> Result<MonoInput, Failure> {
         .map_err(anyhow::Error::from)
         .bad_input()?;
     for path in &views.without_board {
-        note(&bar, format!("{}: no board, view left out", path.display()));
+        // The bar is cleared by now: notes go straight to stderr.
+        eprintln!("{}: no board, view left out", path.display());
     }
     Ok((views.views, views.image_size, views.images_given))
 }
@@ -469,14 +461,11 @@ fn stereo_views(args: &StereoCalibrationArgs) -> Result<StereoInput, Failure> {
         .map_err(anyhow::Error::from)
         .bad_input()?;
     for p in &views.left_out {
-        note(
-            &bar,
-            format!(
-                "{} / {}: {}, pair left out",
-                p.left.display(),
-                p.right.display(),
-                p.reason
-            ),
+        eprintln!(
+            "{} / {}: {}, pair left out",
+            p.left.display(),
+            p.right.display(),
+            p.reason
         );
     }
     Ok((views.left, views.right, views.image_size, views.pairs_given))
