@@ -19,9 +19,12 @@
 pub mod error;
 pub mod groups;
 pub mod paper_figures;
+pub mod study;
 pub mod table;
 
 pub use error::{ExperimentError, Result};
 pub use groups::{GroupPlan, PoseGroup, paper_groups};
 pub use paper_figures::{Cell, PAPER_TABLE_1_2, PAPER_TABLE_3, PaperRow, Rigs, Table3Row};
+pub use study::config::{ErrorModel, Protocol, StudyConfig};
+pub use study::{StudyResult, run_study};
 pub use table::{CellSummary, TableRow, markdown_table};

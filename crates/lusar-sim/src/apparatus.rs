@@ -685,11 +685,5 @@ impl Apparatus {
 /// Serialises to TOML with the workspace's parse-only `toml` (no serializer feature): through `serde_json`'s value
 /// tree and a small emitter.
 fn toml_string<T: Serialize>(value: &T) -> Result<String> {
-    let v = serde_json::to_value(value).map_err(|source| SimError::Serialize {
-        what: "apparatus".into(),
-        source,
-    })?;
-    let mut out = String::new();
-    crate::toml_out::emit_table(&mut out, "", &v);
-    Ok(out)
+    crate::toml_out::to_toml("apparatus", value)
 }

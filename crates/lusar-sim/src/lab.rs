@@ -50,7 +50,7 @@ impl Models {
 }
 
 /// A 64-bit seed for a named part or frame: FNV-1a of the name, mixed with `seed` by SplitMix64.
-pub(crate) fn seed_for(seed: u64, name: &str) -> u64 {
+pub fn seed_for(seed: u64, name: &str) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in name.bytes() {
         h ^= u64::from(b);
@@ -202,17 +202,32 @@ impl Lab {
             focus_mm: rig.focus_mm,
             optical_blur_px: rig.optical_blur_px,
             vignetting: rig.vignetting,
+            field_jitter_px: rig.field_jitter_px,
             noise: true,
         }
     }
 
     /// Samples a part's poses.
     pub fn plan(&self, job: &Job, seed: u64) -> Result<PartPlan> {
+        let mut plans = self.plan_joint(job, &[], seed)?;
+        plans
+            .pop()
+            .ok_or_else(|| invalid("jobs", "no plan".to_string()))
+    }
+
+    /// Samples a part recorded by `job.rig` and, at the same time, by every rig named in `also`: one set of probe
+    /// poses (in the phantom's frame) that every rig sees, each rig at its own nominal place (its working distance
+    /// and view tilt) over the same phantom. The first plan is `job.rig`'s (seeded exactly as [`Lab::plan`] would
+    /// seed it alone); the others follow in `also`'s order, each seeded from the first's seed and its rig's name.
+    /// Board parts have no joint form (each rig records its own board views).
+    pub fn plan_joint(&self, job: &Job, also: &[&str], seed: u64) -> Result<Vec<PartPlan>> {
         let a = &self.apparatus;
-        let rig = a
-            .rig(&job.rig)
-            .ok_or_else(|| invalid("jobs", format!("no rig is named {:?}", job.rig)))?
-            .clone();
+        let rig_named = |name: &str| {
+            a.rig(name)
+                .cloned()
+                .ok_or_else(|| invalid("jobs", format!("no rig is named {name:?}")))
+        };
+        let rig = rig_named(&job.rig)?;
         let cams = RigCameras::new(&rig)?;
         let name = format!("{}/{}", rig.name, job.kind.name());
         let part_seed = seed_for(seed, &name);
@@ -229,6 +244,12 @@ impl Lab {
         let what = format!("{name} poses");
         let (sweep, req) = match job.kind {
             Kind::Board => {
+                if !also.is_empty() {
+                    return Err(invalid(
+                        "jobs",
+                        "board views are recorded by one rig at a time".to_string(),
+                    ));
+                }
                 plan.board_poses = sample_board_views(
                     &rig,
                     &cams,
@@ -236,7 +257,7 @@ impl Lab {
                     a.poses.max_attempts_per_pose,
                     &mut rng,
                 )?;
-                return Ok(plan);
+                return Ok(vec![plan]);
             }
             Kind::Calibration => (&a.poses.calibration, UsRequirement::AllWires(&self.phantom)),
             Kind::Focus => (&a.poses.focus, UsRequirement::AllWires(&self.phantom)),
@@ -245,13 +266,26 @@ impl Lab {
                 UsRequirement::Pinhead(pinhead_centre(&a.phantom)),
             ),
         };
-        let camera_from_phantom = nominal_camera_from_probe(&rig, &self.models.marker)
-            * nominal_phantom_from_probe(sweep).inverse();
+        let placed = |rig: &RigSpec| {
+            nominal_camera_from_probe(rig, &self.models.marker)
+                * nominal_phantom_from_probe(sweep).inverse()
+        };
+        let camera_from_phantom = placed(&rig);
+        let mut others = Vec::with_capacity(also.len());
+        for name in also {
+            let r = rig_named(name)?;
+            let c = RigCameras::new(&r)?;
+            let cp = placed(&r);
+            others.push((r, c, cp));
+        }
+        let seen_by: Vec<(&RigCameras, Isometry3<f64>)> =
+            others.iter().map(|(_, c, cp)| (c, *cp)).collect();
         plan.probe_poses = sample_probe_sweep(
             &what,
             sweep,
             &a.poses,
             &cams,
+            &seen_by,
             &self.models.marker,
             &camera_from_phantom,
             &a.ultrasound,
@@ -260,7 +294,31 @@ impl Lab {
             &mut rng,
         )?;
         plan.camera_from_phantom = Some(camera_from_phantom);
-        Ok(plan)
+        let mut plans = Vec::with_capacity(1 + others.len());
+        for (r, c, cp) in others {
+            let probe_poses = plan
+                .probe_poses
+                .iter()
+                .map(|p| ProbePose {
+                    phantom_from_probe: p.phantom_from_probe,
+                    camera_from_probe: cp * p.phantom_from_probe,
+                })
+                .collect();
+            plans.push(PartPlan {
+                job: Job {
+                    rig: r.name.clone(),
+                    kind: job.kind,
+                },
+                seed: seed_for(part_seed, &r.name),
+                rig: r,
+                cams: c,
+                board_poses: vec![],
+                probe_poses,
+                camera_from_phantom: Some(cp),
+            });
+        }
+        plans.insert(0, plan);
+        Ok(plans)
     }
 
     /// The frame count of a plan.

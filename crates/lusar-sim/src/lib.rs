@@ -41,7 +41,7 @@ pub mod render;
 pub mod rig;
 pub mod scene;
 pub mod stereo_pair;
-mod toml_out;
+pub mod toml_out;
 pub mod truth;
 
 pub use apparatus::{Apparatus, Job, Kind};

@@ -261,13 +261,15 @@ fn us_ok(
     }
 }
 
-/// Samples a probe sweep seen by a rig placed at `camera_from_phantom`.
+/// Samples a probe sweep seen by a rig placed at `camera_from_phantom`, and by every rig of `also_seen_by` (its
+/// cameras and its `camera_from_phantom`): rigs that record the same poses at the same time.
 #[allow(clippy::too_many_arguments)]
 pub fn sample_probe_sweep(
     what: &str,
     sweep: &ProbeSweep,
     sampling: &PoseSampling,
     cams: &RigCameras,
+    also_seen_by: &[(&RigCameras, Isometry3<f64>)],
     marker: &ProbeMarker,
     camera_from_phantom: &Isometry3<f64>,
     us: &Transducer,
@@ -276,7 +278,13 @@ pub fn sample_probe_sweep(
     rng: &mut ChaCha8Rng,
 ) -> Result<Vec<ProbePose>> {
     let nominal = nominal_phantom_from_probe(sweep);
-    if !marker_seen(cams, marker, &(camera_from_phantom * nominal)) {
+    let seen_by_all = |phantom_from_probe: &Isometry3<f64>| {
+        marker_seen(cams, marker, &(camera_from_phantom * phantom_from_probe))
+            && also_seen_by
+                .iter()
+                .all(|(c, cp)| marker_seen(c, marker, &(cp * phantom_from_probe)))
+    };
+    if !seen_by_all(&nominal) {
         return Err(SimError::Sampling {
             what: what.into(),
             message: "the probe's marker is outside every view at the nominal pose (no face wholly inside both \
@@ -313,7 +321,7 @@ pub fn sample_probe_sweep(
             ) * phantom_from_probe;
         }
         let camera_from_probe = camera_from_phantom * phantom_from_probe;
-        if marker_seen(cams, marker, &camera_from_probe)
+        if seen_by_all(&phantom_from_probe)
             && us_ok(us, probe_from_image, &phantom_from_probe, &req)
         {
             out.push(ProbePose {

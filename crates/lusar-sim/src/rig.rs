@@ -132,6 +132,11 @@ pub struct RigSpec {
     pub optical_blur_px: f64,
     /// Relative brightness lost at the image corners (0 = none); the fall-off is quadratic in the radius.
     pub vignetting: f64,
+    /// Standard deviation (px) of each interlaced field's horizontal offset: the line-sync jitter of analog video
+    /// as a frame grabber digitises it (see `lusar_sim::render::sensor`). Default 0 (a progressive digital
+    /// sensor, and the ideal lab); the paper's study sets the narrow (NTSC) rig's value from its error model.
+    #[serde(default)]
+    pub field_jitter_px: f64,
     /// Nominal distance (mm) from the left camera to the probe's marker (and to the board's centre).
     pub working_distance_mm: f64,
     /// Viewing direction's tilt from straight above the probe (degrees): about the probe's y axis (along the
@@ -149,6 +154,12 @@ pub const NARROW_LENS_FOCAL_MM: f64 = 3.7;
 /// Principal point shift (pixels) of the narrow rig between its 100 mm and 160 mm focus (assumed decentring of
 /// the focusing group; the paper gives no figure).
 pub const NARROW_FOCUS_SHIFT_PX: [f64; 2] = [2.5, -1.5];
+/// Extra principal-point shift (pixels, x) of the narrow rig's right channel relative to its left between its
+/// 100 mm and 160 mm focus: the two channels' focusing groups do not decentre alike, so refocusing changes the
+/// relative offset of the two images, which a stale calibration reads as disparity. Pinned by one of the paper's
+/// figures: the ~19-20 mm error of Table 3's stale rows (see `docs/virtual-lab.md`, "Focus change"); at 160 mm a
+/// pixel of disparity is `z² / (fx · b)` = 160² / (542 · 5) ≈ 9.4 mm of depth.
+pub const NARROW_FOCUS_CHANNEL_OFFSET_PX: f64 = 2.1;
 /// Scale of the narrow rig's radial distortion coefficients at 160 mm focus relative to 100 mm (assumed).
 pub const NARROW_FOCUS_DISTORTION_SCALE: f64 = 1.03;
 
@@ -184,17 +195,19 @@ pub const NARROW_RIGHT_100: Intrinsics = Intrinsics {
 impl RigSpec {
     /// The narrow rig focused at `focus_mm` (100 mm: the base intrinsics; another distance: refocused).
     pub fn narrow(focus_mm: f64) -> Self {
-        let refocus = |i: &Intrinsics| {
+        // `channel` is 0 for the left camera, 1 for the right (which moves by the extra relative offset).
+        let refocus = |i: &Intrinsics, channel: f64| {
             if focus_mm == 100.0 {
                 *i
             } else {
-                // The shift is per 60 mm of focus travel (100 -> 160 mm), scaled linearly to other distances.
+                // The shifts are per 60 mm of focus travel (100 -> 160 mm), scaled linearly to other distances.
                 let s = (focus_mm - 100.0) / 60.0;
+                let dx = NARROW_FOCUS_SHIFT_PX[0] + channel * NARROW_FOCUS_CHANNEL_OFFSET_PX;
                 i.refocused(
                     NARROW_LENS_FOCAL_MM,
                     100.0,
                     focus_mm,
-                    [NARROW_FOCUS_SHIFT_PX[0] * s, NARROW_FOCUS_SHIFT_PX[1] * s],
+                    [dx * s, NARROW_FOCUS_SHIFT_PX[1] * s],
                     1.0 + (NARROW_FOCUS_DISTORTION_SCALE - 1.0) * s,
                 )
             }
@@ -213,8 +226,9 @@ impl RigSpec {
             vignetting: 0.35,
             working_distance_mm: focus_mm,
             view_tilt_deg: [20.0, 10.0],
-            left: refocus(&NARROW_LEFT_100),
-            right: refocus(&NARROW_RIGHT_100),
+            field_jitter_px: 0.0,
+            left: refocus(&NARROW_LEFT_100, 0.0),
+            right: refocus(&NARROW_RIGHT_100, 1.0),
         }
     }
 
@@ -232,6 +246,7 @@ impl RigSpec {
             aperture_mm: 1.0,
             optical_blur_px: 0.7,
             vignetting: 0.25,
+            field_jitter_px: 0.0,
             working_distance_mm: 150.0,
             view_tilt_deg: [15.0, 5.0],
             left: Intrinsics {

@@ -4,7 +4,21 @@
 //! `[table]`s, arrays of objects as `[[array]]`s. Floats are written in Rust's shortest round-trip form (`5.0`,
 //! `0.1`), integers as integers, so that a file reads back to the same values.
 
+use serde::Serialize;
 use serde_json::Value;
+
+use crate::error::{Result, SimError};
+
+/// Any serialisable value (one that serialises as an object) as TOML text; `what` names it in errors.
+pub fn to_toml<T: Serialize>(what: &str, value: &T) -> Result<String> {
+    let v = serde_json::to_value(value).map_err(|source| SimError::Serialize {
+        what: what.into(),
+        source,
+    })?;
+    let mut out = String::new();
+    emit_table(&mut out, "", &v);
+    Ok(out)
+}
 
 fn quote(s: &str) -> String {
     let mut o = String::with_capacity(s.len() + 2);

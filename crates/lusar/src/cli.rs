@@ -39,6 +39,39 @@ pub enum Command {
     /// frame through the tracked `camera_from_probe` and `probe_from_image`, each estimate with its propagated
     /// covariance; accuracy and precision against `--reference`.
     Reconstruct(ReconstructArgs),
+    /// Run an experiment on the virtual lab (`paper`: the paper's study end to end, from rendered pixels to
+    /// Tables 1-3 and the discussion's figures, with the paper's method and with lusar's best).
+    #[command(subcommand)]
+    Experiment(ExperimentCommand),
+}
+
+/// The experiments.
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// The paper's study: rig calibrations from rendered boards, phantom registration, tracking with both rigs,
+    /// per-group ultrasound calibrations, pinhead reconstruction; the tables beside the paper's.
+    Paper(ExperimentArgs),
+}
+
+/// Arguments of `lusar experiment paper`.
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    /// A study TOML file (`seed`, `[errors]`, `[protocol]`, `[apparatus]`; see docs/experiments.md); without it
+    /// the paper's apparatus and error model.
+    #[arg(long, value_name = "STUDY.toml")]
+    pub config: Option<PathBuf>,
+    /// Output folder for `tables.md`, `results.json` and `study.toml` (created).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Seed of every random draw (overrides the file's): the same seed gives the same tables.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print the tables as JSON on stdout instead of Markdown.
+    #[arg(long)]
+    pub json: bool,
+    /// Replace existing files in `--out`.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Arguments of `lusar reconstruct`.

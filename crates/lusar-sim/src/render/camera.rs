@@ -114,6 +114,9 @@ pub struct Exposure {
     pub optical_blur_px: f64,
     /// Vignetting at the corners.
     pub vignetting: f64,
+    /// Standard deviation (px) of each interlaced field's horizontal offset (sync jitter of analog video; see
+    /// [`super::sensor`]); 0 for a progressive sensor.
+    pub field_jitter_px: f64,
     /// Add noise (false: the noiseless expected image, for tests).
     pub noise: bool,
 }
@@ -133,6 +136,7 @@ impl Exposure {
             focus_mm: 1.0,
             optical_blur_px: 0.0,
             vignetting: 0.0,
+            field_jitter_px: 0.0,
             noise: false,
         }
     }

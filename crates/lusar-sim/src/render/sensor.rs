@@ -14,6 +14,14 @@
 //! adds at most `~σ |∇(V b)|`, < 0.05 grey levels, under the noise's 1.3): the blur is computed only over the
 //! region widened by the kernel, and the plain `V · background` is used beyond it. Noise covers every pixel.
 //!
+//! ## Interlaced fields
+//! With `field_jitter_px = σ_f > 0` each of the two interlaced fields (even rows, odd rows) is displaced along x by
+//! its own `δ_f = σ_f · z_f` before noise: `s'(u, v) = s(u − δ_{v mod 2}, v)`, linearly interpolated (edges
+//! clamped). This is the frame grabber's horizontal sync jitter of analog (NTSC) video: each field is sampled
+//! from its own line-sync timing, so the whole field moves by a fraction of a pixel, along the rows, which for a
+//! side-by-side stereo rig is the disparity direction. `z_f` is drawn from stream `height + f` of the same seed as
+//! the rows' noise keys, so the offsets depend only on `(seed, f)`.
+//!
 //! ## Randomness
 //! Row `v` takes a 64-bit key from `ChaCha8Rng::seed_from_u64(seed)` on stream `v`; pixel `u`'s `z` is
 //! [`super::normal`]'s draw `u` of that key (a counter-based SplitMix64 word through a tabulated inverse normal
@@ -203,6 +211,30 @@ fn row_key(seed: u64, v: usize) -> u64 {
     rng.next_u64()
 }
 
+/// The two fields' x offsets (px, see the module doc): zero without jitter.
+fn field_shifts(seed: u64, height: usize, sigma_px: f64, normal: &NormalTable) -> [f64; 2] {
+    if sigma_px <= 0.0 {
+        return [0.0; 2];
+    }
+    std::array::from_fn(|f| sigma_px * normal.z(row_key(seed, height + f)))
+}
+
+/// `s'(u) = s(u − shift)` by linear interpolation, the ends clamped (see the module doc).
+fn shift_row(s: &mut [f32], shift: f64) {
+    if shift == 0.0 || s.is_empty() {
+        return;
+    }
+    let src = s.to_vec();
+    let last = (src.len() - 1) as f64;
+    for (u, o) in s.iter_mut().enumerate() {
+        let x = (u as f64 - shift).clamp(0.0, last);
+        let i = (x.floor() as usize).min(src.len() - 1);
+        let j = (i + 1).min(src.len() - 1);
+        let t = (x - i as f64) as f32;
+        *o = src[i] * (1.0 - t) + src[j] * t;
+    }
+}
+
 /// Applies vignetting, blur, noise and quantisation to `rad` (see the module doc); `seed` drives the noise.
 pub fn expose(
     rad: &Radiance,
@@ -218,6 +250,7 @@ pub fn expose(
     let read_var = (exposure.read_noise_e / gain).powi(2);
     let bg = rad.background();
     let normal = NormalTable::new();
+    let field_shift = field_shifts(seed, h, exposure.field_jitter_px, &normal);
     let mut data = vec![0u8; w * h];
     let mut rows: Vec<&mut [u8]> = data.chunks_mut(w).collect();
     for_each_row_chunk(&mut rows, |v, out| {
@@ -230,6 +263,7 @@ pub fn expose(
         {
             b.column_blur(v, h, &mut s[b.cols[0]..b.cols[1]]);
         }
+        shift_row(&mut s, field_shift[v % 2]);
         if exposure.noise {
             let key = row_key(seed, v);
             for (u, (o, s)) in out.iter_mut().zip(&s).enumerate() {

@@ -3,6 +3,7 @@
 mod calibrate_camera;
 mod calibrate_ultrasound;
 mod detect;
+mod experiment;
 mod reconstruct;
 mod register;
 mod sequence;
@@ -10,7 +11,7 @@ mod simulate;
 mod track;
 mod triangulate;
 
-use crate::cli::{CalibrateCommand, Cli, Command, SequenceCommand};
+use crate::cli::{CalibrateCommand, Cli, Command, ExperimentCommand, SequenceCommand};
 use crate::failure::Failure;
 
 /// Runs the parsed command.
@@ -26,6 +27,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Simulate(args) => simulate::run(&args),
         Command::Sequence(SequenceCommand::Merge(args)) => sequence::run_merge(&args),
         Command::Reconstruct(args) => reconstruct::run(&args),
+        Command::Experiment(ExperimentCommand::Paper(args)) => experiment::run_paper(&args),
     }
 }
 

@@ -1,0 +1,325 @@
+//! The study's tables: each of the paper's cells beside ours with the paper's method and with lusar's best
+//! ([`crate::table`]), against the reference (as the paper) and against the truth; the discussion's figures; the
+//! gain of each improvement alone; and the lab's own checks (rig calibrations, phantom registrations, tracking).
+
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::paper_figures::{
+    Cell, PAPER_DISCUSSION_NARROW_WIDE_MM, PAPER_DISCUSSION_WIDE_WIDE_MM, PAPER_TABLE_1_2,
+    PAPER_TABLE_3, Rigs, TABLE_1_2_GROUP_SIZES,
+};
+use crate::study::variant::{BEST, PAPER_METHOD, VARIANTS};
+use crate::study::{GroupFigures, RigRole, StudyResult};
+use crate::table::{CellSummary, TableRow, markdown_table};
+
+/// Which figure of a group a table shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Figure {
+    /// Accuracy against the reference (the paper's).
+    AccuracyReference,
+    /// Accuracy against the truth.
+    AccuracyTruth,
+    /// Precision.
+    Precision,
+    /// Mean per-frame distance from the truth.
+    MeanDistanceTruth,
+}
+
+impl Figure {
+    fn of(self, g: &GroupFigures) -> f64 {
+        match self {
+            Figure::AccuracyReference => g.accuracy_reference_mm,
+            Figure::AccuracyTruth => g.accuracy_truth_mm,
+            Figure::Precision => g.precision_mm,
+            Figure::MeanDistanceTruth => g.mean_distance_truth_mm,
+        }
+    }
+}
+
+/// One titled table.
+#[derive(Clone, Debug, Serialize)]
+pub struct Table {
+    /// The title.
+    pub title: String,
+    /// The rows.
+    pub rows: Vec<TableRow>,
+}
+
+fn roles(r: Rigs) -> (RigRole, RigRole) {
+    match r {
+        Rigs::NarrowNarrow => (RigRole::Narrow, RigRole::Narrow),
+        Rigs::WideNarrow => (RigRole::Wide, RigRole::Narrow),
+    }
+}
+
+/// The summary over groups of one figure of one cell (`None` when the cell has no group).
+pub fn summary(
+    result: &StudyResult,
+    table: u8,
+    rigs: (RigRole, RigRole),
+    size: usize,
+    focus: Option<u32>,
+    variant: &str,
+    figure: Figure,
+) -> Result<Option<CellSummary>> {
+    let Some(c) = result.cell(table, rigs, size, focus, variant) else {
+        return Ok(None);
+    };
+    if c.groups.is_empty() {
+        return Ok(None);
+    }
+    let v: Vec<f64> = c.groups.iter().map(|g| figure.of(g)).collect();
+    Ok(Some(CellSummary::over_groups(&v)?))
+}
+
+fn row(
+    result: &StudyResult,
+    label: String,
+    paper: Option<Cell>,
+    at: (u8, (RigRole, RigRole), usize, Option<u32>),
+    figure: Figure,
+) -> Result<TableRow> {
+    let (table, rigs, size, focus) = at;
+    Ok(TableRow {
+        label,
+        paper,
+        paper_method: summary(result, table, rigs, size, focus, PAPER_METHOD.name, figure)?,
+        best: summary(result, table, rigs, size, focus, BEST.name, figure)?,
+    })
+}
+
+/// Tables 1 and 2 (and Table 1 against the truth), Table 3 and the discussion's figures.
+pub fn tables(result: &StudyResult) -> Result<Vec<Table>> {
+    let mut out = Vec::new();
+    for (title, table, figure) in [
+        (
+            "Table 1: accuracy against the reference",
+            1u8,
+            Figure::AccuracyReference,
+        ),
+        (
+            "Table 1: accuracy against the truth",
+            1,
+            Figure::AccuracyTruth,
+        ),
+        ("Table 2: precision", 2, Figure::Precision),
+    ] {
+        let mut rows = Vec::new();
+        for p in PAPER_TABLE_1_2.iter().filter(|p| p.table == table) {
+            for (k, size) in TABLE_1_2_GROUP_SIZES.iter().enumerate() {
+                rows.push(row(
+                    result,
+                    format!("{}, {size} poses", p.rigs.label()),
+                    Some(p.cells[k]),
+                    (1, roles(p.rigs), *size, None),
+                    figure,
+                )?);
+            }
+        }
+        out.push(Table {
+            title: title.into(),
+            rows,
+        });
+    }
+    for (title, figure, paper_of) in [
+        (
+            "Table 3: accuracy at 160 mm against the reference (groups of 15)",
+            Figure::AccuracyReference,
+            (|r: &crate::paper_figures::Table3Row| r.accuracy) as fn(&_) -> Cell,
+        ),
+        (
+            "Table 3: accuracy at 160 mm against the truth (groups of 15)",
+            Figure::AccuracyTruth,
+            |r| r.accuracy,
+        ),
+        (
+            "Table 3: precision at 160 mm (groups of 15)",
+            Figure::Precision,
+            |r| r.precision,
+        ),
+    ] {
+        let mut rows = Vec::new();
+        for p in &PAPER_TABLE_3 {
+            rows.push(row(
+                result,
+                format!(
+                    "{}, camera calibration at {} mm",
+                    p.rigs.label(),
+                    p.calibration_focus_mm
+                ),
+                Some(paper_of(p)),
+                (3, roles(p.rigs), 15, Some(p.calibration_focus_mm)),
+                figure,
+            )?);
+        }
+        out.push(Table {
+            title: title.into(),
+            rows,
+        });
+    }
+    let single = |mean_mm| {
+        Some(Cell {
+            mean_mm,
+            sd_mm: None,
+        })
+    };
+    let mut rows = Vec::new();
+    for (label, rigs, paper) in [
+        (
+            "wide / wide",
+            (RigRole::Wide, RigRole::Wide),
+            PAPER_DISCUSSION_WIDE_WIDE_MM,
+        ),
+        (
+            "narrow / wide",
+            (RigRole::Narrow, RigRole::Wide),
+            PAPER_DISCUSSION_NARROW_WIDE_MM,
+        ),
+    ] {
+        for (size, paper) in [(30, single(paper)), (15, None)] {
+            rows.push(row(
+                result,
+                format!("{label}, {size} poses"),
+                paper,
+                (0, rigs, size, None),
+                Figure::AccuracyReference,
+            )?);
+        }
+    }
+    out.push(Table {
+        title: "Discussion: accuracy with wide-rig tracking (reference by the wide rig)".into(),
+        rows,
+    });
+    Ok(out)
+}
+
+/// A cell of the ablation table: its label, table, rigs and camera focus.
+type AblationCell = (&'static str, u8, (RigRole, RigRole), Option<u32>);
+
+/// The gain of each improvement alone: accuracy against the truth of every variant, per cell of Table 1 (groups
+/// of 15) and of Table 3's correctly calibrated rows, as Markdown.
+pub fn ablation_markdown(result: &StudyResult) -> Result<String> {
+    let cells: [AblationCell; 4] = [
+        (
+            "narrow / narrow",
+            1,
+            (RigRole::Narrow, RigRole::Narrow),
+            None,
+        ),
+        ("wide / narrow", 1, (RigRole::Wide, RigRole::Narrow), None),
+        (
+            "narrow / narrow, 160 mm",
+            3,
+            (RigRole::Narrow, RigRole::Narrow),
+            Some(160),
+        ),
+        (
+            "wide / narrow, 160 mm",
+            3,
+            (RigRole::Wide, RigRole::Narrow),
+            Some(160),
+        ),
+    ];
+    let mut s = String::from("| variant |");
+    for c in &cells {
+        s.push_str(&format!(" {} (mm) |", c.0));
+    }
+    s.push_str("\n| --- |");
+    s.push_str(&" --- |".repeat(cells.len()));
+    s.push('\n');
+    for v in &VARIANTS {
+        s.push_str(&format!("| {} |", v.name));
+        for (_, table, rigs, focus) in &cells {
+            let t = summary(
+                result,
+                *table,
+                *rigs,
+                15,
+                *focus,
+                v.name,
+                Figure::AccuracyTruth,
+            )?;
+            s.push_str(&match t {
+                Some(CellSummary {
+                    mean_mm,
+                    sd_mm: Some(sd),
+                    ..
+                }) => format!(" {mean_mm:.2} ± {sd:.2} |"),
+                Some(c) => format!(" {:.2} |", c.mean_mm),
+                None => " — |".into(),
+            });
+        }
+        s.push('\n');
+    }
+    Ok(s)
+}
+
+/// The lab's checks: rig calibrations, phantom registrations and tracking against the truth, as Markdown.
+pub fn checks_markdown(result: &StudyResult) -> String {
+    let mut s = String::from(
+        "| rig | views used | RMS (px) | baseline, calibrated / true (mm) | left fx, calibrated / true (px) |\n\
+         | --- | --- | --- | --- | --- |\n",
+    );
+    for r in &result.rigs {
+        s.push_str(&format!(
+            "| {} | {}/{} | {:.3} | {:.3} / {:.3} | {:.2} / {:.2} |\n",
+            r.rig,
+            r.views[1],
+            r.views[0],
+            r.rms_px,
+            r.baseline_mm[0],
+            r.baseline_mm[1],
+            r.left_fx_px[0],
+            r.left_fx_px[1]
+        ));
+    }
+    s.push_str(
+        "\n| phantom registration | fiducials | FRE (mm) | error (mm) | error (°) |\n| --- | --- | --- | --- | --- |\n",
+    );
+    for p in &result.phantom {
+        s.push_str(&format!(
+            "| {} | {:?} | {:.3} | {:.3} | {:.3} |\n",
+            p.rig, p.fiducials, p.fre_mm, p.error[0], p.error[1]
+        ));
+    }
+    s.push_str(
+        "\n| part | images of | calibration | method | tracked | RMS position error (mm) |\n| --- | --- | --- | --- | --- | --- |\n",
+    );
+    for t in &result.tracking {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {}/{} | {:.3} |\n",
+            t.part, t.rig, t.calibration, t.method, t.tracked[0], t.tracked[1], t.rms_position_mm
+        ));
+    }
+    s
+}
+
+/// The whole report as Markdown: the tables, the ablation, the checks and the stage times.
+pub fn markdown(result: &StudyResult) -> Result<String> {
+    let mut s = format!(
+        "# The paper's study on the virtual lab (seed {})\n\n",
+        result.seed
+    );
+    for t in tables(result)? {
+        s.push_str(&format!(
+            "## {}\n\n{}\n",
+            t.title,
+            markdown_table("cell", &t.rows)
+        ));
+    }
+    s.push_str(&format!(
+        "## Each improvement alone (accuracy against the truth, groups of 15)\n\n{}\n",
+        ablation_markdown(result)?
+    ));
+    s.push_str(&format!(
+        "## The lab's checks\n\n{}\n",
+        checks_markdown(result)
+    ));
+    s.push_str("## Stage times\n\n| stage | s |\n| --- | --- |\n");
+    for (stage, t) in &result.stage_seconds {
+        s.push_str(&format!("| {stage} | {t:.2} |\n"));
+    }
+    Ok(s)
+}
