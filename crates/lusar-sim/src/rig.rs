@@ -159,7 +159,7 @@ pub const NARROW_FOCUS_SHIFT_PX: [f64; 2] = [2.5, -1.5];
 /// relative offset of the two images, which a stale calibration reads as disparity. Pinned by one of the paper's
 /// figures: the ~19-20 mm error of Table 3's stale rows (see `docs/virtual-lab.md`, "Focus change"); at 160 mm a
 /// pixel of disparity is `z² / (fx · b)` = 160² / (542 · 5) ≈ 9.4 mm of depth.
-pub const NARROW_FOCUS_CHANNEL_OFFSET_PX: f64 = 2.1;
+pub const NARROW_FOCUS_CHANNEL_OFFSET_PX: f64 = 1.75;
 /// Scale of the narrow rig's radial distortion coefficients at 160 mm focus relative to 100 mm (assumed).
 pub const NARROW_FOCUS_DISTORTION_SCALE: f64 = 1.03;
 

@@ -66,6 +66,10 @@ pub struct ExperimentArgs {
     /// Seed of every random draw (overrides the file's): the same seed gives the same tables.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Repeat the whole study N times (seeds SEED, SEED+1, ...), everything shared re-drawn, in parallel: each
+    /// cell's distribution over trials and the paired difference of lusar's best and the paper's method.
+    #[arg(long, value_name = "N")]
+    pub trials: Option<usize>,
     /// Print the tables as JSON on stdout instead of Markdown.
     #[arg(long)]
     pub json: bool,

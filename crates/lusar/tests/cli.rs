@@ -90,6 +90,8 @@ fn help_and_version_for_every_subcommand() {
         "calibrate stereo",
         "calibrate ultrasound",
         "simulate",
+        "experiment",
+        "experiment paper",
     ] {
         assert!(
             names.iter().any(|n| n == known),

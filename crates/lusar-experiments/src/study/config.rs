@@ -28,9 +28,15 @@ const MAX_CONFIG_BYTES: u64 = 1 << 20;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ErrorModel {
-    /// Standard deviation (px per axis) of a centre picked by hand: the phantom's fiducials and the reference
-    /// pinhead in the paper's method.
+    /// Standard deviation (px per axis) of a fiducial centre picked by hand (the paper's phantom registration).
     pub click_px: f64,
+    /// Standard deviation (px per axis) of the reference pinhead's centre picked by hand in the drained bath's
+    /// stereo view (both columns: the reference is the same for every method).
+    pub reference_click_px: f64,
+    /// Standard deviation (px) of the drift of the narrow rig's right channel along x between its board
+    /// calibration and the probe recordings (a small refocus or thermal shift of the laparoscope's optics); each
+    /// trial draws one drift, which every probe recording of the narrow rig shares.
+    pub channel_drift_px: f64,
     /// Standard deviation (px) of each interlaced field's horizontal offset in the video of the rigs named in
     /// `interlaced_rigs` (analog line-sync jitter, along the disparity direction).
     pub field_jitter_px: f64,
@@ -53,7 +59,9 @@ impl ErrorModel {
     /// beam's slab (not fitted); Table 2 and the discussion's figures are held out.
     pub fn paper() -> Self {
         Self {
-            click_px: 0.8,
+            click_px: 1.2,
+            reference_click_px: 0.1,
+            channel_drift_px: 0.0,
             field_jitter_px: 0.25,
             interlaced_rigs: vec!["narrow-100".into(), "narrow-160".into()],
             pinhead_elevation_mm: 1.0,
@@ -65,6 +73,8 @@ impl ErrorModel {
     pub fn none() -> Self {
         Self {
             click_px: 0.0,
+            reference_click_px: 0.0,
+            channel_drift_px: 0.0,
             field_jitter_px: 0.0,
             interlaced_rigs: vec![],
             pinhead_elevation_mm: 0.0,
@@ -75,6 +85,8 @@ impl ErrorModel {
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [
             ("errors.click_px", self.click_px),
+            ("errors.reference_click_px", self.reference_click_px),
+            ("errors.channel_drift_px", self.channel_drift_px),
             ("errors.field_jitter_px", self.field_jitter_px),
             ("errors.pinhead_elevation_mm", self.pinhead_elevation_mm),
         ] {

@@ -29,6 +29,7 @@ pub mod pinhead;
 pub mod report;
 pub mod rig_calibration;
 pub mod track;
+pub mod trials;
 pub mod us;
 pub mod variant;
 
@@ -42,10 +43,11 @@ use lusar_sim::{Job, Kind, Lab, Models};
 use lusar_tracking::phantom_registration::PhantomPose;
 use lusar_ultrasound::calibration::UsCalibration;
 use lusar_ultrasound::nwire::NWireGeometry;
-use lusar_ultrasound::point_target::{PointTarget, point_statistics};
+use lusar_ultrasound::point_target::point_statistics;
 use nalgebra::{Isometry3, Point3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
 use serde::Serialize;
 
 use crate::error::{ExperimentError, Result};
@@ -175,11 +177,28 @@ pub struct CellResult {
     pub groups: Vec<GroupFigures>,
 }
 
+/// A group whose ultrasound calibration failed, and why.
+#[derive(Clone, Debug, Serialize)]
+pub struct GroupFailure {
+    /// The variant.
+    pub variant: &'static str,
+    /// The rig whose tracking calibrated.
+    pub calibration_rig: RigRole,
+    /// The group's size.
+    pub size: usize,
+    /// Its index.
+    pub index: usize,
+    /// Why.
+    pub reason: String,
+}
+
 /// Everything one run of the study gives.
 #[derive(Clone, Debug, Serialize)]
 pub struct StudyResult {
     /// The seed.
     pub seed: u64,
+    /// This trial's drift of the narrow rig's right channel (px, see `ErrorModel::channel_drift_px`).
+    pub narrow_channel_drift_px: f64,
     /// The variants computed.
     pub variants: Vec<Variant>,
     /// The rig calibrations.
@@ -190,6 +209,8 @@ pub struct StudyResult {
     pub tracking: Vec<TrackingSummary>,
     /// The cells.
     pub cells: Vec<CellResult>,
+    /// The groups whose ultrasound calibration failed (left out of their cells).
+    pub failures: Vec<GroupFailure>,
     /// Seconds per stage ([`STAGES`]).
     pub stage_seconds: Vec<(String, f64)>,
 }
@@ -307,7 +328,7 @@ struct ReconstructionSide {
     tracked: Tracked,
     reference: Point3<f64>,
     truth: Point3<f64>,
-    targets: Vec<Option<PointTarget>>,
+    targets: Vec<Option<pinhead::PinheadEcho>>,
 }
 
 /// Runs the study (see the module doc); `progress(stage, done, total)` is called as stages finish.
@@ -317,10 +338,20 @@ pub fn run_study(
 ) -> Result<StudyResult> {
     config.validate()?;
     let seed = config.seed;
-    let apparatus = config.errors.apply(&config.apparatus);
-    let lab = Lab::new(apparatus, Models::paper())?;
     let p = &config.protocol;
+    let apparatus = config.errors.apply(&config.apparatus);
+    // The boards are recorded before the drift, the probe after it (see `ErrorModel::channel_drift_px`).
+    let boards_lab = Lab::new(apparatus.clone(), Models::paper())?;
+    let drift = Normal::new(0.0, config.errors.channel_drift_px)
+        .map_err(|e| ExperimentError::InvalidProtocol(format!("errors.channel_drift_px: {e}")))?
+        .sample(&mut rng(seed, "drift"));
+    let mut drifted = apparatus;
+    if let Some(r) = drifted.rigs.iter_mut().find(|r| r.name == p.narrow_rig) {
+        r.right.cx += drift;
+    }
+    let lab = Lab::new(drifted, Models::paper())?;
     let click_px = config.errors.click_px;
+    let reference_click_px = config.errors.reference_click_px;
     let mut times = Vec::new();
     let mut clock = Instant::now();
     let done = |k: usize, times: &mut Vec<(String, f64)>, clock: &mut Instant| {
@@ -333,7 +364,7 @@ pub fn run_study(
     let rig_names = [&p.narrow_rig, &p.wide_rig, &p.refocused_rig];
     let mut rig_cals = Vec::new();
     for name in rig_names {
-        rig_cals.push(rig_calibration::calibrate_rig(&lab, name, seed)?);
+        rig_cals.push(rig_calibration::calibrate_rig(&boards_lab, name, seed)?);
     }
     let mut rigs = Vec::new();
     let mut est = Vec::new();
@@ -457,7 +488,7 @@ pub fn run_study(
             &true_rig(view)?,
             &truth,
             rig,
-            click_px,
+            reference_click_px,
             &mut rng(seed, &format!("clicks/pinhead/{}", view.plan.rig.name)),
         )?;
         let poses = track_frames(
@@ -501,7 +532,7 @@ pub fn run_study(
         &true_rig(foc_view)?,
         &foc_truth,
         &refocused_rig,
-        click_px,
+        reference_click_px,
         &mut rng(seed, "clicks/pinhead/refocused"),
     )?;
     let mut foc_sides = Vec::new();
@@ -534,6 +565,7 @@ pub fn run_study(
     let groups = GroupPlan::draw(n_cal, &p.groups, seed_for(seed, "groups"))?;
     let true_probe_from_image = lab.probe_from_image;
     let mut cells = Vec::new();
+    let mut failures = Vec::new();
     for v in &VARIANTS {
         for (side, cal_role) in sides.iter().zip([RigRole::Narrow, RigRole::Wide]) {
             let probe_from_phantom = side.probe_from_phantom(v);
@@ -544,7 +576,7 @@ pub fn run_study(
                     .iter()
                     .filter(|&&i| echoes[i].is_some() && probe_from_phantom[i].is_some())
                     .count();
-                if let Some(c) = calibrate_group(
+                match calibrate_group(
                     &lab,
                     &geometry,
                     &echoes,
@@ -553,7 +585,14 @@ pub fn run_study(
                     v.us,
                     MIN_CALIBRATION_FRAMES,
                 )? {
-                    calibrations.push((g.size, g.index, used, c));
+                    Ok(c) => calibrations.push((g.size, g.index, used, c)),
+                    Err(reason) => failures.push(GroupFailure {
+                        variant: v.name,
+                        calibration_rig: cal_role,
+                        size: g.size,
+                        index: g.index,
+                        reason,
+                    }),
                 }
             }
             let figures = |rs: &ReconstructionSide, size: usize| -> Result<Vec<GroupFigures>> {
@@ -623,11 +662,13 @@ pub fn run_study(
     done(7, &mut times, &mut clock);
     Ok(StudyResult {
         seed,
+        narrow_channel_drift_px: drift,
         variants: VARIANTS.to_vec(),
         rigs,
         phantom: phantom_summary,
         tracking,
         cells,
+        failures,
         stage_seconds: times,
     })
 }

@@ -6,7 +6,9 @@
 //! - **clicked** (the paper): each centre where the lab projects it through the rig's *true* cameras, plus an
 //!   independent N(0, σ²) error per axis and image, σ = the error model's `click_px`;
 //! - **detected** (lusar): the bright round blobs found by `lusar_tracking::phantom_from_images` at sub-pixel
-//!   precision, matched to the model by their distances.
+//!   precision, matched to the model by their distances, and registered with each triangulated centre weighted by
+//!   its inverse covariance (a narrow rig's depth is ~20 times less certain than its lateral position, so the
+//!   unweighted registration lets the depth errors rotate the phantom).
 
 use lusar_camera::StereoRig;
 use lusar_models::PhantomFiducials;
@@ -98,7 +100,10 @@ pub fn register_detected(
         fiducials,
         &images.left,
         &images.right,
-        &PhantomConfig::default(),
+        &PhantomConfig {
+            weighted: true,
+            ..PhantomConfig::default()
+        },
     )
     .map_err(|e| ExperimentError::stage(stage, e))?;
     registered(outcome, stage)

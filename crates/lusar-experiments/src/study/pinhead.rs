@@ -1,10 +1,10 @@
 //! The pinhead: its echo segmented in each reconstruction frame, mapped into the tracking rig's camera frame
 //! through `camera_from_probe · probe_from_image`, and its reference position triangulated by the tracking rig.
 //!
-//! - **Segmentation** (`lusar_ultrasound::point_target`): the echo's lateral centroid and axial peak. The echo
-//!   comes from the sphere's front surface, one radius shallower than its centre; the paper used the echo as it
-//!   is, lusar's best adds the radius along the beam (`front_surface_radius_mm`), both from one segmentation
-//!   (`PointTarget::echo_px` and `PointTarget::px`).
+//! - **Segmentation** (`lusar_ultrasound::point_target`), twice per frame. The paper's method: the echo blob's
+//!   centroid, as the paper segments every echo. lusar's best: the lateral centroid and the axial peak (the
+//!   sphere's front surface, one radius shallower than its centre) moved one radius deeper along the beam
+//!   (`front_surface_radius_mm`). A frame counts when both found the pinhead.
 //! - **Reference** ("after the bath is drained"): the pinhead's centre picked by hand in both images of the
 //!   tracking rig (the lab's true projection plus the error model's click error, as for the fiducials) and
 //!   triangulated with the rig's calibration (refined two-view triangulation). It is called the reference, never
@@ -14,34 +14,58 @@ use lusar_camera::StereoRig;
 use lusar_geometry::triangulation::{Method, triangulate};
 use lusar_sim::{GreyFrame, Lab};
 use lusar_ultrasound::calibration::UsCalibration;
-use lusar_ultrasound::point_target::{PointTarget, PointTargetConfig, segment_point_target};
+use lusar_ultrasound::point_target::{
+    PointTarget, PointTargetConfig, PositionEstimator, segment_point_target,
+};
 use nalgebra::{Isometry3, Point2, Point3};
 use rand::Rng;
 
 use crate::error::{ExperimentError, Result};
 use crate::study::phantom::click;
 
-/// Segments the pinhead in every frame (`None` where it was not found), with the front-surface shift computed
-/// for the lab's pinhead radius (the uncorrected echo is kept beside it).
-pub fn segment_pinheads(lab: &Lab, frames: &[GreyFrame]) -> Result<Vec<Option<PointTarget>>> {
+/// The pinhead in one frame: the paper's estimate (the blob's centroid) and lusar's (the front surface's peak,
+/// corrected to the centre), pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PinheadEcho {
+    /// The blob's mass centroid, uncorrected.
+    pub centroid_px: Point2<f64>,
+    /// The axial peak moved by the sphere's radius along the beam.
+    pub corrected_px: Point2<f64>,
+}
+
+/// Segments the pinhead in every frame (see the module doc; `None` where it was not found).
+pub fn segment_pinheads(lab: &Lab, frames: &[GreyFrame]) -> Result<Vec<Option<PinheadEcho>>> {
     let stage = "segmenting the pinhead";
-    let config = PointTargetConfig {
+    let centroid = PointTargetConfig {
+        estimator: PositionEstimator::Centroid,
+        ..PointTargetConfig::default()
+    };
+    let corrected = PointTargetConfig {
         front_surface_radius_mm: Some(lab.apparatus.phantom.pinhead_diameter_mm / 2.0),
         ..PointTargetConfig::default()
     };
     let spacing = lab.apparatus.ultrasound.spacing_mm;
+    let find = |f: &GreyFrame, config: &PointTargetConfig| -> Result<Option<PointTarget>> {
+        let seg = segment_point_target(
+            f.data(),
+            f.width() as usize,
+            f.height() as usize,
+            spacing,
+            config,
+        )
+        .map_err(|e| ExperimentError::stage(stage, e))?;
+        Ok(seg.outcome.ok())
+    };
     frames
         .iter()
         .map(|f| {
-            let seg = segment_point_target(
-                f.data(),
-                f.width() as usize,
-                f.height() as usize,
-                spacing,
-                &config,
-            )
-            .map_err(|e| ExperimentError::stage(stage, e))?;
-            Ok(seg.outcome.ok())
+            Ok(match (find(f, &centroid)?, find(f, &corrected)?) {
+                (Some(a), Some(b)) => Some(PinheadEcho {
+                    centroid_px: a.px,
+                    corrected_px: b.px,
+                }),
+                _ => None,
+            })
         })
         .collect()
 }
@@ -62,9 +86,9 @@ pub fn reference<R: Rng>(
 }
 
 /// The pinhead estimates of the frames with both a target and a pose: `camera_from_probe · probe_from_image ·
-/// (sx·x, sy·y, 0)`, from the echo as segmented (`corrected = false`) or shifted to the sphere's centre.
+/// (sx·x, sy·y, 0)`, from the paper's estimate (`corrected = false`) or lusar's.
 pub fn estimates(
-    targets: &[Option<PointTarget>],
+    targets: &[Option<PinheadEcho>],
     camera_from_probe: &[Option<Isometry3<f64>>],
     calibration: &UsCalibration,
     corrected: bool,
@@ -74,7 +98,11 @@ pub fn estimates(
         .zip(camera_from_probe)
         .filter_map(|(t, p)| {
             let (t, p) = (t.as_ref()?, p.as_ref()?);
-            let px: Point2<f64> = if corrected { t.px } else { t.echo_px };
+            let px: Point2<f64> = if corrected {
+                t.corrected_px
+            } else {
+                t.centroid_px
+            };
             Some(p * calibration.map_pixel(&px))
         })
         .collect()

@@ -9,6 +9,7 @@ use crate::paper_figures::{
     Cell, PAPER_DISCUSSION_NARROW_WIDE_MM, PAPER_DISCUSSION_WIDE_WIDE_MM, PAPER_TABLE_1_2,
     PAPER_TABLE_3, Rigs, TABLE_1_2_GROUP_SIZES,
 };
+use crate::study::trials::{CellKey, Spread, TrialsResult};
 use crate::study::variant::{BEST, PAPER_METHOD, VARIANTS};
 use crate::study::{GroupFigures, RigRole, StudyResult};
 use crate::table::{CellSummary, TableRow, markdown_table};
@@ -322,4 +323,125 @@ pub fn markdown(result: &StudyResult) -> Result<String> {
         s.push_str(&format!("| {stage} | {t:.2} |\n"));
     }
     Ok(s)
+}
+
+/// The paper's figure of a cell (`None` where the paper gives none).
+pub fn paper_figure(key: &CellKey, figure: Figure) -> Option<f64> {
+    let rigs = match (key.calibration_rig, key.tracking_rig) {
+        (RigRole::Narrow, RigRole::Narrow) => Rigs::NarrowNarrow,
+        (RigRole::Wide, RigRole::Narrow) => Rigs::WideNarrow,
+        (RigRole::Wide, RigRole::Wide) if key.size == 30 && figure == Figure::AccuracyReference => {
+            return (key.table == 0).then_some(PAPER_DISCUSSION_WIDE_WIDE_MM);
+        }
+        (RigRole::Narrow, RigRole::Wide)
+            if key.size == 30 && figure == Figure::AccuracyReference =>
+        {
+            return (key.table == 0).then_some(PAPER_DISCUSSION_NARROW_WIDE_MM);
+        }
+        _ => return None,
+    };
+    match key.table {
+        1 => {
+            let table = if figure == Figure::Precision { 2 } else { 1 };
+            let k = TABLE_1_2_GROUP_SIZES.iter().position(|s| *s == key.size)?;
+            PAPER_TABLE_1_2
+                .iter()
+                .find(|r| r.table == table && r.rigs == rigs)
+                .map(|r| r.cells[k].mean_mm)
+        }
+        3 => PAPER_TABLE_3
+            .iter()
+            .find(|r| r.rigs == rigs && Some(r.calibration_focus_mm) == key.focus)
+            .map(|r| {
+                if figure == Figure::Precision {
+                    r.precision.mean_mm
+                } else {
+                    r.accuracy.mean_mm
+                }
+            }),
+        _ => None,
+    }
+}
+
+fn key_label(k: &CellKey) -> String {
+    let role = |r: RigRole| match r {
+        RigRole::Narrow => "narrow",
+        RigRole::Wide => "wide",
+    };
+    let table = match k.table {
+        0 => "discussion".to_string(),
+        1 => "Tables 1-2".to_string(),
+        t => format!("Table {t}"),
+    };
+    let focus = k
+        .focus
+        .map(|f| format!(", camera at {f} mm"))
+        .unwrap_or_default();
+    format!(
+        "{table}: {} / {}, {} poses{focus}",
+        role(k.calibration_rig),
+        role(k.tracking_rig),
+        k.size
+    )
+}
+
+fn spread_text(s: &Spread) -> String {
+    format!(
+        "{:.2} [{:.2}, {:.2}]",
+        s.mean, s.quantiles[0], s.quantiles[2]
+    )
+}
+
+/// The trials as Markdown: per cell and figure, the paper's value, each column's mean with its central 80 % over
+/// trials (10 %-90 % quantiles), whether the paper's value lies inside the paper method's central 80 %, and the
+/// paired difference best − paper's method with its 95 % interval.
+pub fn trials_markdown(t: &TrialsResult) -> String {
+    let mut s = format!(
+        "# The paper's study over {} trials (seeds {}..={})\n\n",
+        t.seeds.len(),
+        t.seeds.first().copied().unwrap_or(0),
+        t.seeds.last().copied().unwrap_or(0)
+    );
+    for figure in [
+        Figure::AccuracyReference,
+        Figure::AccuracyTruth,
+        Figure::Precision,
+    ] {
+        let name = match figure {
+            Figure::AccuracyReference => "accuracy against the reference",
+            Figure::AccuracyTruth => "accuracy against the truth",
+            Figure::Precision => "precision",
+            Figure::MeanDistanceTruth => "mean distance from the truth",
+        };
+        s.push_str(&format!(
+            "## {name} (mm): mean [10 %, 90 %] over trials\n\n\
+             | cell | paper | paper's method | paper in its central 80 % | lusar's best | best − paper's method, 95 % CI |\n\
+             | --- | --- | --- | --- | --- | --- |\n"
+        ));
+        for c in t.cells.iter().filter(|c| c.figure == figure) {
+            let paper = paper_figure(&c.key, figure);
+            let d = &c.best_minus_paper_method;
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {:.2} [{:.2}, {:.2}] |\n",
+                key_label(&c.key),
+                paper
+                    .map(|p| format!("{p:.1}"))
+                    .unwrap_or_else(|| "—".into()),
+                spread_text(&c.paper_method),
+                paper
+                    .map(|p| if c.paper_method.central_80_contains(p) {
+                        "yes"
+                    } else {
+                        "no"
+                    })
+                    .unwrap_or("—"),
+                spread_text(&c.best),
+                d.mean,
+                d.ci95[0],
+                d.ci95[1],
+            ));
+        }
+        s.push('\n');
+    }
+    s
 }

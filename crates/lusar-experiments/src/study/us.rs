@@ -8,14 +8,19 @@
 //! Two solvers:
 //! - **corresponding points** (the paper): with the pixel spacing known, the echoes `(sx·x, sy·y, 0)` and their
 //!   probe-frame points are registered by unweighted absolute orientation (`solve_known_spacing`);
-//! - **in-plane** (lusar's): started there, Levenberg-Marquardt on the in-plane error of all 9 echoes per frame
-//!   (each echo's distance from where its wire crosses the image, `refine_in_plane`), spacing known.
+//! - **in-plane** (lusar's): k-sigma rejection of the frames whose middle-wire points the corresponding-point
+//!   solution does not explain (`solve_with_rejection`, k = 3 MADs, as `lusar calibrate ultrasound`), then
+//!   Levenberg-Marquardt on the in-plane error of all 9 echoes of every kept frame (each echo's distance from where
+//!   its wire crosses the image, `refine_in_plane`), spacing known.
+//!
+//! A group whose solve fails (too few frames, a refinement that does not converge) gives its reason instead of a
+//! calibration; the study reports it and leaves the group out of its cells.
 
 use lusar_geometry::lsq::Loss;
 use lusar_sim::{GreyFrame, Lab};
 use lusar_ultrasound::calibration::{
-    FrameEchoes, ScaleModel, UsCalibration, WirePoint, refine_in_plane, solve_known_spacing,
-    wire_points,
+    DEFAULT_REJECTION_K, FrameEchoes, ScaleModel, UsCalibration, WirePoint, refine_in_plane,
+    solve_known_spacing, solve_with_rejection, wire_points,
 };
 use lusar_ultrasound::nwire::NWireGeometry;
 use lusar_ultrasound::segmentation::Segmenter;
@@ -62,8 +67,12 @@ pub fn segment_wires(lab: &Lab, frames: &[GreyFrame]) -> Result<Vec<Option<WireE
     Ok(out)
 }
 
+/// What a group's calibration gave: the calibration, or why there is none.
+pub type GroupCalibration = std::result::Result<UsCalibration, String>;
+
 /// Calibrates `probe_from_image` from the frames `group` (indices into `echoes` and `probe_from_phantom`; frames
-/// without echoes or without a pose are left out). `None` when fewer than `min_frames` frames remain.
+/// without echoes or without a pose are left out); the reason instead when fewer than `min_frames` frames remain
+/// or a solver fails (see the module doc).
 pub fn calibrate_group(
     lab: &Lab,
     geometry: &NWireGeometry,
@@ -72,7 +81,7 @@ pub fn calibrate_group(
     group: &[usize],
     method: UsMethod,
     min_frames: usize,
-) -> Result<Option<UsCalibration>> {
+) -> Result<GroupCalibration> {
     let stage = "calibrating the ultrasound";
     let (mut points, mut frames): (Vec<WirePoint>, Vec<FrameEchoes>) = (vec![], vec![]);
     for &i in group {
@@ -92,23 +101,45 @@ pub fn calibrate_group(
         });
     }
     if frames.len() < min_frames {
-        return Ok(None);
+        return Ok(Err(format!(
+            "{} frames tracked and segmented, fewer than {min_frames}",
+            frames.len()
+        )));
     }
     let spacing = lab.apparatus.ultrasound.spacing_mm;
-    let start =
-        solve_known_spacing(&points, spacing).map_err(|e| ExperimentError::stage(stage, e))?;
-    Ok(Some(match method {
-        UsMethod::CorrespondingPoints => start,
+    let solve = |pts: &[WirePoint]| solve_known_spacing(pts, spacing);
+    Ok(match method {
+        UsMethod::CorrespondingPoints => solve(&points).map_err(|e| e.to_string()),
         UsMethod::InPlane => {
+            let robust = match solve_with_rejection(&points, DEFAULT_REJECTION_K, solve) {
+                Ok(r) => r,
+                Err(e) => return Ok(Err(e.to_string())),
+            };
+            let rejected: Vec<usize> = points
+                .iter()
+                .zip(&robust.kept)
+                .filter(|(_, k)| !**k)
+                .map(|(p, _)| p.frame)
+                .collect();
+            let kept: Vec<FrameEchoes> = frames
+                .into_iter()
+                .filter(|f| !rejected.contains(&f.frame))
+                .collect();
+            if kept.len() < min_frames {
+                return Ok(Err(format!(
+                    "{} frames left after outlier rejection, fewer than {min_frames}",
+                    kept.len()
+                )));
+            }
             refine_in_plane(
-                &frames,
+                &kept,
                 &lab.phantom,
-                &start,
+                &robust.calibration,
                 ScaleModel::Known,
                 Loss::Squared,
             )
-            .map_err(|e| ExperimentError::stage(stage, e))?
-            .calibration
+            .map(|r| r.calibration)
+            .map_err(|e| e.to_string())
         }
-    }))
+    })
 }

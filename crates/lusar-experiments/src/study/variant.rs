@@ -29,7 +29,7 @@ pub struct Variant {
     /// The ultrasound calibration's solver.
     #[serde(serialize_with = "us_method_name")]
     pub us: UsMethod,
-    /// Whether the pinhead's echo is moved from the sphere's front surface to its centre.
+    /// The pinhead from the front surface's peak moved to the sphere's centre (else the echo's centroid).
     pub sphere_offset: bool,
 }
 
@@ -47,8 +47,8 @@ fn us_method_name<S: serde::Serializer>(m: &UsMethod, s: S) -> Result<S::Ok, S::
     })
 }
 
-/// The paper's method: triangulate + register, clicked fiducials, unweighted corresponding points, the echo as
-/// segmented.
+/// The paper's method: triangulate + register, clicked fiducials, unweighted corresponding points, the pinhead
+/// echo's centroid.
 pub const PAPER_METHOD: Variant = Variant {
     name: "paper-method",
     tracking: PoseMethod::TriangulateRegister,

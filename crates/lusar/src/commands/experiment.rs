@@ -6,6 +6,7 @@ use std::io::IsTerminal;
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lusar_experiments::study::report::{self, Table};
+use lusar_experiments::study::trials::{TrialsResult, run_trials};
 use lusar_experiments::{ExperimentError, StudyConfig, StudyResult, run_study};
 use serde::Serialize;
 
@@ -46,32 +47,72 @@ pub fn run_paper(args: &ExperimentArgs) -> Result<(), Failure> {
             }
         }
     }
-    let bar = ProgressBar::with_draw_target(
-        Some(lusar_experiments::study::STAGES.len() as u64),
-        ProgressDrawTarget::stderr(),
-    );
+    match args.trials {
+        Some(n) => trials(args, &config, n, &files),
+        None => one(args, &config, &files),
+    }
+}
+
+fn bar(len: usize) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::stderr());
     if !std::io::stderr().is_terminal() {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
     if let Ok(style) = ProgressStyle::with_template("{msg:>36} [{bar:30}] {pos}/{len} {elapsed}") {
         bar.set_style(style.progress_chars("=> "));
     }
-    bar.set_message(lusar_experiments::study::STAGES[0]);
+    bar
+}
+
+fn study_failure(e: ExperimentError) -> Failure {
+    match e {
+        e @ (ExperimentError::InvalidProtocol(_) | ExperimentError::Config { .. }) => {
+            Failure::BadInput(anyhow::Error::from(e))
+        }
+        e => Failure::Job(anyhow::Error::from(e)),
+    }
+}
+
+/// Writes the three files into `--out` (each atomically).
+fn write_out(
+    args: &ExperimentArgs,
+    config: &StudyConfig,
+    files: &[&str; 3],
+    markdown: &str,
+    json: &str,
+) -> Result<(), Failure> {
+    let Some(dir) = &args.out else {
+        return Ok(());
+    };
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow!("{}: {e}", dir.display()))
+        .job_failed()?;
+    let study = config.to_toml().job_failed()?;
+    for (name, bytes) in files
+        .iter()
+        .zip([markdown.as_bytes(), json.as_bytes(), study.as_bytes()])
+    {
+        lusar_io::write_atomic(&dir.join(name), bytes, args.force)
+            .map_err(anyhow::Error::from)
+            .job_failed()?;
+    }
+    eprintln!("wrote {} to {}", files.join(", "), dir.display());
+    Ok(())
+}
+
+fn one(args: &ExperimentArgs, config: &StudyConfig, files: &[&str; 3]) -> Result<(), Failure> {
+    let stages = lusar_experiments::study::STAGES;
+    let bar = bar(stages.len());
+    bar.set_message(stages[0]);
     let progress = |_stage: &str, done: usize, _total: usize| {
         bar.set_position(done as u64);
-        if let Some(next) = lusar_experiments::study::STAGES.get(done) {
+        if let Some(next) = stages.get(done) {
             bar.set_message(*next);
         }
     };
-    let result = run_study(&config, &progress);
+    let result = run_study(config, &progress);
     bar.finish_and_clear();
-    let result = match result {
-        Ok(r) => r,
-        Err(e @ (ExperimentError::InvalidProtocol(_) | ExperimentError::Config { .. })) => {
-            return Err(e).bad_input();
-        }
-        Err(e) => return Err(e).job_failed(),
-    };
+    let result = result.map_err(study_failure)?;
     let tables = report::tables(&result).job_failed()?;
     let markdown = report::markdown(&result).job_failed()?;
     let output = Output {
@@ -88,21 +129,47 @@ pub fn run_paper(args: &ExperimentArgs) -> Result<(), Failure> {
     } else {
         print!("{markdown}");
     }
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| anyhow!("{}: {e}", dir.display()))
-            .job_failed()?;
-        let study = config.to_toml().job_failed()?;
-        for (name, bytes) in
-            files
-                .iter()
-                .zip([markdown.as_bytes(), json.as_bytes(), study.as_bytes()])
-        {
-            lusar_io::write_atomic(&dir.join(name), bytes, args.force)
-                .map_err(anyhow::Error::from)
-                .job_failed()?;
-        }
-        eprintln!("wrote {} to {}", files.join(", "), dir.display());
+    write_out(args, config, files, &markdown, &json)
+}
+
+/// What `results.json` and `--json` hold with `--trials`.
+#[derive(Serialize)]
+struct TrialsOutput<'a> {
+    format: &'static str,
+    version: u32,
+    trials: &'a TrialsResult,
+}
+
+/// The trials file's format name.
+const TRIALS_FORMAT: &str = "lusar-paper-study-trials";
+
+fn trials(
+    args: &ExperimentArgs,
+    config: &StudyConfig,
+    n: usize,
+    files: &[&str; 3],
+) -> Result<(), Failure> {
+    if n == 0 {
+        return Err(Failure::BadInput(anyhow!("--trials must be at least 1")));
     }
-    Ok(())
+    let bar = bar(n);
+    bar.set_message("trials");
+    let progress = |done: usize, _n: usize| bar.set_position(done as u64);
+    let result = run_trials(config, n, &progress);
+    bar.finish_and_clear();
+    let result = result.map_err(study_failure)?;
+    let markdown = report::trials_markdown(&result);
+    let json = serde_json::to_string_pretty(&TrialsOutput {
+        format: TRIALS_FORMAT,
+        version: VERSION,
+        trials: &result,
+    })
+    .map_err(anyhow::Error::from)
+    .job_failed()?;
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{markdown}");
+    }
+    write_out(args, config, files, &markdown, &json)
 }

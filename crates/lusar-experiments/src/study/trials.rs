@@ -1,0 +1,291 @@
+//! Repeated trials of the whole study: everything the groups share is re-drawn in each trial (the rig
+//! calibrations' board views and noise, the phantom registration's clicks and images, the reference, every probe
+//! pose), so the spread over trials is the study-to-study spread that a table's "±" (over groups, conditional on
+//! all of that) does not show.
+//!
+//! # Statistics
+//! - A trial's value of a cell is what the table shows: the figure's mean over the cell's groups.
+//! - Over `n` trials: mean, sample SD, the 10 %, 50 % and 90 % quantiles (the central 80 %: where the paper's
+//!   figure should fall for the figures the error model was fitted to; `lusar_geometry::stats::quantile`), and
+//!   the 95 % confidence interval of the mean, `mean ± t(0.975, n−1) · sd / √n`.
+//! - A paired difference (lusar's best − the paper's method, same trial) has the same statistics; it excludes 0
+//!   at 95 % when its interval does not contain 0.
+//! - `t(0.975, ν)` by the Cornish-Fisher expansion `z + (z³ + z)/(4ν) + (5z⁵ + 16z³ + 3z)/(96ν²) +
+//!   (3z⁷ + 19z⁵ + 17z³ − 15z)/(384ν³)` with `z = 1.959964` (Abramowitz & Stegun 26.7.5) for ν > 10, within
+//!   0.001 of the exact quantile there; the tabulated values (4 decimals) for ν ≤ 10.
+
+use lusar_geometry::stats::{mean_sd, quantile};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::error::{ExperimentError, Result};
+use crate::study::config::StudyConfig;
+use crate::study::report::{Figure, summary};
+use crate::study::variant::{BEST, PAPER_METHOD};
+use crate::study::{RigRole, StudyResult, run_study};
+
+/// The standard normal's 97.5 % quantile.
+const Z_975: f64 = 1.959_963_984_540_054;
+
+/// `t(0.975, ν)` (see the module doc).
+pub fn t_975(dof: usize) -> f64 {
+    /// `t(0.975, ν)` for ν = 1..10 (standard tables).
+    const TABLE: [f64; 10] = [
+        12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622, 2.2281,
+    ];
+    match dof {
+        0 => f64::INFINITY,
+        1..=10 => TABLE[dof - 1],
+        _ => {
+            let (z, v) = (Z_975, dof as f64);
+            let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
+            z + (z3 + z) / (4.0 * v)
+                + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
+                + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
+        }
+    }
+}
+
+/// The distribution of one value over trials.
+#[derive(Clone, Debug, Serialize)]
+pub struct Spread {
+    /// Trials.
+    pub n: usize,
+    /// Mean.
+    pub mean: f64,
+    /// Sample SD.
+    pub sd: f64,
+    /// 10 %, 50 % and 90 % quantiles.
+    pub quantiles: [f64; 3],
+    /// 95 % confidence interval of the mean.
+    pub ci95: [f64; 2],
+    /// The values, in trial order.
+    pub values: Vec<f64>,
+}
+
+impl Spread {
+    /// The statistics of `values` (see the module doc).
+    pub fn of(values: Vec<f64>) -> Result<Self> {
+        let m = mean_sd(&values)?;
+        let sd = if m.n > 1 { m.sd } else { 0.0 };
+        let half = if m.n > 1 {
+            t_975(m.n - 1) * sd / (m.n as f64).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        Ok(Self {
+            n: m.n,
+            mean: m.mean,
+            sd,
+            quantiles: [
+                quantile(&values, 0.1)?,
+                quantile(&values, 0.5)?,
+                quantile(&values, 0.9)?,
+            ],
+            ci95: [m.mean - half, m.mean + half],
+            values,
+        })
+    }
+
+    /// Whether `x` lies within the central 80 % (between the 10 % and 90 % quantiles).
+    pub fn central_80_contains(&self, x: f64) -> bool {
+        self.quantiles[0] <= x && x <= self.quantiles[2]
+    }
+
+    /// Whether the 95 % interval of the mean excludes 0.
+    pub fn excludes_zero(&self) -> bool {
+        self.ci95[0] > 0.0 || self.ci95[1] < 0.0
+    }
+}
+
+/// Where a cell is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct CellKey {
+    /// 1 (Tables 1 and 2), 3 or 0 (discussion).
+    pub table: u8,
+    /// Calibration rig.
+    pub calibration_rig: RigRole,
+    /// Tracking rig.
+    pub tracking_rig: RigRole,
+    /// Group size.
+    pub size: usize,
+    /// Table 3's camera-calibration focus.
+    pub focus: Option<u32>,
+}
+
+/// One cell's figure over trials, for the paper's method and lusar's best, and their paired difference.
+#[derive(Clone, Debug, Serialize)]
+pub struct TrialCell {
+    /// The cell.
+    pub key: CellKey,
+    /// The figure.
+    pub figure: Figure,
+    /// The paper's method.
+    pub paper_method: Spread,
+    /// lusar's best.
+    pub best: Spread,
+    /// best − paper's method, per trial.
+    pub best_minus_paper_method: Spread,
+}
+
+/// All trials.
+#[derive(Clone, Debug, Serialize)]
+pub struct TrialsResult {
+    /// Seeds of the trials (`seed`, `seed + 1`, ...).
+    pub seeds: Vec<u64>,
+    /// Every trial's result.
+    pub trials: Vec<StudyResult>,
+    /// The cells' figures over trials.
+    pub cells: Vec<TrialCell>,
+}
+
+/// Every cell of the tables.
+pub fn table_cells(config: &StudyConfig) -> Vec<CellKey> {
+    let p = &config.protocol;
+    let mut out = Vec::new();
+    let sizes: Vec<usize> = p.groups.iter().map(|g| g.0).collect();
+    for cal in [RigRole::Narrow, RigRole::Wide] {
+        for &size in &sizes {
+            for (table, tracking) in [(1, RigRole::Narrow), (0, RigRole::Wide)] {
+                out.push(CellKey {
+                    table,
+                    calibration_rig: cal,
+                    tracking_rig: tracking,
+                    size,
+                    focus: None,
+                });
+            }
+        }
+        for focus in [100, 160] {
+            out.push(CellKey {
+                table: 3,
+                calibration_rig: cal,
+                tracking_rig: RigRole::Narrow,
+                size: p.table3_group_size,
+                focus: Some(focus),
+            });
+        }
+    }
+    out
+}
+
+/// A cell's figure in one trial, for one variant.
+pub fn cell_value(r: &StudyResult, key: &CellKey, variant: &str, figure: Figure) -> Result<f64> {
+    summary(
+        r,
+        key.table,
+        (key.calibration_rig, key.tracking_rig),
+        key.size,
+        key.focus,
+        variant,
+        figure,
+    )?
+    .map(|c| c.mean_mm)
+    .ok_or_else(|| {
+        ExperimentError::failed(
+            "trials",
+            format!("trial seed {}: cell {key:?} has no group", r.seed),
+        )
+    })
+}
+
+/// Runs `n` trials with seeds `config.seed + k` (in parallel); `progress(done, n)` as trials finish.
+pub fn run_trials(
+    config: &StudyConfig,
+    n: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<TrialsResult> {
+    if n == 0 {
+        return Err(ExperimentError::InvalidProtocol("no trial to run".into()));
+    }
+    let seeds: Vec<u64> = (0..n as u64).map(|k| config.seed.wrapping_add(k)).collect();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let trials: Vec<StudyResult> = seeds
+        .par_iter()
+        .map(|&seed| {
+            let c = StudyConfig {
+                seed,
+                ..config.clone()
+            };
+            let r = run_study(&c, &|_, _, _| {})?;
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(k, n);
+            Ok(r)
+        })
+        .collect::<Result<_>>()?;
+    let mut cells = Vec::new();
+    for key in table_cells(config) {
+        for figure in [
+            Figure::AccuracyReference,
+            Figure::AccuracyTruth,
+            Figure::Precision,
+        ] {
+            let (mut pm, mut best, mut diff) = (vec![], vec![], vec![]);
+            for t in &trials {
+                let a = cell_value(t, &key, PAPER_METHOD.name, figure)?;
+                let b = cell_value(t, &key, BEST.name, figure)?;
+                pm.push(a);
+                best.push(b);
+                diff.push(b - a);
+            }
+            cells.push(TrialCell {
+                key,
+                figure,
+                paper_method: Spread::of(pm)?,
+                best: Spread::of(best)?,
+                best_minus_paper_method: Spread::of(diff)?,
+            });
+        }
+    }
+    Ok(TrialsResult {
+        seeds,
+        trials,
+        cells,
+    })
+}
+
+impl TrialsResult {
+    /// The trials' figure of a cell.
+    pub fn cell(&self, key: &CellKey, figure: Figure) -> Option<&TrialCell> {
+        self.cells
+            .iter()
+            .find(|c| c.key == *key && c.figure == figure)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn t_quantiles_match_the_tables() {
+        // Student's t 97.5 % quantiles (any statistics table).
+        for (dof, t) in [
+            (3, 3.182),
+            (5, 2.571),
+            (10, 2.228),
+            (19, 2.093),
+            (30, 2.042),
+            (1000, 1.962),
+        ] {
+            assert!(
+                (t_975(dof) - t).abs() < 2e-3,
+                "{dof}: {} vs {t}",
+                t_975(dof)
+            );
+        }
+    }
+
+    #[test]
+    fn a_spread_has_its_interval_and_quantiles() {
+        let s = Spread::of(vec![1.0, 2.0, 3.0, 4.0, 5.0]).unwrap();
+        assert_eq!(s.mean, 3.0);
+        assert!((s.sd - 2.5f64.sqrt()).abs() < 1e-12);
+        let half = t_975(4) * s.sd / 5f64.sqrt();
+        assert!((s.ci95[1] - 3.0 - half).abs() < 1e-12);
+        assert!(s.excludes_zero());
+        assert!(s.central_80_contains(3.0) && !s.central_80_contains(0.5));
+        let z = Spread::of(vec![-1.0, 1.0, -0.5, 0.5]).unwrap();
+        assert!(!z.excludes_zero());
+    }
+}

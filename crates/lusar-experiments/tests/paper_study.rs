@@ -1,0 +1,147 @@
+//! The paper's study end to end on the virtual lab (`lusar_experiments::run_trials`): four trials of the whole
+//! protocol from rendered pixels, with the paper's error model, and the paper's findings asserted on the means over
+//! the trials (a single trial's phantom registration can land anywhere in its wide distribution):
+//!
+//! - the paper's method reproduces the paper's findings: narrow/narrow is worse than wide/narrow (Table 1), and the
+//!   uncorrected focus change gives errors of the order of 20 mm (Table 3);
+//! - lusar's best beats the paper's method in every correctly calibrated accuracy cell, against the truth;
+//! - the goal: lusar's best with the laparoscope alone (narrow/narrow) is at or below the paper's method with the
+//!   second camera (wide/narrow), against the truth.
+//!
+//! Run with `--nocapture` for the trials' tables.
+
+use lusar_experiments::StudyConfig;
+use lusar_experiments::study::report::{Figure, trials_markdown};
+use lusar_experiments::study::trials::{CellKey, TrialsResult, run_trials};
+use lusar_experiments::study::{RigRole, STAGES};
+
+/// Trials run (seeds 1..=4): enough for the means to settle the paper's large effects, few enough for a debug test.
+const TRIALS: usize = 4;
+/// Table 3's stale rows must be at least this far off (mm): the paper has 19-20 mm; a lab without the focus model
+/// gives ~2-3 mm (the correctly calibrated rows).
+const STALE_MIN_MM: f64 = 10.0;
+/// ... and at most this (mm): a focus model twice too strong would give ~40 mm.
+const STALE_MAX_MM: f64 = 30.0;
+/// Fewest board views of 20 each rig calibration must use: the solver's 3-MAD view rejection drops up to three
+/// good views of the wide rig (seed 3: 17 used, RMS 0.037 px); a detector or solver that loses a quarter of the
+/// views is broken.
+const MIN_VIEWS_USED: usize = 15;
+
+fn key(table: u8, cal: RigRole, size: usize, focus: Option<u32>) -> CellKey {
+    CellKey {
+        table,
+        calibration_rig: cal,
+        tracking_rig: RigRole::Narrow,
+        size,
+        focus,
+    }
+}
+
+fn mean(t: &TrialsResult, k: &CellKey, f: Figure, best: bool) -> f64 {
+    let c = t
+        .cell(k, f)
+        .unwrap_or_else(|| panic!("no cell {k:?} {f:?}"));
+    if best {
+        c.best.mean
+    } else {
+        c.paper_method.mean
+    }
+}
+
+#[test]
+fn the_paper_study_reproduces_the_papers_findings_and_lusar_does_better() {
+    let config = StudyConfig::paper();
+    let t = run_trials(&config, TRIALS, &|_, _| {}).unwrap();
+    println!("{}", trials_markdown(&t));
+    assert_eq!(t.trials.len(), TRIALS);
+    for r in &t.trials {
+        assert_eq!(r.stage_seconds.len(), STAGES.len());
+        for rig in &r.rigs {
+            assert!(rig.views[1] >= MIN_VIEWS_USED, "seed {}: {rig:?}", r.seed);
+        }
+        // Every group of every cell is there (10, 10 and 1), or reported as a failed calibration; the paper's
+        // method never fails.
+        for c in &r.cells {
+            let want = if c.size == 30 { 1 } else { 10 };
+            let failed = r
+                .failures
+                .iter()
+                .filter(|f| {
+                    f.variant == c.variant
+                        && f.calibration_rig == c.calibration_rig
+                        && f.size == c.size
+                })
+                .count();
+            let indices: Vec<usize> = c.groups.iter().map(|g| g.index).collect();
+            assert_eq!(
+                c.groups.len() + failed,
+                want,
+                "seed {}: table {} {:?}/{:?} {} poses {}: groups {indices:?}, {failed} failed",
+                r.seed,
+                c.table,
+                c.calibration_rig,
+                c.tracking_rig,
+                c.size,
+                c.variant
+            );
+        }
+        assert!(
+            r.failures.iter().all(|f| f.variant != "paper-method"),
+            "seed {}: {:?}",
+            r.seed,
+            r.failures
+        );
+    }
+    let (n, w) = (RigRole::Narrow, RigRole::Wide);
+    let truth = Figure::AccuracyTruth;
+    for size in [10, 15, 30] {
+        let nn = mean(&t, &key(1, n, size, None), truth, false);
+        let wn = mean(&t, &key(1, w, size, None), truth, false);
+        assert!(
+            nn > wn,
+            "{size} poses: narrow/narrow {nn:.2} mm is not worse than wide/narrow {wn:.2} mm"
+        );
+        // The goal: the laparoscope alone with lusar's best at or below the paper's method with the second camera.
+        let best_nn = mean(&t, &key(1, n, size, None), truth, true);
+        assert!(
+            best_nn <= wn,
+            "{size} poses: best narrow/narrow {best_nn:.2} mm > paper-method wide/narrow {wn:.2} mm"
+        );
+    }
+    for cal in [n, w] {
+        let stale = mean(
+            &t,
+            &key(3, cal, 15, Some(100)),
+            Figure::AccuracyReference,
+            false,
+        );
+        assert!(
+            (STALE_MIN_MM..STALE_MAX_MM).contains(&stale),
+            "{cal:?}/narrow at 160 mm through the 100 mm calibration: {stale:.1} mm"
+        );
+        let right = mean(
+            &t,
+            &key(3, cal, 15, Some(160)),
+            Figure::AccuracyReference,
+            false,
+        );
+        assert!(
+            right < STALE_MIN_MM / 2.0,
+            "{cal:?}: {right:.1} mm with the 160 mm calibration"
+        );
+    }
+    // lusar's best beats the paper's method in every correctly calibrated accuracy cell (against the truth).
+    for c in t
+        .cells
+        .iter()
+        .filter(|c| c.figure == truth && c.key.focus != Some(100))
+    {
+        assert!(
+            c.best.mean < c.paper_method.mean,
+            "{:?}: best {:.2} mm, paper's method {:.2} mm",
+            c.key,
+            c.best.mean,
+            c.paper_method.mean
+        );
+    }
+}
