@@ -13,7 +13,8 @@
 //! [`Cause`]: another library's error kept as the source of an error enum that must stay `Clone + PartialEq`.
 //!
 //! ## Record files
-//! [`record`]: the `format` / `version` header every lusar record file starts with, and its JSON text.
+//! [`record`]: the `format` / `version` header every lusar record file starts with, its JSON text, and the
+//! [`record::Record`] trait through which every record type is written and read the same way.
 //!
 //! ## Conventions
 //! Errors name the target path; callers wrap [`WriteError`] in their own crate's error type.

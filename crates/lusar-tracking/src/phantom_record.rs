@@ -28,12 +28,12 @@ use lusar_models::fiducials::PhantomFiducials;
 use nalgebra::{Isometry3, Matrix6};
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{Result, TrackingError};
 use crate::phantom_registration::PhantomOutcome;
 use crate::record_file::{
-    check_covariance, check_finite, check_header, check_non_negative, parse, read_text,
-    record_error, rigid, rows6, to_json, write_text,
+    check_covariance, check_finite, check_non_negative, file_error, record_error, rigid, rows6,
 };
+use lusar_io::record::{Record, RecordError};
 
 /// `format` of a phantom registration file.
 pub const PHANTOM_REGISTRATION_FORMAT: &str = "lusar-phantom-registration";
@@ -112,16 +112,6 @@ pub struct PhantomRegistration {
     pub fre_mm: Option<f64>,
     /// The fiducials used (empty when not registered).
     pub fiducials: Vec<FiducialRecord>,
-}
-
-#[derive(Serialize)]
-struct FileOut<'a> {
-    format: &'static str,
-    version: u32,
-    units: &'static str,
-    conventions: &'static str,
-    #[serde(flatten)]
-    record: &'a PhantomRegistration,
 }
 
 impl PhantomRegistration {
@@ -258,32 +248,36 @@ impl PhantomRegistration {
 
     /// The record as the file's JSON text (see the module documentation); refuses an invalid record.
     pub fn to_json_string(&self) -> Result<String> {
-        self.validate(Path::new(WHAT))?;
-        to_json(
-            &FileOut {
-                format: PHANTOM_REGISTRATION_FORMAT,
-                version: PHANTOM_REGISTRATION_VERSION,
-                units: PHANTOM_REGISTRATION_UNITS,
-                conventions: PHANTOM_REGISTRATION_CONVENTIONS,
-                record: self,
-            },
-            WHAT,
-        )
+        Record::to_json_string(self)
     }
 
     /// Reads the record from JSON text; `source` names it in errors.
     pub fn from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Self> {
-        let source = source.as_ref();
-        check_header(
-            text,
-            source,
-            WHAT,
-            PHANTOM_REGISTRATION_FORMAT,
-            PHANTOM_REGISTRATION_VERSION,
-        )?;
-        let rec: PhantomRegistration = parse(text, source, WHAT)?;
-        rec.validate(source)?;
-        Ok(rec)
+        <Self as Record>::from_json_str(text, source.as_ref())
+    }
+}
+
+impl Record for PhantomRegistration {
+    const FORMAT: &'static str = PHANTOM_REGISTRATION_FORMAT;
+    const VERSION: u32 = PHANTOM_REGISTRATION_VERSION;
+    const UNITS: &'static str = PHANTOM_REGISTRATION_UNITS;
+    const CONVENTIONS: &'static str = PHANTOM_REGISTRATION_CONVENTIONS;
+    const WHAT: &'static str = WHAT;
+    type Error = TrackingError;
+    type Body<'a> = &'a Self;
+    type Parsed = Self;
+
+    fn body(&self) -> &Self {
+        self
+    }
+    fn from_parsed(parsed: Self, _source: &Path) -> Result<Self> {
+        Ok(parsed)
+    }
+    fn validate(&self, source: &Path) -> Result<()> {
+        PhantomRegistration::validate(self, source)
+    }
+    fn file_error(source: &Path, error: RecordError) -> TrackingError {
+        file_error(source, WHAT, error)
     }
 }
 
@@ -293,13 +287,10 @@ pub fn write_phantom_registration(
     record: &PhantomRegistration,
     overwrite: bool,
 ) -> Result<()> {
-    let path = path.as_ref();
-    record.validate(path)?;
-    write_text(path, &record.to_json_string()?, overwrite)
+    record.write_file(path.as_ref(), overwrite)
 }
 
 /// Reads a phantom registration file (checks as in the module documentation).
 pub fn read_phantom_registration(path: impl AsRef<Path>) -> Result<PhantomRegistration> {
-    let path = path.as_ref();
-    PhantomRegistration::from_json_str(&read_text(path)?, path)
+    PhantomRegistration::read_file(path.as_ref())
 }

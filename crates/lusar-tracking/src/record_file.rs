@@ -1,5 +1,6 @@
-//! What the record files of this crate share (`tracked_sequence`, `phantom_record`): the
-//! `format` / `version` header, atomic writing, and the checks of matrices read back.
+//! What the record files of this crate share (`tracked_sequence`, `phantom_record`): this crate's errors for
+//! [`lusar_io::record::Record`] (which writes and reads the `format` / `version` header and the file), and the
+//! checks of matrices read back.
 //!
 //! ## Exactness
 //! Matrices are kept in the records as the row-major arrays written to the files (an `Isometry3` stores a
@@ -11,8 +12,9 @@
 use std::path::Path;
 
 use lusar_geometry::transform::from_row_major;
+use lusar_io::WriteError;
+use lusar_io::record::RecordError;
 use nalgebra::Isometry3;
-use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, TrackingError};
 
@@ -30,65 +32,22 @@ pub(crate) fn record_error(source: &Path, frame: Option<usize>, message: String)
     }
 }
 
-/// Checks `format` and `version` before the rest is parsed ([`lusar_io::record::check_header`]), so that a file of
-/// another kind or a later version is refused by name rather than by its first unknown field.
-pub(crate) fn check_header(
-    text: &str,
-    source: &Path,
-    what: &'static str,
-    format: &'static str,
-    version: u32,
-) -> Result<()> {
-    lusar_io::record::check_header(text, what, format, version).map_err(|e| match e {
-        lusar_io::record::HeaderError::Json(e) => TrackingError::Json {
-            path: source.to_path_buf(),
-            what,
-            source: e,
-        },
-        other => record_error(source, None, other.to_string()),
-    })
-}
-
-/// Parses the whole record after [`check_header`].
-pub(crate) fn parse<'de, T: Deserialize<'de>>(
-    text: &'de str,
-    source: &Path,
-    what: &'static str,
-) -> Result<T> {
-    serde_json::from_str(text).map_err(|e| TrackingError::Json {
-        path: source.to_path_buf(),
-        what,
-        source: e,
-    })
-}
-
-/// Pretty JSON with a final line break.
-pub(crate) fn to_json<T: Serialize>(value: &T, what: &'static str) -> Result<String> {
-    lusar_io::record::to_pretty_json(value).map_err(|e| TrackingError::Json {
-        path: format!("<{what}>").into(),
-        what,
-        source: e,
-    })
-}
-
-/// Reads a whole text file.
-pub(crate) fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| TrackingError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
-/// Writes `text` to `path` atomically (`lusar_io`); an existing file only with `overwrite`.
-pub(crate) fn write_text(path: &Path, text: &str, overwrite: bool) -> Result<()> {
-    lusar_io::write_atomic(path, text.as_bytes(), overwrite).map_err(|e| match e {
-        lusar_io::WriteError::Exists { path } => TrackingError::Exists { path },
-        lusar_io::WriteError::Io { path, source } => TrackingError::Io { path, source },
-        lusar_io::WriteError::NotAFile { path } => TrackingError::Io {
+/// A failure of a record file itself ([`lusar_io::record::Record::file_error`]) as this crate's error: the text
+/// is not JSON or not the record's structure, the header is of another kind or version, or the file could not be
+/// read or written.
+pub(crate) fn file_error(source: &Path, what: &'static str, e: RecordError) -> TrackingError {
+    let path = source.to_path_buf();
+    match e {
+        RecordError::Json(source) => TrackingError::Json { path, what, source },
+        RecordError::Header(h) => record_error(&path, None, h.to_string()),
+        RecordError::Read(source) => TrackingError::Io { path, source },
+        RecordError::Write(WriteError::Exists { path }) => TrackingError::Exists { path },
+        RecordError::Write(WriteError::Io { path, source }) => TrackingError::Io { path, source },
+        RecordError::Write(WriteError::NotAFile { path }) => TrackingError::Io {
             path,
             source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
         },
-    })
+    }
 }
 
 /// The rigid transform of a row-major 4x4 read from a record: every element finite, the last row exactly

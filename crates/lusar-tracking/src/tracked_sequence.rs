@@ -28,14 +28,14 @@ use std::path::Path;
 use nalgebra::{Isometry3, Matrix6};
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{Result, TrackingError};
 use crate::pose::{PoseMethod, PoseOutcome, SigmaSource};
 use crate::record_file::{
-    check_covariance, check_header, check_non_negative, parse, read_text, record_error, rigid,
-    rows6, to_json, write_text,
+    check_covariance, check_non_negative, file_error, record_error, rigid, rows6,
 };
 use crate::tracker::FrameResult;
 use lusar_geometry::transform::to_row_major;
+use lusar_io::record::{Record, RecordError};
 
 /// `format` of a tracked pose sequence file.
 pub const TRACKED_SEQUENCE_FORMAT: &str = "lusar-tracked-sequence";
@@ -233,27 +233,33 @@ pub struct TrackedSequence {
     pub frames: Vec<TrackedFrame>,
 }
 
-#[derive(Serialize)]
-struct FileOut<'a> {
-    format: &'static str,
-    version: u32,
-    units: &'static str,
-    conventions: &'static str,
-    rig: &'a str,
-    marker: &'a str,
-    method: &'static str,
-    frames_tracked: usize,
-    frames: &'a [TrackedFrame],
-}
+/// The file's fields after the header, as written ([`FileOut`]) and read ([`FileIn`]): the record keeps the method
+/// as a [`PoseMethod`] and counts `frames_tracked` rather than storing it. Public types in a private module, so that
+/// the [`Record`] implementation can name them and no user can.
+mod file {
+    use serde::{Deserialize, Serialize};
 
-#[derive(Deserialize)]
-struct FileIn {
-    rig: String,
-    marker: String,
-    method: String,
-    frames_tracked: usize,
-    frames: Vec<TrackedFrame>,
+    use super::TrackedFrame;
+
+    #[derive(Debug, Serialize)]
+    pub struct FileOut<'a> {
+        pub(super) rig: &'a str,
+        pub(super) marker: &'a str,
+        pub(super) method: &'static str,
+        pub(super) frames_tracked: usize,
+        pub(super) frames: &'a [TrackedFrame],
+    }
+
+    #[derive(Debug, Deserialize)]
+    pub struct FileIn {
+        pub(super) rig: String,
+        pub(super) marker: String,
+        pub(super) method: String,
+        pub(super) frames_tracked: usize,
+        pub(super) frames: Vec<TrackedFrame>,
+    }
 }
+use file::{FileIn, FileOut};
 
 /// The file's word for a method.
 fn method_name(m: PoseMethod) -> &'static str {
@@ -309,34 +315,36 @@ impl TrackedSequence {
 
     /// The record as the file's JSON text (see the module documentation); refuses an invalid record.
     pub fn to_json_string(&self) -> Result<String> {
-        self.validate(Path::new(WHAT))?;
-        to_json(
-            &FileOut {
-                format: TRACKED_SEQUENCE_FORMAT,
-                version: TRACKED_SEQUENCE_VERSION,
-                units: TRACKED_SEQUENCE_UNITS,
-                conventions: TRACKED_SEQUENCE_CONVENTIONS,
-                rig: &self.rig,
-                marker: &self.marker,
-                method: method_name(self.method),
-                frames_tracked: self.frames_tracked(),
-                frames: &self.frames,
-            },
-            WHAT,
-        )
+        Record::to_json_string(self)
     }
 
     /// Reads the record from JSON text; `source` names it in errors.
     pub fn from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Self> {
-        let source = source.as_ref();
-        check_header(
-            text,
-            source,
-            WHAT,
-            TRACKED_SEQUENCE_FORMAT,
-            TRACKED_SEQUENCE_VERSION,
-        )?;
-        let f: FileIn = parse(text, source, WHAT)?;
+        <Self as Record>::from_json_str(text, source.as_ref())
+    }
+}
+
+impl Record for TrackedSequence {
+    const FORMAT: &'static str = TRACKED_SEQUENCE_FORMAT;
+    const VERSION: u32 = TRACKED_SEQUENCE_VERSION;
+    const UNITS: &'static str = TRACKED_SEQUENCE_UNITS;
+    const CONVENTIONS: &'static str = TRACKED_SEQUENCE_CONVENTIONS;
+    const WHAT: &'static str = WHAT;
+    type Error = TrackingError;
+    type Body<'a> = FileOut<'a>;
+    type Parsed = FileIn;
+
+    fn body(&self) -> FileOut<'_> {
+        FileOut {
+            rig: &self.rig,
+            marker: &self.marker,
+            method: method_name(self.method),
+            frames_tracked: self.frames_tracked(),
+            frames: &self.frames,
+        }
+    }
+
+    fn from_parsed(f: FileIn, source: &Path) -> Result<Self> {
         let method = method_from_name(&f.method).ok_or_else(|| {
             record_error(
                 source,
@@ -350,7 +358,6 @@ impl TrackedSequence {
             method,
             frames: f.frames,
         };
-        rec.validate(source)?;
         if f.frames_tracked != rec.frames_tracked() {
             return Err(record_error(
                 source,
@@ -364,6 +371,14 @@ impl TrackedSequence {
         }
         Ok(rec)
     }
+
+    fn validate(&self, source: &Path) -> Result<()> {
+        TrackedSequence::validate(self, source)
+    }
+
+    fn file_error(source: &Path, error: RecordError) -> TrackingError {
+        file_error(source, WHAT, error)
+    }
 }
 
 /// Writes a tracked pose sequence atomically; an existing file is replaced only if `overwrite`.
@@ -372,15 +387,12 @@ pub fn write_tracked_sequence(
     record: &TrackedSequence,
     overwrite: bool,
 ) -> Result<()> {
-    let path = path.as_ref();
-    record.validate(path)?;
-    write_text(path, &record.to_json_string()?, overwrite)
+    record.write_file(path.as_ref(), overwrite)
 }
 
 /// Reads a tracked pose sequence file (checks as in the module documentation).
 pub fn read_tracked_sequence(path: impl AsRef<Path>) -> Result<TrackedSequence> {
-    let path = path.as_ref();
-    TrackedSequence::from_json_str(&read_text(path)?, path)
+    TrackedSequence::read_file(path.as_ref())
 }
 
 /// `sigma_source` as the file's words `"known"` / `"estimated"`.

@@ -321,3 +321,45 @@ pub(crate) fn io_error(path: &Path, source: std::io::Error) -> UltrasoundError {
         source,
     }
 }
+
+/// A write refused by `lusar_io` as this crate's error.
+pub(crate) fn write_error(e: lusar_io::WriteError) -> UltrasoundError {
+    match e {
+        lusar_io::WriteError::Exists { path } => UltrasoundError::Exists { path },
+        lusar_io::WriteError::Io { path, source } => io_error(&path, source),
+        lusar_io::WriteError::NotAFile { path } => io_error(
+            &path,
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
+        ),
+    }
+}
+
+/// A record (ultrasound calibration, point reconstruction) refused by its checks, naming the source.
+pub(crate) fn record_error(source: &Path, message: String) -> UltrasoundError {
+    UltrasoundError::Record {
+        path: source.to_path_buf(),
+        message,
+        source: None,
+    }
+}
+
+/// A failure of a record file itself ([`lusar_io::record::Record::file_error`]) as this crate's error: the text is
+/// not JSON or not the record's structure, the header is of another kind or version, or the file could not be
+/// read or written.
+pub(crate) fn record_file_error(
+    source: &Path,
+    what: &'static str,
+    e: lusar_io::record::RecordError,
+) -> UltrasoundError {
+    use lusar_io::record::RecordError;
+    match e {
+        RecordError::Json(e) => UltrasoundError::Json {
+            path: source.to_path_buf(),
+            what,
+            source: e,
+        },
+        RecordError::Header(h) => record_error(source, h.to_string()),
+        RecordError::Read(e) => io_error(source, e),
+        RecordError::Write(e) => write_error(e),
+    }
+}

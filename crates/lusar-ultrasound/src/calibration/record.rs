@@ -36,8 +36,9 @@ use nalgebra::{Isometry3, SMatrix};
 use serde::{Deserialize, Serialize};
 
 use super::{ScaleModel, UsCalibration};
-use crate::error::{Result, UltrasoundError};
+use crate::error::{Result, UltrasoundError, record_error as bad, record_file_error};
 use crate::pipeline::{CalibrationReport, ErrorSummary, Objective, Observations, PipelineOptions};
+use lusar_io::record::{Record, RecordError};
 
 /// `format` of an ultrasound calibration file.
 pub const US_CALIBRATION_FORMAT: &str = "lusar-us-calibration";
@@ -192,32 +193,6 @@ pub struct UsCalibrationRecord {
     pub reproducibility_mm: Option<[f64; 5]>,
     /// The solver's summary.
     pub solver: String,
-}
-
-#[derive(Serialize)]
-struct FileOut<'a> {
-    format: &'static str,
-    version: u32,
-    units: &'static str,
-    conventions: &'static str,
-    #[serde(flatten)]
-    record: &'a UsCalibrationRecord,
-}
-
-fn bad(source: &Path, message: String) -> UltrasoundError {
-    UltrasoundError::Record {
-        path: source.to_path_buf(),
-        message,
-        source: None,
-    }
-}
-
-fn json_error(source: &Path, e: serde_json::Error) -> UltrasoundError {
-    UltrasoundError::Json {
-        path: source.to_path_buf(),
-        what: WHAT,
-        source: e,
-    }
 }
 
 fn check_non_negative(values: &[f64], source: &Path, field: &str) -> Result<()> {
@@ -456,29 +431,36 @@ impl UsCalibrationRecord {
 
     /// The record as the file's JSON text (see the module documentation); refuses an invalid record.
     pub fn to_json_string(&self) -> Result<String> {
-        self.validate(Path::new(WHAT))?;
-        lusar_io::record::to_pretty_json(&FileOut {
-            format: US_CALIBRATION_FORMAT,
-            version: US_CALIBRATION_VERSION,
-            units: US_CALIBRATION_UNITS,
-            conventions: US_CALIBRATION_CONVENTIONS,
-            record: self,
-        })
-        .map_err(|e| json_error(Path::new(WHAT), e))
+        Record::to_json_string(self)
     }
 
     /// Reads the record from JSON text; `source` names it in errors.
     pub fn from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Self> {
-        let source = source.as_ref();
-        lusar_io::record::check_header(text, WHAT, US_CALIBRATION_FORMAT, US_CALIBRATION_VERSION)
-            .map_err(|e| match e {
-            lusar_io::record::HeaderError::Json(e) => json_error(source, e),
-            other => bad(source, other.to_string()),
-        })?;
-        let rec: UsCalibrationRecord =
-            serde_json::from_str(text).map_err(|e| json_error(source, e))?;
-        rec.validate(source)?;
-        Ok(rec)
+        <Self as Record>::from_json_str(text, source.as_ref())
+    }
+}
+
+impl Record for UsCalibrationRecord {
+    const FORMAT: &'static str = US_CALIBRATION_FORMAT;
+    const VERSION: u32 = US_CALIBRATION_VERSION;
+    const UNITS: &'static str = US_CALIBRATION_UNITS;
+    const CONVENTIONS: &'static str = US_CALIBRATION_CONVENTIONS;
+    const WHAT: &'static str = WHAT;
+    type Error = UltrasoundError;
+    type Body<'a> = &'a Self;
+    type Parsed = Self;
+
+    fn body(&self) -> &Self {
+        self
+    }
+    fn from_parsed(parsed: Self, _source: &Path) -> Result<Self> {
+        Ok(parsed)
+    }
+    fn validate(&self, source: &Path) -> Result<()> {
+        UsCalibrationRecord::validate(self, source)
+    }
+    fn file_error(source: &Path, error: RecordError) -> UltrasoundError {
+        record_file_error(source, WHAT, error)
     }
 }
 
@@ -505,20 +487,12 @@ pub fn write_us_calibration(
     record: &UsCalibrationRecord,
     overwrite: bool,
 ) -> Result<()> {
-    let path = path.as_ref();
-    record.validate(path)?;
-    let text = record.to_json_string()?;
-    crate::sequence::atomic::write_atomically(path, overwrite, |w| {
-        use std::io::Write;
-        w.write_all(text.as_bytes())
-    })
+    record.write_file(path.as_ref(), overwrite)
 }
 
 /// Reads an ultrasound calibration record file (checks as in the module documentation).
 pub fn read_us_calibration(path: impl AsRef<Path>) -> Result<UsCalibrationRecord> {
-    let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|e| crate::error::io_error(path, e))?;
-    UsCalibrationRecord::from_json_str(&text, path)
+    UsCalibrationRecord::read_file(path.as_ref())
 }
 
 /// `scale_model` as the file's words.

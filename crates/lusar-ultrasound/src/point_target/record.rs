@@ -26,7 +26,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::{PointEstimate, PointStatus, point_statistics};
-use crate::error::{Result, UltrasoundError};
+use crate::error::{Result, UltrasoundError, record_error as bad, record_file_error};
+use lusar_io::record::{Record, RecordError};
 
 /// `format` of a point-reconstruction file.
 pub const RECONSTRUCTION_FORMAT: &str = "lusar-point-reconstruction";
@@ -117,24 +118,6 @@ pub struct ReconstructionRecord {
     pub precision_mm: Option<f64>,
     /// Statistics against a reference point, when given.
     pub reference: Option<ReferenceStatistics>,
-}
-
-#[derive(Serialize)]
-struct FileOut<'a> {
-    format: &'static str,
-    version: u32,
-    units: &'static str,
-    conventions: &'static str,
-    #[serde(flatten)]
-    record: &'a ReconstructionRecord,
-}
-
-fn bad(source: &Path, message: String) -> UltrasoundError {
-    UltrasoundError::Record {
-        path: source.to_path_buf(),
-        message,
-        source: None,
-    }
 }
 
 fn rows<const N: usize>(m: &nalgebra::SMatrix<f64, N, N>) -> [[f64; N]; N] {
@@ -370,36 +353,36 @@ impl ReconstructionRecord {
 
     /// The record as the file's JSON text; refuses an invalid record.
     pub fn to_json_string(&self) -> Result<String> {
-        self.validate(Path::new(WHAT))?;
-        lusar_io::record::to_pretty_json(&FileOut {
-            format: RECONSTRUCTION_FORMAT,
-            version: RECONSTRUCTION_VERSION,
-            units: RECONSTRUCTION_UNITS,
-            conventions: RECONSTRUCTION_CONVENTIONS,
-            record: self,
-        })
-        .map_err(|e| json_error(Path::new(WHAT), e))
+        Record::to_json_string(self)
     }
 
     /// Reads the record from JSON text; `source` names it in errors.
     pub fn from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Self> {
-        let source = source.as_ref();
-        lusar_io::record::check_header(text, WHAT, RECONSTRUCTION_FORMAT, RECONSTRUCTION_VERSION)
-            .map_err(|e| match e {
-            lusar_io::record::HeaderError::Json(e) => json_error(source, e),
-            other => bad(source, other.to_string()),
-        })?;
-        let rec: Self = serde_json::from_str(text).map_err(|e| json_error(source, e))?;
-        rec.validate(source)?;
-        Ok(rec)
+        <Self as Record>::from_json_str(text, source.as_ref())
     }
 }
 
-fn json_error(source: &Path, e: serde_json::Error) -> UltrasoundError {
-    UltrasoundError::Json {
-        path: source.to_path_buf(),
-        what: WHAT,
-        source: e,
+impl Record for ReconstructionRecord {
+    const FORMAT: &'static str = RECONSTRUCTION_FORMAT;
+    const VERSION: u32 = RECONSTRUCTION_VERSION;
+    const UNITS: &'static str = RECONSTRUCTION_UNITS;
+    const CONVENTIONS: &'static str = RECONSTRUCTION_CONVENTIONS;
+    const WHAT: &'static str = WHAT;
+    type Error = UltrasoundError;
+    type Body<'a> = &'a Self;
+    type Parsed = Self;
+
+    fn body(&self) -> &Self {
+        self
+    }
+    fn from_parsed(parsed: Self, _source: &Path) -> Result<Self> {
+        Ok(parsed)
+    }
+    fn validate(&self, source: &Path) -> Result<()> {
+        ReconstructionRecord::validate(self, source)
+    }
+    fn file_error(source: &Path, error: RecordError) -> UltrasoundError {
+        record_file_error(source, WHAT, error)
     }
 }
 
@@ -431,20 +414,12 @@ pub fn write_reconstruction(
     record: &ReconstructionRecord,
     overwrite: bool,
 ) -> Result<()> {
-    let path = path.as_ref();
-    record.validate(path)?;
-    let text = record.to_json_string()?;
-    crate::sequence::atomic::write_atomically(path, overwrite, |w| {
-        use std::io::Write;
-        w.write_all(text.as_bytes())
-    })
+    record.write_file(path.as_ref(), overwrite)
 }
 
 /// Reads a point-reconstruction record file (checks as in the module documentation).
 pub fn read_reconstruction(path: impl AsRef<Path>) -> Result<ReconstructionRecord> {
-    let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|e| crate::error::io_error(path, e))?;
-    ReconstructionRecord::from_json_str(&text, path)
+    ReconstructionRecord::read_file(path.as_ref())
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
-use crate::error::{Result, UltrasoundError, io_error};
+use crate::error::{Result, write_error};
 
 /// Writes `target` through `write` into a temporary file, then moves it into place.
 pub(crate) fn write_atomically(
@@ -13,12 +13,5 @@ pub(crate) fn write_atomically(
     overwrite: bool,
     write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> Result<()> {
-    lusar_io::write_atomic_with(target, overwrite, write).map_err(|e| match e {
-        lusar_io::WriteError::Exists { path } => UltrasoundError::Exists { path },
-        lusar_io::WriteError::Io { path, source } => io_error(&path, source),
-        lusar_io::WriteError::NotAFile { path } => io_error(
-            &path,
-            std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
-        ),
-    })
+    lusar_io::write_atomic_with(target, overwrite, write).map_err(write_error)
 }
