@@ -27,7 +27,7 @@
 //! [`marker`], [`fiducials`], [`marker_toml`] (`lusar_models`' modules, re-exported), [`observation`] (what a frame
 //! shows), [`detect`] (strip search in a stereo pair, ROI), [`pose`] (methods, results, "not tracked"),
 //! [`triangulate_register`] (the paper's method: triangulate, then register), [`stereo_reprojection`] (minimise the
-//! reprojection error in both images; Cramér-Rao bound), [`planar_pose`] (single-camera start), [`tracker`]
+//! reprojection error in both images; Cramér-Rao bound), `planar_pose` (single-camera start), [`tracker`]
 //! (video), [`phantom_registration`] (fiducials, `camera_from_phantom`), [`rig`] (rig files), [`tracked_sequence`]
 //! and [`phantom_record`] (the record files the next stages read: the tracked pose sequence, the phantom
 //! registration), [`error`].
@@ -42,7 +42,7 @@ pub mod error;
 pub mod observation;
 pub mod phantom_record;
 pub mod phantom_registration;
-pub mod planar_pose;
+pub(crate) mod planar_pose;
 pub mod pose;
 mod record_file;
 pub mod rig;

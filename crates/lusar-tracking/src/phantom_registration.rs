@@ -16,7 +16,7 @@
 //!   phantom is "not registered" (ambiguous) rather than guessed.
 //!
 //! ## Registration
-//! As the paper's probe method ([`crate::triangulate_register::fit_rigid`]): refined triangulation with covariance, absolute
+//! As the paper's probe method (`triangulate_register::fit_rigid`): refined triangulation with covariance, absolute
 //! orientation (unweighted, or weighted by the triangulation covariances), covariance by first-order propagation.
 
 use std::path::Path;

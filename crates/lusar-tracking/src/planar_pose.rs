@@ -46,7 +46,7 @@ fn normaliser(points: &[Point2<f64>]) -> Option<Matrix3<f64>> {
 }
 
 /// The homography mapping `face` points (mm) to `image` points (normalised), `None` when degenerate.
-pub fn homography(face: &[Point2<f64>], image: &[Point2<f64>]) -> Option<Matrix3<f64>> {
+pub(crate) fn homography(face: &[Point2<f64>], image: &[Point2<f64>]) -> Option<Matrix3<f64>> {
     if face.len() != image.len() || face.len() < MIN_HOMOGRAPHY_POINTS {
         return None;
     }
@@ -76,7 +76,7 @@ pub fn homography(face: &[Point2<f64>], image: &[Point2<f64>]) -> Option<Matrix3
 
 /// `camera_from_face` of a planar face from its points `(X, Y)` (face frame, mm) and their distorted pixels in
 /// `camera`; `None` when the points are too few or degenerate or cannot be undistorted.
-pub fn planar_pose(
+pub(crate) fn planar_pose(
     camera: &CameraModel,
     face: &[Point2<f64>],
     pixels: &[Point2<f64>],

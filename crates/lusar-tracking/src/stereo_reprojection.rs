@@ -23,7 +23,7 @@
 //! The paper's closed form (unweighted absolute orientation, [`lusar_geometry::registration`]) on the stereo points
 //! triangulated by the midpoint of their rays, when at least 3 non-collinear stereo points are usable; otherwise (one camera only, or too few
 //! stereo pairs) the homography of the face with the most points in the camera with the most observations
-//! ([`crate::planar_pose`]), mapped to the left frame.
+//! (`planar_pose`), mapped to the left frame.
 //!
 //! ## Outliers
 //! After the fit, observations farther than `max(OUTLIER_PX, OUTLIER_SIGMAS σ)` from their reprojection are dropped

@@ -46,22 +46,22 @@ const WEIGHTED_STEP_TOLERANCE: f64 = 1e-12;
 
 /// One triangulated stereo point.
 #[derive(Clone, Debug, PartialEq)]
-pub struct StereoPoint {
+pub(crate) struct StereoPoint {
     /// The marker id.
-    pub id: u32,
+    pub(crate) id: u32,
     /// Its model position (probe frame, mm).
-    pub model: Point3<f64>,
+    pub(crate) model: Point3<f64>,
     /// Its triangulated position (left-camera frame, mm).
-    pub measured: Point3<f64>,
+    pub(crate) measured: Point3<f64>,
     /// Its covariance per unit pixel variance (mm² / px²): multiply by σ².
-    pub unit_covariance: Matrix3<f64>,
+    pub(crate) unit_covariance: Matrix3<f64>,
     /// The sum of its squared reprojection residuals in both images (px²).
-    pub residual_sq_px: f64,
+    pub(crate) residual_sq_px: f64,
 }
 
 /// The stereo points of a frame: ids seen by both cameras, within `max_epipolar_px` of their epipolar lines,
 /// triangulated (points that cannot be triangulated, e.g. behind the rig, are left out).
-pub fn stereo_points(
+pub(crate) fn stereo_points(
     rig: &StereoRig,
     marker: &ProbeMarker,
     observations: &MarkerObservations,
@@ -98,18 +98,18 @@ pub fn stereo_points(
 
 /// A rigid fit of model points to measured points with its covariance per unit pixel variance.
 #[derive(Clone, Debug, PartialEq)]
-pub struct RigidFit {
+pub(crate) struct RigidFit {
     /// `[rvec, tvec]` of `measured_from_model`.
-    pub params: Vector6<f64>,
+    pub(crate) params: Vector6<f64>,
     /// Its 6x6 covariance per unit pixel variance (multiply by σ²).
-    pub unit_covariance: Matrix6<f64>,
+    pub(crate) unit_covariance: Matrix6<f64>,
     /// RMS of `|measured_i − T model_i|` (mm).
-    pub fre_mm: f64,
+    pub(crate) fre_mm: f64,
 }
 
 /// Absolute orientation of `model` onto `measured` (unweighted, or weighted by the inverse `unit_covariances`) with
 /// the first-order covariance (steps 2-3 of the module documentation); `Err` says why there is no pose.
-pub fn fit_rigid(
+pub(crate) fn fit_rigid(
     model: &[Point3<f64>],
     measured: &[Point3<f64>],
     unit_covariances: &[Matrix3<f64>],
@@ -208,7 +208,7 @@ pub fn estimate(
 }
 
 /// Registration and covariance of already triangulated stereo points (steps 2-4 of the module documentation).
-pub fn register_points(
+pub(crate) fn register_points(
     rig: &StereoRig,
     marker: &ProbeMarker,
     observations: &MarkerObservations,
