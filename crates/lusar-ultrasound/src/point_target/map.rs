@@ -186,17 +186,17 @@ pub struct ImagePoint {
 
 /// The Jacobians of the mapped point (see the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MapJacobians {
+pub(crate) struct MapJacobians {
     /// With respect to `[rvec, tvec]` of `camera_from_probe`.
-    pub pose: Matrix3x6<f64>,
+    pub(crate) pose: Matrix3x6<f64>,
     /// With respect to `[rvec, tvec, sx, sy]` of the calibration.
-    pub calibration: Matrix3x8,
+    pub(crate) calibration: Matrix3x8,
     /// With respect to the image point `[x (px), y (px), z (mm)]`.
-    pub image: Matrix3<f64>,
+    pub(crate) image: Matrix3<f64>,
 }
 
 /// `camera_from_probe · probe_from_image · (sx x, sy y, z)` and its Jacobians.
-pub fn map_with_jacobians(
+pub(crate) fn map_with_jacobians(
     px: &Point2<f64>,
     elevation_mm: f64,
     calibration: &UsCalibration,

@@ -21,10 +21,7 @@ pub mod record;
 pub mod segment;
 pub mod stats;
 
-pub use map::{
-    CalibrationWithCovariance, ImagePoint, MapJacobians, MappedPoint, TrackedPose, map_point,
-    map_with_jacobians,
-};
+pub use map::{CalibrationWithCovariance, ImagePoint, MappedPoint, TrackedPose, map_point};
 pub use record::{
     ReconstructionRecord, ReconstructionSources, read_reconstruction, write_reconstruction,
 };

@@ -39,7 +39,7 @@
 pub mod diagnostic;
 pub(crate) mod dots;
 pub mod labelling;
-pub mod lines;
+pub(crate) mod lines;
 pub(crate) mod morphology;
 pub mod params;
 pub mod result;
