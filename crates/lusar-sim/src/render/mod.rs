@@ -1,6 +1,6 @@
 //! Renderers: camera images ([`camera`]: [`radiance`] by ray casting (`cast`) of planar patterns ([`pattern`])
 //! through per-pixel rays ([`rays`]), then the [`sensor`]), and ultrasound B-mode frames ([`ultrasound`]);
-//! [`threads`] runs rows in parallel.
+//! `threads` runs rows in parallel.
 
 pub mod camera;
 mod cast;
@@ -9,5 +9,5 @@ pub mod pattern;
 pub mod radiance;
 pub mod rays;
 pub mod sensor;
-pub mod threads;
+pub(crate) mod threads;
 pub mod ultrasound;

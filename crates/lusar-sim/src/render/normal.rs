@@ -54,7 +54,7 @@ fn mix(mut z: u64) -> u64 {
 
 /// The 64-bit word of draw `u` of the row keyed `key`.
 #[inline]
-pub fn word(key: u64, u: u64) -> u64 {
+pub(crate) fn word(key: u64, u: u64) -> u64 {
     mix(key.wrapping_add(u.wrapping_add(1).wrapping_mul(GAMMA)))
 }
 
@@ -128,7 +128,7 @@ fn table() -> &'static [f64] {
 
 /// Standard-normal draws by the tabulated inverse CDF (see the module doc).
 #[derive(Clone, Copy, Debug)]
-pub struct NormalTable {
+pub(crate) struct NormalTable {
     t: &'static [f64],
 }
 
@@ -140,13 +140,13 @@ impl Default for NormalTable {
 
 impl NormalTable {
     /// The table (built on first use, then shared).
-    pub fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self { t: table() }
     }
 
     /// The standard-normal value of the 64-bit word `x` (`p = x / 2⁶⁴`).
     #[inline]
-    pub fn z(&self, x: u64) -> f64 {
+    pub(crate) fn z(&self, x: u64) -> f64 {
         let i = (x >> (64 - CELL_BITS)) as usize;
         if !(DIRECT_CELLS..CELLS - DIRECT_CELLS).contains(&i) {
             return self.direct(x);

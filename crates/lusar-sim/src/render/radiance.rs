@@ -77,7 +77,7 @@ impl Radiance {
 
 /// The pixel rectangle `[u0, u1, v0, v1]` the scene's bounds project into (the whole image when a bound point
 /// cannot be projected).
-pub fn pixel_bounds(scene: &CameraScene, camera: &CameraModel) -> [usize; 4] {
+pub(crate) fn pixel_bounds(scene: &CameraScene, camera: &CameraModel) -> [usize; 4] {
     let (w, h) = (camera.width() as usize, camera.height() as usize);
     let full = [0, w, 0, h];
     if scene.bounds.is_empty() {

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use crate::error::Result;
 
 /// Calls `f(row, &mut rows[row])` for every row, in parallel; the first error in row order is returned.
-pub fn for_each_row_chunk<T: Send, F>(rows: &mut [T], f: F) -> Result<()>
+pub(crate) fn for_each_row_chunk<T: Send, F>(rows: &mut [T], f: F) -> Result<()>
 where
     F: Fn(usize, &mut T) -> Result<()> + Sync,
 {
