@@ -1,4 +1,4 @@
-//! Heat maps of a scalar on a regular grid, with a colour bar (viridis, [`crate::colour::viridis`]).
+//! Heat maps of a scalar on a regular grid, with a colour bar (viridis, [`crate::viridis`]).
 //!
 //! The grid has `cols x rows` cells, values row-major. Cell `(row, col)` covers
 //! `x ∈ [x0 + col·dx, x0 + (col+1)·dx]`, `y ∈ [y0 + row·dy, y0 + (row+1)·dy]` with `dx = (x1 - x0) / cols`,

@@ -10,8 +10,8 @@
 //!   plotters' `ab_glyph` backend; the output does not depend on the machine.
 //! - **Image coordinates** (coverage plots, heat maps with `image_axes`): x to the right, y down, `(0, 0)` the centre
 //!   of the top-left pixel; the image area is `[-0.5, w - 0.5] x [-0.5, h - 0.5]`.
-//! - **Colours:** series take the tab10 palette in order ([`colour::palette`]); heat maps use viridis
-//!   ([`colour::viridis`]): low values dark purple, high values yellow.
+//! - **Colours:** series take the tab10 palette in order ([`palette`]); heat maps use viridis
+//!   ([`viridis`]): low values dark purple, high values yellow.
 //! - **Errors:** empty or non-finite data gives a [`PlotError`] naming the series and point, never a panic or an
 //!   empty chart. Files are never overwritten unless asked.
 #![deny(missing_docs)]
@@ -20,17 +20,17 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
-pub mod bar;
-pub mod chart;
-pub mod colour;
-pub mod error;
-pub mod heatmap;
-pub mod png;
-pub mod xy;
+mod bar;
+mod chart;
+mod colour;
+mod error;
+mod heatmap;
+mod png;
+mod xy;
 
 pub use bar::{Bar, bar_chart};
 pub use chart::{Chart, MIN_SIDE_PX};
-pub use colour::Rgb;
+pub use colour::{PALETTE, Rgb, palette, viridis};
 pub use error::{Cause, PlotError, Result};
 pub use heatmap::{HeatMap, heat_map};
 pub use image::RgbImage;

@@ -23,7 +23,7 @@ pub fn encode_png(image: &RgbImage) -> Result<Vec<u8>> {
 
 /// Writes `bytes` to `path` atomically (`lusar_io::write_atomic`: a temporary file beside it, synced, then moved
 /// into place). Refuses with [`PlotError::Exists`] when `path` exists and `overwrite` is false.
-pub fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
     lusar_io::write_atomic(path, bytes, overwrite).map_err(|e| match e {
         lusar_io::WriteError::Exists { path } => PlotError::Exists { path },
         e => PlotError::Io {
@@ -33,7 +33,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
     })
 }
 
-/// Writes `image` to `path` as PNG, atomically; see [`write_atomic`].
+/// Writes `image` to `path` as PNG, atomically (`lusar_io::write_atomic`: a temporary file beside it, synced, then
+/// moved into place). Refuses with [`PlotError::Exists`] when `path` exists and `overwrite` is false.
 pub fn write_png(path: impl AsRef<Path>, image: &RgbImage, overwrite: bool) -> Result<()> {
     write_atomic(path.as_ref(), &encode_png(image)?, overwrite)
 }

@@ -36,7 +36,7 @@ pub struct Series {
     pub label: String,
     /// The points `[x, y]` (all finite).
     pub points: Vec<[f64; 2]>,
-    /// Colour; `None` takes the palette colour of the series' index ([`crate::colour::palette`]).
+    /// Colour; `None` takes the palette colour of the series' index ([`crate::palette`]).
     pub colour: Option<Rgb>,
     /// Marker shape.
     pub marker: Marker,
