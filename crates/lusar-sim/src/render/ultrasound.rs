@@ -75,17 +75,17 @@ pub fn probe_from_image(t: &Transducer) -> Isometry3<f64> {
 
 /// Where one wire crosses the image plane.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WireCrossing {
+pub(crate) struct WireCrossing {
     /// Pattern index (phantom definition order).
-    pub pattern: usize,
+    pub(crate) pattern: usize,
     /// Wire index in the pattern (0 = wire 1).
-    pub wire: usize,
+    pub(crate) wire: usize,
     /// The crossing in the image frame (mm; z = 0).
-    pub image_mm: [f64; 2],
+    pub(crate) image_mm: [f64; 2],
     /// The crossing in pixels (`x / sx`, `y / sy`).
-    pub px: [f64; 2],
+    pub(crate) px: [f64; 2],
     /// The crossing in the phantom frame (mm).
-    pub phantom_mm: [f64; 3],
+    pub(crate) phantom_mm: [f64; 3],
 }
 
 /// The crossings of every wire with the plane `z = 0` of the image (wires parallel to the plane are skipped).

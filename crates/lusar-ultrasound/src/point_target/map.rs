@@ -51,7 +51,7 @@ use crate::error::{Result, UltrasoundError};
 pub const CALIBRATION_PARAMETERS: usize = 8;
 
 /// A 3x8 Jacobian (point by calibration parameters).
-pub type Matrix3x8 = SMatrix<f64, 3, CALIBRATION_PARAMETERS>;
+pub(crate) type Matrix3x8 = SMatrix<f64, 3, CALIBRATION_PARAMETERS>;
 /// An 8x8 covariance of `[rvec, tvec, sx, sy]`.
 pub type Matrix8 = SMatrix<f64, CALIBRATION_PARAMETERS, CALIBRATION_PARAMETERS>;
 
