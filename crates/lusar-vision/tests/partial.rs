@@ -3,7 +3,8 @@
 
 mod common;
 
-use common::render::{Scene, render};
+use common::lab_board::render;
+use common::render::Scene;
 use lusar_vision::{BoardSpec, DetectorConfig, GreyImage, detect_board};
 
 /// Detects and checks every id against the truth; returns how many corners were reported.
@@ -68,11 +69,11 @@ fn board_cut_by_the_image_edge_keeps_its_ids() {
 }
 
 /// Fewest corners an identified occluded view must give, and fewest such views of the three (measured: the tall
-/// occluder splits the board and gives nothing; the long thin one leaves 25 corners, the square one 45).
+/// occluder splits the board and gives nothing; the long thin one leaves 25 corners, the square one 44).
 const OCCLUDED_MIN_CORNERS: usize = 20;
 /// See [`OCCLUDED_MIN_CORNERS`].
 const OCCLUDED_MIN_VIEWS: usize = 2;
-/// Fewest corners over the three occluded views (measured 70).
+/// Fewest corners over the three occluded views (measured 69).
 const OCCLUDED_MIN_TOTAL: usize = 60;
 
 #[test]

@@ -3,7 +3,8 @@
 
 mod common;
 
-use common::render::{Scene, render};
+use common::lab_board::render;
+use common::render::Scene;
 use lusar_vision::{
     DetectorConfig, GreyImage, RefineMethod, StripConfig, StripDetection, StripSpec, VisionError,
     detect_strip,
@@ -121,7 +122,7 @@ fn every_field_changes_the_result() {
     );
 
     // Refinement: the same ids, the points moved (within the refiners' differences, far below a wrong corner).
-    // Measured moves: 0.067 (saddle fit), 0.048, 0.013, 0.059 px, and 0.0003 px for the border check window (it
+    // Measured moves: 0.088 (saddle fit), 0.070, 0.024, 0.069 px, and 0.0001 px for the border check window (it
     // only corrects the across vectors that predict the border lines).
     let refinement = [
         (

@@ -6,7 +6,8 @@
 
 mod common;
 
-use common::render::{Scene, render};
+use common::lab_board::render;
+use common::render::Scene;
 use lusar_vision::{
     GreyImage, Roi, SquareColour, StripConfig, StripSpec, VisionError, detect_strip,
     detect_strip_in,

@@ -1,8 +1,10 @@
 //! Shared helpers for the integration tests: the OpenCV stereo sample (found through `lusar-testdata`), its
-//! reference corners, rendered boards and natural-like images.
+//! reference corners, rendered boards (exact, [`render`], or by the virtual lab, [`lab_board`]) and natural-like
+//! images.
 #![allow(dead_code)]
 
 pub mod board_cases;
+pub mod lab_board;
 pub mod natural;
 pub mod render;
 

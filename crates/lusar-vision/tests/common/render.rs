@@ -6,6 +6,10 @@
 //! integrated on a 16x16 sub-lattice with board coordinates interpolated bilinearly inside the pixel (the mapping is
 //! smooth: the interpolation error is far below 1e-3 px). Then a Gaussian blur (σ px), Gaussian noise (seeded
 //! `ChaCha8Rng`) and rounding to 8 bits. Truth: the inner corners projected through the same camera.
+//!
+//! Kept where exactness is what is checked: the sub-pixel accuracy tests (`tests/ground_truth.rs`), the cases the
+//! `rendered_cases` example writes for the OpenCV comparison, and `benches/strip.rs`. The tests that check ids,
+//! counts and configuration render the same [`Scene`] through the virtual lab (`super::lab_board`).
 
 use lusar_camera::{CameraModel, Distortion};
 use lusar_vision::GreyImage;
