@@ -14,13 +14,12 @@
 //! of tilted boards (by half at 60°) and the box is exact only for an axis-aligned footprint, which moves the
 //! errors those tests bound.
 
-use lusar_camera::{CameraModel, Distortion};
 use lusar_sim::apparatus::BoardTarget;
 use lusar_sim::render::camera::{Exposure, render as lab_render};
 use lusar_sim::render::rays::RayMap;
 use lusar_sim::scene::board_scene;
 use lusar_vision::GreyImage;
-use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 use super::render::{BACKGROUND, BRIGHT, DARK, Rendered, Scene};
 
@@ -29,29 +28,9 @@ const SUPERSAMPLE: u32 = 16;
 
 /// Renders a scene through the virtual lab (see the module documentation).
 pub fn render(s: &Scene) -> Rendered {
-    let cam = CameraModel::new(
-        s.width,
-        s.height,
-        s.f,
-        s.f,
-        (s.width as f64 - 1.0) / 2.0,
-        (s.height as f64 - 1.0) / 2.0,
-        0.0,
-        Distortion::from_array([s.k1, s.k2, 0.0, 0.0, 0.0]),
-    )
-    .unwrap();
-    // Board units: one square is 1 mm, at the distance that makes it `square_px` pixels at the centre.
-    let z = s.f / s.square_px;
-    let rot = Rotation3::from_axis_angle(&Vector3::x_axis(), s.tilt_deg[0].to_radians())
-        * Rotation3::from_axis_angle(&Vector3::y_axis(), s.tilt_deg[1].to_radians())
-        * Rotation3::from_axis_angle(&Vector3::z_axis(), s.roll_deg.to_radians());
-    let centre = Vector3::new(
-        (s.cols as f64 - 1.0) / 2.0,
-        (s.rows as f64 - 1.0) / 2.0,
-        0.0,
-    );
-    // camera_from_board: p_cam = rot * (p_board - centre) + t.
-    let t = Vector3::new(s.shift_px[0] / s.f * z, s.shift_px[1] / s.f * z, z);
+    let cam = s.camera();
+    // One square is 1 mm to the lab.
+    let (rot, centre, t) = s.pose();
     let camera_from_board = Isometry3::from_parts(
         Translation3::from(t - rot * centre),
         UnitQuaternion::from_rotation_matrix(&rot),
@@ -72,19 +51,9 @@ pub fn render(s: &Scene) -> Rendered {
         s.seed,
     )
     .unwrap();
-    let (w, h) = (s.width as f64, s.height as f64);
-    let truth = (0..s.rows)
-        .flat_map(|r| (0..s.cols).map(move |c| (c, r)))
-        .map(|(c, r)| {
-            let pc = camera_from_board * Point3::new(c as f64, r as f64, 0.0);
-            let px = cam.project(&pc).ok()?;
-            (px.x >= 0.0 && px.y >= 0.0 && px.x <= w - 1.0 && px.y <= h - 1.0)
-                .then_some([px.x, px.y])
-        })
-        .collect();
     Rendered {
         image: GreyImage::from_raw(s.width, s.height, frame.data().to_vec()).unwrap(),
-        truth,
+        truth: s.truth(&cam),
     }
 }
 

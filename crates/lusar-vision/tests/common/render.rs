@@ -84,6 +84,58 @@ impl Default for Scene {
     }
 }
 
+impl Scene {
+    /// The camera: focal length `f`, principal point at the image centre, radial distortion `k1`, `k2`.
+    pub fn camera(&self) -> CameraModel {
+        CameraModel::new(
+            self.width,
+            self.height,
+            self.f,
+            self.f,
+            (self.width as f64 - 1.0) / 2.0,
+            (self.height as f64 - 1.0) / 2.0,
+            0.0,
+            Distortion::from_array([self.k1, self.k2, 0.0, 0.0, 0.0]),
+        )
+        .unwrap()
+    }
+
+    /// `camera_from_board` as `(rot, centre, t)`: `p_cam = rot (p_board - centre) + t`, board units one square, at
+    /// the distance that makes a square `square_px` pixels at the board's centre.
+    pub fn pose(&self) -> (Rotation3<f64>, Vector3<f64>, Vector3<f64>) {
+        let z = self.f / self.square_px;
+        let rot = Rotation3::from_axis_angle(&Vector3::x_axis(), self.tilt_deg[0].to_radians())
+            * Rotation3::from_axis_angle(&Vector3::y_axis(), self.tilt_deg[1].to_radians())
+            * Rotation3::from_axis_angle(&Vector3::z_axis(), self.roll_deg.to_radians());
+        let centre = Vector3::new(
+            (self.cols as f64 - 1.0) / 2.0,
+            (self.rows as f64 - 1.0) / 2.0,
+            0.0,
+        );
+        let t = Vector3::new(
+            self.shift_px[0] / self.f * z,
+            self.shift_px[1] / self.f * z,
+            z,
+        );
+        (rot, centre, t)
+    }
+
+    /// The inner corners projected through `cam` (by id `r * cols + c`; `None` outside the image).
+    pub fn truth(&self, cam: &CameraModel) -> Vec<Option<[f64; 2]>> {
+        let (rot, centre, t) = self.pose();
+        let (w, h) = (self.width as f64, self.height as f64);
+        (0..self.rows)
+            .flat_map(|r| (0..self.cols).map(move |c| (c, r)))
+            .map(|(c, r)| {
+                let pc = rot * (Vector3::new(c as f64, r as f64, 0.0) - centre) + t;
+                let px = cam.project(&Point3::from(pc)).ok()?;
+                (px.x >= 0.0 && px.y >= 0.0 && px.x <= w - 1.0 && px.y <= h - 1.0)
+                    .then_some([px.x, px.y])
+            })
+            .collect()
+    }
+}
+
 /// A rendered image and the true corners (by id `r * cols + c`; `None` where the corner is outside the image).
 #[derive(Debug, Clone)]
 pub struct Rendered {
@@ -96,30 +148,9 @@ pub struct Rendered {
 /// Renders a scene.
 pub fn render(s: &Scene) -> Rendered {
     let (w, h) = (s.width as usize, s.height as usize);
-    let cam = CameraModel::new(
-        s.width,
-        s.height,
-        s.f,
-        s.f,
-        (s.width as f64 - 1.0) / 2.0,
-        (s.height as f64 - 1.0) / 2.0,
-        0.0,
-        Distortion::from_array([s.k1, s.k2, 0.0, 0.0, 0.0]),
-    )
-    .unwrap();
+    let cam = s.camera();
     let sq = 1.0; // board units: one square
-    let z = s.f / s.square_px;
-    let rot = Rotation3::from_axis_angle(&Vector3::x_axis(), s.tilt_deg[0].to_radians())
-        * Rotation3::from_axis_angle(&Vector3::y_axis(), s.tilt_deg[1].to_radians())
-        * Rotation3::from_axis_angle(&Vector3::z_axis(), s.roll_deg.to_radians());
-    let centre = Vector3::new(
-        (s.cols as f64 - 1.0) / 2.0,
-        (s.rows as f64 - 1.0) / 2.0,
-        0.0,
-    );
-    // camera_from_board: p_cam = rot * (p_board - centre) + t.
-    let t = Vector3::new(s.shift_px[0] / s.f * z, s.shift_px[1] / s.f * z, z);
-    let to_cam = |pb: Vector3<f64>| rot * (pb - centre) + t;
+    let (rot, centre, t) = s.pose();
     let rot_inv = rot.inverse();
     // Board coordinates of a pixel-plane point, None if it does not see the board plane.
     let board_at = |u: f64, v: f64| -> Option<[f64; 2]> {
@@ -210,15 +241,7 @@ pub fn render(s: &Scene) -> Rendered {
             (x + n).round().clamp(0.0, 255.0) as u8
         })
         .collect();
-    let truth = (0..s.rows)
-        .flat_map(|r| (0..s.cols).map(move |c| (c, r)))
-        .map(|(c, r)| {
-            let pc = to_cam(Vector3::new(c as f64, r as f64, 0.0));
-            let px = cam.project(&Point3::from(pc)).ok()?;
-            (px.x >= 0.0 && px.y >= 0.0 && px.x <= w as f64 - 1.0 && px.y <= h as f64 - 1.0)
-                .then_some([px.x, px.y])
-        })
-        .collect();
+    let truth = s.truth(&cam);
     Rendered {
         image: GreyImage::from_raw(s.width, s.height, data).unwrap(),
         truth,
