@@ -60,6 +60,9 @@ pub struct ExperimentArgs {
     /// the paper's apparatus and error model.
     #[arg(long, value_name = "STUDY.toml")]
     pub config: Option<PathBuf>,
+    /// An apparatus TOML (as `lusar simulate` reads: a user's own rigs, probe, phantom) replacing the study's.
+    #[arg(long, value_name = "APPARATUS.toml")]
+    pub apparatus: Option<PathBuf>,
     /// Output folder for `tables.md`, `results.json` and `study.toml` (created).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -70,6 +73,9 @@ pub struct ExperimentArgs {
     /// cell's distribution over trials and the paired difference of lusar's best and the paper's method.
     #[arg(long, value_name = "N")]
     pub trials: Option<usize>,
+    /// With `--trials`: the error budget, the trials re-run with each error source off in turn and with none.
+    #[arg(long, requires = "trials")]
+    pub budget: bool,
     /// Print the tables as JSON on stdout instead of Markdown.
     #[arg(long)]
     pub json: bool,

@@ -22,6 +22,7 @@
 //! and RMS per-frame distance from the truth and the mean error per camera axis (x, y, depth), as
 //! `lusar_ultrasound::point_target::point_statistics` defines them. A cell is the mean ± SD over its groups.
 
+pub mod budget;
 pub mod capture;
 pub mod config;
 pub mod phantom;

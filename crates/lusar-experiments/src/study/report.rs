@@ -9,7 +9,8 @@ use crate::paper_figures::{
     Cell, PAPER_DISCUSSION_NARROW_WIDE_MM, PAPER_DISCUSSION_WIDE_WIDE_MM, PAPER_TABLE_1_2,
     PAPER_TABLE_3, Rigs, TABLE_1_2_GROUP_SIZES,
 };
-use crate::study::trials::{CellKey, Spread, TrialsResult};
+use crate::study::budget::BudgetColumn;
+use crate::study::trials::{CellKey, Spread, TrialsResult, signatures};
 use crate::study::variant::{BEST, PAPER_METHOD, VARIANTS};
 use crate::study::{GroupFigures, RigRole, StudyResult};
 use crate::table::{CellSummary, TableRow, markdown_table};
@@ -442,6 +443,58 @@ pub fn trials_markdown(t: &TrialsResult) -> String {
             ));
         }
         s.push('\n');
+    }
+    if let Ok(g) = signatures(t) {
+        s.push_str(&format!(
+            "## The paper's signatures (paper's method, accuracy against the reference)\n\n\
+             | signature | paper | narrow / narrow | wide / narrow |\n| --- | --- | --- | --- |\n\
+             | ± of 10 poses / ± of 15 poses | 1.44, 1.33 | {:.2} | {:.2} |\n\
+             | mean for 10, 15, 30 poses (mm) | 3.3, 3.3, 3.1 / 1.5, 1.4, 1.3 | {:.2}, {:.2}, {:.2} | {:.2}, {:.2}, {:.2} |\n\
+             | precision at 100 mm, 160 mm (mm) | 1.4, 1.8 / 1.1, 1.5 | {:.2}, {:.2} | {:.2}, {:.2} |\n\n",
+            g.sd_ratio_10_15[0],
+            g.sd_ratio_10_15[1],
+            g.means_10_15_30[0][0],
+            g.means_10_15_30[0][1],
+            g.means_10_15_30[0][2],
+            g.means_10_15_30[1][0],
+            g.means_10_15_30[1][1],
+            g.means_10_15_30[1][2],
+            g.precision_100_160[0][0],
+            g.precision_100_160[0][1],
+            g.precision_100_160[1][0],
+            g.precision_100_160[1][1],
+        ));
+    }
+    s
+}
+
+/// The error budget as Markdown: per cell (groups of 15 and Table 3), the paper's method's accuracy against the
+/// reference and lusar's best's against the truth (means over the trials, mm) with each source off in turn.
+pub fn budget_markdown(columns: &[BudgetColumn]) -> String {
+    let mut s = String::from("| cell | figure |");
+    for c in columns {
+        s.push_str(&format!(" {} off |", c.off));
+    }
+    s.push_str("\n| --- | --- |");
+    s.push_str(&" --- |".repeat(columns.len()));
+    s.push('\n');
+    let Some(first) = columns.first() else {
+        return s;
+    };
+    for (k, (key, _)) in first.cells.iter().enumerate() {
+        if key.size != 15 {
+            continue;
+        }
+        for (f, name) in [(0, "paper's method vs reference"), (1, "best vs truth")] {
+            s.push_str(&format!("| {} | {name} |", key_label(key)));
+            for c in columns {
+                match c.cells.get(k) {
+                    Some((ck, v)) if ck == key => s.push_str(&format!(" {:.2} |", v[f])),
+                    _ => s.push_str(" — |"),
+                }
+            }
+            s.push('\n');
+        }
     }
     s
 }

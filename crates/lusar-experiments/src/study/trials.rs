@@ -139,14 +139,31 @@ pub struct TrialsResult {
     pub cells: Vec<TrialCell>,
 }
 
-/// Every cell of the tables.
+/// Every cell of the tables, in the tables' order: Tables 1-2, Table 3, the discussion.
 pub fn table_cells(config: &StudyConfig) -> Vec<CellKey> {
     let p = &config.protocol;
-    let mut out = Vec::new();
     let sizes: Vec<usize> = p.groups.iter().map(|g| g.0).collect();
-    for cal in [RigRole::Narrow, RigRole::Wide] {
-        for &size in &sizes {
-            for (table, tracking) in [(1, RigRole::Narrow), (0, RigRole::Wide)] {
+    let cal_rigs = [RigRole::Narrow, RigRole::Wide];
+    let mut out = Vec::new();
+    for (table, tracking) in [
+        (1, RigRole::Narrow),
+        (3, RigRole::Narrow),
+        (0, RigRole::Wide),
+    ] {
+        for cal in cal_rigs {
+            if table == 3 {
+                for focus in [100, 160] {
+                    out.push(CellKey {
+                        table,
+                        calibration_rig: cal,
+                        tracking_rig: tracking,
+                        size: p.table3_group_size,
+                        focus: Some(focus),
+                    });
+                }
+                continue;
+            }
+            for &size in &sizes {
                 out.push(CellKey {
                     table,
                     calibration_rig: cal,
@@ -155,15 +172,6 @@ pub fn table_cells(config: &StudyConfig) -> Vec<CellKey> {
                     focus: None,
                 });
             }
-        }
-        for focus in [100, 160] {
-            out.push(CellKey {
-                table: 3,
-                calibration_rig: cal,
-                tracking_rig: RigRole::Narrow,
-                size: p.table3_group_size,
-                focus: Some(focus),
-            });
         }
     }
     out
@@ -288,4 +296,66 @@ mod tests {
         let z = Spread::of(vec![-1.0, 1.0, -0.5, 0.5]).unwrap();
         assert!(!z.excludes_zero());
     }
+}
+
+/// The paper's internal signatures, measured over the trials (paper's method, accuracy against the reference):
+/// the ratio of the ± (SD over groups) of the 10-pose cells to the 15-pose cells (the paper: 1.3/0.9 = 1.44 and
+/// 0.4/0.3 = 1.33; overlapping groups), the cell means for 10, 15 and 30 poses (nearly flat in the paper), and the
+/// precision at 100 mm (Table 2, 15 poses) and 160 mm (Table 3, right calibration) (the paper: rising).
+#[derive(Clone, Debug, Serialize)]
+pub struct Signatures {
+    /// Per calibration rig (narrow, wide): mean over trials of SD(10 poses) / mean of SD(15 poses).
+    pub sd_ratio_10_15: [f64; 2],
+    /// Per calibration rig: mean accuracy for 10, 15 and 30 poses.
+    pub means_10_15_30: [[f64; 3]; 2],
+    /// Per calibration rig: mean precision at 100 mm and at 160 mm.
+    pub precision_100_160: [[f64; 2]; 2],
+}
+
+/// The signatures of `t` (see [`Signatures`]); needs the paper's group sizes 10, 15 and 30.
+pub fn signatures(t: &TrialsResult) -> Result<Signatures> {
+    let mut out = Signatures {
+        sd_ratio_10_15: [0.0; 2],
+        means_10_15_30: [[0.0; 3]; 2],
+        precision_100_160: [[0.0; 2]; 2],
+    };
+    let pm = PAPER_METHOD.name;
+    for (k, cal) in [RigRole::Narrow, RigRole::Wide].into_iter().enumerate() {
+        let rigs = (cal, RigRole::Narrow);
+        let mut sd = [0.0; 2];
+        for r in &t.trials {
+            for (j, size) in [10, 15].into_iter().enumerate() {
+                let c = summary(r, 1, rigs, size, None, pm, Figure::AccuracyReference)?;
+                sd[j] += c.and_then(|c| c.sd_mm).unwrap_or(f64::NAN);
+            }
+        }
+        out.sd_ratio_10_15[k] = sd[0] / sd[1];
+        for (j, size) in [10, 15, 30].into_iter().enumerate() {
+            let key = CellKey {
+                table: 1,
+                calibration_rig: cal,
+                tracking_rig: RigRole::Narrow,
+                size,
+                focus: None,
+            };
+            out.means_10_15_30[k][j] = t
+                .cell(&key, Figure::AccuracyReference)
+                .map(|c| c.paper_method.mean)
+                .unwrap_or(f64::NAN);
+        }
+        for (j, (table, focus)) in [(1u8, None), (3, Some(160))].into_iter().enumerate() {
+            let key = CellKey {
+                table,
+                calibration_rig: cal,
+                tracking_rig: RigRole::Narrow,
+                size: 15,
+                focus,
+            };
+            out.precision_100_160[k][j] = t
+                .cell(&key, Figure::Precision)
+                .map(|c| c.paper_method.mean)
+                .unwrap_or(f64::NAN);
+        }
+    }
+    Ok(out)
 }

@@ -4,7 +4,7 @@
 
 pub mod camera;
 mod cast;
-pub mod normal;
+mod normal;
 pub mod pattern;
 pub mod radiance;
 pub mod rays;

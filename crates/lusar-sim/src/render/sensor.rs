@@ -24,7 +24,7 @@
 //!
 //! ## Randomness
 //! Row `v` takes a 64-bit key from `ChaCha8Rng::seed_from_u64(seed)` on stream `v`; pixel `u`'s `z` is
-//! [`super::normal`]'s draw `u` of that key (a counter-based SplitMix64 word through a tabulated inverse normal
+//! the `normal` module's draw `u` of that key (a counter-based SplitMix64 word through a tabulated inverse normal
 //! CDF, within 0.03 grey levels of the exact quantile), so a pixel's noise depends only on `(seed, v, u)`, never
 //! on the number of threads.
 //!

@@ -77,6 +77,7 @@ fn exposure(s: &Scene) -> Exposure {
         focus_mm: 1.0,
         optical_blur_px: s.blur,
         vignetting: 0.0,
+        field_jitter_px: 0.0,
         noise: s.noise > 0.0,
     }
 }

@@ -5,6 +5,7 @@ use std::io::IsTerminal;
 
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lusar_experiments::study::budget::{BudgetColumn, error_budget};
 use lusar_experiments::study::report::{self, Table};
 use lusar_experiments::study::trials::{TrialsResult, run_trials};
 use lusar_experiments::{ExperimentError, StudyConfig, StudyResult, run_study};
@@ -35,6 +36,10 @@ pub fn run_paper(args: &ExperimentArgs) -> Result<(), Failure> {
     if let Some(seed) = args.seed {
         config.seed = seed;
     }
+    if let Some(path) = &args.apparatus {
+        config.apparatus = lusar_sim::Apparatus::read_toml(path).bad_input()?;
+        config.validate().bad_input()?;
+    }
     let files = ["tables.md", "results.json", "study.toml"];
     if let Some(dir) = &args.out {
         for f in files {
@@ -48,6 +53,7 @@ pub fn run_paper(args: &ExperimentArgs) -> Result<(), Failure> {
         }
     }
     match args.trials {
+        Some(n) if args.budget => budget(args, &config, n, &files),
         Some(n) => trials(args, &config, n, &files),
         None => one(args, &config, &files),
     }
@@ -163,6 +169,55 @@ fn trials(
         format: TRIALS_FORMAT,
         version: VERSION,
         trials: &result,
+    })
+    .map_err(anyhow::Error::from)
+    .job_failed()?;
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{markdown}");
+    }
+    write_out(args, config, files, &markdown, &json)
+}
+
+/// What `results.json` and `--json` hold with `--budget`.
+#[derive(Serialize)]
+struct BudgetOutput<'a> {
+    format: &'static str,
+    version: u32,
+    trials_per_column: usize,
+    columns: &'a [BudgetColumn],
+}
+
+/// The budget file's format name.
+const BUDGET_FORMAT: &str = "lusar-paper-study-budget";
+
+fn budget(
+    args: &ExperimentArgs,
+    config: &StudyConfig,
+    n: usize,
+    files: &[&str; 3],
+) -> Result<(), Failure> {
+    if n == 0 {
+        return Err(Failure::BadInput(anyhow!("--trials must be at least 1")));
+    }
+    let columns = lusar_experiments::study::budget::sources(&config.errors).len();
+    let bar = bar(columns);
+    bar.set_message("error budget");
+    let progress = |done: usize, _n: usize| bar.set_position(done as u64);
+    let result = error_budget(config, n, &progress);
+    bar.finish_and_clear();
+    let result = result.map_err(study_failure)?;
+    let markdown = format!(
+        "# Error budget ({n} trials per column; seeds {}..)\n\n{}",
+        config.seed,
+        report::budget_markdown(&result)
+    );
+    let json = serde_json::to_string_pretty(&BudgetOutput {
+        format: BUDGET_FORMAT,
+        version: VERSION,
+        trials_per_column: n,
+        columns: &result,
     })
     .map_err(anyhow::Error::from)
     .job_failed()?;

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# The main job, until `lusar experiment paper` exists: the most complete real jobs that have landed, on real data.
+# The real-data jobs (the main job before `lusar experiment paper` existed): the most complete real jobs on real data.
 #  1. N-wire ultrasound calibration of PLUS's real fCal 1.2 recording (188 calibration + 94 validation frames): the
 #     project's own wire segmentation, probe_from_image with its uncertainty, PLUS's 3D reprojection error on the
-#     validation sequence; results in target/main-job/ (JSON, and PLUS's ImageToProbe XML).
+#     validation sequence; results in target/real-data-jobs/ (JSON, and PLUS's ImageToProbe XML).
 #  2. Triangulation of every corner of OpenCV's real stereo sample (13 pairs) through OpenCV 4.10's stereo
 #     calibration, with covariances: neighbouring corners come out 1 square apart when everything is right.
 #  3. Stereo calibration of the same sample from the images, with the project's own corners: both cameras and
@@ -15,11 +15,11 @@ FCAL="$DATA/plus-fcal-1.2"
 REF="$DATA/opencv-stereo/opencv-4.10-reference"
 for d in "$FCAL" "$REF"; do
   if [ ! -d "$d" ]; then
-    echo "main-job: $d not found (set LUSAR_DATA to the folder holding the shared datasets)" >&2
+    echo "real-data-jobs: $d not found (set LUSAR_DATA to the folder holding the shared datasets)" >&2
     exit 2
   fi
 done
-OUT=target/main-job
+OUT=target/real-data-jobs
 mkdir -p "$OUT"
 cargo build -q -p lusar
 LUSAR=target/debug/lusar
