@@ -51,6 +51,11 @@ fn the_paper_study_writes_its_tables_and_refuses_to_overwrite_them() {
     let file: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(file["tables"], json["tables"]);
+    // The figures, as PNG.
+    for png in ["accuracy.png", "axes.png"] {
+        let bytes = std::fs::read(out.join(png)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() > 10_000, "{png}");
+    }
     // The recorded study reads back as the study that ran.
     let back = lusar_experiments::StudyConfig::read_toml(out.join("study.toml")).unwrap();
     assert_eq!(back, lusar_experiments::StudyConfig::paper());

@@ -286,6 +286,18 @@ mod tests {
     }
 
     #[test]
+    fn the_documented_split_b_study_reads() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/studies/split-b.toml");
+        let c = StudyConfig::read_toml(&path).unwrap();
+        assert!(c.errors.channel_drift_px > 0.0);
+        assert!(c.errors.click_px < ErrorModel::paper().click_px);
+        assert_eq!(
+            c.errors.field_jitter_px,
+            ErrorModel::paper().field_jitter_px
+        );
+    }
+
+    #[test]
     fn the_error_model_sets_the_interlaced_rigs_only() {
         let m = ErrorModel::paper();
         assert!(m.field_jitter_px > 0.0);

@@ -27,6 +27,7 @@ pub mod capture;
 pub mod config;
 pub mod phantom;
 pub mod pinhead;
+pub mod plots;
 pub mod report;
 pub mod rig_calibration;
 pub mod track;

@@ -8,10 +8,11 @@
 //! Two solvers:
 //! - **corresponding points** (the paper): with the pixel spacing known, the echoes `(sx·x, sy·y, 0)` and their
 //!   probe-frame points are registered by unweighted absolute orientation (`solve_known_spacing`);
-//! - **in-plane** (lusar's): k-sigma rejection of the frames whose middle-wire points the corresponding-point
-//!   solution does not explain (`solve_with_rejection`, k = 3 MADs, as `lusar calibrate ultrasound`), then
-//!   Levenberg-Marquardt on the in-plane error of all 9 echoes of every kept frame (each echo's distance from where
-//!   its wire crosses the image, `refine_in_plane`), spacing known.
+//! - **in-plane** (lusar's): started there, Levenberg-Marquardt on the in-plane error of all 9 echoes of every frame
+//!   (each echo's distance from where its wire crosses the image, `refine_in_plane`), spacing known, with a Huber
+//!   loss so that frames whose tracked pose is far off weigh little (`IN_PLANE_HUBER_PX`). (A k-sigma rejection of
+//!   whole frames, as `lusar calibrate ultrasound` does, left as few as 2 of 10 frames on the wide rig: its MAD
+//!   threshold shrinks with the errors.)
 //!
 //! A group whose solve fails (too few frames, a refinement that does not converge) gives its reason instead of a
 //! calibration; the study reports it and leaves the group out of its cells.
@@ -19,14 +20,19 @@
 use lusar_geometry::lsq::Loss;
 use lusar_sim::{GreyFrame, Lab};
 use lusar_ultrasound::calibration::{
-    DEFAULT_REJECTION_K, FrameEchoes, ScaleModel, UsCalibration, WirePoint, refine_in_plane,
-    solve_known_spacing, solve_with_rejection, wire_points,
+    FrameEchoes, ScaleModel, UsCalibration, WirePoint, refine_in_plane, solve_known_spacing,
+    wire_points,
 };
 use lusar_ultrasound::nwire::NWireGeometry;
 use lusar_ultrasound::segmentation::Segmenter;
 use nalgebra::{Isometry3, Point2};
 
 use crate::error::{ExperimentError, Result};
+
+/// Huber threshold (px) of the in-plane refinement: the echoes' own error is a few tenths of a pixel (0.1 mm
+/// pixels, a 0.3 mm axial PSF), a frame whose tracked pose is off by a millimetre puts its echoes ~10 px away;
+/// beyond 2 px a residual's influence stops growing, so such frames cannot drag the calibration.
+const IN_PLANE_HUBER_PX: f64 = 2.0;
 
 /// One frame's echoes: per N pattern, the three wires' echoes (pixels), `None` where the pattern was not found.
 pub type WireEchoes = Vec<Option<[Point2<f64>; 3]>>;
@@ -111,32 +117,16 @@ pub fn calibrate_group(
     Ok(match method {
         UsMethod::CorrespondingPoints => solve(&points).map_err(|e| e.to_string()),
         UsMethod::InPlane => {
-            let robust = match solve_with_rejection(&points, DEFAULT_REJECTION_K, solve) {
-                Ok(r) => r,
+            let start = match solve(&points) {
+                Ok(c) => c,
                 Err(e) => return Ok(Err(e.to_string())),
             };
-            let rejected: Vec<usize> = points
-                .iter()
-                .zip(&robust.kept)
-                .filter(|(_, k)| !**k)
-                .map(|(p, _)| p.frame)
-                .collect();
-            let kept: Vec<FrameEchoes> = frames
-                .into_iter()
-                .filter(|f| !rejected.contains(&f.frame))
-                .collect();
-            if kept.len() < min_frames {
-                return Ok(Err(format!(
-                    "{} frames left after outlier rejection, fewer than {min_frames}",
-                    kept.len()
-                )));
-            }
             refine_in_plane(
-                &kept,
+                &frames,
                 &lab.phantom,
-                &robust.calibration,
+                &start,
                 ScaleModel::Known,
-                Loss::Squared,
+                Loss::Huber(IN_PLANE_HUBER_PX),
             )
             .map(|r| r.calibration)
             .map_err(|e| e.to_string())

@@ -6,9 +6,11 @@ use std::io::IsTerminal;
 use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lusar_experiments::study::budget::{BudgetColumn, error_budget};
+use lusar_experiments::study::plots;
 use lusar_experiments::study::report::{self, Table};
 use lusar_experiments::study::trials::{TrialsResult, run_trials};
 use lusar_experiments::{ExperimentError, StudyConfig, StudyResult, run_study};
+use lusar_plot::RgbImage;
 use serde::Serialize;
 
 use crate::cli::ExperimentArgs;
@@ -42,7 +44,7 @@ pub fn run_paper(args: &ExperimentArgs) -> Result<(), Failure> {
     }
     let files = ["tables.md", "results.json", "study.toml"];
     if let Some(dir) = &args.out {
-        for f in files {
+        for f in files.iter().chain(&plots::FILE_NAMES) {
             let p = dir.join(f);
             if p.exists() && !args.force {
                 return Err(Failure::BadInput(anyhow!(
@@ -86,6 +88,7 @@ fn write_out(
     files: &[&str; 3],
     markdown: &str,
     json: &str,
+    images: &[(String, RgbImage)],
 ) -> Result<(), Failure> {
     let Some(dir) = &args.out else {
         return Ok(());
@@ -102,7 +105,18 @@ fn write_out(
             .map_err(anyhow::Error::from)
             .job_failed()?;
     }
-    eprintln!("wrote {} to {}", files.join(", "), dir.display());
+    for (name, image) in images {
+        lusar_plot::write_png(dir.join(name), image, args.force)
+            .map_err(anyhow::Error::from)
+            .job_failed()?;
+    }
+    let pngs: Vec<&str> = images.iter().map(|(n, _)| n.as_str()).collect();
+    eprintln!(
+        "wrote {} and {} to {}",
+        files.join(", "),
+        pngs.join(", "),
+        dir.display()
+    );
     Ok(())
 }
 
@@ -135,7 +149,12 @@ fn one(args: &ExperimentArgs, config: &StudyConfig, files: &[&str; 3]) -> Result
     } else {
         print!("{markdown}");
     }
-    write_out(args, config, files, &markdown, &json)
+    let images = if args.out.is_some() {
+        plots::study_plots(&result).job_failed()?
+    } else {
+        vec![]
+    };
+    write_out(args, config, files, &markdown, &json, &images)
 }
 
 /// What `results.json` and `--json` hold with `--trials`.
@@ -177,7 +196,12 @@ fn trials(
     } else {
         print!("{markdown}");
     }
-    write_out(args, config, files, &markdown, &json)
+    let images = if args.out.is_some() {
+        plots::trial_plots(&result).job_failed()?
+    } else {
+        vec![]
+    };
+    write_out(args, config, files, &markdown, &json, &images)
 }
 
 /// What `results.json` and `--json` hold with `--budget`.
@@ -226,5 +250,5 @@ fn budget(
     } else {
         print!("{markdown}");
     }
-    write_out(args, config, files, &markdown, &json)
+    write_out(args, config, files, &markdown, &json, &[])
 }
