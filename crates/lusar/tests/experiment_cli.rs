@@ -54,7 +54,10 @@ fn the_paper_study_writes_its_tables_and_refuses_to_overwrite_them() {
     // The figures, as PNG.
     for png in ["accuracy.png", "axes.png"] {
         let bytes = std::fs::read(out.join(png)).unwrap();
-        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() > 10_000, "{png}");
+        assert!(
+            bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() > 10_000,
+            "{png}"
+        );
     }
     // The recorded study reads back as the study that ran.
     let back = lusar_experiments::StudyConfig::read_toml(out.join("study.toml")).unwrap();

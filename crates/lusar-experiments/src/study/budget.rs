@@ -16,17 +16,17 @@ use crate::study::trials::{CellKey, run_trials, table_cells};
 /// One column of the budget: the error model with one source off (or all).
 #[derive(Clone, Debug, Serialize)]
 pub struct BudgetColumn {
-    /// What was switched off ("none": the full model; "all": every source).
+    /// What was switched off ("nothing": the full model; "all": every source).
     pub off: String,
     /// Per cell: the paper's method's accuracy against the reference and lusar's best's against the truth, means
     /// over the trials (mm).
     pub cells: Vec<(CellKey, [f64; 2])>,
 }
 
-/// The error model's sources, each with the model that has it switched off: first the full model ("none" off),
+/// The error model's sources, each with the model that has it switched off: first the full model ("nothing" off),
 /// then each active source, then every source ("all").
 pub fn sources(model: &ErrorModel) -> Vec<(String, ErrorModel)> {
-    let mut out = vec![("none".to_string(), model.clone())];
+    let mut out = vec![("nothing".to_string(), model.clone())];
     let mut push = |name: &str, active: bool, off: fn(&mut ErrorModel)| {
         if active {
             let mut m = model.clone();
@@ -101,7 +101,7 @@ mod tests {
         assert_eq!(
             names,
             [
-                "none",
+                "nothing",
                 "click_px",
                 "reference_click_px",
                 "channel_drift_px",

@@ -120,6 +120,45 @@ fn write_out(
     Ok(())
 }
 
+/// Prints the result (Markdown, or JSON with `--json`) and writes it with its figures into `--out`.
+fn finish(
+    args: &ExperimentArgs,
+    config: &StudyConfig,
+    files: &[&str; 3],
+    markdown: &str,
+    output: &impl Serialize,
+    images: impl FnOnce() -> Result<Vec<(String, RgbImage)>, Failure>,
+) -> Result<(), Failure> {
+    let json = serde_json::to_string_pretty(output)
+        .map_err(anyhow::Error::from)
+        .job_failed()?;
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{markdown}");
+    }
+    let images = if args.out.is_some() {
+        images()?
+    } else {
+        vec![]
+    };
+    write_out(args, config, files, markdown, &json, &images)
+}
+
+/// Runs `job` under a progress bar of `len` steps (`job` gets the bar's position setter).
+fn with_bar<T>(
+    len: usize,
+    message: &'static str,
+    job: impl FnOnce(&(dyn Fn(usize, usize) + Sync)) -> lusar_experiments::Result<T>,
+) -> Result<T, Failure> {
+    let bar = bar(len);
+    bar.set_message(message);
+    let progress = |done: usize, _n: usize| bar.set_position(done as u64);
+    let result = job(&progress);
+    bar.finish_and_clear();
+    result.map_err(study_failure)
+}
+
 fn one(args: &ExperimentArgs, config: &StudyConfig, files: &[&str; 3]) -> Result<(), Failure> {
     let stages = lusar_experiments::study::STAGES;
     let bar = bar(stages.len());
@@ -133,28 +172,16 @@ fn one(args: &ExperimentArgs, config: &StudyConfig, files: &[&str; 3]) -> Result
     let result = run_study(config, &progress);
     bar.finish_and_clear();
     let result = result.map_err(study_failure)?;
-    let tables = report::tables(&result).job_failed()?;
-    let markdown = report::markdown(&result).job_failed()?;
     let output = Output {
         format: FORMAT,
         version: VERSION,
-        tables,
+        tables: report::tables(&result).job_failed()?,
         result: &result,
     };
-    let json = serde_json::to_string_pretty(&output)
-        .map_err(anyhow::Error::from)
-        .job_failed()?;
-    if args.json {
-        println!("{json}");
-    } else {
-        print!("{markdown}");
-    }
-    let images = if args.out.is_some() {
-        plots::study_plots(&result).job_failed()?
-    } else {
-        vec![]
-    };
-    write_out(args, config, files, &markdown, &json, &images)
+    let markdown = report::markdown(&result).job_failed()?;
+    finish(args, config, files, &markdown, &output, || {
+        plots::study_plots(&result).job_failed()
+    })
 }
 
 /// What `results.json` and `--json` hold with `--trials`.
@@ -168,40 +195,30 @@ struct TrialsOutput<'a> {
 /// The trials file's format name.
 const TRIALS_FORMAT: &str = "lusar-paper-study-trials";
 
+fn at_least_one(n: usize) -> Result<(), Failure> {
+    if n == 0 {
+        return Err(Failure::BadInput(anyhow!("--trials must be at least 1")));
+    }
+    Ok(())
+}
+
 fn trials(
     args: &ExperimentArgs,
     config: &StudyConfig,
     n: usize,
     files: &[&str; 3],
 ) -> Result<(), Failure> {
-    if n == 0 {
-        return Err(Failure::BadInput(anyhow!("--trials must be at least 1")));
-    }
-    let bar = bar(n);
-    bar.set_message("trials");
-    let progress = |done: usize, _n: usize| bar.set_position(done as u64);
-    let result = run_trials(config, n, &progress);
-    bar.finish_and_clear();
-    let result = result.map_err(study_failure)?;
-    let markdown = report::trials_markdown(&result);
-    let json = serde_json::to_string_pretty(&TrialsOutput {
+    at_least_one(n)?;
+    let result = with_bar(n, "trials", |p| run_trials(config, n, p))?;
+    let output = TrialsOutput {
         format: TRIALS_FORMAT,
         version: VERSION,
         trials: &result,
-    })
-    .map_err(anyhow::Error::from)
-    .job_failed()?;
-    if args.json {
-        println!("{json}");
-    } else {
-        print!("{markdown}");
-    }
-    let images = if args.out.is_some() {
-        plots::trial_plots(&result).job_failed()?
-    } else {
-        vec![]
     };
-    write_out(args, config, files, &markdown, &json, &images)
+    let markdown = report::trials_markdown(&result);
+    finish(args, config, files, &markdown, &output, || {
+        plots::trial_plots(&result).job_failed()
+    })
 }
 
 /// What `results.json` and `--json` hold with `--budget`.
@@ -222,33 +239,19 @@ fn budget(
     n: usize,
     files: &[&str; 3],
 ) -> Result<(), Failure> {
-    if n == 0 {
-        return Err(Failure::BadInput(anyhow!("--trials must be at least 1")));
-    }
+    at_least_one(n)?;
     let columns = lusar_experiments::study::budget::sources(&config.errors).len();
-    let bar = bar(columns);
-    bar.set_message("error budget");
-    let progress = |done: usize, _n: usize| bar.set_position(done as u64);
-    let result = error_budget(config, n, &progress);
-    bar.finish_and_clear();
-    let result = result.map_err(study_failure)?;
+    let result = with_bar(columns, "error budget", |p| error_budget(config, n, p))?;
     let markdown = format!(
         "# Error budget ({n} trials per column; seeds {}..)\n\n{}",
         config.seed,
         report::budget_markdown(&result)
     );
-    let json = serde_json::to_string_pretty(&BudgetOutput {
+    let output = BudgetOutput {
         format: BUDGET_FORMAT,
         version: VERSION,
         trials_per_column: n,
         columns: &result,
-    })
-    .map_err(anyhow::Error::from)
-    .job_failed()?;
-    if args.json {
-        println!("{json}");
-    } else {
-        print!("{markdown}");
-    }
-    write_out(args, config, files, &markdown, &json, &[])
+    };
+    finish(args, config, files, &markdown, &output, || Ok(vec![]))
 }
