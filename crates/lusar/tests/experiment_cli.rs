@@ -52,7 +52,7 @@ fn the_paper_study_writes_its_tables_and_refuses_to_overwrite_them() {
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(file["tables"], json["tables"]);
     // The figures, as PNG.
-    for png in ["accuracy.png", "axes.png"] {
+    for png in ["accuracy.png", "axes.png", "poses.png"] {
         let bytes = std::fs::read(out.join(png)).unwrap();
         assert!(
             bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() > 10_000,

@@ -148,6 +148,9 @@ pub struct GroupFigures {
     pub mean_error_truth_mm: [f64; 3],
     /// The reference's distance from the truth (mm).
     pub reference_error_mm: f64,
+    /// The first group of each size only (to keep files small): each estimate's error against the truth, camera
+    /// x, y, depth (mm), in frame order.
+    pub frame_errors_truth_mm: Option<Vec<[f64; 3]>>,
 }
 
 /// Which rigs a cell uses.
@@ -626,6 +629,14 @@ pub fn run_study(
                             t.mean_error_mm.z,
                         ],
                         reference_error_mm: (rs.reference - rs.truth).norm(),
+                        frame_errors_truth_mm: (*gi == 0).then(|| {
+                            pts.iter()
+                                .map(|q| {
+                                    let e = q - rs.truth;
+                                    [e.x, e.y, e.z]
+                                })
+                                .collect()
+                        }),
                     });
                 }
                 Ok(out)

@@ -4,6 +4,9 @@
 //!   rows, as bars: the paper's figure, ours with the paper's method, ours with lusar's best.
 //! - `axes.png`: one trial's mean error against the truth per camera axis (x, y, depth) of Table 1's groups of 15,
 //!   paper's method and best: the narrow rig's error lies along depth.
+//! - `poses.png`: one trial's per-pose reconstruction errors against the truth (camera x against depth) of Table 1's
+//!   first 15-pose group, paper's method and best, narrow/narrow and wide/narrow: the spread is the precision, the
+//!   offset of the cloud from the origin the accuracy.
 //! - `trials-<cell>.png`: with `--trials`, each trial's value of a key cell (paper's method and best, against the
 //!   reference) with the paper's figure as a horizontal line: where the paper falls in the lab's distribution.
 
@@ -17,9 +20,10 @@ use crate::study::variant::{BEST, PAPER_METHOD};
 use crate::study::{RigRole, StudyResult};
 
 /// Every file name the plots may take (for a caller that must refuse to overwrite before running).
-pub const FILE_NAMES: [&str; 6] = [
+pub const FILE_NAMES: [&str; 7] = [
     "accuracy.png",
     "axes.png",
+    "poses.png",
     TRIAL_PLOTS[0].0,
     TRIAL_PLOTS[1].0,
     TRIAL_PLOTS[2].0,
@@ -143,9 +147,58 @@ pub fn study_plots(result: &StudyResult) -> Result<Vec<(String, RgbImage)>> {
         None,
     )
     .map_err(plot_error)?;
+    let mut series = Vec::new();
+    for (k, (v, tag)) in [
+        (PAPER_METHOD.name, "paper's method"),
+        (BEST.name, "lusar's best"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        for (j, (rigs, name)) in [
+            ((RigRole::Narrow, RigRole::Narrow), "narrow/narrow"),
+            ((RigRole::Wide, RigRole::Narrow), "wide/narrow"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let errors = result
+                .cell(1, rigs, 15, None, v)
+                .and_then(|c| c.groups.iter().find(|g| g.index == 0))
+                .and_then(|g| g.frame_errors_truth_mm.clone())
+                .unwrap_or_default();
+            if errors.is_empty() {
+                continue;
+            }
+            let s = Series::points(
+                format!("{tag}, {name}"),
+                errors.iter().map(|e| [e[0], e[2]]).collect(),
+            )
+            .with_colour(palette(2 * k + j + 1));
+            series.push(if k == 1 {
+                s.with_marker(Marker::Cross)
+            } else {
+                s
+            });
+        }
+    }
+    let poses = scatter(
+        &Chart::new(
+            format!(
+                "Pinhead estimates against the truth, first 15-pose group (seed {})",
+                result.seed
+            ),
+            "camera x error (mm)",
+            "depth error (mm)",
+        ),
+        &series,
+        true,
+    )
+    .map_err(plot_error)?;
     Ok(vec![
         ("accuracy.png".into(), accuracy),
         ("axes.png".into(), axes),
+        ("poses.png".into(), poses),
     ])
 }
 
