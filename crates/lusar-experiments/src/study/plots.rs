@@ -14,7 +14,7 @@ use lusar_plot::{Bar, Chart, Marker, RgbImage, Series, bar_chart, palette, scatt
 
 use crate::error::{ExperimentError, Result};
 use crate::paper_figures::{PAPER_TABLE_1_2, PAPER_TABLE_3, Rigs};
-use crate::study::report::{Figure, paper_figure, summary};
+use crate::study::report::{Figure, key_label, paper_figure, summary};
 use crate::study::trials::{CellKey, TrialsResult};
 use crate::study::variant::{BEST, PAPER_METHOD};
 use crate::study::{RigRole, StudyResult};
@@ -269,7 +269,10 @@ pub fn trial_plots(t: &TrialsResult) -> Result<Vec<(String, RgbImage)>> {
         }
         let img = scatter(
             &Chart::new(
-                format!("{name}: accuracy against the reference per trial"),
+                format!(
+                    "{}: accuracy against the reference per trial",
+                    key_label(&key)
+                ),
                 "trial",
                 "accuracy (mm)",
             ),

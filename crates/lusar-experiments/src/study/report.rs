@@ -364,7 +364,7 @@ pub fn paper_figure(key: &CellKey, figure: Figure) -> Option<f64> {
     }
 }
 
-fn key_label(k: &CellKey) -> String {
+pub(crate) fn key_label(k: &CellKey) -> String {
     let role = |r: RigRole| match r {
         RigRole::Narrow => "narrow",
         RigRole::Wide => "wide",
