@@ -72,6 +72,14 @@ fn the_paper_study_reproduces_the_papers_findings_and_lusar_does_better() {
                         && f.size == c.size
                 })
                 .count();
+            // Every group carries the uncertainty its stages predict.
+            for g in &c.groups {
+                assert!(
+                    g.predicted_rms_mm.is_some_and(|p| p > 0.0 && p.is_finite()),
+                    "seed {}: {g:?}",
+                    r.seed
+                );
+            }
             let indices: Vec<usize> = c.groups.iter().map(|g| g.index).collect();
             assert_eq!(
                 c.groups.len() + failed,

@@ -43,8 +43,9 @@ use lusar_sim::lab::seed_for;
 use lusar_sim::nwire_phantom::pinhead_centre;
 use lusar_sim::{Job, Kind, Lab, Models};
 use lusar_tracking::phantom_registration::PhantomPose;
-use lusar_ultrasound::calibration::UsCalibration;
+use lusar_ultrasound::calibration::RefinedCalibration;
 use lusar_ultrasound::nwire::NWireGeometry;
+use lusar_ultrasound::point_target::CalibrationWithCovariance;
 use lusar_ultrasound::point_target::point_statistics;
 use nalgebra::{Isometry3, Point3};
 use rand::SeedableRng;
@@ -148,6 +149,9 @@ pub struct GroupFigures {
     pub mean_error_truth_mm: [f64; 3],
     /// The reference's distance from the truth (mm).
     pub reference_error_mm: f64,
+    /// The RMS error of the mean estimate that the stages' own covariances predict (mm, `sqrt(trace Σ̄)`, see
+    /// `pinhead::predicted_mean_covariance`): to set beside the actual error over trials.
+    pub predicted_rms_mm: Option<f64>,
     /// The first group of each size only (to keep files small): each estimate's error against the truth, camera
     /// x, y, depth (mm), in frame order.
     pub frame_errors_truth_mm: Option<Vec<[f64; 3]>>,
@@ -356,6 +360,8 @@ pub fn run_study(
     }
     let lab = Lab::new(drifted, Models::paper())?;
     let click_px = config.errors.click_px;
+    // The lab's elevation offsets are uniform in ±e: SD e/√3.
+    let elevation_sd_mm = config.errors.pinhead_elevation_mm / 3f64.sqrt();
     let reference_click_px = config.errors.reference_click_px;
     let mut times = Vec::new();
     let mut clock = Instant::now();
@@ -574,7 +580,7 @@ pub fn run_study(
     for v in &VARIANTS {
         for (side, cal_role) in sides.iter().zip([RigRole::Narrow, RigRole::Wide]) {
             let probe_from_phantom = side.probe_from_phantom(v);
-            let mut calibrations: Vec<(usize, usize, usize, UsCalibration)> = Vec::new();
+            let mut calibrations: Vec<(usize, usize, usize, RefinedCalibration)> = Vec::new();
             for g in &groups.groups {
                 let used = g
                     .poses
@@ -602,9 +608,25 @@ pub fn run_study(
             }
             let figures = |rs: &ReconstructionSide, size: usize| -> Result<Vec<GroupFigures>> {
                 let poses = rs.tracked.camera_from_probe(v);
+                let estimates: Vec<_> = rs
+                    .tracked
+                    .poses
+                    .iter()
+                    .map(|p| p.pose(v.tracking))
+                    .collect();
                 let mut out = Vec::new();
-                for (gs, gi, used, c) in calibrations.iter().filter(|c| c.0 == size) {
+                for (gs, gi, used, refined) in calibrations.iter().filter(|c| c.0 == size) {
+                    let c = &refined.calibration;
                     let pts = pinhead::estimates(&rs.targets, &poses, c, v.sphere_offset);
+                    let with_cov = CalibrationWithCovariance::from_refined(refined)
+                        .map_err(|e| ExperimentError::stage("calibration covariance", e))?;
+                    let predicted = pinhead::predicted_mean_covariance(
+                        &rs.targets,
+                        &estimates,
+                        &with_cov,
+                        v.sphere_offset,
+                        elevation_sd_mm,
+                    )?;
                     if pts.is_empty() {
                         continue;
                     }
@@ -629,6 +651,7 @@ pub fn run_study(
                             t.mean_error_mm.z,
                         ],
                         reference_error_mm: (rs.reference - rs.truth).norm(),
+                        predicted_rms_mm: predicted.map(|c| c.trace().max(0.0).sqrt()),
                         frame_errors_truth_mm: (*gi == 0).then(|| {
                             pts.iter()
                                 .map(|q| {

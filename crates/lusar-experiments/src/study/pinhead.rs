@@ -13,11 +13,13 @@
 use lusar_camera::StereoRig;
 use lusar_geometry::triangulation::{Method, triangulate};
 use lusar_sim::{GreyFrame, Lab};
+use lusar_tracking::PoseEstimate;
 use lusar_ultrasound::calibration::UsCalibration;
 use lusar_ultrasound::point_target::{
-    PointTarget, PointTargetConfig, PositionEstimator, segment_point_target,
+    CalibrationWithCovariance, ImagePoint, PointTarget, PointTargetConfig, PositionEstimator,
+    TrackedPose, map_point, segment_point_target,
 };
-use nalgebra::{Isometry3, Point2, Point3};
+use nalgebra::{Isometry3, Matrix2, Matrix3, Point2, Point3};
 use rand::Rng;
 
 use crate::error::{ExperimentError, Result};
@@ -29,8 +31,12 @@ use crate::study::phantom::click;
 pub struct PinheadEcho {
     /// The blob's mass centroid, uncorrected.
     pub centroid_px: Point2<f64>,
+    /// Its covariance (px²), from the segmentation.
+    pub centroid_covariance_px: Matrix2<f64>,
     /// The axial peak moved by the sphere's radius along the beam.
     pub corrected_px: Point2<f64>,
+    /// Its covariance (px²).
+    pub corrected_covariance_px: Matrix2<f64>,
 }
 
 /// Segments the pinhead in every frame (see the module doc; `None` where it was not found).
@@ -62,7 +68,9 @@ pub fn segment_pinheads(lab: &Lab, frames: &[GreyFrame]) -> Result<Vec<Option<Pi
             Ok(match (find(f, &centroid)?, find(f, &corrected)?) {
                 (Some(a), Some(b)) => Some(PinheadEcho {
                     centroid_px: a.px,
+                    centroid_covariance_px: a.covariance_px,
                     corrected_px: b.px,
+                    corrected_covariance_px: b.covariance_px,
                 }),
                 _ => None,
             })
@@ -106,4 +114,49 @@ pub fn estimates(
             Some(p * calibration.map_pixel(&px))
         })
         .collect()
+}
+
+/// The first-order covariance (mm²) of the mean of the estimates, from what each stage reports about itself: per
+/// frame, `lusar_ultrasound::point_target::map_point` propagates the tracked pose's covariance, the calibration's
+/// covariance and the image point's (segmentation, and the elevation offset `elevation_sd_mm`). The pose and image
+/// shares are independent between frames and average as `(1/n²) Σ`; the calibration's is shared by every frame and
+/// enters as its mean over the frames. What no stage reports (the phantom registration and the rig calibration
+/// behind the calibration poses, the reference) is not in it. `None` without estimates.
+pub fn predicted_mean_covariance(
+    targets: &[Option<PinheadEcho>],
+    poses: &[Option<&PoseEstimate>],
+    calibration: &CalibrationWithCovariance,
+    corrected: bool,
+    elevation_sd_mm: f64,
+) -> Result<Option<Matrix3<f64>>> {
+    let (mut independent, mut shared, mut n) = (Matrix3::zeros(), Matrix3::zeros(), 0usize);
+    for (t, p) in targets.iter().zip(poses) {
+        let (Some(t), Some(p)) = (t, p) else { continue };
+        let (px, covariance_px) = if corrected {
+            (t.corrected_px, t.corrected_covariance_px)
+        } else {
+            (t.centroid_px, t.centroid_covariance_px)
+        };
+        let m = map_point(
+            &ImagePoint {
+                px,
+                covariance_px,
+                elevation_sd_mm,
+            },
+            calibration,
+            &TrackedPose {
+                camera_from_probe: p.camera_from_probe,
+                covariance: p.covariance,
+            },
+        )
+        .map_err(|e| ExperimentError::stage("propagating the pinhead's covariance", e))?;
+        independent += m.covariance_from_pose + m.covariance_from_image;
+        shared += m.covariance_from_calibration;
+        n += 1;
+    }
+    if n == 0 {
+        return Ok(None);
+    }
+    let n = n as f64;
+    Ok(Some(independent / (n * n) + shared / n))
 }

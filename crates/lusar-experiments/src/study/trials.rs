@@ -126,6 +126,47 @@ pub struct TrialCell {
     pub best: Spread,
     /// best − paper's method, per trial.
     pub best_minus_paper_method: Spread,
+    /// Accuracy against the truth only: the uncertainty check of each column (paper's method, best).
+    pub uncertainty: Option<[UncertaintyCheck; 2]>,
+}
+
+/// Whether the uncertainty the stages report covers the error: over every group of every trial, the RMS of the
+/// mean estimate's error against the truth, beside the RMS the propagated covariances predict
+/// (`GroupFigures::predicted_rms_mm`). A ratio `actual / predicted` well above 1 means errors the stages do not
+/// report (shared biases: the phantom registration, the rig calibration; unmodelled noise: the field jitter).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct UncertaintyCheck {
+    /// RMS of `|x̄ − x*|` over all groups and trials (mm).
+    pub actual_rms_mm: f64,
+    /// RMS of the predicted `sqrt(trace Σ̄)` over the same groups (mm).
+    pub predicted_rms_mm: f64,
+}
+
+fn uncertainty_check(trials: &[StudyResult], key: &CellKey, variant: &str) -> UncertaintyCheck {
+    let (mut actual, mut predicted, mut n) = (0.0, 0.0, 0usize);
+    for r in trials {
+        let Some(c) = r.cell(
+            key.table,
+            (key.calibration_rig, key.tracking_rig),
+            key.size,
+            key.focus,
+            variant,
+        ) else {
+            continue;
+        };
+        for g in &c.groups {
+            if let Some(p) = g.predicted_rms_mm {
+                actual += g.accuracy_truth_mm * g.accuracy_truth_mm;
+                predicted += p * p;
+                n += 1;
+            }
+        }
+    }
+    let n = n.max(1) as f64;
+    UncertaintyCheck {
+        actual_rms_mm: (actual / n).sqrt(),
+        predicted_rms_mm: (predicted / n).sqrt(),
+    }
 }
 
 /// All trials.
@@ -242,6 +283,12 @@ pub fn run_trials(
                 paper_method: Spread::of(pm)?,
                 best: Spread::of(best)?,
                 best_minus_paper_method: Spread::of(diff)?,
+                uncertainty: (figure == Figure::AccuracyTruth).then(|| {
+                    [
+                        uncertainty_check(&trials, &key, PAPER_METHOD.name),
+                        uncertainty_check(&trials, &key, BEST.name),
+                    ]
+                }),
             });
         }
     }

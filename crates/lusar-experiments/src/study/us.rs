@@ -20,8 +20,8 @@
 use lusar_geometry::lsq::Loss;
 use lusar_sim::{GreyFrame, Lab};
 use lusar_ultrasound::calibration::{
-    FrameEchoes, ScaleModel, UsCalibration, WirePoint, refine_in_plane, solve_known_spacing,
-    wire_points,
+    FrameEchoes, RefinedCalibration, ScaleModel, WirePoint, assess, refine_in_plane,
+    solve_known_spacing, wire_points,
 };
 use lusar_ultrasound::nwire::NWireGeometry;
 use lusar_ultrasound::segmentation::Segmenter;
@@ -73,8 +73,9 @@ pub fn segment_wires(lab: &Lab, frames: &[GreyFrame]) -> Result<Vec<Option<WireE
     Ok(out)
 }
 
-/// What a group's calibration gave: the calibration, or why there is none.
-pub type GroupCalibration = std::result::Result<UsCalibration, String>;
+/// What a group's calibration gave: the calibration with its covariance (the in-plane refinement's own, or for the
+/// corresponding-point solution its covariance under the PRE3D model, `assess`), or why there is none.
+pub type GroupCalibration = std::result::Result<RefinedCalibration, String>;
 
 /// Calibrates `probe_from_image` from the frames `group` (indices into `echoes` and `probe_from_phantom`; frames
 /// without echoes or without a pose are left out); the reason instead when fewer than `min_frames` frames remain
@@ -115,7 +116,9 @@ pub fn calibrate_group(
     let spacing = lab.apparatus.ultrasound.spacing_mm;
     let solve = |pts: &[WirePoint]| solve_known_spacing(pts, spacing);
     Ok(match method {
-        UsMethod::CorrespondingPoints => solve(&points).map_err(|e| e.to_string()),
+        UsMethod::CorrespondingPoints => solve(&points)
+            .and_then(|c| assess(&points, &c, ScaleModel::Known))
+            .map_err(|e| e.to_string()),
         UsMethod::InPlane => {
             let start = match solve(&points) {
                 Ok(c) => c,
@@ -128,7 +131,6 @@ pub fn calibrate_group(
                 ScaleModel::Known,
                 Loss::Huber(IN_PLANE_HUBER_PX),
             )
-            .map(|r| r.calibration)
             .map_err(|e| e.to_string())
         }
     })
