@@ -44,6 +44,9 @@ pub fn sources(model: &ErrorModel) -> Vec<(String, ErrorModel)> {
     push("field_jitter_px", model.field_jitter_px > 0.0, |m| {
         m.field_jitter_px = 0.0
     });
+    push("board_scale_sd", model.board_scale_sd > 0.0, |m| {
+        m.board_scale_sd = 0.0
+    });
     push(
         "pinhead_elevation_mm",
         model.pinhead_elevation_mm > 0.0,
@@ -106,6 +109,7 @@ mod tests {
                 "reference_click_px",
                 "channel_drift_px",
                 "field_jitter_px",
+                "board_scale_sd",
                 "pinhead_elevation_mm",
                 "all"
             ]
@@ -114,7 +118,8 @@ mod tests {
         assert_eq!(s[1].1.click_px, 0.0);
         assert_eq!(s[1].1.field_jitter_px, m.field_jitter_px);
         assert_eq!(s[3].1.channel_drift_px, 0.0);
-        assert_eq!(s[6].1, ErrorModel::none());
+        assert_eq!(s[5].1.board_scale_sd, 0.0);
+        assert_eq!(s[7].1, ErrorModel::none());
         // The paper's model has no drift: that column is not run.
         assert!(
             !sources(&ErrorModel::paper())

@@ -42,6 +42,9 @@ pub struct ErrorModel {
     pub field_jitter_px: f64,
     /// The rigs whose video is interlaced analog (NTSC): the da Vinci laparoscope's channels.
     pub interlaced_rigs: Vec<String>,
+    /// Standard deviation of the calibration board's print scale (relative: 0.002 is 0.2 %): the board is rendered
+    /// with squares of `square_mm · (1 + ε)`, one draw per trial, and calibrated as if they were `square_mm`.
+    pub board_scale_sd: f64,
     /// Largest offset (mm, uniform) of the pinhead from the image plane's centre in the reconstruction poses: how
     /// well an operator centres a 2.5 mm sphere in the beam's slab by eye.
     pub pinhead_elevation_mm: f64,
@@ -64,6 +67,7 @@ impl ErrorModel {
             channel_drift_px: 0.0,
             field_jitter_px: 0.25,
             interlaced_rigs: vec!["narrow-100".into(), "narrow-160".into()],
+            board_scale_sd: 0.002,
             pinhead_elevation_mm: 1.0,
         }
     }
@@ -77,6 +81,7 @@ impl ErrorModel {
             channel_drift_px: 0.0,
             field_jitter_px: 0.0,
             interlaced_rigs: vec![],
+            board_scale_sd: 0.0,
             pinhead_elevation_mm: 0.0,
         }
     }
@@ -88,6 +93,7 @@ impl ErrorModel {
             ("errors.reference_click_px", self.reference_click_px),
             ("errors.channel_drift_px", self.channel_drift_px),
             ("errors.field_jitter_px", self.field_jitter_px),
+            ("errors.board_scale_sd", self.board_scale_sd),
             ("errors.pinhead_elevation_mm", self.pinhead_elevation_mm),
         ] {
             if !(v.is_finite() && v >= 0.0) {

@@ -208,6 +208,8 @@ pub struct StudyResult {
     pub seed: u64,
     /// This trial's drift of the narrow rig's right channel (px, see `ErrorModel::channel_drift_px`).
     pub narrow_channel_drift_px: f64,
+    /// This trial's relative error of the board's print scale (see `ErrorModel::board_scale_sd`).
+    pub board_scale_error: f64,
     /// The variants computed.
     pub variants: Vec<Variant>,
     /// The rig calibrations.
@@ -349,8 +351,15 @@ pub fn run_study(
     let seed = config.seed;
     let p = &config.protocol;
     let apparatus = config.errors.apply(&config.apparatus);
-    // The boards are recorded before the drift, the probe after it (see `ErrorModel::channel_drift_px`).
-    let boards_lab = Lab::new(apparatus.clone(), Models::paper())?;
+    // The boards are recorded before the drift, the probe after it (see `ErrorModel::channel_drift_px`), with the
+    // board's printed scale off by one draw (`ErrorModel::board_scale_sd`).
+    let board_scale_error = Normal::new(0.0, config.errors.board_scale_sd)
+        .map_err(|e| ExperimentError::InvalidProtocol(format!("errors.board_scale_sd: {e}")))?
+        .sample(&mut rng(seed, "board-scale"));
+    let nominal_square_mm = apparatus.board.square_mm;
+    let mut printed = apparatus.clone();
+    printed.board.square_mm *= 1.0 + board_scale_error;
+    let boards_lab = Lab::new(printed, Models::paper())?;
     let drift = Normal::new(0.0, config.errors.channel_drift_px)
         .map_err(|e| ExperimentError::InvalidProtocol(format!("errors.channel_drift_px: {e}")))?
         .sample(&mut rng(seed, "drift"));
@@ -375,7 +384,12 @@ pub fn run_study(
     let rig_names = [&p.narrow_rig, &p.wide_rig, &p.refocused_rig];
     let mut rig_cals = Vec::new();
     for name in rig_names {
-        rig_cals.push(rig_calibration::calibrate_rig(&boards_lab, name, seed)?);
+        rig_cals.push(rig_calibration::calibrate_rig(
+            &boards_lab,
+            name,
+            seed,
+            nominal_square_mm,
+        )?);
     }
     let mut rigs = Vec::new();
     let mut est = Vec::new();
@@ -699,6 +713,7 @@ pub fn run_study(
     Ok(StudyResult {
         seed,
         narrow_channel_drift_px: drift,
+        board_scale_error,
         variants: VARIANTS.to_vec(),
         rigs,
         phantom: phantom_summary,

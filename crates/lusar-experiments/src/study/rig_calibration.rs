@@ -27,8 +27,9 @@ pub struct RigCalibration {
     pub views_used: usize,
 }
 
-/// Renders the rig's board part (seeded by `seed`) and calibrates the rig from it.
-pub fn calibrate_rig(lab: &Lab, rig: &str, seed: u64) -> Result<RigCalibration> {
+/// Renders the rig's board part (seeded by `seed`) and calibrates the rig from it, taking the squares to be
+/// `square_mm` (what the user believes the board is; the lab renders `lab.apparatus.board.square_mm`).
+pub fn calibrate_rig(lab: &Lab, rig: &str, seed: u64, square_mm: f64) -> Result<RigCalibration> {
     let stage = format!("calibrating rig {rig}");
     let job = Job {
         rig: rig.into(),
@@ -45,7 +46,7 @@ pub fn calibrate_rig(lab: &Lab, rig: &str, seed: u64) -> Result<RigCalibration> 
             .detect(image, &board)
             .map_err(|e| ExperimentError::stage(&stage, e))?;
         Ok(ImageDetection {
-            view: d.map(|d| calibration_view(name.clone(), &d, b.square_mm)),
+            view: d.map(|d| calibration_view(name.clone(), &d, square_mm)),
             path: PathBuf::from(name),
             size: (image.width(), image.height()),
         })
