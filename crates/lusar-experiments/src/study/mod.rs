@@ -246,9 +246,8 @@ impl StudyResult {
     }
 }
 
-/// A rig's view of a part, tracked.
+/// A rig's view of a part, tracked: the poses of every frame.
 struct Tracked {
-    view: RigView,
     poses: Vec<FramePoses>,
 }
 
@@ -260,13 +259,14 @@ impl Tracked {
             .collect()
     }
 
-    fn summary(&self, part: &str, calibration: &str) -> Vec<TrackingSummary> {
+    /// The tracking of `view`'s frames against their truth.
+    fn summary(&self, view: &RigView, part: &str, calibration: &str) -> Vec<TrackingSummary> {
         track::METHODS
             .iter()
             .enumerate()
             .map(|(k, m)| {
                 let mut sq = Vec::new();
-                for (p, t) in self.poses.iter().zip(&self.view.truth) {
+                for (p, t) in self.poses.iter().zip(&view.truth) {
                     if let (Some(e), Some(rows)) = (&p.by_method[k], &t.camera_from_probe)
                         && let Ok(truth) = lusar_sim::truth::iso(rows)
                     {
@@ -279,7 +279,7 @@ impl Tracked {
                 let n = sq.len();
                 TrackingSummary {
                     part: part.into(),
-                    rig: self.view.plan.rig.name.clone(),
+                    rig: view.plan.rig.name.clone(),
                     calibration: calibration.into(),
                     method: m.name().into(),
                     tracked: [n, self.poses.len()],
@@ -478,11 +478,8 @@ pub fn run_study(
             &view.images,
             "tracking the calibration poses",
         )?;
-        let tracked = Tracked {
-            view: view.clone(),
-            poses,
-        };
-        tracking.extend(tracked.summary("calibration", &view.plan.rig.name));
+        let tracked = Tracked { poses };
+        tracking.extend(tracked.summary(view, "calibration", &view.plan.rig.name));
         sides.push(CalibrationSide { tracked, phantom });
     }
     done(3, &mut times, &mut clock);
@@ -522,11 +519,8 @@ pub fn run_study(
             &view.images,
             "tracking the reconstruction poses",
         )?;
-        let tracked = Tracked {
-            view: view.clone(),
-            poses,
-        };
-        tracking.extend(tracked.summary("reconstruction", &view.plan.rig.name));
+        let tracked = Tracked { poses };
+        tracking.extend(tracked.summary(view, "reconstruction", &view.plan.rig.name));
         rec_sides.push(ReconstructionSide {
             tracked,
             reference,
@@ -571,11 +565,8 @@ pub fn run_study(
             &foc_view.images,
             "tracking the refocused poses",
         )?;
-        let tracked = Tracked {
-            view: foc_view.clone(),
-            poses,
-        };
-        tracking.extend(tracked.summary("refocused", name));
+        let tracked = Tracked { poses };
+        tracking.extend(tracked.summary(foc_view, "refocused", name));
         foc_sides.push(ReconstructionSide {
             tracked,
             reference: foc_reference,

@@ -14,7 +14,7 @@ use lusar_plot::{Bar, Chart, Marker, RgbImage, Series, bar_chart, palette, scatt
 
 use crate::error::{ExperimentError, Result};
 use crate::paper_figures::{PAPER_TABLE_1_2, PAPER_TABLE_3, Rigs};
-use crate::study::report::{Figure, key_label, paper_figure, summary};
+use crate::study::report::{Figure, key_label, paper_figure, roles, summary};
 use crate::study::trials::{CellKey, TrialsResult};
 use crate::study::variant::{BEST, PAPER_METHOD};
 use crate::study::{RigRole, StudyResult};
@@ -32,13 +32,6 @@ pub const FILE_NAMES: [&str; 7] = [
 
 fn plot_error(e: lusar_plot::PlotError) -> ExperimentError {
     ExperimentError::stage("plotting", e)
-}
-
-fn roles(r: Rigs) -> (RigRole, RigRole) {
-    match r {
-        Rigs::NarrowNarrow => (RigRole::Narrow, RigRole::Narrow),
-        Rigs::WideNarrow => (RigRole::Wide, RigRole::Narrow),
-    }
 }
 
 fn short(r: Rigs) -> &'static str {

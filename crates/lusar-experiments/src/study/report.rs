@@ -49,7 +49,8 @@ pub struct Table {
     pub rows: Vec<TableRow>,
 }
 
-fn roles(r: Rigs) -> (RigRole, RigRole) {
+/// The calibration and tracking rigs of one of the paper's rows.
+pub(crate) fn roles(r: Rigs) -> (RigRole, RigRole) {
     match r {
         Rigs::NarrowNarrow => (RigRole::Narrow, RigRole::Narrow),
         Rigs::WideNarrow => (RigRole::Wide, RigRole::Narrow),
