@@ -4,9 +4,12 @@
 //! Data through `lusar-testdata`: with `LUSAR_DATA` set a missing file fails; unset and absent, tests print `SKIP`.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use lusar_camera::{CalibratedCamera, CalibratedRig};
+
+mod common;
+use common::{lusar, stderr};
 
 /// OpenCV's regression RMS on the left images (upstream `test_calibration.py`, SOURCE.md).
 const OPENCV_LEFT_RMS: f64 = 0.196334638034;
@@ -20,17 +23,6 @@ const OPENCV_K_L1_TOLERANCE: f64 = 10.0;
 const OPENCV_TX: f64 = -3.32812;
 const TX_TOLERANCE: f64 = 0.01;
 const PAIRS: [u32; 13] = [1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14];
-
-fn lusar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lusar"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
 
 fn tmpdir(name: &str) -> PathBuf {
     lusar_testdata::scratch(name)

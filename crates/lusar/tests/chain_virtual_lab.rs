@@ -13,7 +13,6 @@
 //! the figures, with the true-pose calibration beside them.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use lusar_camera::{CalibratedRig, CameraModel, Distortion, StereoRig};
 use lusar_geometry::transform::{difference, from_row_major};
@@ -25,6 +24,9 @@ use lusar_tracking::{
 };
 use lusar_ultrasound::point_target::read_reconstruction;
 use lusar_ultrasound::{read_sequence, read_us_calibration};
+
+mod common;
+use common::{lusar, s};
 
 /// The seed of the calibration sequences.
 const CALIBRATION_SEED: &str = "1";
@@ -55,13 +57,6 @@ const NARROW_MAX_TRANSLATION_MM: f64 = 0.5;
 /// See [`NARROW_MAX_TRANSLATION_MM`].
 const NARROW_MAX_ROTATION_DEG: f64 = 0.5;
 
-fn lusar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lusar"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 fn run_ok(args: &[&str]) -> String {
     let o = lusar(args);
     assert!(
@@ -72,10 +67,6 @@ fn run_ok(args: &[&str]) -> String {
         String::from_utf8_lossy(&o.stderr)
     );
     String::from_utf8_lossy(&o.stdout).to_string()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 fn camera(c: &CameraTruth) -> CameraModel {

@@ -1,18 +1,10 @@
 //! End-to-end tests of the `lusar` binary: exit codes, one-line errors, outputs that never clobber.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn lusar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lusar"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
+mod common;
+use common::{lusar, stderr};
 
 fn tmpdir(name: &str) -> PathBuf {
     lusar_testdata::scratch(name)

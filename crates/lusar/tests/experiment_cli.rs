@@ -1,23 +1,8 @@
 //! `lusar experiment paper` as a user runs it: the tables on stdout (`--json`), the three files in `--out`, and bad
 //! input refused with a one-line message, exit code 2 and nothing written or changed.
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn lusar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lusar"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+mod common;
+use common::{lusar, s, stderr};
 
 #[test]
 fn the_paper_study_writes_its_tables_and_refuses_to_overwrite_them() {

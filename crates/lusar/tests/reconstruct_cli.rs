@@ -1,15 +1,10 @@
 //! `lusar reconstruct`: exit codes, one-line errors, nothing overwritten. (Its results on the virtual lab are
 //! checked in `chain_virtual_lab.rs`, which reconstructs the pinhead from tracked poses.)
 
-use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn lusar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lusar"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+mod common;
+use common::{lusar, s};
 
 fn assert_one_line_error(o: &Output, code: i32, needles: &[&str]) {
     let e = String::from_utf8_lossy(&o.stderr).to_string();
@@ -18,10 +13,6 @@ fn assert_one_line_error(o: &Output, code: i32, needles: &[&str]) {
     for n in needles {
         assert!(e.contains(n), "{e:?} should mention {n:?}");
     }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! `lusar sequence merge`: tracked poses into a PLUS sequence; exit codes, one-line errors, no clobbering.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use lusar_geometry::transform::to_row_major;
 use lusar_tracking::{
@@ -15,16 +15,8 @@ use lusar_ultrasound::{
 };
 use nalgebra::{Isometry3, Vector3};
 
-fn lusar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lusar"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
+mod common;
+use common::{lusar, s, stderr};
 
 fn assert_one_line_error(o: &Output, code: i32, needles: &[&str]) {
     assert_eq!(o.status.code(), Some(code), "stderr: {}", stderr(o));
@@ -33,10 +25,6 @@ fn assert_one_line_error(o: &Output, code: i32, needles: &[&str]) {
     for n in needles {
         assert!(e.contains(n), "{e:?} should mention {n:?}");
     }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 fn pose(x: f64) -> [[f64; 4]; 4] {

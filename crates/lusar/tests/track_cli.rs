@@ -1,7 +1,7 @@
 //! `lusar track` and `lusar track phantom` end to end: rendered frames, exit codes, one-line errors, no clobbering.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use lusar_camera::{CameraModel, Distortion, StereoRig};
 use lusar_models::marker_toml::{phantom_fiducials_to_toml, probe_marker_to_toml};
@@ -9,6 +9,9 @@ use lusar_models::{PhantomFiducials, ProbeMarker};
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use lusar_sim::{Lab, PairRenderer, RigSpec};
+
+mod common;
+use common::{lusar, s, stderr};
 
 const RIG_YAML: &str = "%YAML:1.0
 ---
@@ -54,17 +57,6 @@ const TRANSLATION_TOLERANCE_MM: f64 = 0.5;
 const OPTIMAL_ROTATION_TOLERANCE_DEG: f64 = 0.5;
 const PAPER_ROTATION_TOLERANCE_DEG: f64 = 1.0;
 
-fn lusar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lusar"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).to_string()
-}
-
 fn tmpdir(name: &str) -> PathBuf {
     lusar_testdata::scratch(name)
 }
@@ -96,10 +88,6 @@ fn pose_error(m: &serde_json::Value, truth: &Isometry3<f64>) -> (f64, f64) {
         (t - Point3::from(truth.translation.vector)).norm(),
         cos.acos().to_degrees(),
     )
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 fn rig() -> StereoRig {
