@@ -36,6 +36,7 @@
 mod closed_form;
 mod in_plane;
 mod in_plane_refine;
+pub mod joint;
 mod metrics;
 mod outliers;
 mod plus_output;
@@ -47,6 +48,10 @@ mod reproducibility;
 pub use closed_form::{solve_closed_form, solve_known_spacing};
 pub use in_plane::{InPlaneError, in_plane_errors};
 pub use in_plane_refine::{check_in_plane_jacobians, refine_in_plane};
+pub use joint::{
+    JointCalibration, JointFrame, JointInput, JointOptions, NoiseClass, RigPrior, StereoPixel,
+    calibrate_jointly,
+};
 pub use metrics::{reprojection_errors_3d, trimmed_mean};
 pub use outliers::{DEFAULT_REJECTION_K, RobustCalibration, solve_with_rejection};
 pub use plus_output::image_to_probe_xml;
