@@ -43,7 +43,7 @@ use lusar_sim::lab::seed_for;
 use lusar_sim::nwire_phantom::pinhead_centre;
 use lusar_sim::{Job, Kind, Lab, Models};
 use lusar_tracking::phantom_registration::PhantomPose;
-use lusar_ultrasound::calibration::RefinedCalibration;
+use lusar_ultrasound::calibration::{RefinedCalibration, RigPrior};
 use lusar_ultrasound::nwire::NWireGeometry;
 use lusar_ultrasound::point_target::CalibrationWithCovariance;
 use lusar_ultrasound::point_target::point_statistics;
@@ -317,15 +317,19 @@ fn pose_error(a: &Isometry3<f64>, b: &Isometry3<f64>) -> [f64; 2] {
 struct CalibrationSide {
     tracked: Tracked,
     phantom: [PhantomPose; 2],
+    rig: RigPrior,
 }
 
 impl CalibrationSide {
+    fn registration(&self, v: &Variant) -> &PhantomPose {
+        match v.fiducials {
+            FiducialMethod::Clicked => &self.phantom[0],
+            FiducialMethod::Detected => &self.phantom[1],
+        }
+    }
+
     fn probe_from_phantom(&self, v: &Variant) -> Vec<Option<Isometry3<f64>>> {
-        let k = match v.fiducials {
-            FiducialMethod::Clicked => 0,
-            FiducialMethod::Detected => 1,
-        };
-        let camera_from_phantom = self.phantom[k].camera_from_phantom;
+        let camera_from_phantom = self.registration(v).camera_from_phantom;
         self.tracked
             .camera_from_probe(v)
             .into_iter()
@@ -466,11 +470,12 @@ pub fn run_study(
     // 4. Tracking of the calibration poses.
     let mut tracking = Vec::new();
     let mut sides = Vec::new();
-    for ((view, rig), phantom) in cal
+    for (((view, rig), phantom), rc) in cal
         .views
         .iter()
         .zip([&narrow_rig, &wide_rig])
         .zip(registrations)
+        .zip(&rig_cals)
     {
         let poses = track_frames(
             rig,
@@ -480,7 +485,11 @@ pub fn run_study(
         )?;
         let tracked = Tracked { poses };
         tracking.extend(tracked.summary(view, "calibration", &view.plan.rig.name));
-        sides.push(CalibrationSide { tracked, phantom });
+        sides.push(CalibrationSide {
+            tracked,
+            phantom,
+            rig: RigPrior::from_calibration(&rc.calibration),
+        });
     }
     done(3, &mut times, &mut clock);
 
@@ -585,6 +594,16 @@ pub fn run_study(
     for v in &VARIANTS {
         for (side, cal_role) in sides.iter().zip([RigRole::Narrow, RigRole::Wide]) {
             let probe_from_phantom = side.probe_from_phantom(v);
+            let registration = side.registration(v);
+            let bundle = us::BundleContext::new(
+                &side.rig,
+                &lab.models.marker,
+                fiducials,
+                registration,
+                registration.sigma_px,
+                &side.tracked.poses,
+                v.tracking,
+            );
             let mut calibrations: Vec<(usize, usize, usize, RefinedCalibration)> = Vec::new();
             for g in &groups.groups {
                 let used = g
@@ -599,6 +618,7 @@ pub fn run_study(
                     &probe_from_phantom,
                     &g.poses,
                     v.us,
+                    Some(&bundle),
                     MIN_CALIBRATION_FRAMES,
                 )? {
                     Ok(c) => calibrations.push((g.size, g.index, used, c)),

@@ -5,6 +5,7 @@
 
 use lusar_camera::StereoRig;
 use lusar_models::ProbeMarker;
+use lusar_tracking::observation::MarkerObservations;
 use lusar_tracking::{
     PoseConfig, PoseEstimate, PoseMethod, Prediction, TrackerConfig, estimate_pose, track_frame,
 };
@@ -24,6 +25,8 @@ pub const METHODS: [PoseMethod; 2] = [
 pub struct FramePoses {
     /// Indexed as [`METHODS`].
     pub by_method: [Option<PoseEstimate>; 2],
+    /// The marker's corners found in the frame (what both poses were estimated from).
+    pub observations: MarkerObservations,
 }
 
 impl FramePoses {
@@ -62,6 +65,7 @@ pub fn track_frames(
                 .map_err(|e| ExperimentError::stage(stage, e))?;
             Ok(FramePoses {
                 by_method: [r.outcome.pose().cloned(), sr.pose().cloned()],
+                observations: r.observations,
             })
         })
         .collect()

@@ -14,18 +14,29 @@
 //!   whole frames, as `lusar calibrate ultrasound` does, left as few as 2 of 10 frames on the wide rig: its MAD
 //!   threshold shrinks with the errors.)
 //!
+//! - **bundle** (lusar's best): the joint bundle adjustment of `probe_from_image`, every frame's marker pose and
+//!   `camera_from_phantom` with the rig under its calibration's prior, from the marker's corners, the fiducials'
+//!   pixels and all 9 echoes per frame (`lusar_ultrasound::calibration::joint`), started from the
+//!   corresponding-point solution; its posterior covariance has the poses, the phantom and the rig marginalised.
+//!
 //! A group whose solve fails (too few frames, a refinement that does not converge) gives its reason instead of a
 //! calibration; the study reports it and leaves the group out of its cells.
 
 use lusar_geometry::lsq::Loss;
+use lusar_models::{PhantomFiducials, ProbeMarker};
 use lusar_sim::{GreyFrame, Lab};
+use lusar_tracking::PoseMethod;
+use lusar_tracking::phantom_registration::PhantomPose;
 use lusar_ultrasound::calibration::{
-    FrameEchoes, RefinedCalibration, ScaleModel, WirePoint, assess, refine_in_plane,
-    solve_known_spacing, wire_points,
+    FrameEchoes, JointFrame, JointInput, JointOptions, RefinedCalibration, RigPrior, ScaleModel,
+    StereoPixel, WirePoint, assess, calibrate_jointly, refine_in_plane, solve_known_spacing,
+    wire_points,
 };
 use lusar_ultrasound::nwire::NWireGeometry;
 use lusar_ultrasound::segmentation::Segmenter;
 use nalgebra::{Isometry3, Point2};
+
+use crate::study::track::FramePoses;
 
 use crate::error::{ExperimentError, Result};
 
@@ -44,6 +55,90 @@ pub enum UsMethod {
     CorrespondingPoints,
     /// The in-plane error of every echo, refined from the corresponding-point solution.
     InPlane,
+    /// The joint bundle adjustment (`lusar_ultrasound::calibration::joint`), started from the corresponding-point
+    /// solution.
+    Bundle,
+}
+
+/// What the joint bundle adjustment needs beyond the echoes: one rig's calibration, tracking and phantom
+/// registration.
+#[derive(Clone, Debug)]
+pub struct BundleContext<'a> {
+    /// The rig's calibration and its covariance (the prior).
+    pub rig: &'a RigPrior,
+    /// The probe's marker model.
+    pub marker: &'a ProbeMarker,
+    /// The fiducials' model positions with the pixels the registration used.
+    pub fiducials: Vec<StereoPixel>,
+    /// Their σ (px per axis): the click error, or the detector's.
+    pub fiducial_sigma_px: f64,
+    /// The registration: where `camera_from_phantom` starts.
+    pub camera_from_phantom: Isometry3<f64>,
+    /// Every frame's tracking (the marker's corners and the poses).
+    pub frames: &'a [FramePoses],
+    /// The pose the adjustment starts each frame from.
+    pub start: PoseMethod,
+}
+
+impl<'a> BundleContext<'a> {
+    /// The context of a registration made from `picked` pixels of the `model`'s fiducials.
+    pub fn new(
+        rig: &'a RigPrior,
+        marker: &'a ProbeMarker,
+        model: &PhantomFiducials,
+        registration: &PhantomPose,
+        fiducial_sigma_px: f64,
+        frames: &'a [FramePoses],
+        start: PoseMethod,
+    ) -> Self {
+        let fiducials = registration
+            .fiducials
+            .iter()
+            .filter_map(|p| {
+                let f = model.fiducials.iter().find(|f| f.name == p.name)?;
+                Some(StereoPixel {
+                    model: f.position,
+                    left: Some(p.left),
+                    right: Some(p.right),
+                })
+            })
+            .collect();
+        Self {
+            rig,
+            marker,
+            fiducials,
+            fiducial_sigma_px,
+            camera_from_phantom: registration.camera_from_phantom,
+            frames,
+            start,
+        }
+    }
+
+    /// Frame `i`'s marker corners (those its stereo-reprojection pose kept, else all) and starting pose.
+    fn frame(&self, i: usize, echoes: &WireEchoes) -> Option<JointFrame> {
+        let f = self.frames.get(i)?;
+        let pose = f.pose(self.start)?;
+        let kept = f.pose(PoseMethod::StereoReprojection).map(|p| &p.ids);
+        let marker = f
+            .observations
+            .points()
+            .iter()
+            .filter(|o| kept.is_none_or(|ids| ids.contains(&o.id)))
+            .filter_map(|o| {
+                Some(StereoPixel {
+                    model: self.marker.point(o.id)?.position,
+                    left: o.left,
+                    right: o.right,
+                })
+            })
+            .collect();
+        Some(JointFrame {
+            frame: i,
+            camera_from_probe: pose.camera_from_probe,
+            marker,
+            echoes: echoes.clone(),
+        })
+    }
 }
 
 /// Segments the N-wire echoes of every frame (`None`: the frame's segmentation failed).
@@ -87,6 +182,7 @@ pub fn calibrate_group(
     probe_from_phantom: &[Option<Isometry3<f64>>],
     group: &[usize],
     method: UsMethod,
+    bundle: Option<&BundleContext>,
     min_frames: usize,
 ) -> Result<GroupCalibration> {
     let stage = "calibrating the ultrasound";
@@ -132,6 +228,43 @@ pub fn calibrate_group(
                 Loss::Huber(IN_PLANE_HUBER_PX),
             )
             .map_err(|e| e.to_string())
+        }
+        UsMethod::Bundle => {
+            let Some(context) = bundle else {
+                return Err(ExperimentError::failed(
+                    stage,
+                    "the bundle adjustment needs the rig, the marker and the fiducials",
+                ));
+            };
+            let start = match solve(&points) {
+                Ok(c) => c,
+                Err(e) => return Ok(Err(e.to_string())),
+            };
+            let joint_frames: Vec<JointFrame> = frames
+                .iter()
+                .filter_map(|f| context.frame(f.frame, &f.echoes))
+                .collect();
+            let corner_sigma_px = context
+                .frames
+                .iter()
+                .find_map(|f| f.pose(PoseMethod::StereoReprojection).map(|p| p.sigma_px))
+                .unwrap_or(JointOptions::default().corner_sigma_px);
+            let input = JointInput {
+                rig: context.rig,
+                phantom: &lab.phantom,
+                camera_from_phantom: context.camera_from_phantom,
+                fiducials: context.fiducials.clone(),
+                start,
+                frames: joint_frames,
+            };
+            let options = JointOptions {
+                corner_sigma_px,
+                fiducial_sigma_px: context.fiducial_sigma_px,
+                ..JointOptions::default()
+            };
+            calibrate_jointly(&input, &options)
+                .map(|j| j.calibration)
+                .map_err(|e| e.to_string())
         }
     })
 }

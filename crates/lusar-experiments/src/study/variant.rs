@@ -44,6 +44,7 @@ fn us_method_name<S: serde::Serializer>(m: &UsMethod, s: S) -> Result<S::Ok, S::
     s.serialize_str(match m {
         UsMethod::CorrespondingPoints => "corresponding-points",
         UsMethod::InPlane => "in-plane",
+        UsMethod::Bundle => "bundle",
     })
 }
 
@@ -57,18 +58,18 @@ pub const PAPER_METHOD: Variant = Variant {
     sphere_offset: false,
 };
 
-/// lusar's best: stereo-reprojection tracking, detected fiducials, the in-plane refinement of every echo, the
-/// sphere's front-surface offset corrected.
+/// lusar's best: stereo-reprojection tracking, detected fiducials, the joint bundle adjustment, the sphere's
+/// front-surface offset corrected.
 pub const BEST: Variant = Variant {
     name: "best",
     tracking: PoseMethod::StereoReprojection,
     fiducials: FiducialMethod::Detected,
-    us: UsMethod::InPlane,
+    us: UsMethod::Bundle,
     sphere_offset: true,
 };
 
 /// Every variant the study computes: the paper's method, each improvement alone on top of it, and the best.
-pub const VARIANTS: [Variant; 6] = [
+pub const VARIANTS: [Variant; 7] = [
     PAPER_METHOD,
     Variant {
         name: "+tracking",
@@ -83,6 +84,11 @@ pub const VARIANTS: [Variant; 6] = [
     Variant {
         name: "+in-plane",
         us: UsMethod::InPlane,
+        ..PAPER_METHOD
+    },
+    Variant {
+        name: "+bundle",
+        us: UsMethod::Bundle,
         ..PAPER_METHOD
     },
     Variant {
