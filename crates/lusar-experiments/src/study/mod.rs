@@ -61,10 +61,6 @@ use track::{FramePoses, track_frames};
 use us::{WireEchoes, calibrate_group, segment_wires};
 use variant::{FiducialMethod, VARIANTS, Variant};
 
-/// Fewest frames a group's ultrasound calibration needs (each gives 3 middle-wire points; two frames already fix
-/// the rigid transform, the paper's smallest groups have 10).
-const MIN_CALIBRATION_FRAMES: usize = 3;
-
 /// The stages, in order, for progress reports.
 pub const STAGES: [&str; 8] = [
     "calibrating the rigs",
@@ -619,7 +615,6 @@ pub fn run_study(
                     &g.poses,
                     v.us,
                     Some(&bundle),
-                    MIN_CALIBRATION_FRAMES,
                 )? {
                     Ok(c) => calibrations.push((g.size, g.index, used, c)),
                     Err(reason) => failures.push(GroupFailure {

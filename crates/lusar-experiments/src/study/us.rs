@@ -45,6 +45,10 @@ use crate::error::{ExperimentError, Result};
 /// beyond 2 px a residual's influence stops growing, so such frames cannot drag the calibration.
 const IN_PLANE_HUBER_PX: f64 = 2.0;
 
+/// Fewest frames a group's ultrasound calibration needs (each gives 3 middle-wire points; two frames already fix
+/// the rigid transform, the paper's smallest groups have 10).
+pub(crate) const MIN_CALIBRATION_FRAMES: usize = 3;
+
 /// One frame's echoes: per N pattern, the three wires' echoes (pixels), `None` where the pattern was not found.
 pub type WireEchoes = Vec<Option<[Point2<f64>; 3]>>;
 
@@ -173,7 +177,8 @@ pub fn segment_wires(lab: &Lab, frames: &[GreyFrame]) -> Result<Vec<Option<WireE
 pub type GroupCalibration = std::result::Result<RefinedCalibration, String>;
 
 /// Calibrates `probe_from_image` from the frames `group` (indices into `echoes` and `probe_from_phantom`; frames
-/// without echoes or without a pose are left out); the reason instead when fewer than `min_frames` frames remain
+/// without echoes or without a pose are left out); the reason instead when fewer than [`MIN_CALIBRATION_FRAMES`]
+/// frames remain
 /// or a solver fails (see the module doc).
 pub fn calibrate_group(
     lab: &Lab,
@@ -183,7 +188,6 @@ pub fn calibrate_group(
     group: &[usize],
     method: UsMethod,
     bundle: Option<&BundleContext>,
-    min_frames: usize,
 ) -> Result<GroupCalibration> {
     let stage = "calibrating the ultrasound";
     let (mut points, mut frames): (Vec<WirePoint>, Vec<FrameEchoes>) = (vec![], vec![]);
@@ -203,9 +207,9 @@ pub fn calibrate_group(
             probe_from_phantom: *pose,
         });
     }
-    if frames.len() < min_frames {
+    if frames.len() < MIN_CALIBRATION_FRAMES {
         return Ok(Err(format!(
-            "{} frames tracked and segmented, fewer than {min_frames}",
+            "{} frames tracked and segmented, fewer than {MIN_CALIBRATION_FRAMES}",
             frames.len()
         )));
     }
