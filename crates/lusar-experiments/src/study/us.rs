@@ -47,7 +47,7 @@ const IN_PLANE_HUBER_PX: f64 = 2.0;
 
 /// Fewest frames a group's ultrasound calibration needs (each gives 3 middle-wire points; two frames already fix
 /// the rigid transform, the paper's smallest groups have 10).
-pub(crate) const MIN_CALIBRATION_FRAMES: usize = 3;
+pub const MIN_CALIBRATION_FRAMES: usize = 3;
 
 /// One frame's echoes: per N pattern, the three wires' echoes (pixels), `None` where the pattern was not found.
 pub type WireEchoes = Vec<Option<[Point2<f64>; 3]>>;
