@@ -42,8 +42,9 @@ use lusar_geometry::transform::difference;
 use lusar_sim::lab::seed_for;
 use lusar_sim::nwire_phantom::pinhead_centre;
 use lusar_sim::{Job, Kind, Lab, Models};
+use lusar_tracking::PoseEstimate;
 use lusar_tracking::phantom_registration::PhantomPose;
-use lusar_ultrasound::calibration::{RefinedCalibration, RigPrior};
+use lusar_ultrasound::calibration::RigPrior;
 use lusar_ultrasound::nwire::NWireGeometry;
 use lusar_ultrasound::point_target::CalibrationWithCovariance;
 use lusar_ultrasound::point_target::point_statistics;
@@ -600,7 +601,7 @@ pub fn run_study(
                 &side.tracked.poses,
                 v.tracking,
             );
-            let mut calibrations: Vec<(usize, usize, usize, RefinedCalibration)> = Vec::new();
+            let mut calibrations: Vec<(usize, usize, usize, us::GroupResult)> = Vec::new();
             for g in &groups.groups {
                 let used = g
                     .poses
@@ -626,17 +627,38 @@ pub fn run_study(
                     }),
                 }
             }
-            let figures = |rs: &ReconstructionSide, size: usize| -> Result<Vec<GroupFigures>> {
-                let poses = rs.tracked.camera_from_probe(v);
-                let estimates: Vec<_> = rs
+            // `same_rig`: the reconstruction is tracked by the rig that calibrated; then a bundle adjustment's rig
+            // tracks it (see `us::GroupResult`).
+            let figures = |rs: &ReconstructionSide,
+                           size: usize,
+                           same_rig: bool|
+             -> Result<Vec<GroupFigures>> {
+                let tracked_poses: Vec<Option<PoseEstimate>> = rs
                     .tracked
                     .poses
                     .iter()
-                    .map(|p| p.pose(v.tracking))
+                    .map(|p| p.pose(v.tracking).cloned())
                     .collect();
                 let mut out = Vec::new();
-                for (gs, gi, used, refined) in calibrations.iter().filter(|c| c.0 == size) {
+                for (gs, gi, used, group) in calibrations.iter().filter(|c| c.0 == size) {
+                    let refined = &group.refined;
                     let c = &refined.calibration;
+                    let retracked = match (&group.rig, same_rig) {
+                        (Some(rig), true) => Some(track::retrack(
+                            rig,
+                            &lab.models.marker,
+                            &rs.tracked.poses,
+                            v.tracking,
+                        )?),
+                        _ => None,
+                    };
+                    let pose_list = retracked.as_ref().unwrap_or(&tracked_poses);
+                    let estimates: Vec<Option<&PoseEstimate>> =
+                        pose_list.iter().map(|p| p.as_ref()).collect();
+                    let poses: Vec<Option<Isometry3<f64>>> = pose_list
+                        .iter()
+                        .map(|p| p.as_ref().map(|e| e.camera_from_probe))
+                        .collect();
                     let pts = pinhead::estimates(&rs.targets, &poses, c, v.sphere_offset);
                     let with_cov = CalibrationWithCovariance::from_refined(refined)
                         .map_err(|e| ExperimentError::stage("calibration covariance", e))?;
@@ -691,6 +713,7 @@ pub fn run_study(
                     (1u8, RigRole::Narrow, &rec_sides[0]),
                     (0, RigRole::Wide, &rec_sides[1]),
                 ] {
+                    let same_rig = track_role == cal_role;
                     cells.push(CellResult {
                         table,
                         calibration_rig: cal_role,
@@ -698,7 +721,7 @@ pub fn run_study(
                         camera_focus_mm: None,
                         size,
                         variant: v.name,
-                        groups: figures(rs, size)?,
+                        groups: figures(rs, size, same_rig)?,
                     });
                 }
             }
@@ -710,7 +733,7 @@ pub fn run_study(
                     camera_focus_mm: Some(focus),
                     size: p.table3_group_size,
                     variant: v.name,
-                    groups: figures(rs, p.table3_group_size)?,
+                    groups: figures(rs, p.table3_group_size, false)?,
                 });
             }
         }

@@ -70,3 +70,25 @@ pub fn track_frames(
         })
         .collect()
 }
+
+/// The poses of already tracked frames re-estimated by `method` from their corners with another calibration of the
+/// same rig (the bundle adjustment's, see `us::GroupResult`); `None` where it does not track.
+pub fn retrack(
+    rig: &StereoRig,
+    marker: &ProbeMarker,
+    frames: &[FramePoses],
+    method: PoseMethod,
+) -> Result<Vec<Option<PoseEstimate>>> {
+    let config = PoseConfig {
+        method,
+        ..PoseConfig::default()
+    };
+    frames
+        .iter()
+        .map(|f| {
+            let out = estimate_pose(rig, marker, &f.observations, &config)
+                .map_err(|e| ExperimentError::stage("tracking with the adjusted rig", e))?;
+            Ok(out.pose().cloned())
+        })
+        .collect()
+}

@@ -22,6 +22,7 @@
 //! A group whose solve fails (too few frames, a refinement that does not converge) gives its reason instead of a
 //! calibration; the study reports it and leaves the group out of its cells.
 
+use lusar_camera::StereoRig;
 use lusar_geometry::lsq::Loss;
 use lusar_models::{PhantomFiducials, ProbeMarker};
 use lusar_sim::{GreyFrame, Lab};
@@ -174,7 +175,23 @@ pub fn segment_wires(lab: &Lab, frames: &[GreyFrame]) -> Result<Vec<Option<WireE
 
 /// What a group's calibration gave: the calibration with its covariance (the in-plane refinement's own, or for the
 /// corresponding-point solution its covariance under the PRE3D model, `assess`), or why there is none.
-pub type GroupCalibration = std::result::Result<RefinedCalibration, String>;
+pub type GroupCalibration = std::result::Result<GroupResult, String>;
+
+/// A group's calibration, and for the bundle adjustment the rig it adjusted (which the calibration is consistent
+/// with: tracking with that rig's calibration as it was would undo part of what the adjustment corrected).
+#[derive(Clone, Debug)]
+pub struct GroupResult {
+    /// `probe_from_image` with its covariance.
+    pub refined: RefinedCalibration,
+    /// The bundle adjustment's rig.
+    pub rig: Option<StereoRig>,
+}
+
+impl From<RefinedCalibration> for GroupResult {
+    fn from(refined: RefinedCalibration) -> Self {
+        Self { refined, rig: None }
+    }
+}
 
 /// Calibrates `probe_from_image` from the frames `group` (indices into `echoes` and `probe_from_phantom`; frames
 /// without echoes or without a pose are left out); the reason instead when fewer than [`MIN_CALIBRATION_FRAMES`]
@@ -218,6 +235,7 @@ pub fn calibrate_group(
     Ok(match method {
         UsMethod::CorrespondingPoints => solve(&points)
             .and_then(|c| assess(&points, &c, ScaleModel::Known))
+            .map(GroupResult::from)
             .map_err(|e| e.to_string()),
         UsMethod::InPlane => {
             let start = match solve(&points) {
@@ -231,6 +249,7 @@ pub fn calibrate_group(
                 ScaleModel::Known,
                 Loss::Huber(IN_PLANE_HUBER_PX),
             )
+            .map(GroupResult::from)
             .map_err(|e| e.to_string())
         }
         UsMethod::Bundle => {
@@ -266,9 +285,17 @@ pub fn calibrate_group(
                 fiducial_sigma_px: context.fiducial_sigma_px,
                 ..JointOptions::default()
             };
-            calibrate_jointly(&input, &options)
-                .map(|j| j.calibration)
-                .map_err(|e| e.to_string())
+            match calibrate_jointly(&input, &options) {
+                Ok(j) => {
+                    let rig = StereoRig::new(j.rig.left, j.rig.right, j.rig.right_from_left)
+                        .map_err(|e| ExperimentError::stage(stage, e))?;
+                    Ok(GroupResult {
+                        refined: j.calibration,
+                        rig: Some(rig),
+                    })
+                }
+                Err(e) => Err(e.to_string()),
+            }
         }
     })
 }
