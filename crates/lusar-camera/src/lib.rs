@@ -31,7 +31,7 @@
 //!
 //! ## Modules
 //! [`intrinsics`] (the model and its parameters), [`distortion`], [`projection`] (with Jacobians), [`undistort`]
-//! (Newton inversion and maps), [`posed`] (the `View` for triangulation), [`stereo`], [`rectify`], [`formats`]
+//! (Newton inversion and maps), [`posed`] (the `View` for triangulation), [`stereo`], [`rectify`] (with [`valid_region`]: the valid pixels' outline, the distortion fold), [`formats`]
 //! (calibration records and their files: JSON, OpenCV and ROS YAML, point files; [`opencv_yaml`] is kept as a path),
 //! [`report`] (a calibration's residuals, coverage and uncertainty as report data; their PNG charts with the cargo
 //! feature `report`, off by default), [`calibration`] (mono and stereo calibration with parameter uncertainty).
@@ -56,6 +56,7 @@ pub mod rectify;
 pub mod report;
 pub mod stereo;
 pub mod undistort;
+pub mod valid_region;
 
 pub use calibration::{
     CalibrationView, MonoCalibration, MonoOptions, StereoCalibration, StereoOptions,
@@ -74,3 +75,4 @@ pub use projection::{CameraProjection, Matrix2x10, WorldProjection};
 pub use rectify::{Rectification, RectifyScaling};
 pub use stereo::{Side, StereoRig};
 pub use undistort::{PixelMap, UNDISTORT_TOLERANCE_PX};
+pub use valid_region::PixelRect;

@@ -20,7 +20,9 @@
 //! [`CameraModel::undistort_rectify_map`] is the analogue of OpenCV's `initUndistortRectifyMap`: for each pixel
 //! `(u, v)` of a new pinhole image with camera matrix `K'` and rotation `R = new_from_camera`, the source pixel in this
 //! camera's distorted image is `project(Rᵀ K'⁻¹ [u, v, 1]ᵀ)`. It needs no iteration. Entries whose ray cannot be
-//! projected (behind the camera, or beyond the fold) are `NaN` and [`PixelMap::get`] returns `None` for them.
+//! projected (behind the camera, or beyond the fold) are `NaN` and [`PixelMap::get`] returns `None` for them. Entries
+//! outside the source image are kept, as OpenCV keeps them (a remap's border rule may still use them);
+//! [`PixelMap::get_inside`] leaves them out.
 
 use nalgebra::{Matrix2, Matrix3, Point2, Point3, Rotation3, Vector2, Vector3};
 
@@ -65,6 +67,21 @@ impl PixelMap {
         } else {
             Some(e)
         }
+    }
+
+    /// The source pixel of output pixel `(u, v)` when it lies inside a `source_width x source_height` source image
+    /// (pixel centres `[0, width-1] x [0, height-1]`, so bilinear interpolation has all four neighbours); `None`
+    /// where [`PixelMap::get`] gives none or the source is outside.
+    pub fn get_inside(
+        &self,
+        u: u32,
+        v: u32,
+        source_width: u32,
+        source_height: u32,
+    ) -> Option<[f32; 2]> {
+        let e = self.get(u, v)?;
+        let inside = |x: f32, n: u32| x >= 0.0 && f64::from(x) <= f64::from(n) - 1.0;
+        (inside(e[0], source_width) && inside(e[1], source_height)).then_some(e)
     }
 }
 

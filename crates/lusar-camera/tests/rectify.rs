@@ -1,6 +1,6 @@
 //! Bouguet rectification on a synthetic rig: rows agree, Q reprojects, maps stay inside the source images.
 
-use lusar_camera::{CameraModel, Distortion, RectifyScaling, Side, StereoRig};
+use lusar_camera::{CameraModel, Distortion, PixelRect, RectifyScaling, Side, StereoRig};
 use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// Noise-free rectified corresponding points must share a row to this (pixels): undistortion converges to ~1e-13 px
@@ -133,7 +133,7 @@ fn rectified_rows_agree_and_q_reprojects() {
 }
 
 #[test]
-fn valid_only_maps_stay_inside_source_and_touch_its_border() {
+fn valid_only_maps_stay_inside_source_and_crop_no_more_than_needed() {
     let rig = rig();
     let rect = rig.rectify(RectifyScaling::ValidOnly).unwrap();
     let mut closest_to_border = f64::INFINITY;
@@ -170,11 +170,29 @@ fn valid_only_maps_stay_inside_source_and_touch_its_border() {
         }
     }
     println!("ValidOnly: closest map entry to the source border {closest_to_border:.2e} px");
-    // alpha = 0 crops no more than needed: some map entry reaches the source border
-    assert!(
-        closest_to_border < 1e-3,
-        "closest to border {closest_to_border} px"
-    );
+    // alpha = 0 crops no more than OpenCV's rule needs: the image just fits inside both cameras' inner rectangles (one
+    // side on one side of one; OpenCV's rectangle sides are independent, so the point that bounds a side may lie
+    // beyond the image's corner, and the map then keeps a fraction of a pixel from the source border). So both valid
+    // regions are the whole image, and the slightest wider view (alpha > 0) loses some of it.
+    let image = PixelRect {
+        x0: 0.0,
+        y0: 0.0,
+        x1: 639.0,
+        y1: 479.0,
+    };
+    for side in [Side::Left, Side::Right] {
+        assert_eq!(rect.valid_region(side).unwrap(), image, "{side:?}");
+    }
+    let wider = rig.rectify(RectifyScaling::Alpha(1e-3)).unwrap();
+    let lost = [Side::Left, Side::Right]
+        .iter()
+        .map(|s| {
+            let r = wider.valid_region(*s).unwrap();
+            r.x0.max(r.y0).max(image.x1 - r.x1).max(image.y1 - r.y1)
+        })
+        .fold(0.0, f64::max);
+    println!("alpha = 1e-3: the valid region loses up to {lost:.3e} px of the image");
+    assert!(lost > 0.0 && lost < 1.0, "lost {lost} px");
 }
 
 #[test]
