@@ -1,28 +1,15 @@
 //! Interop with a real peer: OpenCV's `cv2.FileStorage` reads the YAML we write (every value equal), and we read
 //! what it writes. Needs `LUSAR_PYTHON` (a python with opencv-python-headless and numpy); prints SKIP without it.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+
+use std::path::PathBuf;
 
 use lusar_camera::formats::matrix::row_major;
 use lusar_camera::formats::{CalibratedCamera, CalibratedRig};
 use lusar_camera::{CameraModel, Distortion, RectifyScaling, StereoRig};
 use nalgebra::{Isometry3, Matrix3, SVector, Translation3, UnitQuaternion, Vector3};
 use serde_json::{Value, json};
-
-fn python() -> Option<PathBuf> {
-    match std::env::var_os("LUSAR_PYTHON") {
-        Some(p) => Some(PathBuf::from(p)),
-        None => {
-            println!("SKIP: OpenCV interop needs a python with cv2 (set LUSAR_PYTHON)");
-            None
-        }
-    }
-}
-
-fn script() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/opencv_interop.py")
-}
 
 fn dir(name: &str) -> PathBuf {
     lusar_testdata::scratch(name)
@@ -62,24 +49,9 @@ fn rows<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> Val
     json!(v.chunks(C).map(|r| r.to_vec()).collect::<Vec<_>>())
 }
 
-fn run(py: &Path, args: &[&str]) -> String {
-    let out = Command::new(py)
-        .arg(script())
-        .args(args)
-        .output()
-        .expect("run LUSAR_PYTHON");
-    assert!(
-        out.status.success(),
-        "python failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
 #[test]
 fn cv2_reads_what_we_write() {
-    let Some(py) = python() else { return };
+    let Some(py) = common::python() else { return };
     let d = dir("interop_write");
     let cam = camera(0.0);
     let cam_path = d.join("camera.yml");
@@ -127,17 +99,17 @@ fn cv2_reads_what_we_write() {
     });
     let exp_path = d.join("expected.json");
     std::fs::write(&exp_path, serde_json::to_string(&expected).unwrap()).unwrap();
-    let out = run(&py, &["check", exp_path.to_str().unwrap()]);
+    let out = common::run_interop(&py, &["check", exp_path.to_str().unwrap()]);
     println!("{}", out.trim());
     assert!(out.contains(" values equal"));
 }
 
 #[test]
 fn we_read_what_cv2_writes() {
-    let Some(py) = python() else { return };
+    let Some(py) = common::python() else { return };
     let d = dir("interop_read");
     let (cam_path, rig_path) = (d.join("camera.yml"), d.join("rig.yml"));
-    let out = run(
+    let out = common::run_interop(
         &py,
         &[
             "write",

@@ -49,3 +49,33 @@ pub fn median(values: &[f64]) -> f64 {
         0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
+
+/// The python with OpenCV for interop tests (`LUSAR_PYTHON`, which `.ci/run` points at its venv); `None` after
+/// printing `SKIP` when it is unset.
+pub fn python() -> Option<std::path::PathBuf> {
+    match std::env::var_os("LUSAR_PYTHON") {
+        Some(p) => Some(std::path::PathBuf::from(p)),
+        None => {
+            println!("SKIP: OpenCV interop needs a python with cv2 (set LUSAR_PYTHON)");
+            None
+        }
+    }
+}
+
+/// Runs `tests/python/opencv_interop.py` with `args` and returns its stdout; fails the test if it fails.
+pub fn run_interop(py: &std::path::Path, args: &[&str]) -> String {
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/opencv_interop.py");
+    let out = std::process::Command::new(py)
+        .arg(script)
+        .args(args)
+        .output()
+        .expect("run LUSAR_PYTHON");
+    assert!(
+        out.status.success(),
+        "python failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
