@@ -75,4 +75,4 @@ pub use projection::{CameraProjection, Matrix2x10, WorldProjection};
 pub use rectify::{Rectification, RectifyScaling};
 pub use stereo::{Side, StereoRig};
 pub use undistort::{PixelMap, UNDISTORT_TOLERANCE_PX};
-pub use valid_region::PixelRect;
+pub use valid_region::{PIXEL_ROI_ROUNDING_PX, PixelRect};

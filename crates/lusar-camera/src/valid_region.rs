@@ -15,8 +15,12 @@
 //!
 //! - **border samples:** points of the four image edges whose undistortion converges (a sample beyond the fold
 //!   fails to undistort and is left out, never an error), each labelled with its edge (a corner with both);
-//! - **fold samples:** the fold curve `distort(r_f (cos θ, sin θ))` where it falls inside the image. Their undistorted
-//!   points are known without iterating: `r_f (cos θ, sin θ)` itself.
+//! - **fold samples:** the fold curve `distort(r_f (cos θ, sin θ))` where it falls inside the image, with the points
+//!   where it crosses the image border found by bisection on `θ`. Their undistorted points are known without
+//!   iterating: `r_f (cos θ, sin θ)` itself. The crossings matter: just inside the fold undistortion is so
+//!   ill-conditioned (`dr/dr_d → ∞`) that border pixels within ~1e-3 of `r_d(r_f)` may not converge and are left
+//!   out, although their undistorted points run far (pixels, in the rectified image) towards the crossing; along
+//!   an image edge the undistorted coordinates grow monotonically towards the fold, so the crossing bounds them.
 //!
 //! Each sample's ray `(x, 1)` is rotated into the new camera (`R = new_from_camera`) and kept as the normalised point
 //! `b = (X/Z, Y/Z)` when `Z > 0`.
@@ -45,6 +49,13 @@ pub(crate) const BORDER_SAMPLES_PER_PIXEL: u32 = 4;
 /// distance from the principal point to an image corner: beyond that it is wholly outside the image (tangential
 /// distortion moves it by far less than the image size).
 const FOLD_SEARCH_FACTOR: f64 = 2.0;
+
+/// Bisection steps for a point where the fold curve crosses the image border: 2⁻⁵⁰ of a 1/4 px sample step.
+const FOLD_CROSSING_BISECTIONS: usize = 50;
+
+/// A valid region's side this close to a pixel centre counts that pixel in ([`PixelRect::pixel_roi`]): at `alpha =
+/// 0` a side lies on the image's border up to the rounding of `c + f b` (~1e-13 px).
+pub const PIXEL_ROI_ROUNDING_PX: f64 = 1e-9;
 
 /// Which part of the outline a sample comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -136,18 +147,39 @@ fn fold_samples(
     let perimeter_px = std::f64::consts::TAU * fold_px.max(1.0);
     // fold_px < 2 x the image diagonal, so n is at most ~ 4π diagonal x 4: tens of thousands of samples.
     let n = (perimeter_px * f64::from(BORDER_SAMPLES_PER_PIXEL)).ceil() as usize;
-    for i in 0..n {
-        let theta = std::f64::consts::TAU * i as f64 / n as f64;
-        let x = Vector2::new(r_f * theta.cos(), r_f * theta.sin());
-        let p = camera.pixel_from_normalised(&x);
-        if !(p.x >= 0.0 && p.y >= 0.0 && p.x <= w && p.y <= h) {
-            continue;
-        }
+    let point = |theta: f64| Vector2::new(r_f * theta.cos(), r_f * theta.sin());
+    let inside = |theta: f64| {
+        let p = camera.pixel_from_normalised(&point(theta));
+        p.x >= 0.0 && p.y >= 0.0 && p.x <= w && p.y <= h
+    };
+    let mut push = |x: Vector2<f64>| {
         if let Some(b) = in_front(new_from_camera, Vector3::new(x.x, x.y, 1.0)) {
             samples.push(OutlineSample {
                 b,
                 edge: Edge::Fold,
             });
+        }
+    };
+    let theta_at = |i: usize| std::f64::consts::TAU * i as f64 / n as f64;
+    for i in 0..n {
+        let (t0, t1) = (theta_at(i), theta_at(i + 1));
+        let (in0, in1) = (inside(t0), inside(t1));
+        if in0 {
+            push(point(t0));
+        }
+        if in0 != in1 {
+            // The fold leaves (or enters) the image between the two samples: that vertex of the valid region is an
+            // extreme of the outline, so it is found exactly rather than to a sample spacing.
+            let (mut a, mut b) = if in0 { (t0, t1) } else { (t1, t0) };
+            for _ in 0..FOLD_CROSSING_BISECTIONS {
+                let mid = 0.5 * (a + b);
+                if inside(mid) {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+            }
+            push(point(a));
         }
     }
 }
@@ -182,13 +214,15 @@ impl PixelRect {
     }
 
     /// The whole pixel columns and rows inside the rectangle as OpenCV's `Rect` `(x, y, width, height)`: the first
-    /// column is `ceil(x0)`, the last `floor(x1)` (and so for rows); `None` when no pixel centre is inside.
+    /// column is `ceil(x0)`, the last `floor(x1)` (and so for rows; a side within [`PIXEL_ROI_ROUNDING_PX`] of a
+    /// pixel centre counts that pixel in); `None` when no pixel centre is inside.
     pub fn pixel_roi(&self) -> Option<(u32, u32, u32, u32)> {
+        let e = PIXEL_ROI_ROUNDING_PX;
         let (c0, c1, r0, r1) = (
-            self.x0.ceil(),
-            self.x1.floor(),
-            self.y0.ceil(),
-            self.y1.floor(),
+            (self.x0 - e).ceil(),
+            (self.x1 + e).floor(),
+            (self.y0 - e).ceil(),
+            (self.y1 + e).floor(),
         );
         if !(c0 >= 0.0 && r0 >= 0.0 && c1 >= c0 && r1 >= r0 && c1 < f64::from(u32::MAX)) {
             return None;
@@ -355,5 +389,12 @@ mod tests {
             y1: 4.9,
         };
         assert_eq!(e.pixel_roi(), None);
+        let rounded = PixelRect {
+            x0: 3e-14,
+            y0: -2e-13,
+            x1: 639.0 - 1e-13,
+            y1: 479.0,
+        };
+        assert_eq!(rounded.pixel_roi(), Some((0, 0, 640, 480)));
     }
 }
