@@ -181,7 +181,11 @@ fn valid_only_maps_stay_inside_source_and_crop_no_more_than_needed() {
         y1: 479.0,
     };
     for side in [Side::Left, Side::Right] {
-        assert_eq!(rect.valid_region(side).unwrap(), image, "{side:?}");
+        assert_eq!(
+            rect.valid_region(side).unwrap().pixel_roi(),
+            Some((0, 0, 640, 480)),
+            "{side:?}"
+        );
     }
     let wider = rig.rectify(RectifyScaling::Alpha(1e-3)).unwrap();
     let lost = [Side::Left, Side::Right]

@@ -145,8 +145,14 @@ fn camera_record(
 
 impl StereoCalibration {
     /// The record to store: both cameras with their σ and covariance (from the joint solve), `right_from_left`
-    /// with its 6x6 covariance, the stereo RMS and, if `rectify`, Bouguet's rectification (OpenCV's `alpha = 0`).
-    pub fn to_record(&self, provenance: impl Into<String>, rectify: bool) -> Result<CalibratedRig> {
+    /// with its 6x6 covariance, the stereo RMS and, with `rectify`, Bouguet's rectification scaled that way (OpenCV's
+    /// `alpha`; [`RectifyScaling::ValidOnly`] is its `alpha = 0`). Pixels beyond either camera's distortion fold are
+    /// left out of the rectified images ([`crate::rectify`]), never an error.
+    pub fn to_record(
+        &self,
+        provenance: impl Into<String>,
+        rectify: Option<RectifyScaling>,
+    ) -> Result<CalibratedRig> {
         let provenance = provenance.into();
         let used = self.views.iter().filter(|v| v.used).count();
         let pose_covariance: PoseCovariance = self
@@ -158,10 +164,9 @@ impl StereoCalibration {
             sigmas[i] = self.rotation_std[i];
             sigmas[3 + i] = self.translation_std[i];
         }
-        let rectification = if rectify {
-            Some(self.rig()?.rectify(RectifyScaling::ValidOnly)?)
-        } else {
-            None
+        let rectification = match rectify {
+            Some(scaling) => Some(self.rig()?.rectify(scaling)?),
+            None => None,
         };
         Ok(CalibratedRig {
             left: camera_record(

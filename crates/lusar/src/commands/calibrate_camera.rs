@@ -12,7 +12,7 @@ use lusar_camera::calibration::{
 use lusar_camera::formats::CalibrationFormat;
 use lusar_camera::formats::points::PointViews;
 use lusar_camera::report::write_report;
-use lusar_camera::{CalibratedCamera, CalibratedRig, CameraError, RosCameraInfo};
+use lusar_camera::{CalibratedCamera, CalibratedRig, CameraError, RectifyScaling, RosCameraInfo};
 use lusar_geometry::stats::median;
 use lusar_vision::calibration_views::{
     ImageDetection, detect_in_image, mono_views, stereo_views as pair_views, view_name,
@@ -494,7 +494,10 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
         env!("CARGO_PKG_VERSION")
     );
     let record: CalibratedRig = calibration
-        .to_record(provenance, !args.no_rectify)
+        .to_record(
+            provenance,
+            (!args.no_rectify).then_some(RectifyScaling::ValidOnly),
+        )
         .map_err(|e| anyhow::Error::from(e).context("rectification"))
         .job_failed()?;
     if let Some(dir) = &common.report {
