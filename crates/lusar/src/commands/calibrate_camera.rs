@@ -12,7 +12,10 @@ use lusar_camera::calibration::{
 use lusar_camera::formats::CalibrationFormat;
 use lusar_camera::formats::points::PointViews;
 use lusar_camera::report::write_report;
-use lusar_camera::{CalibratedCamera, CalibratedRig, CameraError, RectifyScaling, RosCameraInfo};
+use lusar_camera::{
+    CalibratedCamera, CalibratedRig, CameraError, CameraModel, Rectification, RectifyScaling,
+    RosCameraInfo, Side,
+};
 use lusar_geometry::stats::median;
 use lusar_vision::calibration_views::{
     ImageDetection, detect_in_image, mono_views, stereo_views as pair_views, view_name,
@@ -424,6 +427,53 @@ struct StereoSummary {
     sigma_t: Option<[f64; 3]>,
     epipolar_median_px: f64,
     epipolar_max_px: f64,
+    /// The stored rectification's scaling and valid regions (absent with --no-rectify).
+    rectification: Option<RectificationOut>,
+}
+
+/// What the summary says about the rectification.
+#[derive(Serialize)]
+struct RectificationOut {
+    /// OpenCV's alpha it was scaled with.
+    alpha: f64,
+    /// Focal length of the rectified images (px).
+    f: f64,
+    /// Their common principal point (px).
+    cx: f64,
+    cy: f64,
+    /// The rectangles `[x0, y0, x1, y1]` (px, pixel centres) of rectified pixels with a valid source, per image.
+    valid_left: [f64; 4],
+    valid_right: [f64; 4],
+    /// Image corners (of 4) beyond each camera's distortion fold: they have no undistorted point.
+    corners_beyond_fold: [usize; 2],
+}
+
+/// The image corners of a camera that do not undistort (beyond its distortion fold).
+fn corners_beyond_fold(c: &CameraModel) -> usize {
+    let (w, h) = (f64::from(c.width() - 1), f64::from(c.height() - 1));
+    [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
+        .iter()
+        .filter(|(u, v)| c.undistort(&nalgebra::Point2::new(*u, *v)).is_err())
+        .count()
+}
+
+fn rectification_out(r: &Rectification, alpha: f64) -> Result<RectificationOut, Failure> {
+    let region = |side| -> Result<[f64; 4], Failure> {
+        let v = r
+            .valid_region(side)
+            .map_err(|e| anyhow::Error::from(e).context("rectification"))
+            .job_failed()?;
+        Ok([v.x0, v.y0, v.x1, v.y1])
+    };
+    Ok(RectificationOut {
+        alpha,
+        f: r.new_k[(0, 0)],
+        cx: r.new_k[(0, 2)],
+        cy: r.new_k[(1, 2)],
+        valid_left: region(Side::Left)?,
+        valid_right: region(Side::Right)?,
+        corners_beyond_fold: [corners_beyond_fold(&r.left), corners_beyond_fold(&r.right)],
+    })
 }
 
 type StereoInput = (
@@ -479,6 +529,12 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
             "--ros needs the rectification (its R and P matrices); drop --no-rectify"
         )));
     }
+    if !(0.0..=1.0).contains(&args.alpha) {
+        return Err(Failure::BadInput(anyhow!(
+            "--alpha must be in [0, 1] (0: only rectified pixels with a source, 1: every source pixel), got {}",
+            args.alpha
+        )));
+    }
     check_outputs(common, &["_left", "_right"])?;
     let mono = mono_options(common)?;
     let (left, right, (w, h), given) = stereo_views(args)?;
@@ -496,7 +552,7 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
     let record: CalibratedRig = calibration
         .to_record(
             provenance,
-            (!args.no_rectify).then_some(RectifyScaling::ValidOnly),
+            (!args.no_rectify).then_some(RectifyScaling::Alpha(args.alpha)),
         )
         .map_err(|e| anyhow::Error::from(e).context("rectification"))
         .job_failed()?;
@@ -553,7 +609,22 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
         sigma_t: record.pose_sigmas.map(|s| [s[3], s[4], s[5]]),
         epipolar_median_px: calibration.epipolar.median_px,
         epipolar_max_px: calibration.epipolar.max_px,
+        rectification: record
+            .rectification
+            .as_ref()
+            .map(|r| rectification_out(r, args.alpha))
+            .transpose()?,
     };
+    if let Some(r) = &summary.rectification {
+        for (side, n) in ["left", "right"].iter().zip(r.corners_beyond_fold) {
+            if n > 0 {
+                eprintln!(
+                    "note: {n} of the {side} image's corners lie beyond the fitted distortion's fold (no undistorted \
+                     point); the rectification leaves them out"
+                );
+            }
+        }
+    }
     if common.out.json {
         say!(
             "{}",
@@ -590,6 +661,19 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
             summary.epipolar_median_px,
             summary.epipolar_max_px
         );
+        if let Some(r) = &summary.rectification {
+            let rect =
+                |v: [f64; 4]| format!("[{:.1}, {:.1}] x [{:.1}, {:.1}]", v[0], v[2], v[1], v[3]);
+            say!(
+                "rectification (alpha {}): f {:.2} px, principal point ({:.2}, {:.2}); valid region left {}, right {}",
+                r.alpha,
+                r.f,
+                r.cx,
+                r.cy,
+                rect(r.valid_left),
+                rect(r.valid_right)
+            );
+        }
     }
     Ok(())
 }
