@@ -454,11 +454,14 @@ pub struct StereoCalibrationArgs {
     /// Do not compute and store the rectification (R1 R2 P1 P2 Q).
     #[arg(long)]
     pub no_rectify: bool,
-    /// How much of the images the rectification keeps, OpenCV's stereoRectify alpha in [0, 1]: 0 zooms in until every
-    /// rectified pixel of both images has a valid source pixel (some source pixels are cropped); 1 zooms out until
-    /// every valid source pixel of both is kept (some rectified pixels are black); values between interpolate the
-    /// focal length. Pixels beyond a camera's distortion fold (where the fitted distortion stops increasing with the
-    /// radius, as at a wide-angle scope's corners) are never valid: they are left out, not an error.
+    /// How much of the images the rectification keeps: OpenCV's stereoRectify alpha in [0, 1] (0: only rectified
+    /// pixels with a valid source, 1: every valid source pixel).
+    ///
+    /// 0 zooms in until every rectified pixel of both images has a valid source pixel (some source pixels are
+    /// cropped); 1 zooms out until every valid source pixel of both is kept (some rectified pixels are black); values
+    /// between interpolate the focal length. Pixels beyond a camera's distortion fold (where the fitted distortion
+    /// stops increasing with the radius, as at a wide-angle scope's corners) are never valid: they are left out, not
+    /// an error. See docs/conventions.md, "Rectification".
     #[arg(
         long,
         value_name = "A",
