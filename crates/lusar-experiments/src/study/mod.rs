@@ -22,6 +22,7 @@
 //! and RMS per-frame distance from the truth and the mean error per camera axis (x, y, depth), as
 //! `lusar_ultrasound::point_target::point_statistics` defines them. A cell is the mean ± SD over its groups.
 
+pub mod bound;
 pub mod budget;
 pub mod capture;
 pub mod config;
@@ -42,8 +43,8 @@ use lusar_geometry::transform::difference;
 use lusar_sim::lab::seed_for;
 use lusar_sim::nwire_phantom::pinhead_centre;
 use lusar_sim::{Job, Kind, Lab, Models};
-use lusar_tracking::PoseEstimate;
 use lusar_tracking::phantom_registration::PhantomPose;
+use lusar_tracking::{PoseEstimate, PoseMethod};
 use lusar_ultrasound::calibration::RigPrior;
 use lusar_ultrasound::nwire::NWireGeometry;
 use lusar_ultrasound::point_target::CalibrationWithCovariance;
@@ -149,6 +150,10 @@ pub struct GroupFigures {
     /// The RMS error of the mean estimate that the stages' own covariances predict (mm, `sqrt(trace Σ̄)`, see
     /// `pinhead::predicted_mean_covariance`): to set beside the actual error over trials.
     pub predicted_rms_mm: Option<f64>,
+    /// lusar's estimators with stereo-reprojection tracking: the RMS error of the mean estimate (mm,
+    /// `sqrt(trace Σ)`) that the first-order bound with the rig, the phantom and the marker poses predicts
+    /// (`bound::mean_covariance`).
+    pub bound_rms_mm: Option<f64>,
     /// The first group of each size only (to keep files small): each estimate's error against the truth, camera
     /// x, y, depth (mm), in frame order.
     pub frame_errors_truth_mm: Option<Vec<[f64; 3]>>,
@@ -338,6 +343,9 @@ impl CalibrationSide {
 /// A reconstruction part as one rig tracked it with one calibration, and its reference.
 struct ReconstructionSide {
     tracked: Tracked,
+    /// The calibration that tracked it, and its covariance.
+    rig: StereoRig,
+    rig_covariance: nalgebra::DMatrix<f64>,
     reference: Point3<f64>,
     truth: Point3<f64>,
     targets: Vec<Option<pinhead::PinheadEcho>>,
@@ -510,7 +518,12 @@ pub fn run_study(
     )?;
     let rec_targets = pinhead::segment_pinheads(&lab, &rec.us)?;
     let mut rec_sides = Vec::new();
-    for (view, rig) in rec.views.iter().zip([&narrow_rig, &wide_rig]) {
+    for ((view, rig), rc) in rec
+        .views
+        .iter()
+        .zip([&narrow_rig, &wide_rig])
+        .zip(&rig_cals)
+    {
         let truth = true_camera_from_phantom(view)? * pin;
         let reference = pinhead::reference(
             &true_rig(view)?,
@@ -529,6 +542,8 @@ pub fn run_study(
         tracking.extend(tracked.summary(view, "reconstruction", &view.plan.rig.name));
         rec_sides.push(ReconstructionSide {
             tracked,
+            rig: rig.clone(),
+            rig_covariance: rc.calibration.covariance.clone(),
             reference,
             truth,
             targets: rec_targets.clone(),
@@ -561,9 +576,9 @@ pub fn run_study(
         &mut rng(seed, "clicks/pinhead/refocused"),
     )?;
     let mut foc_sides = Vec::new();
-    for (rig, name) in [
-        (&narrow_rig, &p.narrow_rig),
-        (&refocused_rig, &p.refocused_rig),
+    for (rig, name, rc) in [
+        (&narrow_rig, &p.narrow_rig, &rig_cals[0]),
+        (&refocused_rig, &p.refocused_rig, &rig_cals[2]),
     ] {
         let poses = track_frames(
             rig,
@@ -575,6 +590,8 @@ pub fn run_study(
         tracking.extend(tracked.summary(foc_view, "refocused", name));
         foc_sides.push(ReconstructionSide {
             tracked,
+            rig: rig.clone(),
+            rig_covariance: rc.calibration.covariance.clone(),
             reference: foc_reference,
             truth: foc_truth,
             targets: foc_targets.clone(),
@@ -669,6 +686,28 @@ pub fn run_study(
                         v.sphere_offset,
                         elevation_sd_mm,
                     )?;
+                    let bound = if v.tracking == PoseMethod::StereoReprojection {
+                        let (rig, shared) = match (&group.rig, &group.joint_covariance, same_rig) {
+                            (Some(r), Some(j), true) => (r, bound::Shared::Joint(j)),
+                            _ => (
+                                &rs.rig,
+                                bound::Shared::Independent(&refined.covariance, &rs.rig_covariance),
+                            ),
+                        };
+                        bound::mean_covariance(
+                            &rs.targets,
+                            &estimates,
+                            &rs.tracked.poses,
+                            rig,
+                            &lab.models.marker,
+                            c,
+                            &shared,
+                            v.sphere_offset,
+                            elevation_sd_mm,
+                        )
+                    } else {
+                        None
+                    };
                     if pts.is_empty() {
                         continue;
                     }
@@ -694,6 +733,7 @@ pub fn run_study(
                         ],
                         reference_error_mm: (rs.reference - rs.truth).norm(),
                         predicted_rms_mm: predicted.map(|c| c.trace().max(0.0).sqrt()),
+                        bound_rms_mm: bound.map(|c| c.trace().max(0.0).sqrt()),
                         frame_errors_truth_mm: (*gi == 0).then(|| {
                             pts.iter()
                                 .map(|q| {

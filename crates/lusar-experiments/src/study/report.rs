@@ -447,18 +447,20 @@ pub fn trials_markdown(t: &TrialsResult) -> String {
     }
     s.push_str(
         "## Reported uncertainty against the error (accuracy against the truth, RMS over groups and trials, mm)\n\n\
-         | cell | paper's method: actual | predicted | lusar's best: actual | predicted |\n\
-         | --- | --- | --- | --- | --- |\n",
+         | cell | paper's method: actual | predicted | lusar's best: actual | predicted | bound with the nuisances |\n\
+         | --- | --- | --- | --- | --- | --- |\n",
     );
     for c in t.cells.iter().filter(|c| c.figure == Figure::AccuracyTruth) {
         if let Some([pm, best]) = c.uncertainty {
             s.push_str(&format!(
-                "| {} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
+                "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {} |\n",
                 key_label(&c.key),
                 pm.actual_rms_mm,
                 pm.predicted_rms_mm,
                 best.actual_rms_mm,
-                best.predicted_rms_mm
+                best.predicted_rms_mm,
+                best.bound_rms_mm
+                    .map_or_else(|| "—".to_string(), |b| format!("{b:.2}"))
             ));
         }
     }

@@ -140,10 +140,14 @@ pub struct UncertaintyCheck {
     pub actual_rms_mm: f64,
     /// RMS of the predicted `sqrt(trace Σ̄)` over the same groups (mm).
     pub predicted_rms_mm: f64,
+    /// RMS of the first-order bound with the nuisances (`GroupFigures::bound_rms_mm`) over the groups that have
+    /// it (mm); `None` when none has (the paper's tracking).
+    pub bound_rms_mm: Option<f64>,
 }
 
 fn uncertainty_check(trials: &[StudyResult], key: &CellKey, variant: &str) -> UncertaintyCheck {
     let (mut actual, mut predicted, mut n) = (0.0, 0.0, 0usize);
+    let (mut bound, mut nb) = (0.0, 0usize);
     for r in trials {
         let Some(c) = r.cell(
             key.table,
@@ -160,12 +164,17 @@ fn uncertainty_check(trials: &[StudyResult], key: &CellKey, variant: &str) -> Un
                 predicted += p * p;
                 n += 1;
             }
+            if let Some(b) = g.bound_rms_mm {
+                bound += b * b;
+                nb += 1;
+            }
         }
     }
     let n = n.max(1) as f64;
     UncertaintyCheck {
         actual_rms_mm: (actual / n).sqrt(),
         predicted_rms_mm: (predicted / n).sqrt(),
+        bound_rms_mm: (nb > 0).then(|| (bound / nb as f64).sqrt()),
     }
 }
 

@@ -28,6 +28,7 @@ use lusar_models::{PhantomFiducials, ProbeMarker};
 use lusar_sim::{GreyFrame, Lab};
 use lusar_tracking::PoseMethod;
 use lusar_tracking::phantom_registration::PhantomPose;
+use lusar_ultrasound::calibration::joint::RIG_PARAMETERS;
 use lusar_ultrasound::calibration::{
     FrameEchoes, JointFrame, JointInput, JointOptions, RefinedCalibration, RigPrior, ScaleModel,
     StereoPixel, WirePoint, assess, calibrate_jointly, refine_in_plane, solve_known_spacing,
@@ -35,7 +36,7 @@ use lusar_ultrasound::calibration::{
 };
 use lusar_ultrasound::nwire::NWireGeometry;
 use lusar_ultrasound::segmentation::Segmenter;
-use nalgebra::{Isometry3, Point2};
+use nalgebra::{DMatrix, Isometry3, Point2};
 
 use crate::study::track::FramePoses;
 
@@ -185,11 +186,18 @@ pub struct GroupResult {
     pub refined: RefinedCalibration,
     /// The bundle adjustment's rig.
     pub rig: Option<StereoRig>,
+    /// The bundle adjustment's joint covariance of `[ψ (6), rig (26)]` (the rig in its calibration covariance's
+    /// layout), for `bound`.
+    pub joint_covariance: Option<DMatrix<f64>>,
 }
 
 impl From<RefinedCalibration> for GroupResult {
     fn from(refined: RefinedCalibration) -> Self {
-        Self { refined, rig: None }
+        Self {
+            refined,
+            rig: None,
+            joint_covariance: None,
+        }
     }
 }
 
@@ -289,9 +297,14 @@ pub fn calibrate_group(
                 Ok(j) => {
                     let rig = StereoRig::new(j.rig.left, j.rig.right, j.rig.right_from_left)
                         .map_err(|e| ExperimentError::stage(stage, e))?;
+                    let keep: Vec<usize> = (0..6).chain(12..12 + RIG_PARAMETERS).collect();
+                    let joint = DMatrix::from_fn(keep.len(), keep.len(), |r, c| {
+                        j.covariance[(keep[r], keep[c])]
+                    });
                     Ok(GroupResult {
                         refined: j.calibration,
                         rig: Some(rig),
+                        joint_covariance: Some(joint),
                     })
                 }
                 Err(e) => Err(e.to_string()),
