@@ -63,6 +63,12 @@ use track::{FramePoses, track_frames};
 use us::{WireEchoes, calibrate_group, segment_wires};
 use variant::{FiducialMethod, VARIANTS, Variant};
 
+/// The detected fiducials' σ (px per axis) in the bundle adjustment: a blob centroid is good to ~0.05 px on clean
+/// discs (`lusar_tracking::phantom_registration`'s note). The registration's own covariance uses a cautious 0.3 px
+/// that covers hand-picked centres too; weighted by that, the adjustment let the echoes' small biases move the
+/// phantom (wide / wide 0.31 mm against 0.22 mm with 0.05 px, seeds 1-4).
+const DETECTED_FIDUCIAL_SIGMA_PX: f64 = 0.05;
+
 /// The stages, in order, for progress reports.
 pub const STAGES: [&str; 8] = [
     "calibrating the rigs",
@@ -614,7 +620,10 @@ pub fn run_study(
                 &lab.models.marker,
                 fiducials,
                 registration,
-                registration.sigma_px,
+                match v.fiducials {
+                    FiducialMethod::Clicked => registration.sigma_px,
+                    FiducialMethod::Detected => DETECTED_FIDUCIAL_SIGMA_PX,
+                },
                 &side.tracked.poses,
                 v.tracking,
             );
