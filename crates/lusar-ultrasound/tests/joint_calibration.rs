@@ -9,46 +9,14 @@ use lusar_ultrasound::calibration::joint::check_echo_jacobian;
 use lusar_ultrasound::calibration::{
     JointFrame, JointInput, JointOptions, RigPrior, StereoPixel, UsCalibration, calibrate_jointly,
 };
-use lusar_ultrasound::config::phantom::{NWirePattern, PhantomDefinition, Wire};
+use lusar_ultrasound::config::phantom::PhantomDefinition;
 use nalgebra::{DMatrix, Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-fn wire(f: [f64; 3], b: [f64; 3]) -> Wire {
-    Wire {
-        id: None,
-        name: String::new(),
-        front: Point3::from(f),
-        back: Point3::from(b),
-    }
-}
-
-/// The fCal 1.2 phantom's three Ns (mm).
-fn phantom() -> PhantomDefinition {
-    let n = |z: f64, d: ([f64; 2], [f64; 2]), x1: f64, x3: f64| NWirePattern {
-        wires: [
-            wire([x1, 0.0, z], [x1, 40.0, z]),
-            wire([d.0[0], d.0[1], z], [d.1[0], d.1[1], z]),
-            wire([x3, 0.0, z], [x3, 40.0, z]),
-        ],
-    };
-    PhantomDefinition {
-        patterns: vec![
-            n(10.0, ([40.0, 0.0], [25.0, 40.0]), 20.0, 45.0),
-            n(5.0, ([25.0, 0.0], [45.0, 40.0]), 20.0, 50.0),
-            n(0.0, ([45.0, 0.0], [25.0, 40.0]), 20.0, 50.0),
-        ],
-        ..PhantomDefinition::default()
-    }
-}
-
-fn iso(w: [f64; 3], t: [f64; 3]) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(t[0], t[1], t[2]),
-        UnitQuaternion::from_rotation_matrix(&rotation_from_vector(&Vector3::from(w))),
-    )
-}
+mod common;
+use common::{iso, phantom};
 
 const SPACING: [f64; 2] = [0.1, 0.1];
 
