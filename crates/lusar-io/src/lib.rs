@@ -9,6 +9,12 @@
 //! existence check is the fallback). Temporary names are `.{name}.tmp-{pid}-{n}`, unique per process and call,
 //! so concurrent writers (threads of one process, or several processes) never share one.
 //!
+//! ## Interruption
+//! Every temporary file in flight is listed in a process-wide registry from just before it is created until it is
+//! moved into place or removed. [`remove_temporaries`] deletes every listed file and refuses writes from then on;
+//! a program's SIGINT/SIGTERM handler calls it before exiting, so an interrupted run leaves no `.name.tmp-*` behind
+//! (this crate installs no handler itself: that is the program's choice).
+//!
 //! ## Causes
 //! [`Cause`]: another library's error kept as the source of an error enum that must stay `Clone + PartialEq`.
 //!
@@ -33,7 +39,8 @@ pub use cause::Cause;
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufWriter, ErrorKind, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Mutex, MutexGuard};
 
 /// Why a file could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -73,6 +80,52 @@ impl WriteError {
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// Temporary files in flight (created and not yet moved into place or removed).
+static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// Set by [`remove_temporaries`]: no temporary file is created after it.
+static STOPPED: AtomicBool = AtomicBool::new(false);
+
+/// The registry, even if a thread panicked while holding it (a list of paths cannot be left inconsistent).
+fn live() -> MutexGuard<'static, Vec<PathBuf>> {
+    LIVE.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Creates the temporary file `tmp` and lists it, in one step under the registry's lock, so that
+/// [`remove_temporaries`] sees every temporary file that exists. Refused once writes have been stopped.
+fn create_listed(tmp: &Path) -> std::io::Result<File> {
+    let mut list = live();
+    if STOPPED.load(Ordering::SeqCst) {
+        return Err(std::io::Error::new(
+            ErrorKind::Interrupted,
+            "interrupted: no more files are written",
+        ));
+    }
+    let file = OpenOptions::new().write(true).create_new(true).open(tmp)?;
+    list.push(tmp.to_path_buf());
+    Ok(file)
+}
+
+/// Takes `tmp` off the registry (it was moved into place or removed).
+fn unlist(tmp: &Path) {
+    live().retain(|p| p != tmp);
+}
+
+/// Removes every temporary file in flight and stops further writes (each is refused with an `Interrupted` I/O
+/// error); returns how many files were removed. For a signal handler: call it, then end the process. A write
+/// whose temporary is removed under it fails at its final step (the rename or link finds no file), so no
+/// half-written file can reach its final name.
+pub fn remove_temporaries() -> usize {
+    let mut list = live();
+    STOPPED.store(true, Ordering::SeqCst);
+    let mut removed = 0;
+    for p in list.drain(..) {
+        if fs::remove_file(&p).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 fn temp_path(target: &Path) -> Result<PathBuf, WriteError> {
     let name = target.file_name().ok_or_else(|| WriteError::NotAFile {
         path: target.to_path_buf(),
@@ -99,6 +152,24 @@ pub fn write_atomic_with(
     overwrite: bool,
     write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> Result<(), WriteError> {
+    if !overwrite && target.exists() {
+        return Err(WriteError::Exists {
+            path: target.to_path_buf(),
+        });
+    }
+    let tmp = temp_path(target)?;
+    let result = place(target, &tmp, overwrite, write);
+    unlist(&tmp);
+    result
+}
+
+/// The steps of [`write_atomic_with`] after the temporary file's name is chosen.
+fn place(
+    target: &Path,
+    tmp: &Path,
+    overwrite: bool,
+    write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+) -> Result<(), WriteError> {
     let exists = || WriteError::Exists {
         path: target.to_path_buf(),
     };
@@ -106,12 +177,8 @@ pub fn write_atomic_with(
         path: target.to_path_buf(),
         source,
     };
-    if !overwrite && target.exists() {
-        return Err(exists());
-    }
-    let tmp = temp_path(target)?;
     let result = (|| {
-        let file = OpenOptions::new().write(true).create_new(true).open(&tmp)?;
+        let file = create_listed(tmp)?;
         let mut w = BufWriter::new(file);
         write(&mut w)?;
         let file = w.into_inner().map_err(|e| e.into_error())?;
@@ -119,24 +186,24 @@ pub fn write_atomic_with(
     })();
     if let Err(e) = result {
         // Best effort: the temporary file is ours; the error reported is the write's.
-        let _ = fs::remove_file(&tmp);
+        let _ = fs::remove_file(tmp);
         return Err(io(e));
     }
     let placed = if overwrite {
-        fs::rename(&tmp, target)
+        fs::rename(tmp, target)
     } else {
-        match fs::hard_link(&tmp, target) {
-            Ok(()) => fs::remove_file(&tmp),
+        match fs::hard_link(tmp, target) {
+            Ok(()) => fs::remove_file(tmp),
             Err(e) if e.kind() == ErrorKind::AlreadyExists => {
-                let _ = fs::remove_file(&tmp);
+                let _ = fs::remove_file(tmp);
                 return Err(exists());
             }
             // File systems without hard links: the existence check above is the best there is.
-            Err(_) => fs::rename(&tmp, target),
+            Err(_) => fs::rename(tmp, target),
         }
     };
     placed.map_err(|e| {
-        let _ = fs::remove_file(&tmp);
+        let _ = fs::remove_file(tmp);
         io(e)
     })
 }
@@ -204,6 +271,61 @@ mod tests {
         );
         let e = write_atomic(Path::new("/"), b"x", true).unwrap_err();
         assert!(matches!(e, WriteError::NotAFile { .. }), "{e}");
+    }
+
+    #[test]
+    fn stopping_removes_temporaries_in_flight_and_refuses_later_writes() {
+        // Runs in its own process state: the stop is process-wide, so this test is the only one that stops, and
+        // it runs in a child process of the test binary (the other tests keep writing).
+        if std::env::var_os("LUSAR_IO_STOP_CHILD").is_none() {
+            let exe = std::env::current_exe().unwrap();
+            let o = std::process::Command::new(exe)
+                .args([
+                    "--exact",
+                    "tests::stopping_removes_temporaries_in_flight_and_refuses_later_writes",
+                    "--nocapture",
+                ])
+                .env("LUSAR_IO_STOP_CHILD", "1")
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "child: {}",
+                String::from_utf8_lossy(&o.stdout)
+            );
+            assert!(
+                String::from_utf8_lossy(&o.stdout).contains("1 passed"),
+                "the child ran no test"
+            );
+            return;
+        }
+        let d = dir("stop");
+        let p = d.join("big.bin");
+        let (seen_tx, seen_rx) = std::sync::mpsc::channel();
+        let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
+        let writer = std::thread::spawn({
+            let p = p.clone();
+            move || {
+                write_atomic_with(&p, false, |w| {
+                    w.write_all(b"first half")?;
+                    w.flush()?;
+                    seen_tx.send(()).unwrap();
+                    go_rx.recv().unwrap();
+                    w.write_all(b"second half")
+                })
+            }
+        });
+        seen_rx.recv().unwrap();
+        assert_eq!(leftovers(&d).len(), 1, "the temporary exists mid-write");
+        assert_eq!(remove_temporaries(), 1);
+        assert!(leftovers(&d).is_empty(), "the temporary was removed");
+        go_tx.send(()).unwrap();
+        let e = writer.join().unwrap().unwrap_err();
+        assert!(matches!(e, WriteError::Io { .. }), "{e}");
+        assert!(!p.exists(), "nothing reached the final name");
+        let e = write_atomic(&d.join("later.txt"), b"x", false).unwrap_err();
+        assert!(e.to_string().contains("interrupted"), "{e}");
+        assert!(leftovers(&d).is_empty() && !d.join("later.txt").exists());
     }
 
     #[test]

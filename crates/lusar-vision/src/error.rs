@@ -28,6 +28,23 @@ pub enum VisionError {
         #[source]
         source: image::ImageError,
     },
+    /// The file's header claims a size over [`crate::decode::MAX_IMAGE_SIDE`] a side or
+    /// [`crate::decode::MAX_IMAGE_PIXELS`] pixels: refused before any pixel buffer is allocated.
+    #[error(
+        "image file {path}: {width}x{height} pixels is larger than lusar decodes (at most {side} a side and {mpx} \
+         megapixels)",
+        path = .path.display(),
+        side = crate::decode::MAX_IMAGE_SIDE,
+        mpx = crate::decode::MAX_IMAGE_PIXELS / (1024 * 1024)
+    )]
+    TooLarge {
+        /// The file (empty for in-memory bytes).
+        path: PathBuf,
+        /// Width the header claims.
+        width: u64,
+        /// Height the header claims.
+        height: u64,
+    },
     /// The image has no pixels.
     #[error("image size {width}x{height} is empty: both dimensions must be positive")]
     EmptyImage {

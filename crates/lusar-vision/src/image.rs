@@ -54,7 +54,8 @@ impl GreyImage {
     /// Loads a PNG or JPEG file (any bit depth or colour type) as 8-bit grey.
     ///
     /// Errors: [`VisionError::Io`] if the file cannot be read, [`VisionError::Decode`] if it is not a decodable image,
-    /// [`VisionError::EmptyImage`] if it has no pixels.
+    /// [`VisionError::TooLarge`] if its header claims more pixels than lusar decodes, [`VisionError::EmptyImage`] if
+    /// it has no pixels.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         let bytes = std::fs::read(path).map_err(|source| VisionError::Io {
@@ -66,19 +67,22 @@ impl GreyImage {
                 path: path.to_path_buf(),
                 source,
             },
+            VisionError::TooLarge { width, height, .. } => VisionError::TooLarge {
+                path: path.to_path_buf(),
+                width,
+                height,
+            },
             other => other,
         })
     }
 
     /// Decodes an in-memory PNG or JPEG file as 8-bit grey (errors as [`GreyImage::load`], with an empty path).
+    /// Strict: a truncated file, or one whose header claims more pixels than its data holds, is an error, and a
+    /// header over [`crate::decode::MAX_IMAGE_SIDE`] or [`crate::decode::MAX_IMAGE_PIXELS`] is refused before any
+    /// pixel is decoded (see [`crate::decode`]).
     pub fn decode(bytes: &[u8]) -> Result<Self> {
-        let decoded = image::load_from_memory(bytes).map_err(|source| VisionError::Decode {
-            path: Default::default(),
-            source,
-        })?;
-        let luma = decoded.into_luma8();
-        let (width, height) = luma.dimensions();
-        Self::from_raw(width, height, luma.into_raw())
+        let (width, height, data) = crate::decode::decode_grey(bytes)?;
+        Self::from_raw(width, height, data)
     }
 
     /// Writes the image as an 8-bit grey PNG.

@@ -42,6 +42,7 @@
 pub mod blob;
 pub mod board;
 pub mod calibration_views;
+pub mod decode;
 pub mod detector;
 pub mod draw;
 pub mod error;
