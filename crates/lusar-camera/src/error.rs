@@ -235,7 +235,7 @@ pub enum CameraError {
         path: PathBuf,
     },
     /// An output file exists and overwriting was not asked for.
-    #[error("{path} exists (pass overwrite to replace it)")]
+    #[error("{path} exists (not overwritten)")]
     FileExists {
         /// The file.
         path: PathBuf,

@@ -40,7 +40,7 @@ pub enum PlotError {
     #[error("the bundled font could not be loaded")]
     Font,
     /// The output file exists and overwriting was not asked for.
-    #[error("{path} exists (pass overwrite to replace it)")]
+    #[error("{path} exists (not overwritten)")]
     Exists {
         /// The file.
         path: PathBuf,

@@ -26,6 +26,11 @@ pub fn encode_png(image: &RgbImage) -> Result<Vec<u8>> {
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
     lusar_io::write_atomic(path, bytes, overwrite).map_err(|e| match e {
         lusar_io::WriteError::Exists { path } => PlotError::Exists { path },
+        // The system's error alone as the cause: `WriteError`'s own text names the path again.
+        lusar_io::WriteError::Io { path, source } => PlotError::Io {
+            path,
+            source: Cause::new(source),
+        },
         e => PlotError::Io {
             path: e.path().to_path_buf(),
             source: Cause::new(e),

@@ -17,6 +17,19 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Result, SimError, invalid};
 use crate::rig::{RigSpec, in_range, non_negative, positive};
 
+/// Most board views one rig may be asked for. Calibrations use 10-50; a Monte-Carlo study repeats whole runs
+/// rather than asking for more views. Every view's pose is drawn even when `--max-frames` renders few, so an
+/// unbounded count would run without bound in time and memory.
+pub const MAX_BOARD_VIEWS: usize = 10_000;
+
+/// Most poses of one probe sweep (calibration, reconstruction, focus): the paper's have 16-30; the bound is the
+/// same reasoning as [`MAX_BOARD_VIEWS`].
+pub const MAX_SWEEP_POSES: usize = 10_000;
+
+/// Most draws a pose sampler may try per accepted pose (default 200): with the counts above, a sampler that never
+/// succeeds gives up after at most 10^8 cheap draws.
+pub const MAX_ATTEMPTS_PER_POSE: usize = 10_000;
+
 /// The calibration board (a printed checkerboard on a white card).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -512,6 +525,15 @@ impl Apparatus {
         if b.views == 0 {
             return Err(invalid("board.views", "0 views"));
         }
+        if b.views > MAX_BOARD_VIEWS {
+            return Err(invalid(
+                "board.views",
+                format!(
+                    "{} views is more than MAX_BOARD_VIEWS ({MAX_BOARD_VIEWS})",
+                    b.views
+                ),
+            ));
+        }
         in_range("board.max_tilt_deg", b.max_tilt_deg, 0.0, 70.0)?;
         in_range("board.max_roll_deg", b.max_roll_deg, 0.0, 180.0)?;
         in_range("board.distance_spread", b.distance_spread, 0.0, 0.9)?;
@@ -655,6 +677,15 @@ impl Apparatus {
             if s.count == 0 {
                 return Err(invalid(format!("poses.{name}.count"), "0 poses"));
             }
+            if s.count > MAX_SWEEP_POSES {
+                return Err(invalid(
+                    format!("poses.{name}.count"),
+                    format!(
+                        "{} poses is more than MAX_SWEEP_POSES ({MAX_SWEEP_POSES})",
+                        s.count
+                    ),
+                ));
+            }
             for k in 0..3 {
                 non_negative(&format!("poses.{name}.cuboid_mm[{k}]"), s.cuboid_mm[k])?;
                 in_range(
@@ -675,8 +706,14 @@ impl Apparatus {
             "poses.pinhead_elevation_jitter_mm",
             p.pinhead_elevation_jitter_mm,
         )?;
-        if p.max_attempts_per_pose == 0 {
-            return Err(invalid("poses.max_attempts_per_pose", "must be at least 1"));
+        if !(1..=MAX_ATTEMPTS_PER_POSE).contains(&p.max_attempts_per_pose) {
+            return Err(invalid(
+                "poses.max_attempts_per_pose",
+                format!(
+                    "{} is not in 1..=MAX_ATTEMPTS_PER_POSE ({MAX_ATTEMPTS_PER_POSE})",
+                    p.max_attempts_per_pose
+                ),
+            ));
         }
         Ok(())
     }

@@ -44,7 +44,9 @@ pub mod stereo_pair;
 pub mod toml_out;
 pub mod truth;
 
-pub use apparatus::{Apparatus, Job, Kind};
+pub use apparatus::{
+    Apparatus, Job, Kind, MAX_ATTEMPTS_PER_POSE, MAX_BOARD_VIEWS, MAX_SWEEP_POSES,
+};
 pub use dataset::{DatasetOptions, DatasetSummary, write_dataset};
 pub use error::{Result, SimError};
 pub use frame::GreyFrame;

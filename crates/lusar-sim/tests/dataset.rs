@@ -180,6 +180,18 @@ fn bad_parameters_give_clear_errors() {
     a.probe.tape_mm = [45.0, 9.0];
     refused(a, "outside the");
 
+    // Counts are bounded: every pose is drawn even when few frames are rendered (issue 17: `views = 100000000`
+    // with `--max-frames 1` ran without bound).
+    let mut a = Apparatus::paper();
+    a.board.views = lusar_sim::MAX_BOARD_VIEWS + 1;
+    refused(a, "board.views: 10001 views is more than MAX_BOARD_VIEWS");
+    let mut a = Apparatus::paper();
+    a.poses.calibration.count = lusar_sim::MAX_SWEEP_POSES + 1;
+    refused(a, "poses.calibration.count");
+    let mut a = Apparatus::paper();
+    a.poses.max_attempts_per_pose = usize::MAX;
+    refused(a, "poses.max_attempts_per_pose");
+
     let mut a = Apparatus::paper();
     a.jobs.push(Job {
         rig: "nowhere".into(),

@@ -212,7 +212,8 @@ pub fn parse_picked_json(text: &str, source: &Path) -> Result<Vec<PickedFiducial
         .collect()
 }
 
-/// Reads a picked-fiducial file (JSON by extension `.json`, CSV otherwise).
+/// Reads a picked-fiducial file (JSON by extension `.json`, CSV otherwise). A file with fewer than
+/// 3 fiducials (an empty one, say) is refused as a [`TrackingError::Config`] naming it.
 pub fn read_picked(path: impl AsRef<Path>) -> Result<Vec<PickedFiducial>> {
     let path = path.as_ref();
     let io = |source| TrackingError::Io {
@@ -228,14 +229,26 @@ pub fn read_picked(path: impl AsRef<Path>) -> Result<Vec<PickedFiducial>> {
         ));
     }
     let text = std::fs::read_to_string(path).map_err(io)?;
-    if path
+    let picked = if path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("json"))
     {
-        parse_picked_json(&text, path)
+        parse_picked_json(&text, path)?
     } else {
-        parse_picked_csv(&text, path)
+        parse_picked_csv(&text, path)?
+    };
+    // A file that cannot register anything is bad input, named as such (not "phantom not registered").
+    if picked.len() < MIN_STEREO_POINTS {
+        return Err(config_error(
+            path,
+            None,
+            format!(
+                "{} picked fiducial(s); a registration needs at least {MIN_STEREO_POINTS}",
+                picked.len()
+            ),
+        ));
     }
+    Ok(picked)
 }
 
 /// A triangulated pair: point, covariance per unit pixel variance.

@@ -85,6 +85,24 @@ impl GreyImage {
         Self::from_raw(width, height, data)
     }
 
+    /// The image as the bytes of an 8-bit grey PNG file (for an atomic write by the caller).
+    pub fn encode_png(&self) -> Result<Vec<u8>> {
+        use image::ImageEncoder;
+        let mut out = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut out)
+            .write_image(
+                &self.data,
+                self.width,
+                self.height,
+                image::ExtendedColorType::L8,
+            )
+            .map_err(|source| VisionError::Encode {
+                path: Default::default(),
+                source,
+            })?;
+        Ok(out)
+    }
+
     /// Writes the image as an 8-bit grey PNG.
     pub fn save_png(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();

@@ -23,9 +23,49 @@ impl Failure {
             Failure::BadInput(e) => (EXIT_BAD_INPUT, e),
             Failure::Job(e) => (EXIT_JOB_FAILED, e),
         };
-        eprintln!("lusar: error: {}", one_line(&err));
+        let message = match refused_overwrite(&err) {
+            Some(path) => crate::io::exists_message(&path),
+            None => one_line(&err),
+        };
+        eprintln!("lusar: error: {message}");
         ExitCode::from(code)
     }
+}
+
+/// The path of a refused overwrite anywhere in the error's chain (each library words its own "exists" error for
+/// its callers; the CLI's answer is always `--force`).
+fn refused_overwrite(err: &anyhow::Error) -> Option<std::path::PathBuf> {
+    fn exists(e: &(dyn std::error::Error + 'static)) -> Option<std::path::PathBuf> {
+        if let Some(lusar_io::WriteError::Exists { path }) = e.downcast_ref() {
+            return Some(path.clone());
+        }
+        if let Some(lusar_camera::CameraError::FileExists { path }) = e.downcast_ref() {
+            return Some(path.clone());
+        }
+        if let Some(lusar_plot::PlotError::Exists { path }) = e.downcast_ref() {
+            return Some(path.clone());
+        }
+        if let Some(lusar_sim::SimError::Exists { path }) = e.downcast_ref() {
+            return Some(path.clone());
+        }
+        if let Some(lusar_tracking::TrackingError::Exists { path }) = e.downcast_ref() {
+            return Some(path.clone());
+        }
+        if let Some(lusar_ultrasound::UltrasoundError::Exists { path }) = e.downcast_ref() {
+            return Some(path.clone());
+        }
+        if let Some(lusar_models::ModelsError::Exists { path }) = e.downcast_ref() {
+            return Some(path.clone());
+        }
+        None
+    }
+    err.chain().find_map(|cause| {
+        exists(cause).or_else(|| {
+            cause
+                .downcast_ref::<lusar_io::Cause>()
+                .and_then(|c| exists(c.0.as_ref()))
+        })
+    })
 }
 
 /// The error's chain on one line: the context the CLI added, then the library error, then each cause the library

@@ -4,10 +4,14 @@
 //! everything after `#` are ignored; a first line that does not parse as numbers is taken as a header. Errors name the
 //! file and line. Outputs are written to a temporary file in the same folder and renamed into place, so a failed run
 //! never leaves half a file, and an existing file is only replaced with `--force`.
+//!
+//! Outputs are checked before any work ([`check_output`], [`Outputs`]): a file that exists (without `--force`), a
+//! folder that does not exist, two outputs with one name. A job with several outputs plans them all in an
+//! [`Outputs`], which removes the ones this run wrote if a later one fails, so a failed run leaves none of its files.
 
 use std::fs;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, anyhow, bail};
 
@@ -52,12 +56,162 @@ pub fn read_table(path: &Path, columns: usize) -> anyhow::Result<Vec<Vec<f64>>> 
     Ok(rows)
 }
 
-/// Refuses to run a job whose output file exists, unless `force`: checked before any work is done.
+/// The message of a refused overwrite, the same for every command.
+pub fn exists_message(path: &Path) -> String {
+    format!("{} exists; pass --force to overwrite it", path.display())
+}
+
+/// The folder a file path is in (`.` for a bare name).
+fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// Refuses to run a job whose output file exists (unless `force`), is a folder, or is to go into a folder that does
+/// not exist: checked before any work is done.
 pub fn check_output(path: &Path, force: bool) -> anyhow::Result<()> {
+    if path.is_dir() {
+        bail!("cannot write {}: it is a folder", path.display());
+    }
     if path.exists() && !force {
-        bail!("{} exists; pass --force to overwrite it", path.display());
+        bail!("{}", exists_message(path));
+    }
+    let folder = folder_of(path);
+    if !folder.is_dir() {
+        bail!(
+            "cannot write {}: the folder {} does not exist",
+            path.display(),
+            folder.display()
+        );
     }
     Ok(())
+}
+
+/// Refuses a folder the job is to create (with its parents) when something in the way is not a folder: the nearest
+/// existing ancestor must be a folder.
+pub fn check_folder_to_create(dir: &Path) -> anyhow::Result<()> {
+    let mut at = dir;
+    loop {
+        if at.exists() {
+            if at.is_dir() {
+                return Ok(());
+            }
+            bail!(
+                "cannot create the folder {}: {} is not a folder",
+                dir.display(),
+                at.display()
+            );
+        }
+        match at.parent() {
+            Some(p) if !p.as_os_str().is_empty() => at = p,
+            _ => return Ok(()),
+        }
+    }
+}
+
+/// A file's identity for comparing two output paths: its folder's canonical path and its name (`./a.json` and
+/// `a.json` are one file). Falls back to the path as given when the folder cannot be resolved.
+fn identity(path: &Path) -> PathBuf {
+    let canonical = path.parent().map(|p| {
+        if p.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            p
+        }
+    });
+    match (
+        canonical.and_then(|p| fs::canonicalize(p).ok()),
+        path.file_name(),
+    ) {
+        (Some(dir), Some(name)) => dir.join(name),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// The files one run writes: each planned (and checked) before any work, each recorded when written. If the run
+/// ends without [`Outputs::keep`] (an error returned after some files were written), the files this run wrote, and
+/// any planned file that did not exist before and exists now (half of a group written by a library call), are
+/// removed: a failed run leaves none of its outputs. Files that existed before and were not replaced stay.
+#[derive(Debug)]
+pub struct Outputs {
+    force: bool,
+    /// Planned files: path, identity, whether it existed when planned.
+    planned: Vec<(PathBuf, PathBuf, bool)>,
+    written: Vec<PathBuf>,
+    kept: bool,
+}
+
+impl Outputs {
+    /// No outputs yet; `force` allows replacing existing files.
+    pub fn new(force: bool) -> Self {
+        Self {
+            force,
+            planned: Vec::new(),
+            written: Vec::new(),
+            kept: false,
+        }
+    }
+
+    /// Plans a file in a folder that must exist: see [`check_output`]; also refused when another output of this
+    /// run has the same name (`what` and the other's role name both in the message).
+    pub fn file(&mut self, path: &Path, what: &str) -> anyhow::Result<()> {
+        check_output(path, self.force)?;
+        self.add(path, what)
+    }
+
+    /// Plans a file in a folder the job creates: the nearest existing ancestor of its folder must be a folder.
+    pub fn file_in_new_folder(&mut self, path: &Path, what: &str) -> anyhow::Result<()> {
+        if path.is_dir() {
+            bail!("cannot write {}: it is a folder", path.display());
+        }
+        if path.exists() && !self.force {
+            bail!("{}", exists_message(path));
+        }
+        check_folder_to_create(folder_of(path))?;
+        self.add(path, what)
+    }
+
+    fn add(&mut self, path: &Path, what: &str) -> anyhow::Result<()> {
+        let id = identity(path);
+        if let Some((other, _, _)) = self.planned.iter().find(|(_, i, _)| *i == id) {
+            bail!(
+                "{what} {} is the same file as another output ({}): give them different names",
+                path.display(),
+                other.display()
+            );
+        }
+        self.planned.push((path.to_path_buf(), id, path.exists()));
+        Ok(())
+    }
+
+    /// Records a file this run wrote (planned or not).
+    pub fn wrote(&mut self, path: &Path) {
+        self.written.push(path.to_path_buf());
+    }
+
+    /// The run succeeded (or failed in a way that keeps its outputs): nothing is removed.
+    pub fn keep(&mut self) {
+        self.kept = true;
+    }
+}
+
+impl Drop for Outputs {
+    fn drop(&mut self) {
+        if self.kept {
+            return;
+        }
+        // Best effort: the run is failing already and its error is the one to report.
+        for p in &self.written {
+            let _ = fs::remove_file(p);
+        }
+        for (p, _, existed) in &self.planned {
+            if !existed && p.is_file() {
+                let _ = fs::remove_file(p);
+            }
+        }
+    }
 }
 
 /// Writes `bytes` to `path` atomically (`lusar_io::write_atomic`: a temporary file in the same folder, then moved
@@ -65,9 +219,7 @@ pub fn check_output(path: &Path, force: bool) -> anyhow::Result<()> {
 pub fn write_atomic(path: &Path, bytes: &[u8], force: bool) -> anyhow::Result<()> {
     check_output(path, force)?;
     lusar_io::write_atomic(path, bytes, force).map_err(|e| match e {
-        lusar_io::WriteError::Exists { path } => {
-            anyhow!("{} exists; pass --force to overwrite it", path.display())
-        }
+        lusar_io::WriteError::Exists { path } => anyhow!("{}", exists_message(&path)),
         e => anyhow!(e),
     })
 }

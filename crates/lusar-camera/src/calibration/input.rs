@@ -4,6 +4,7 @@
 //! [`validate_views`] refuses, with a [`CameraError`] naming the view: fewer than [`MIN_VIEWS`] views; a view whose
 //! board and image point lists (or point ids) differ in length; fewer than [`MIN_POINTS_PER_VIEW`] points; a NaN or
 //! infinite coordinate; a board point off the plane `z = 0` by more than `BOARD_PLANE_TOLERANCE` (1e-9); repeated point ids.
+//! [`check_points_inside`] refuses an image point outside the image (the image size given is not the images').
 //! [`check_stereo_pairing`] refuses left and right view lists that do not pair up (counts, names, point ids).
 
 use nalgebra::{Point2, Point3};
@@ -137,6 +138,26 @@ pub fn validate_views(views: &[CalibrationView]) -> Result<()> {
         });
     }
     views.iter().try_for_each(CalibrationView::validate)
+}
+
+/// Checks that every image point lies inside a `width` x `height` image. Pixel centres are at integers, so the
+/// image covers `[-0.5, width - 0.5] x [-0.5, height - 0.5]`. A point outside means the size given (a point file's
+/// `image_size`, or the caller's) is not the size of the images the corners came from: the principal point and
+/// the distortion's normalisation would be wrong.
+pub fn check_points_inside(views: &[CalibrationView], width: u32, height: u32) -> Result<()> {
+    let (w, h) = (f64::from(width), f64::from(height));
+    for v in views {
+        for (q, id) in v.image_points.iter().zip(&v.point_ids) {
+            if !(q.x >= -0.5 && q.x <= w - 0.5 && q.y >= -0.5 && q.y <= h - 0.5) {
+                return Err(CameraError::CalibrationInput(format!(
+                    "view {}: point {id} at ({}, {}) px is outside the {width}x{height} image: is the image size \
+                     right?",
+                    v.name, q.x, q.y
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Checks that left and right views pair up: the same number of views, and view by view the same name, the same

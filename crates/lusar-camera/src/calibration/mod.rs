@@ -84,7 +84,8 @@ pub mod zhang;
 
 pub use export::{UncertaintyMapSpec, views_from_points};
 pub use input::{
-    CalibrationView, MIN_POINTS_PER_VIEW, MIN_VIEWS, check_stereo_pairing, validate_views,
+    CalibrationView, MIN_POINTS_PER_VIEW, MIN_VIEWS, check_points_inside, check_stereo_pairing,
+    validate_views,
 };
 pub use mono::{MonoCalibration, MonoView, calibrate_mono};
 pub use options::{MonoOptions, OutlierOptions, StereoOptions};

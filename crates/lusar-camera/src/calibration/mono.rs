@@ -8,7 +8,9 @@ use lusar_geometry::transform::{isometry_from_params, params_from_isometry};
 use nalgebra::{DMatrix, Isometry3, Matrix3, Matrix6, SMatrix, Vector2, Vector6};
 
 use super::homography::board_to_image_homography;
-use super::input::{CalibrationView, MIN_POINTS_PER_VIEW, MIN_VIEWS, validate_views};
+use super::input::{
+    CalibrationView, MIN_POINTS_PER_VIEW, MIN_VIEWS, check_points_inside, validate_views,
+};
 use super::options::MonoOptions;
 use super::outliers::{DropReason, Dropped, flag_outliers};
 use super::residuals::{BoardCornerResidual, IntrinsicsMap};
@@ -218,8 +220,9 @@ fn all_residuals(
 
 /// Calibrates one camera from views of a planar board (see the [module documentation](crate::calibration)).
 ///
-/// Errors: invalid input ([`validate_views`], options, a guess of another image size), a closed form that cannot
-/// determine the focal length, too few views or points left after dropping outliers, a solver failure, and
+/// Errors: invalid input ([`validate_views`], [`check_points_inside`], options, a guess of another image size), a
+/// closed form that cannot determine the focal length, too few views or points left after dropping outliers, a solver
+/// failure, and
 /// [`CameraError::IllConditioned`] when the normal equations are singular or a focal length's relative standard
 /// deviation exceeds [`MonoOptions::max_focal_relative_sd`].
 pub fn calibrate_mono(
@@ -232,6 +235,7 @@ pub fn calibrate_mono(
         return Err(CameraError::InvalidImageSize { width, height });
     }
     validate_views(views)?;
+    check_points_inside(views, width, height)?;
     options.validate()?;
     let homographies: Vec<Matrix3<f64>> = views
         .iter()

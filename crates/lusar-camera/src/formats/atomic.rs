@@ -10,6 +10,11 @@ use crate::error::{CameraError, Result};
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8], overwrite: bool) -> Result<()> {
     lusar_io::write_atomic(path, bytes, overwrite).map_err(|e| match e {
         lusar_io::WriteError::Exists { path } => CameraError::FileExists { path },
+        // The system's error alone as the cause: `WriteError`'s own text names the path again.
+        lusar_io::WriteError::Io { path, source } => CameraError::Write {
+            path,
+            source: crate::error::Cause::new(source),
+        },
         e => CameraError::Write {
             path: e.path().to_path_buf(),
             source: crate::error::Cause::new(e),

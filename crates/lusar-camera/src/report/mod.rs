@@ -17,6 +17,30 @@
 //! Residuals are `observed - predicted` in pixels. Image coordinates: `(0, 0)` the centre of the top-left pixel,
 //! y down; the uncertainty grid covers `[-0.5, w - 0.5] x [-0.5, h - 0.5]`, row 0 at the top.
 
+/// File of the residual scatter.
+pub const RESIDUALS_FILE: &str = "residuals.png";
+/// File of the per-view RMS bars.
+pub const VIEW_RMS_FILE: &str = "view_rms.png";
+/// File of the corner coverage.
+pub const COVERAGE_FILE: &str = "coverage.png";
+/// File of the projection-uncertainty map (written when the data has one).
+pub const UNCERTAINTY_FILE: &str = "uncertainty.png";
+/// File of the epipolar errors (written when the data has them).
+pub const EPIPOLAR_FILE: &str = "epipolar.png";
+
+/// The files a report writes, in order, for data with or without an uncertainty map and epipolar errors: a caller
+/// can check every output before it computes anything.
+pub fn report_file_names(uncertainty: bool, epipolar: bool) -> Vec<&'static str> {
+    let mut names = vec![RESIDUALS_FILE, VIEW_RMS_FILE, COVERAGE_FILE];
+    if uncertainty {
+        names.push(UNCERTAINTY_FILE);
+    }
+    if epipolar {
+        names.push(EPIPOLAR_FILE);
+    }
+    names
+}
+
 #[cfg(feature = "report")]
 mod png;
 #[cfg(feature = "report")]

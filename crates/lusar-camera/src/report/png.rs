@@ -51,6 +51,8 @@ impl CalibrationReportData {
 fn plot_error(path: &Path, e: lusar_plot::PlotError) -> CameraError {
     match e {
         lusar_plot::PlotError::Exists { path } => CameraError::FileExists { path },
+        // The plotter's cause alone: its own text names the path again.
+        lusar_plot::PlotError::Io { path, source } => CameraError::Write { path, source },
         other => CameraError::Write {
             path: path.to_path_buf(),
             source: crate::error::Cause::new(other),
@@ -109,7 +111,10 @@ pub fn write_report(
         "dv (px)",
     )
     .with_size(RESIDUAL_CHART_PX, RESIDUAL_CHART_PX);
-    save("residuals.png", lusar_plot::scatter(&chart, &series, true))?;
+    save(
+        super::RESIDUALS_FILE,
+        lusar_plot::scatter(&chart, &series, true),
+    )?;
 
     // Per-view RMS
     let rms = data.view_rms_px();
@@ -121,7 +126,7 @@ pub fn write_report(
         .collect();
     let overall = data.overall_rms_px();
     save(
-        "view_rms.png",
+        super::VIEW_RMS_FILE,
         lusar_plot::bar_chart(
             &Chart::new(t("RMS per view (kept corners)"), "view", "RMS (px)"),
             &bars,
@@ -137,7 +142,7 @@ pub fn write_report(
         .collect();
     let (w, h) = data.image_size;
     save(
-        "coverage.png",
+        super::COVERAGE_FILE,
         lusar_plot::coverage(
             &Chart::new(
                 t(&format!("corner coverage ({} views)", data.views.len())),
@@ -163,7 +168,7 @@ pub fn write_report(
             value_range: None,
         };
         save(
-            "uncertainty.png",
+            super::UNCERTAINTY_FILE,
             lusar_plot::heat_map(
                 &Chart::new(t("projection uncertainty"), "u (px)", "v (px)"),
                 &map,
@@ -182,7 +187,7 @@ pub fn write_report(
             .map(|(i, v)| [*v, (i as f64 + 1.0) / n])
             .collect();
         save(
-            "epipolar.png",
+            super::EPIPOLAR_FILE,
             lusar_plot::line_plot(
                 &Chart::new(
                     t("epipolar errors (cumulative)"),

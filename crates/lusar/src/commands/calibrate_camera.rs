@@ -11,7 +11,7 @@ use lusar_camera::calibration::{
 };
 use lusar_camera::formats::CalibrationFormat;
 use lusar_camera::formats::points::PointViews;
-use lusar_camera::report::write_report;
+use lusar_camera::report::{report_file_names, write_report};
 use lusar_camera::{CalibratedCamera, CalibratedRig, CameraError, RosCameraInfo};
 use lusar_geometry::stats::median;
 use lusar_vision::calibration_views::{
@@ -21,9 +21,9 @@ use lusar_vision::detector::CheckerboardDetector;
 use serde::Serialize;
 
 use crate::cli::{BoardCalibrationArgs, CameraCalibrationArgs, StereoCalibrationArgs};
-use crate::commands::parse_board;
+use crate::commands::{parse_board, parse_image_size};
 use crate::failure::{BadInput, Failure, JobFailed};
-use crate::io::check_output;
+use crate::io::Outputs;
 
 /// Cells across the report's uncertainty map (rows follow the image's aspect ratio).
 const UNCERTAINTY_MAP_COLS: usize = 64;
@@ -67,24 +67,6 @@ fn board_of(common: &BoardCalibrationArgs) -> Result<lusar_vision::BoardSpec, Fa
         .bad_input()
 }
 
-fn parse_size(s: &str) -> anyhow::Result<(u32, u32)> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| anyhow!("--image-size must be WxH (e.g. 640x480), got {s:?}"))?;
-    let w: u32 = w
-        .trim()
-        .parse()
-        .map_err(|_| anyhow!("--image-size: bad width in {s:?}"))?;
-    let h: u32 = h
-        .trim()
-        .parse()
-        .map_err(|_| anyhow!("--image-size: bad height in {s:?}"))?;
-    if w == 0 || h == 0 {
-        anyhow::bail!("--image-size must be positive, got {s:?}");
-    }
-    Ok((w, h))
-}
-
 fn read_points(path: &Path) -> Result<PointViews, Failure> {
     let ext = path
         .extension()
@@ -109,7 +91,7 @@ fn image_size_of(
     path: &Path,
 ) -> Result<(u32, u32), Failure> {
     match (given, points.image_size) {
-        (Some(s), _) => parse_size(s).bad_input(),
+        (Some(s), _) => parse_image_size(s).bad_input(),
         (None, Some(size)) => Ok(size),
         (None, None) => Err(Failure::BadInput(anyhow!(
             "{}: the point file gives no image_size; pass --image-size WxH",
@@ -171,18 +153,33 @@ fn ros_path(prefix: &Path, suffix: &str) -> PathBuf {
     prefix.with_file_name(name)
 }
 
-/// Checks every output up front, so that a refused overwrite costs no computation and leaves nothing half-written.
-fn check_outputs(common: &BoardCalibrationArgs, ros_suffixes: &[&str]) -> Result<(), Failure> {
+/// Checks every output up front (the calibration file, the ROS files, every chart of the report in each of
+/// `report_dirs` with or without an uncertainty map and epipolar errors), so that a refused overwrite, a missing
+/// folder or two outputs with one name cost no computation and leave nothing written. The plan returned removes
+/// what the run wrote if a later output fails.
+fn check_outputs(
+    common: &BoardCalibrationArgs,
+    ros_suffixes: &[&str],
+    report_dirs: &[(PathBuf, bool, bool)],
+) -> Result<Outputs, Failure> {
+    let mut outputs = Outputs::new(common.out.force);
     if let Some(o) = &common.out.output {
         output_format(o)?;
-        check_output(o, common.out.force).bad_input()?;
+        outputs.file(o, "-o").bad_input()?;
     }
     if let Some(prefix) = &common.ros {
         for s in ros_suffixes {
-            check_output(&ros_path(prefix, s), common.out.force).bad_input()?;
+            outputs.file(&ros_path(prefix, s), "--ros").bad_input()?;
         }
     }
-    Ok(())
+    for (dir, uncertainty, epipolar) in report_dirs {
+        for name in report_file_names(*uncertainty, *epipolar) {
+            outputs
+                .file_in_new_folder(&dir.join(name), "--report")
+                .bad_input()?;
+        }
+    }
+    Ok(outputs)
 }
 
 fn uncertainty_spec(
@@ -318,7 +315,12 @@ fn camera_views(args: &CameraCalibrationArgs) -> Result<MonoInput, Failure> {
 /// `lusar calibrate camera`.
 pub fn run_camera(args: &CameraCalibrationArgs) -> Result<(), Failure> {
     let common = &args.common;
-    check_outputs(common, &[""])?;
+    let report_dirs: Vec<(PathBuf, bool, bool)> = common
+        .report
+        .iter()
+        .map(|d| (d.clone(), true, false))
+        .collect();
+    let mut outputs = check_outputs(common, &[""], &report_dirs)?;
     let options = mono_options(common)?;
     let (views, (w, h), given) = camera_views(args)?;
     let calibration = calibrate_mono(&views, w, h, &options).map_err(calibration_failure)?;
@@ -336,19 +338,25 @@ pub fn run_camera(args: &CameraCalibrationArgs) -> Result<(), Failure> {
             .report_data("camera", &views, Some(spec))
             .map_err(|e| anyhow::Error::from(e).context("report"))
             .job_failed()?;
-        write_report(dir, &data, common.out.force)
+        for p in write_report(dir, &data, common.out.force)
             .map_err(anyhow::Error::from)
-            .bad_input()?;
+            .bad_input()?
+        {
+            outputs.wrote(&p);
+        }
     }
     if let Some(o) = &common.out.output {
         write_camera(&record, o, common.out.force)?;
+        outputs.wrote(o);
     }
     if let Some(prefix) = &common.ros {
         RosCameraInfo::mono(view_name(prefix), &record.model)
             .write_yaml(ros_path(prefix, ""), common.out.force)
             .map_err(anyhow::Error::from)
             .bad_input()?;
+        outputs.wrote(&ros_path(prefix, ""));
     }
+    outputs.keep();
     let summary = CameraSummary {
         views_used: calibration.views.iter().filter(|v| v.view_used).count(),
         views_given: given,
@@ -479,7 +487,17 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
             "--ros needs the rectification (its R and P matrices); drop --no-rectify"
         )));
     }
-    check_outputs(common, &["_left", "_right"])?;
+    let report_dirs: Vec<(PathBuf, bool, bool)> = common
+        .report
+        .iter()
+        .flat_map(|d| {
+            [
+                (d.join("left"), false, true),
+                (d.join("right"), false, true),
+            ]
+        })
+        .collect();
+    let mut outputs = check_outputs(common, &["_left", "_right"], &report_dirs)?;
     let mono = mono_options(common)?;
     let (left, right, (w, h), given) = stereo_views(args)?;
     let options = StereoOptions {
@@ -503,9 +521,12 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
             .map_err(|e| anyhow::Error::from(e).context("report"))
             .job_failed()?;
         for (data, sub) in [(l, "left"), (r, "right")] {
-            write_report(dir.join(sub), &data, common.out.force)
+            for p in write_report(dir.join(sub), &data, common.out.force)
                 .map_err(anyhow::Error::from)
-                .bad_input()?;
+                .bad_input()?
+            {
+                outputs.wrote(&p);
+            }
         }
     }
     if let Some(o) = &common.out.output {
@@ -514,6 +535,7 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
             .write(o, common.out.force)
             .map_err(anyhow::Error::from)
             .bad_input()?;
+        outputs.wrote(o);
     }
     if let Some(prefix) = &common.ros {
         let (l, r) = RosCameraInfo::stereo_pair(&record, "left", "right")
@@ -523,8 +545,10 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
             info.write_yaml(ros_path(prefix, suffix), common.out.force)
                 .map_err(anyhow::Error::from)
                 .bad_input()?;
+            outputs.wrote(&ros_path(prefix, suffix));
         }
     }
+    outputs.keep();
     let rot = calibration.right_from_left.rotation.to_rotation_matrix();
     let m = rot.matrix();
     let rvec = calibration.right_from_left.rotation.scaled_axis();

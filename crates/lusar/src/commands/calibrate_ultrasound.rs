@@ -12,8 +12,47 @@ use lusar_ultrasound::segmentation::diagnostic::{encode_png_rgb, render_diagnost
 use lusar_ultrasound::{read_device_set, read_sequence};
 
 use crate::cli::{ObjectiveArg, ScaleArg, UltrasoundArgs};
+use crate::commands::require_images;
 use crate::failure::{BadInput, Failure, JobFailed};
-use crate::io::{check_output, write_atomic};
+use crate::io::{Outputs, check_folder_to_create, check_output, write_atomic};
+
+/// Checks, before any frame is read, that the device set holds what the calibration needs: the phantom (from the
+/// file or --phantom), the segmentation parameters and the PhantomToReference transform. Each is bad input.
+fn check_device_set(
+    device_set: &lusar_ultrasound::DeviceSet,
+    path: &std::path::Path,
+) -> Result<(), Failure> {
+    let missing = |what: &str, hint: &str| {
+        Failure::BadInput(anyhow::anyhow!(
+            "{}: the device set has no {what}{hint}",
+            path.display()
+        ))
+    };
+    if device_set.phantom.is_none() {
+        return Err(missing(
+            "PhantomDefinition",
+            " (add one, or give the phantom with --phantom PHANTOM.toml)",
+        ));
+    }
+    if device_set.segmentation.is_none() {
+        return Err(missing("Segmentation element", ""));
+    }
+    if device_set
+        .coordinates
+        .by_lusar_name("reference_from_phantom")
+        .is_none()
+    {
+        return Err(missing(
+            "PhantomToReference transform",
+            " (a CoordinateDefinitions Transform From=\"Phantom\" To=\"Reference\")",
+        ));
+    }
+    device_set
+        .coordinates
+        .rigid("reference_from_phantom", path)
+        .bad_input()?;
+    Ok(())
+}
 
 fn parse_spacing(s: &str) -> anyhow::Result<[f64; 2]> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
@@ -40,6 +79,7 @@ fn write_diagnostics(
     observations: &Observations,
     which: &str,
     force: bool,
+    outputs: &mut Outputs,
 ) -> Result<usize, Failure> {
     let (Some(params), Some(phantom)) = (&device_set.segmentation, &device_set.phantom) else {
         return Ok(0);
@@ -65,6 +105,7 @@ fn write_diagnostics(
             .job_failed()?;
         let png = encode_png_rgb(&picture).job_failed()?;
         write_atomic(&path, &png, force).bad_input()?;
+        outputs.wrote(&path);
         n += 1;
     }
     Ok(n)
@@ -78,8 +119,15 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
             .as_ref()
             .map(|o| o.with_extension("plus.xml"))
     });
-    for path in args.out.output.iter().chain(plus_xml.iter()) {
-        check_output(path, args.out.force).bad_input()?;
+    let mut outputs = Outputs::new(args.out.force);
+    if let Some(o) = &args.out.output {
+        outputs.file(o, "-o").bad_input()?;
+    }
+    if let Some(x) = &plus_xml {
+        outputs.file(x, "--plus-xml").bad_input()?;
+    }
+    if let Some(dir) = &args.diagnostics {
+        check_folder_to_create(dir).bad_input()?;
     }
     if !(args.reject_k.is_finite() && args.reject_k >= 0.0) {
         return Err(Failure::BadInput(anyhow::anyhow!(
@@ -107,13 +155,18 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
     if let Some(p) = &args.phantom {
         device_set.phantom = Some(read_phantom_toml(p).bad_input()?);
     }
+    check_device_set(&device_set, &args.plus_config)?;
     let calibration = read_sequence(&args.calibration).bad_input()?;
+    require_images(&calibration, &args.calibration)?;
     let validation = args
         .validation
         .as_ref()
         .map(read_sequence)
         .transpose()
         .bad_input()?;
+    if let (Some(v), Some(p)) = (&validation, &args.validation) {
+        require_images(v, p)?;
+    }
     let options = PipelineOptions {
         scale_model: model,
         objective: match args.objective {
@@ -142,10 +195,17 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
             &report.calibration,
             "calibration",
             args.out.force,
+            &mut outputs,
         )? + match (&validation, &report.validation) {
-            (Some(seq), Some(obs)) => {
-                write_diagnostics(dir, &device_set, seq, obs, "validation", args.out.force)?
-            }
+            (Some(seq), Some(obs)) => write_diagnostics(
+                dir,
+                &device_set,
+                seq,
+                obs,
+                "validation",
+                args.out.force,
+                &mut outputs,
+            )?,
             _ => 0,
         };
         if !args.out.json {
@@ -164,6 +224,7 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
     let out = UsCalibrationRecord::from_report(&report, &options, &sources);
     if let Some(o) = &args.out.output {
         write_us_calibration(o, &out, args.out.force).bad_input()?;
+        outputs.wrote(o);
     }
     if let Some(x) = &plus_xml {
         let error = report
@@ -173,7 +234,9 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
             .trimmed_mean;
         let xml = image_to_probe_xml(&report.refined.calibration, Some(error), None);
         write_atomic(x, xml.as_bytes(), args.out.force).bad_input()?;
+        outputs.wrote(x);
     }
+    outputs.keep();
     if args.out.json {
         say!("{}", out.to_json_string().job_failed()?);
     } else {

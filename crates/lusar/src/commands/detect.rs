@@ -9,8 +9,8 @@ use serde::Serialize;
 
 use crate::cli::DetectArgs;
 use crate::commands::parse_board;
-use crate::failure::{BadInput, Failure};
-use crate::io::check_output;
+use crate::failure::{BadInput, Failure, JobFailed};
+use crate::io::{Outputs, check_folder_to_create, write_atomic};
 
 #[derive(Serialize)]
 struct ImageOut {
@@ -34,13 +34,32 @@ pub fn run(args: &DetectArgs) -> Result<(), Failure> {
     let spec = BoardSpec::new(cols as u32, rows as u32)
         .map_err(|e| anyhow::anyhow!("--board {}: {e}", args.board))
         .bad_input()?;
+    // Every drawing is planned before any image is read: an existing one (without --force), or two images with one
+    // stem (a/x.jpg and b/x.jpg would both be drawn to x.detected.png, even with --force), are refused up front.
+    let mut outputs = Outputs::new(args.force);
     if let Some(dir) = &args.draw {
+        check_folder_to_create(dir).bad_input()?;
+        let mut drawn: std::collections::HashMap<std::path::PathBuf, &Path> = Default::default();
+        for image in &args.images {
+            let target = drawn_path(dir, image);
+            if let Some(first) = drawn.insert(target.clone(), image) {
+                return Err(Failure::BadInput(anyhow::anyhow!(
+                    "{} and {} would both be drawn to {}: draw images with one name in separate runs",
+                    first.display(),
+                    image.display(),
+                    target.display()
+                )));
+            }
+            outputs
+                .file_in_new_folder(
+                    &drawn_path(dir, image),
+                    &format!("--draw of {}", image.display()),
+                )
+                .bad_input()?;
+        }
         std::fs::create_dir_all(dir)
             .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))
             .bad_input()?;
-        for image in &args.images {
-            check_output(&drawn_path(dir, image), args.force).bad_input()?;
-        }
     }
     let config = DetectorConfig::default();
     let mut found_any = 0;
@@ -69,24 +88,12 @@ pub fn run(args: &DetectArgs) -> Result<(), Failure> {
         }
         if let (Some(dir), Some(d)) = (&args.draw, &detection) {
             let target = drawn_path(dir, path);
-            let tmp = dir.join(format!(
-                ".{}.tmp-{}",
-                target
-                    .file_name()
-                    .map(|n| n.to_string_lossy().to_string())
-                    .unwrap_or_default(),
-                std::process::id()
-            ));
-            let drawn = draw_detection(&image, d);
-            drawn
-                .save_png(&tmp)
-                .map_err(anyhow::Error::new)
-                .bad_input()?;
-            std::fs::rename(&tmp, &target)
-                .map_err(|e| {
-                    anyhow::anyhow!("cannot move output into place at {}: {e}", target.display())
-                })
-                .bad_input()?;
+            let png = draw_detection(&image, d)
+                .encode_png()
+                .map_err(|e| anyhow::Error::new(e).context(target.display().to_string()))
+                .job_failed()?;
+            write_atomic(&target, &png, args.force).bad_input()?;
+            outputs.wrote(&target);
         }
         if args.json {
             say!(
@@ -102,6 +109,7 @@ pub fn run(args: &DetectArgs) -> Result<(), Failure> {
             say!("{}: {state}, {} corners", out.file, out.corners.len());
         }
     }
+    outputs.keep();
     if !args.json {
         say!("{found_any} of {} images with a board", args.images.len());
     }

@@ -58,6 +58,7 @@ pub fn run(args: &ReconstructArgs) -> Result<(), Failure> {
     let track = read_tracked_sequence(&args.track).bad_input()?;
     let calibration = read_us_calibration(&args.us_calibration).bad_input()?;
     let sequence = read_sequence(&args.sequence).bad_input()?;
+    crate::commands::require_images(&sequence, &args.sequence)?;
     let mut poses = Vec::with_capacity(track.frames.len());
     for f in &track.frames {
         let pose = f

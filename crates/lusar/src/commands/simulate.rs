@@ -19,6 +19,7 @@ fn kind(k: SimKind) -> Kind {
 }
 
 pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
+    crate::io::check_folder_to_create(&args.out).bad_input()?;
     let apparatus = if args.apparatus == "paper" {
         Apparatus::paper()
     } else {
@@ -54,6 +55,11 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
         ) => {
             return Err(e).bad_input();
         }
+        // Everything the dataset writer reads is in memory: an I/O error is the output folder refusing a file
+        // (missing permission, read-only or full file system), a usage problem like any unwritable output.
+        Err(SimError::Io { path, source }) => {
+            return Err(anyhow::anyhow!("cannot write {}: {source}", path.display())).bad_input();
+        }
         Err(e) => return Err(e).job_failed(),
     };
     let parts: Vec<String> = summary
@@ -61,7 +67,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
         .iter()
         .map(|(k, n)| format!("{k}: {n}"))
         .collect();
-    println!(
+    say!(
         "wrote {} files ({:.1} MB) to {}; frames per part: {}",
         summary.files,
         summary.bytes as f64 / 1e6,

@@ -44,6 +44,18 @@ fn finish(
     Ok(())
 }
 
+/// Refuses a noise or threshold option that is not a positive finite number, naming the option (before any file is
+/// read: a bad option is the command line's fault, not a file's).
+fn positive_option(flag: &str, value: f64) -> Result<(), Failure> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Failure::BadInput(anyhow::anyhow!(
+            "{flag} must be a positive number, got {value}"
+        )))
+    }
+}
+
 fn required<'a>(v: &'a Option<std::path::PathBuf>, flag: &str) -> Result<&'a Path, Failure> {
     v.as_deref()
         .ok_or_else(|| Failure::BadInput(anyhow::anyhow!("{flag} is required")))
@@ -56,6 +68,10 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
     }
     if let Some(o) = &args.out.output {
         check_output(o, args.out.force).bad_input()?;
+    }
+    positive_option("--sigma", args.sigma)?;
+    if let Some(k) = args.huber {
+        positive_option("--huber", k)?;
     }
     if args.left.len() != args.right.len() {
         return Err(Failure::BadInput(anyhow::anyhow!(
@@ -144,6 +160,7 @@ fn run_phantom(args: &PhantomArgs) -> Result<(), Failure> {
     if let Some(o) = &args.out.output {
         check_output(o, args.out.force).bad_input()?;
     }
+    positive_option("--sigma", args.sigma)?;
     let rig = read_rig(&args.rig).bad_input()?;
     let model = read_phantom_fiducials(&args.fiducials).bad_input()?;
     let config = PhantomConfig {
