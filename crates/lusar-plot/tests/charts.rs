@@ -380,17 +380,15 @@ fn a_failed_write_keeps_the_file_systems_error_as_its_source() {
         .source()
         .and_then(|s| s.downcast_ref::<lusar_plot::Cause>())
         .expect("the write error is kept as the source");
-    let io_text = match cause.downcast_ref::<lusar_io::WriteError>() {
-        Some(lusar_io::WriteError::Io { source, .. }) => {
-            assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
-            source.to_string()
-        }
-        other => panic!("expected lusar_io's Io error, got {other:?}"),
-    };
-    // The message still names the file and the system's reason.
+    // The system's error itself (lusar_io's WriteError would name the path a second time).
+    let io = cause
+        .downcast_ref::<std::io::Error>()
+        .expect("the system's error is the cause");
+    assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+    // The message names the file once, then the system's reason.
     let text = err.to_string();
     assert!(
-        text.contains("chart.png") && text.ends_with(&io_text),
+        text.ends_with(&io.to_string()) && text.matches("chart.png").count() == 1,
         "{text}"
     );
 }
