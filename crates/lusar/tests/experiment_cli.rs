@@ -80,3 +80,23 @@ fn bad_study_input_is_refused_in_one_line() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("missing.toml"), "{}", stderr(&o));
 }
+
+/// A closed stdout (`lusar experiment paper --json | true`) ends the job quietly, after its files are written.
+#[test]
+fn a_closed_stdout_keeps_the_written_tables_and_does_not_panic() {
+    let out = lusar_testdata::scratch("experiment-pipe").join("study");
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_lusar"))
+        .args(["experiment", "paper", "--json", "--out", s(&out)])
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    for f in ["tables.md", "results.json", "study.toml"] {
+        assert!(out.join(f).is_file(), "{f} missing after a closed stdout");
+    }
+}

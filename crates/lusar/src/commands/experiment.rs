@@ -132,17 +132,19 @@ fn finish(
     let json = serde_json::to_string_pretty(output)
         .map_err(anyhow::Error::from)
         .job_failed()?;
-    if args.json {
-        println!("{json}");
-    } else {
-        print!("{markdown}");
-    }
     let images = if args.out.is_some() {
         images()?
     } else {
         vec![]
     };
-    write_out(args, config, files, markdown, &json, &images)
+    // The files first: a closed stdout ends the process quietly (`say!`), and must not lose them.
+    write_out(args, config, files, markdown, &json, &images)?;
+    if args.json {
+        say!("{json}");
+    } else {
+        say!("{}", markdown.strip_suffix('\n').unwrap_or(markdown));
+    }
+    Ok(())
 }
 
 /// Runs `job` under a progress bar of `len` steps (`job` gets the bar's position setter).
