@@ -17,7 +17,17 @@
 //! - **bundle** (lusar's best): the joint bundle adjustment of `probe_from_image`, every frame's marker pose and
 //!   `camera_from_phantom` with the rig under its calibration's prior, from the marker's corners, the fiducials'
 //!   pixels and all 9 echoes per frame (`lusar_ultrasound::calibration::joint`), started from the
-//!   corresponding-point solution; its posterior covariance has the poses, the phantom and the rig marginalised.
+//!   corresponding-point solution; its posterior covariance has the poses and the phantom marginalised (and the rig,
+//!   when it is adjusted).
+//!
+//!   The rig is **held** at its calibration in lusar's best. Adjusted under its calibration covariance, it is worse
+//!   when the rig changed after its calibration (split B's drift of the narrow rig's right channel, 0.5 px SD): the
+//!   calibration covariance does not describe a drift, the prior holds the rig near the stale calibration, and what
+//!   the adjustment does move breaks the compensation that tracking the calibration and the reconstruction with the
+//!   same calibrated rig gives. Seeds 13-16 of split B (drifts +0.54, -0.06, -0.54, -1.12 px), narrow / narrow against
+//!   the truth: held 0.37, 0.38, 0.39, 0.41 mm; under the prior 0.62, 0.34, 0.63, 3.14 mm; under a prior 100 or
+//!   10000 times wider, worse again (2.2-2.6 mm on average: the free rig absorbs the echoes' small biases). The
+//!   variant `best-rig-prior` keeps the adjusted rig in the study so that this stays measured.
 //!
 //! A group whose solve fails (too few frames, a refinement that does not converge) gives its reason instead of a
 //! calibration; the study reports it and leaves the group out of its cells.
@@ -62,8 +72,12 @@ pub enum UsMethod {
     /// The in-plane error of every echo, refined from the corresponding-point solution.
     InPlane,
     /// The joint bundle adjustment (`lusar_ultrasound::calibration::joint`), started from the corresponding-point
-    /// solution.
-    Bundle,
+    /// solution; the rig held at its calibration, or (`rig_prior`) adjusted under the calibration's covariance (see
+    /// the module doc for why the study's best holds it).
+    Bundle {
+        /// Adjust the rig under its calibration prior (else hold it).
+        rig_prior: bool,
+    },
 }
 
 /// What the joint bundle adjustment needs beyond the echoes: one rig's calibration, tracking and phantom
@@ -260,7 +274,7 @@ pub fn calibrate_group(
             .map(GroupResult::from)
             .map_err(|e| e.to_string())
         }
-        UsMethod::Bundle => {
+        UsMethod::Bundle { rig_prior } => {
             let Some(context) = bundle else {
                 return Err(ExperimentError::failed(
                     stage,
@@ -280,8 +294,12 @@ pub fn calibrate_group(
                 .iter()
                 .find_map(|f| f.pose(PoseMethod::StereoReprojection).map(|p| p.sigma_px))
                 .unwrap_or(JointOptions::default().corner_sigma_px);
+            let held = RigPrior {
+                covariance: None,
+                ..context.rig.clone()
+            };
             let input = JointInput {
-                rig: context.rig,
+                rig: if rig_prior { context.rig } else { &held },
                 phantom: &lab.phantom,
                 camera_from_phantom: context.camera_from_phantom,
                 fiducials: context.fiducials.clone(),
@@ -294,6 +312,7 @@ pub fn calibrate_group(
                 ..JointOptions::default()
             };
             match calibrate_jointly(&input, &options) {
+                Ok(j) if !rig_prior => Ok(GroupResult::from(j.calibration)),
                 Ok(j) => {
                     let rig = StereoRig::new(j.rig.left, j.rig.right, j.rig.right_from_left)
                         .map_err(|e| ExperimentError::stage(stage, e))?;

@@ -44,7 +44,8 @@ fn us_method_name<S: serde::Serializer>(m: &UsMethod, s: S) -> Result<S::Ok, S::
     s.serialize_str(match m {
         UsMethod::CorrespondingPoints => "corresponding-points",
         UsMethod::InPlane => "in-plane",
-        UsMethod::Bundle => "bundle",
+        UsMethod::Bundle { rig_prior: false } => "bundle",
+        UsMethod::Bundle { rig_prior: true } => "bundle-rig-prior",
     })
 }
 
@@ -64,12 +65,13 @@ pub const BEST: Variant = Variant {
     name: "best",
     tracking: PoseMethod::StereoReprojection,
     fiducials: FiducialMethod::Detected,
-    us: UsMethod::Bundle,
+    us: UsMethod::Bundle { rig_prior: false },
     sphere_offset: true,
 };
 
-/// Every variant the study computes: the paper's method, each improvement alone on top of it, and the best.
-pub const VARIANTS: [Variant; 7] = [
+/// Every variant the study computes: the paper's method, each improvement alone on top of it, the best, and the best
+/// with the bundle adjustment's rig adjusted under its calibration prior instead of held (see `us`).
+pub const VARIANTS: [Variant; 8] = [
     PAPER_METHOD,
     Variant {
         name: "+tracking",
@@ -88,7 +90,7 @@ pub const VARIANTS: [Variant; 7] = [
     },
     Variant {
         name: "+bundle",
-        us: UsMethod::Bundle,
+        us: UsMethod::Bundle { rig_prior: false },
         ..PAPER_METHOD
     },
     Variant {
@@ -97,4 +99,9 @@ pub const VARIANTS: [Variant; 7] = [
         ..PAPER_METHOD
     },
     BEST,
+    Variant {
+        name: "best-rig-prior",
+        us: UsMethod::Bundle { rig_prior: true },
+        ..BEST
+    },
 ];
