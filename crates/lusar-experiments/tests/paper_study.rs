@@ -6,7 +6,9 @@
 //!   uncorrected focus change gives errors of the order of 20 mm (Table 3);
 //! - lusar's best beats the paper's method in every correctly calibrated accuracy cell, against the truth;
 //! - the goal: lusar's best with the laparoscope alone (narrow/narrow) is at or below the paper's method with the
-//!   second camera (wide/narrow), against the truth.
+//!   second camera (wide/narrow), against the truth;
+//! - the joint bundle adjustment alone (`+bundle`) corrects most of the clicked fiducials' registration error that
+//!   the paper's method carries into every narrow/narrow calibration.
 //!
 //! Run with `--nocapture` for the trials' tables.
 
@@ -22,6 +24,9 @@ const TRIALS: usize = 4;
 const STALE_MIN_MM: f64 = 10.0;
 /// ... and at most this (mm): a focus model twice too strong would give ~40 mm.
 const STALE_MAX_MM: f64 = 30.0;
+/// The bundle adjustment alone must at least halve the paper's method's narrow/narrow error (20 trials: 3.15 to
+/// 1.04 mm; seeds 1-4: 3.27 to 1.37 mm): the registration of the clicked fiducials it corrects is most of that error.
+const BUNDLE_GAIN: f64 = 0.5;
 /// Fewest board views of 20 each rig calibration must use: the solver's 3-MAD view rejection drops up to three
 /// good views of the wide rig (seed 3: 17 used, RMS 0.037 px); a detector or solver that loses a quarter of the
 /// views is broken.
@@ -138,6 +143,22 @@ fn the_paper_study_reproduces_the_papers_findings_and_lusar_does_better() {
             "{cal:?}: {right:.1} mm with the 160 mm calibration"
         );
     }
+    // The bundle adjustment alone: narrow/narrow against the truth, mean over trials and groups of 15.
+    let variant_mean = |variant: &str| -> f64 {
+        let v: Vec<f64> = t
+            .trials
+            .iter()
+            .filter_map(|r| r.cell(1, (RigRole::Narrow, RigRole::Narrow), 15, None, variant))
+            .flat_map(|c| c.groups.iter().map(|g| g.accuracy_truth_mm))
+            .collect();
+        assert!(!v.is_empty(), "no {variant} groups");
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (paper, bundle) = (variant_mean("paper-method"), variant_mean("+bundle"));
+    assert!(
+        bundle < BUNDLE_GAIN * paper,
+        "+bundle narrow/narrow {bundle:.2} mm, paper's method {paper:.2} mm"
+    );
     // lusar's best beats the paper's method in every correctly calibrated accuracy cell (against the truth).
     for c in t
         .cells
