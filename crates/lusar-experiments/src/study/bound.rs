@@ -20,8 +20,9 @@
 //!
 //! with `Σ_shared` the covariance of `[ψ, θ]`: the bundle adjustment's joint posterior when the rig it adjusted is
 //! the one that tracks (the calibration's error and the rig's are correlated there, and the adjustment knows how),
-//! else `ψ`'s and the tracking rig's calibration covariance side by side (independent: another rig, or another
-//! focus).
+//! else `ψ`'s and the tracking rig's calibration covariance side by side, as if independent: exact for another rig
+//! or another focus, conservative where the rig held in the adjustment also tracks (its error then moves the
+//! calibration and the reconstruction alike, and the two partly cancel).
 //!
 //! Evaluated at the estimates with the σ's the stages estimated, this is the Cramér-Rao bound of the study's
 //! estimator to first order, nuisances (rig, phantom, marker poses) included. What it cannot cover are the biases no
