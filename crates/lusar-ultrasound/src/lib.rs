@@ -14,6 +14,7 @@
 //! - [`homogeneous`]: the row-major 4x4 matrices PLUS stores; [`naming`]: PLUS `AToB` ↔ lusar `b_from_a`.
 //! - [`merge`]: a PLUS sequence whose probe and reference transforms come from a camera tracker (poses given as
 //!   plain matrices), with untracked frames marked `INVALID`.
+//! - [`handedness`]: whether the echoes say the frames are mirrored relative to their declared orientation.
 //! - [`pipeline`]: segmentation to calibration with its metrics; [`calibration::record`]: the calibration record
 //!   file (`write_us_calibration`, `read_us_calibration`).
 //!
@@ -35,6 +36,7 @@
 pub mod calibration;
 pub mod config;
 pub mod error;
+pub mod handedness;
 pub mod homogeneous;
 pub mod merge;
 pub mod naming;
@@ -59,7 +61,8 @@ pub use segmentation::{
     segment_frame,
 };
 pub use sequence::{
-    Frame, FrameFields, FrameTransform, ImageStatus, PixelType, ReadOptions, Sequence,
-    SequenceFormat, SequenceHeader, SequenceReader, TransformStatus, WriteOptions, read_sequence,
-    read_sequence_bytes, read_sequence_with, write_sequence,
+    Frame, FrameFields, FrameTransform, ImageOrientation, ImageStatus, PixelType, ReadOptions,
+    Reorientation, Sequence, SequenceFormat, SequenceHeader, SequenceReader, TransformStatus,
+    WriteOptions, read_sequence, read_sequence_bytes, read_sequence_mf, read_sequence_with,
+    write_sequence,
 };

@@ -1,6 +1,8 @@
 //! End to end: a PLUS device set and tracked N-wire sequences to a calibration with its metrics.
 //!
 //! # Steps
+//! 0. The sequences must be in MF orientation (declared `MF…` or nothing): the segmentation's wire labels assume
+//!    it. Others are refused; [`crate::sequence::read_sequence_mf`] brings them to MF on read.
 //! 1. Frames whose probe or reference transform is missing, not rigid or not OK (PLUS's `INVALID`: the tracker
 //!    did not see the tool) are skipped with the reason; the others are segmented
 //!    ([`crate::segmentation::Segmenter`]), and frames whose segmentation fails are skipped with the reason.
@@ -26,9 +28,10 @@ use crate::calibration::{
 };
 use crate::config::DeviceSet;
 use crate::config::phantom::PhantomDefinition;
-use crate::error::{Result, UltrasoundError};
+use crate::error::{Location, Result, UltrasoundError};
 use crate::nwire::NWireGeometry;
 use crate::segmentation::Segmenter;
+use crate::sequence::orientation::is_mf;
 use crate::sequence::{PixelType, Sequence};
 
 /// The PRE3D fraction PLUS averages over (the lowest 95 %).
@@ -288,6 +291,19 @@ pub fn calibrate(
     let reference_from_phantom = device_set
         .coordinates
         .rigid("reference_from_phantom", source)?;
+    for seq in std::iter::once(calibration).chain(validation) {
+        let orientation = seq.header().image_orientation.as_deref();
+        if !is_mf(orientation) {
+            return Err(UltrasoundError::Unsupported {
+                at: Location::file(seq.source()),
+                what: format!(
+                    "frames in UltrasoundImageOrientation {} (the segmentation needs MF: read the sequence with \
+                     read_sequence_mf, or reorient it with reorient_to_mf)",
+                    orientation.unwrap_or("")
+                ),
+            });
+        }
+    }
     let geometry = NWireGeometry::new(phantom)?;
     let mut segmenter = Segmenter::new(parameters, phantom)?;
     let cal_obs = observe(

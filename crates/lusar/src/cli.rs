@@ -194,6 +194,11 @@ pub enum CalibrateCommand {
     Stereo(StereoCalibrationArgs),
     /// N-wire ultrasound calibration from PLUS files: segments the wire echoes, solves `probe_from_image` with its
     /// uncertainty, and reports PLUS's 3D reprojection error on the calibration and validation sequences.
+    ///
+    /// Frames are brought to MF on read as their UltrasoundImageOrientation says (UF: columns reversed,
+    /// x' = (W-1) - x; MN: rows reversed; UN: both; a third letter A/D/N changes nothing for 2-D frames), with a
+    /// note on stderr; ImageToProbe is then for the MF frames, as PLUS's. A header that contradicts the echoes
+    /// (mirrored frames labelled MF) fails the job, see --no-handedness-check.
     Ultrasound(UltrasoundArgs),
 }
 
@@ -253,6 +258,11 @@ pub struct UltrasoundArgs {
     /// Write a diagnostic PNG (candidates, lines, labelled echoes) of every frame whose segmentation failed into DIR.
     #[arg(long, value_name = "DIR")]
     pub diagnostics: Option<PathBuf>,
+    /// Skip the handedness check. By default the frames are also calibrated mirrored left-right, and the job
+    /// fails (exit 1, nothing written) when the mirrored reading fits three times better: the header's
+    /// UltrasoundImageOrientation is then wrong (a UF recording labelled MF).
+    #[arg(long)]
+    pub no_handedness_check: bool,
     /// Frame transform of the probe marker (PLUS name).
     #[arg(long, default_value = "ProbeToTracker", value_name = "NAME")]
     pub probe_transform: String,

@@ -14,8 +14,9 @@
 //!
 //! # Conventions
 //! - Pixel `(x, y)` is column `x`, row `y` from the top-left pixel of the image as stored; the stored orientation is
-//!   [`SequenceHeader::image_orientation`] (PLUS's `UltrasoundImageOrientation`, e.g. `MFA`: marked side first,
-//!   far from the transducer last), never applied by this crate.
+//!   [`SequenceHeader::image_orientation`] (PLUS's `UltrasoundImageOrientation`, e.g. `MFA`). [`read_sequence`]
+//!   keeps the pixels as stored; [`read_sequence_mf`] (what the calibration reads) flips them to MF, PLUS's
+//!   reference orientation, and returns the flips applied ([`orientation`]).
 //! - Transforms keep PLUS's names (`ProbeToTracker`) in the data; PLUS `AToB` is lusar's `b_from_a`
 //!   ([`crate::naming`]). [`Frame::rigid_transform`] gives an `Isometry3` for tracker transforms.
 //! - `ElementSpacing` / `spacings` gives [`SequenceHeader::spacing_mm`] (x, y) in mm per pixel; PLUS usually writes
@@ -35,6 +36,7 @@ pub mod frame;
 pub mod header;
 pub mod metaimage;
 pub mod nrrd;
+pub mod orientation;
 pub mod pixels;
 
 use std::collections::BTreeMap;
@@ -44,6 +46,7 @@ use std::path::{Path, PathBuf};
 
 pub use frame::{Frame, FrameFields, FrameTransform, ImageStatus, TransformStatus};
 pub(crate) use header::MAX_FRAMES;
+pub use orientation::{ImageOrientation, Reorientation, reorient_to_mf};
 pub use pixels::MAX_PIXEL_DATA_BYTES;
 
 use crate::error::{Location, Result, UltrasoundError, io_error};
@@ -321,6 +324,18 @@ impl Sequence {
 /// Reads a sequence file (format from the extension) with default [`ReadOptions`].
 pub fn read_sequence(path: impl AsRef<Path>) -> Result<Sequence> {
     read_sequence_with(path, &ReadOptions::default())
+}
+
+/// Reads a sequence file and brings its frames to MF as its `UltrasoundImageOrientation` says
+/// ([`reorient_to_mf`]); returns the flips applied with it, so that a result in MF pixels can be mapped back to the
+/// stored pixels ([`Reorientation::mf_from_stored`]).
+pub fn read_sequence_mf(
+    path: impl AsRef<Path>,
+    options: &ReadOptions,
+) -> Result<(Sequence, Reorientation)> {
+    let mut sequence = read_sequence_with(path, options)?;
+    let reorientation = reorient_to_mf(&mut sequence)?;
+    Ok((sequence, reorientation))
 }
 
 /// Reads a sequence file (format from the extension).

@@ -6,10 +6,11 @@ use lusar_ultrasound::calibration::{
     CalibrationSources, ScaleModel, UsCalibrationRecord, image_to_probe_xml, write_us_calibration,
 };
 use lusar_ultrasound::config::phantom_toml::read_phantom_toml;
+use lusar_ultrasound::handedness::check_handedness;
 use lusar_ultrasound::pipeline::{Objective, Observations, PipelineOptions, calibrate};
 use lusar_ultrasound::segmentation::Segmenter;
 use lusar_ultrasound::segmentation::diagnostic::{encode_png_rgb, render_diagnostic};
-use lusar_ultrasound::{read_device_set, read_sequence};
+use lusar_ultrasound::{ReadOptions, Reorientation, read_device_set, read_sequence_mf};
 
 use crate::cli::{ObjectiveArg, ScaleArg, UltrasoundArgs};
 use crate::commands::require_images;
@@ -111,6 +112,16 @@ fn write_diagnostics(
     Ok(n)
 }
 
+/// Says on stderr (stdout may carry JSON) that a sequence's frames were flipped to MF on read.
+fn note_reorientation(path: &std::path::Path, turn: &Reorientation) {
+    eprintln!(
+        "lusar: note: {}: frames reoriented on read, {}; ImageToProbe is for the MF frames (PLUS's Image \
+         coordinates), for the stored pixels compose it with the same flip",
+        path.display(),
+        turn.describe()
+    );
+}
+
 /// Runs `lusar calibrate ultrasound`.
 pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
     let plus_xml: Option<PathBuf> = args.plus_xml.clone().or_else(|| {
@@ -156,16 +167,22 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         device_set.phantom = Some(read_phantom_toml(p).bad_input()?);
     }
     check_device_set(&device_set, &args.plus_config)?;
-    let calibration = read_sequence(&args.calibration).bad_input()?;
+    let read = |p: &PathBuf| read_sequence_mf(p, &ReadOptions::default());
+    let (calibration, cal_turn) = read(&args.calibration).bad_input()?;
     require_images(&calibration, &args.calibration)?;
-    let validation = args
-        .validation
-        .as_ref()
-        .map(read_sequence)
-        .transpose()
-        .bad_input()?;
+    let (validation, val_turn) = match args.validation.as_ref().map(read).transpose().bad_input()? {
+        Some((v, t)) => (Some(v), Some(t)),
+        None => (None, None),
+    };
     if let (Some(v), Some(p)) = (&validation, &args.validation) {
         require_images(v, p)?;
+    }
+    let turns = std::iter::once((&args.calibration, &cal_turn))
+        .chain(args.validation.iter().zip(val_turn.iter()));
+    for (path, turn) in turns {
+        if !turn.is_identity() {
+            note_reorientation(path, turn);
+        }
     }
     let options = PipelineOptions {
         scale_model: model,
@@ -187,6 +204,26 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         &options,
     )
     .job_failed()?;
+    if !args.no_handedness_check {
+        let check = check_handedness(
+            &device_set,
+            &args.plus_config,
+            &calibration,
+            &report,
+            &options,
+        );
+        if check.mirrored() {
+            return Err(Failure::Job(anyhow::anyhow!(
+                "{}: the echoes say the frames are mirrored left-right relative to their \
+                 UltrasoundImageOrientation {}: calibration error {:.2} mm as declared, {:.2} mm mirrored; \
+                 correct the header (e.g. UF instead of MF) and run again, nothing was written",
+                args.calibration.display(),
+                cal_turn.declared.as_deref().unwrap_or("(none: MF assumed)"),
+                check.as_declared_mm,
+                check.mirrored_mm.unwrap_or(f64::NAN)
+            )));
+        }
+    }
     if let Some(dir) = &args.diagnostics {
         let written = write_diagnostics(
             dir,
