@@ -55,6 +55,8 @@ pub(crate) struct ParsedHeader {
     pub height: usize,
     pub frame_count: usize,
     pub pixel_type: PixelType,
+    /// Channels per pixel in the file: 1, or 3 / 4 (RGB / RGBA, 8-bit only), converted to brightness on read.
+    pub channels: usize,
     pub big_endian: bool,
     pub spacing_mm: [f64; 2],
     pub image_orientation: Option<String>,

@@ -5,7 +5,7 @@
 //! newline) or `ElementDataFile = <file>` (the data is that file, relative to the header's directory). Fields used:
 //! `NDims` (2, 3, or 4 with a third size of 1), `DimSize = W H N`, `ElementType` (`MET_UCHAR`, `MET_USHORT`),
 //! `ElementSpacing`, `CompressedData` (`True`: one zlib stream), `CompressedDataSize` (bytes of that stream;
-//! optional), `BinaryDataByteOrderMSB` / `ElementByteOrderMSB`, `ElementNumberOfChannels` (1),
+//! optional), `BinaryDataByteOrderMSB` / `ElementByteOrderMSB`, `ElementNumberOfChannels` (1, or 3 / 4 with `MET_UCHAR`: RGB / RGBA, converted to BT.601 luma on read),
 //! `UltrasoundImageOrientation`, and the per-frame fields `Seq_FrameNNNN_<Name> = <value>`. Values may carry
 //! trailing padding spaces (PLUS pads `DimSize` and `CompressedDataSize` so it can rewrite them in place).
 //! Every other `Key = Value` is kept in [`super::SequenceHeader::fields`].
@@ -117,14 +117,17 @@ pub(crate) fn parse_header<R: BufRead>(
     {
         return Err(unsupported(l, format!("HeaderSize = {v}")));
     }
-    if let Some((l, v)) = get("ElementNumberOfChannels")
-        && v != "1"
-    {
-        return Err(unsupported(
-            l,
-            format!("ElementNumberOfChannels = {v} (only 1)"),
-        ));
-    }
+    let channels = match get("ElementNumberOfChannels") {
+        None | Some((_, "1")) => 1,
+        Some((_, "3")) => 3,
+        Some((_, "4")) => 4,
+        Some((l, v)) => {
+            return Err(unsupported(
+                l,
+                format!("ElementNumberOfChannels = {v} (only 1, 3 (RGB) or 4 (RGBA))"),
+            ));
+        }
+    };
 
     let (dim_line, dim_text) = get("DimSize").ok_or_else(|| UltrasoundError::MissingField {
         at: Location::file(path),
@@ -193,6 +196,14 @@ pub(crate) fn parse_header<R: BufRead>(
             ));
         }
     };
+    if channels > 1 && pixel_type != PixelType::U8 {
+        return Err(unsupported(
+            type_line,
+            format!(
+                "ElementType = {type_text} with {channels} channels (colour frames must be MET_UCHAR)"
+            ),
+        ));
+    }
 
     let spacing_mm = match get("ElementSpacing") {
         Some((l, v)) => {
@@ -250,6 +261,7 @@ pub(crate) fn parse_header<R: BufRead>(
         height,
         frame_count,
         pixel_type,
+        channels,
         big_endian,
         spacing_mm,
         image_orientation: get("UltrasoundImageOrientation").map(|(_, v)| v.to_string()),

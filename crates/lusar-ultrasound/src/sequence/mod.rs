@@ -8,7 +8,9 @@
 //!   (data in `data file:`), `encoding: raw` or `gzip`. PLUS writes its per-frame fields as key/value pairs
 //!   `Seq_FrameNNNN_<Name>:=<value>`. See [`nrrd`].
 //!
-//! Pixels are `uint8` (`MET_UCHAR`) or `uint16` (`MET_USHORT`), one channel; frames are 2-D (`DimSize = W H N`,
+//! Pixels are `uint8` (`MET_UCHAR`) or `uint16` (`MET_USHORT`), one channel; MetaImage `uint8` frames of 3 (RGB)
+//! or 4 (RGBA) channels (`ElementNumberOfChannels`) are converted to brightness on read, BT.601 luma
+//! `Y = 0.299 R + 0.587 G + 0.114 B` ([`colour`]; [`SequenceHeader::source_channels`] says so); frames are 2-D (`DimSize = W H N`,
 //! `Kinds = domain domain list`). 3-D frames and other pixel types are refused with
 //! [`UltrasoundError::Unsupported`].
 //!
@@ -32,6 +34,7 @@
 //! rename), and never replaces an existing file unless [`WriteOptions::overwrite`] is set.
 
 pub mod atomic;
+pub mod colour;
 pub mod frame;
 pub mod header;
 pub mod metaimage;
@@ -142,6 +145,9 @@ pub struct SequenceHeader {
     pub height: usize,
     /// Pixel type.
     pub pixel_type: PixelType,
+    /// Channels per pixel in the file: 1, or 3 (RGB) / 4 (RGBA) converted on read to one brightness channel
+    /// ([`colour`]). The pixels held are always one channel; the writer writes one.
+    pub source_channels: usize,
     /// Pixel spacing (x, y) in mm per pixel (`ElementSpacing`; default `[1, 1]`).
     pub spacing_mm: [f64; 2],
     /// PLUS's `UltrasoundImageOrientation` (`MFA`, `UFA`, ...), when recorded.
@@ -167,6 +173,7 @@ impl SequenceHeader {
             width: p.width,
             height: p.height,
             pixel_type: p.pixel_type,
+            source_channels: p.channels,
             spacing_mm: p.spacing_mm,
             image_orientation: p.image_orientation,
             fields: p.fields,
@@ -198,6 +205,7 @@ impl Sequence {
                 width,
                 height,
                 pixel_type,
+                source_channels: 1,
                 spacing_mm: [1.0, 1.0],
                 image_orientation: None,
                 fields: BTreeMap::new(),
@@ -390,6 +398,8 @@ pub struct SequenceReader<'r> {
     stream: FrameStream<'r>,
     next: usize,
     source: PathBuf,
+    /// One stored colour frame, converted into the caller's buffer (empty for one-channel files).
+    colour: Vec<u8>,
 }
 
 impl SequenceReader<'static> {
@@ -461,8 +471,9 @@ impl<'r> SequenceReader<'r> {
         };
         let offset = lines.offset;
         let bpp = parsed.pixel_type.bytes();
+        let channels = parsed.channels.max(1);
         let dims = [parsed.width, parsed.height, parsed.frame_count];
-        let expected = pixels::declared_size(dims, bpp, options.max_pixel_bytes, path)?;
+        let expected = pixels::declared_size(dims, bpp * channels, options.max_pixel_bytes, path)?;
         let (source, available, data_path): (Box<dyn Read + 'r>, u64, PathBuf) = match &parsed.data
         {
             DataLocation::Inline => (
@@ -479,7 +490,7 @@ impl<'r> SequenceReader<'r> {
             parsed.compressed_size,
             &data_path,
         )?;
-        let frame_bytes = parsed.width * parsed.height * bpp;
+        let frame_bytes = parsed.width * parsed.height * bpp * channels;
         let stream = FrameStream::new(
             source,
             stored,
@@ -494,6 +505,7 @@ impl<'r> SequenceReader<'r> {
             stream,
             next: 0,
             source: path.to_path_buf(),
+            colour: Vec::new(),
         })
     }
 
@@ -508,12 +520,32 @@ impl<'r> SequenceReader<'r> {
         if self.next >= self.header.frames.len() {
             return Ok(None);
         }
-        image.resize(self.header.frame_bytes(), 0);
-        if self.header.frame_bytes() > 0 && !self.stream.next_into(image)? {
+        if !self.next_frame(image)? {
             return Ok(None);
         }
         self.next += 1;
         Ok(Some(self.next - 1))
+    }
+
+    /// Reads the next stored frame into `image` (one channel, resized to one frame), converting colour; `false`
+    /// after the last frame.
+    fn next_frame(&mut self, image: &mut Vec<u8>) -> Result<bool> {
+        let n = self.header.frame_bytes();
+        if n == 0 {
+            image.clear();
+            return Ok(true);
+        }
+        let channels = self.header.source_channels;
+        if channels <= 1 {
+            image.resize(n, 0);
+            return self.stream.next_into(image);
+        }
+        self.colour.resize(n * channels, 0);
+        if !self.stream.next_into(&mut self.colour)? {
+            return Ok(false);
+        }
+        colour::luma_into(&self.colour, channels, image);
+        Ok(true)
     }
 
     /// Reads every frame into a [`Sequence`] (one allocation of the declared size). Call it on a fresh reader:
@@ -529,8 +561,19 @@ impl<'r> SequenceReader<'r> {
         let frames = self.header.frames.len();
         let mut pixels = vec![0u8; n * frames];
         if n > 0 {
+            let mut grey = Vec::new();
             for chunk in pixels.chunks_exact_mut(n) {
-                self.stream.next_into(chunk)?;
+                if self.header.source_channels > 1 {
+                    if !self.next_frame(&mut grey)? || grey.len() != n {
+                        return Err(UltrasoundError::InvalidSequence(format!(
+                            "{}: the colour pixel data ended before the last frame",
+                            self.source.display()
+                        )));
+                    }
+                    chunk.copy_from_slice(&grey);
+                } else {
+                    self.stream.next_into(chunk)?;
+                }
             }
         }
         Ok(Sequence {

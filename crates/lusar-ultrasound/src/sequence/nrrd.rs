@@ -308,6 +308,7 @@ pub(crate) fn parse_header<R: BufRead>(
         height,
         frame_count,
         pixel_type,
+        channels: 1,
         big_endian,
         spacing_mm,
         image_orientation: get(ORIENTATION_KEY).map(|(_, v)| v.to_string()),
