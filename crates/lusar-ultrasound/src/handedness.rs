@@ -6,13 +6,14 @@
 //! the middle echo's ratio `r = |p2 - p1| / |p3 - p1|` becomes `1 - r`, so the middle-wire point is placed on the
 //! other half of the diagonal wire, up to the N's width away. No single `probe_from_image` fits those points with
 //! the tracking, and the calibration error is many times that of the right handedness (on the fCal 1.2 recording
-//! 1.15 mm as recorded against 11.7 mm mirrored, measured 2026-12-18). The handedness of the N (the diagonal's direction relative to
-//! the two parallel wires, seen as the middle echo's motion along the tracked sweep) is what decides.
+//! 1.15 mm as recorded against 11.7 mm mirrored, measured 2026-12-18). The handedness of the N (the diagonal's
+//! direction relative to the two parallel wires, seen as the middle echo's motion along the tracked sweep) is what
+//! decides.
 //!
 //! # The test
-//! [`check_handedness`] compares the calibration of the sequence as declared with one of the frames mirrored (`x' = (W - 1) - x`, every frame) with the
-//! same options, without validation, and compares the 95% trimmed PRE3D of the calibration points. The sequence is
-//! judged mirrored when the mirrored reading fits at least [`MIRROR_EVIDENCE_RATIO`] times better.
+//! [`check_handedness`] compares the calibration of the sequence as declared with one of its frames mirrored
+//! (`x' = (W - 1) - x`, every frame; same options, no validation): the 95% trimmed PRE3D of the calibration points.
+//! The sequence is judged mirrored when the mirrored reading fits at least [`MIRROR_EVIDENCE_RATIO`] times better.
 
 use std::path::Path;
 

@@ -198,7 +198,8 @@ pub enum CalibrateCommand {
     /// Frames are brought to MF on read as their UltrasoundImageOrientation says (UF: columns reversed,
     /// x' = (W-1) - x; MN: rows reversed; UN: both; a third letter A/D/N changes nothing for 2-D frames), with a
     /// note on stderr; ImageToProbe is then for the MF frames, as PLUS's. A header that contradicts the echoes
-    /// (mirrored frames labelled MF) fails the job, see --no-handedness-check.
+    /// (mirrored frames labelled MF) fails the job, see --no-handedness-check. RGB / RGBA MetaImage frames are read
+    /// as brightness, BT.601 luma Y = 0.299 R + 0.587 G + 0.114 B.
     Ultrasound(UltrasoundArgs),
 }
 

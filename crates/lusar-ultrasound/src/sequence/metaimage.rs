@@ -5,9 +5,9 @@
 //! newline) or `ElementDataFile = <file>` (the data is that file, relative to the header's directory). Fields used:
 //! `NDims` (2, 3, or 4 with a third size of 1), `DimSize = W H N`, `ElementType` (`MET_UCHAR`, `MET_USHORT`),
 //! `ElementSpacing`, `CompressedData` (`True`: one zlib stream), `CompressedDataSize` (bytes of that stream;
-//! optional), `BinaryDataByteOrderMSB` / `ElementByteOrderMSB`, `ElementNumberOfChannels` (1, or 3 / 4 with `MET_UCHAR`: RGB / RGBA, converted to BT.601 luma on read),
-//! `UltrasoundImageOrientation`, and the per-frame fields `Seq_FrameNNNN_<Name> = <value>`. Values may carry
-//! trailing padding spaces (PLUS pads `DimSize` and `CompressedDataSize` so it can rewrite them in place).
+//! optional), `BinaryDataByteOrderMSB` / `ElementByteOrderMSB`, `ElementNumberOfChannels` (1, or 3 / 4 with
+//! `MET_UCHAR`: RGB / RGBA, converted to BT.601 luma on read), `UltrasoundImageOrientation`, and the per-frame
+//! fields `Seq_FrameNNNN_<Name> = <value>`. Values may carry trailing padding spaces (PLUS pads `DimSize` and `CompressedDataSize` so it can rewrite them in place).
 //! Every other `Key = Value` is kept in [`super::SequenceHeader::fields`].
 
 use std::borrow::Cow;

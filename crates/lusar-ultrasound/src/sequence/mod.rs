@@ -10,8 +10,8 @@
 //!
 //! Pixels are `uint8` (`MET_UCHAR`) or `uint16` (`MET_USHORT`), one channel; MetaImage `uint8` frames of 3 (RGB)
 //! or 4 (RGBA) channels (`ElementNumberOfChannels`) are converted to brightness on read, BT.601 luma
-//! `Y = 0.299 R + 0.587 G + 0.114 B` ([`colour`]; [`SequenceHeader::source_channels`] says so); frames are 2-D (`DimSize = W H N`,
-//! `Kinds = domain domain list`). 3-D frames and other pixel types are refused with
+//! `Y = 0.299 R + 0.587 G + 0.114 B` ([`colour`]; [`SequenceHeader::source_channels`] says so); frames are 2-D
+//! (`DimSize = W H N`, `Kinds = domain domain list`). 3-D frames and other pixel types are refused with
 //! [`UltrasoundError::Unsupported`].
 //!
 //! # Conventions
