@@ -1,18 +1,18 @@
 //! The calibration solvers on synthetic N-wire data with a known answer.
 
-use lusar_geometry::rotation::{angle_between, rotation_from_vector};
+use lusar_geometry::rotation::angle_between;
 use lusar_ultrasound::calibration::{
     UsCalibration, WirePoint, in_plane_errors, reproducibility, reprojection_errors_3d,
     solve_closed_form, solve_known_spacing, solve_with_rejection, wire_points,
 };
 use lusar_ultrasound::config::phantom::PhantomDefinition;
 use lusar_ultrasound::nwire::NWireGeometry;
-use nalgebra::{Isometry3, Point2, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 mod common;
-use common::{iso, phantom};
+use common::{iso, phantom, sweep_pose, wire_crossing};
 
 struct Frame {
     echoes: Vec<Option<[Point2<f64>; 3]>>,
@@ -30,34 +30,14 @@ fn frames(
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..n)
         .map(|_| {
-            // image x along phantom x, image y down into the phantom (phantom -z), plane normal along phantom y
-            let base = nalgebra::Rotation3::from_basis_unchecked(&[
-                Vector3::new(1.0, 0.0, 0.0),
-                Vector3::new(0.0, 0.0, -1.0),
-                Vector3::new(0.0, 1.0, 0.0),
-            ]);
-            let tilt = rotation_from_vector(&Vector3::new(
-                rng.random_range(-0.3..0.3),
-                rng.random_range(-0.3..0.3),
-                rng.random_range(-0.3..0.3),
-            ));
-            let phantom_from_image = Isometry3::from_parts(
-                Translation3::new(
-                    rng.random_range(5.0..10.0),
-                    rng.random_range(12.0..28.0),
-                    25.0,
-                ),
-                UnitQuaternion::from_rotation_matrix(&(tilt * base)),
-            );
+            let phantom_from_image = sweep_pose(&mut rng, 0.3);
             let image_from_phantom = phantom_from_image.inverse();
             let echoes = phantom
                 .patterns
                 .iter()
                 .map(|p| {
                     Some(p.wires.clone().map(|w| {
-                        let f = image_from_phantom * w.front;
-                        let d = image_from_phantom * w.direction();
-                        let c = f + d * (-f.z / d.z);
+                        let c = wire_crossing(&image_from_phantom, &w);
                         let noise = |rng: &mut ChaCha8Rng| {
                             if noise_px > 0.0 {
                                 rng.random_range(-noise_px..noise_px)

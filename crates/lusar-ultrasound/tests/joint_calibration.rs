@@ -3,7 +3,6 @@
 
 use lusar_camera::CameraModel;
 use lusar_camera::distortion::Distortion;
-use lusar_geometry::rotation::rotation_from_vector;
 use lusar_geometry::transform::{difference, isometry_from_params, params_from_isometry};
 use lusar_ultrasound::calibration::joint::check_echo_jacobian;
 use lusar_ultrasound::calibration::{
@@ -16,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 mod common;
-use common::{iso, phantom};
+use common::{iso, phantom, sweep_pose, wire_crossing};
 
 const SPACING: [f64; 2] = [0.1, 0.1];
 
@@ -142,26 +141,9 @@ fn input<'a>(
     noise: &Noise,
     rng: &mut ChaCha8Rng,
 ) -> JointInput<'a> {
-    let base = nalgebra::Rotation3::from_basis_unchecked(&[
-        Vector3::new(1.0, 0.0, 0.0),
-        Vector3::new(0.0, 0.0, -1.0),
-        Vector3::new(0.0, 1.0, 0.0),
-    ]);
     let frames = (0..n)
         .map(|i| {
-            let tilt = rotation_from_vector(&Vector3::new(
-                rng.random_range(-0.25..0.25),
-                rng.random_range(-0.25..0.25),
-                rng.random_range(-0.25..0.25),
-            ));
-            let phantom_from_image = Isometry3::from_parts(
-                Translation3::new(
-                    rng.random_range(5.0..10.0),
-                    rng.random_range(12.0..28.0),
-                    25.0,
-                ),
-                UnitQuaternion::from_rotation_matrix(&(tilt * base)),
-            );
+            let phantom_from_image = sweep_pose(rng, 0.25);
             let image_from_phantom = phantom_from_image.inverse();
             let echoes = s
                 .phantom
@@ -169,9 +151,7 @@ fn input<'a>(
                 .iter()
                 .map(|p| {
                     Some(p.wires.clone().map(|w| {
-                        let f = image_from_phantom * w.front;
-                        let d = image_from_phantom * w.direction();
-                        let c = f + d * (-f.z / d.z);
+                        let c = wire_crossing(&image_from_phantom, &w);
                         Point2::new(
                             c.x / SPACING[0] + gauss(rng, noise.echo),
                             c.y / SPACING[1] + gauss(rng, noise.echo),

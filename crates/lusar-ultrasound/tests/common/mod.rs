@@ -18,7 +18,8 @@ pub fn header_numbers(bytes: &[u8], key: &str) -> Vec<f64> {
 
 use lusar_geometry::rotation::rotation_from_vector;
 use lusar_ultrasound::config::phantom::{NWirePattern, PhantomDefinition, Wire};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rand::Rng;
 
 pub fn wire(f: [f64; 3], b: [f64; 3]) -> Wire {
     Wire {
@@ -53,4 +54,35 @@ pub fn iso(w: [f64; 3], t: [f64; 3]) -> Isometry3<f64> {
         Translation3::new(t[0], t[1], t[2]),
         UnitQuaternion::from_rotation_matrix(&rotation_from_vector(&Vector3::from(w))),
     )
+}
+
+/// A calibration frame's `phantom_from_image` over the fCal phantom: image x along phantom x, image y down into the
+/// phantom (phantom -z), the plane's normal along phantom y, tilted by up to `max_tilt` rad about each axis, its
+/// origin at the phantom's top (z = 25 mm) over the wires.
+pub fn sweep_pose<R: Rng>(rng: &mut R, max_tilt: f64) -> Isometry3<f64> {
+    let base = Rotation3::from_basis_unchecked(&[
+        Vector3::new(1.0, 0.0, 0.0),
+        Vector3::new(0.0, 0.0, -1.0),
+        Vector3::new(0.0, 1.0, 0.0),
+    ]);
+    let tilt = rotation_from_vector(&Vector3::new(
+        rng.random_range(-max_tilt..max_tilt),
+        rng.random_range(-max_tilt..max_tilt),
+        rng.random_range(-max_tilt..max_tilt),
+    ));
+    Isometry3::from_parts(
+        Translation3::new(
+            rng.random_range(5.0..10.0),
+            rng.random_range(12.0..28.0),
+            25.0,
+        ),
+        UnitQuaternion::from_rotation_matrix(&(tilt * base)),
+    )
+}
+
+/// Where `wire` crosses the image plane (image mm, z = 0).
+pub fn wire_crossing(image_from_phantom: &Isometry3<f64>, wire: &Wire) -> Point3<f64> {
+    let f = image_from_phantom * wire.front;
+    let d = image_from_phantom * wire.direction();
+    f + d * (-f.z / d.z)
 }
