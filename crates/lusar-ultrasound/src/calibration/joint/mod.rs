@@ -423,14 +423,11 @@ fn add_rig_prior(problem: &mut Problem, rig: &RigPrior, blocks: [BlockId; 3]) ->
     let whitener = l
         .try_inverse()
         .ok_or_else(|| bad("joint calibration: the rig covariance cannot be inverted"))?;
-    let values: Vec<[f64; 26]> = vec![{
-        let mut v = [0.0; 26];
-        v[..10].copy_from_slice(&intrinsics(&rig.left));
-        v[10..20].copy_from_slice(&intrinsics(&rig.right));
-        v[20..].copy_from_slice(params_from_isometry(&rig.right_from_left).as_slice());
-        v
-    }];
-    let mean = DVector::from_iterator(index.len(), index.iter().map(|&k| values[0][k]));
+    let mut values = [0.0; RIG_PARAMETERS];
+    values[..10].copy_from_slice(&intrinsics(&rig.left));
+    values[10..20].copy_from_slice(&intrinsics(&rig.right));
+    values[20..].copy_from_slice(params_from_isometry(&rig.right_from_left).as_slice());
+    let mean = DVector::from_iterator(index.len(), index.iter().map(|&k| values[k]));
     problem.add_residual_block(
         GaussianPrior {
             sizes: sizes.to_vec(),
