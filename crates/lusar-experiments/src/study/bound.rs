@@ -60,7 +60,7 @@ fn rig_sensitivity(
     marker: &ProbeMarker,
     frame: &FramePoses,
     pose: &PoseEstimate,
-) -> Option<SMatrix<f64, 6, RIG>> {
+) -> Option<RigSensitivity> {
     let xi = params_from_isometry(&pose.camera_from_probe);
     let left: Vec<f64> = rig.left.to_params().iter().copied().collect();
     let right: Vec<f64> = rig.right.to_params().iter().copied().collect();
@@ -125,15 +125,31 @@ fn rig_sensitivity(
     Some(-(inv * m))
 }
 
-/// The covariance (mm²) of the mean estimate (module doc) of the frames with a target and a pose, or `None`
-/// without any (or when a pose's corners do not fix it).
-#[allow(clippy::too_many_arguments)] // the parts of one cell: targets, poses, their corners, the rig, the calibration
+/// A pose's sensitivity to the rig's parameters, `D = dξ/dθ` (6x26, see the module doc).
+pub type RigSensitivity = SMatrix<f64, 6, RIG>;
+
+/// `D` of every frame's pose (`None` without a pose, or where its corners do not fix it), for [`mean_covariance`]:
+/// it depends on the rig and the poses only, so a cell computes it once for all its groups.
+pub fn rig_sensitivities(
+    rig: &StereoRig,
+    marker: &ProbeMarker,
+    frames: &[FramePoses],
+    poses: &[Option<&PoseEstimate>],
+) -> Vec<Option<RigSensitivity>> {
+    frames
+        .iter()
+        .zip(poses)
+        .map(|(f, p)| rig_sensitivity(rig, marker, f, p.as_ref()?))
+        .collect()
+}
+
+/// The covariance (mm²) of the mean estimate (module doc) of the frames with a target and a pose, given each pose's
+/// [`rig_sensitivities`] with the rig that tracked it; `None` without any such frame, or when one's sensitivity is
+/// missing (its corners do not fix its pose).
 pub fn mean_covariance(
     targets: &[Option<PinheadEcho>],
     poses: &[Option<&PoseEstimate>],
-    frames: &[FramePoses],
-    rig: &StereoRig,
-    marker: &ProbeMarker,
+    sensitivities: &[Option<RigSensitivity>],
     calibration: &UsCalibration,
     shared: &Shared,
     corrected: bool,
@@ -144,7 +160,7 @@ pub fn mean_covariance(
     let mut independent = Matrix3::zeros();
     let mut g = SMatrix::<f64, 3, { 6 + RIG }>::zeros();
     let mut count = 0usize;
-    for ((t, p), f) in targets.iter().zip(poses).zip(frames) {
+    for ((t, p), d) in targets.iter().zip(poses).zip(sensitivities) {
         let (Some(t), Some(p)) = (t, p) else { continue };
         let (px, cov_px) = if corrected {
             (t.corrected_px, t.corrected_covariance_px)
@@ -166,7 +182,7 @@ pub fn mean_covariance(
         cov_u.fixed_view_mut::<2, 2>(0, 0).copy_from(&cov_px);
         cov_u[(2, 2)] = elevation_sd_mm * elevation_sd_mm;
         independent += a * p.covariance * a.transpose() + c * cov_u * c.transpose();
-        let d = rig_sensitivity(rig, marker, f, p)?;
+        let d = (*d)?;
         let ad = a * d;
         let mut head = g.fixed_view_mut::<3, 6>(0, 0);
         head += b;

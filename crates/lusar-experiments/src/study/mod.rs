@@ -665,6 +665,14 @@ pub fn run_study(
                     .iter()
                     .map(|p| p.pose(v.tracking).cloned())
                     .collect();
+                // The poses' sensitivity to the rig that tracked them, shared by every group of the cell.
+                let tracked_sensitivities = if v.tracking == PoseMethod::StereoReprojection {
+                    let refs: Vec<Option<&PoseEstimate>> =
+                        tracked_poses.iter().map(|p| p.as_ref()).collect();
+                    bound::rig_sensitivities(&rs.rig, &lab.models.marker, &rs.tracked.poses, &refs)
+                } else {
+                    Vec::new()
+                };
                 let mut out = Vec::new();
                 for (gs, gi, used, group) in calibrations.iter().filter(|c| c.0 == size) {
                     let refined = &group.refined;
@@ -696,19 +704,26 @@ pub fn run_study(
                         elevation_sd_mm,
                     )?;
                     let bound = if v.tracking == PoseMethod::StereoReprojection {
-                        let (rig, shared) = match (&group.rig, &group.joint_covariance, same_rig) {
-                            (Some(r), Some(j), true) => (r, bound::Shared::Joint(j)),
+                        let (joint, shared) = match (&group.rig, &group.joint_covariance, same_rig)
+                        {
+                            (Some(r), Some(j), true) => (
+                                Some(bound::rig_sensitivities(
+                                    r,
+                                    &lab.models.marker,
+                                    &rs.tracked.poses,
+                                    &estimates,
+                                )),
+                                bound::Shared::Joint(j),
+                            ),
                             _ => (
-                                &rs.rig,
+                                None,
                                 bound::Shared::Independent(&refined.covariance, &rs.rig_covariance),
                             ),
                         };
                         bound::mean_covariance(
                             &rs.targets,
                             &estimates,
-                            &rs.tracked.poses,
-                            rig,
-                            &lab.models.marker,
+                            joint.as_deref().unwrap_or(&tracked_sensitivities),
                             c,
                             &shared,
                             v.sphere_offset,
