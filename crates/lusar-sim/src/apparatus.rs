@@ -30,6 +30,12 @@ pub const MAX_SWEEP_POSES: usize = 10_000;
 /// succeeds gives up after at most 10^8 cheap draws.
 pub const MAX_ATTEMPTS_PER_POSE: usize = 10_000;
 
+/// Largest board bow as a fraction of the board's half-diagonal (0.7 mm on the paper's board): the renderer treats
+/// the bowed board's slope (at most `2 · MAX_BOW_FRACTION`, at the corners) as small: its pattern is read at the
+/// hit's plane coordinates, its shading and footprint use the flat plane's normal, relative errors of the order of
+/// the squared slope (below 0.16 %).
+pub const MAX_BOW_FRACTION: f64 = 0.02;
+
 /// The calibration board (a printed checkerboard on a white card).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -56,6 +62,11 @@ pub struct BoardTarget {
     pub distance_spread: f64,
     /// Every board corner (margin included) must be this far inside both images (pixels). Default 8.
     pub view_margin_px: f64,
+    /// The board's bow (mm): its surface is `z = bow · ρ² / R²` in the board frame, `ρ` the distance from the
+    /// extent's centre and `R` the half-diagonal, so the outline's corners lie `bow` mm behind the centre (along
+    /// the board's z, away from a camera that faces it when positive). Default 0 (flat). A card held flat by
+    /// hand bows by a few tenths of a millimetre; calibration assumes it flat.
+    pub bow_mm: f64,
 }
 
 impl Default for BoardTarget {
@@ -71,6 +82,7 @@ impl Default for BoardTarget {
             max_roll_deg: 15.0,
             distance_spread: 0.15,
             view_margin_px: 8.0,
+            bow_mm: 0.0,
         }
     }
 }
@@ -516,6 +528,9 @@ impl Apparatus {
         non_negative("board.margin_mm", b.margin_mm)?;
         in_range("board.dark", b.dark, 0.0, 1.0)?;
         in_range("board.bright", b.bright, 0.0, 1.0)?;
+        let half_diagonal = crate::scene::board_half_diagonal(b);
+        let most = MAX_BOW_FRACTION * half_diagonal;
+        in_range("board.bow_mm", b.bow_mm, -most, most)?;
         if !(b.bright > b.dark) {
             return Err(invalid(
                 "board.bright",

@@ -163,6 +163,31 @@ pub const NARROW_FOCUS_CHANNEL_OFFSET_PX: f64 = 1.75;
 /// Scale of the narrow rig's radial distortion coefficients at 160 mm focus relative to 100 mm (assumed).
 pub const NARROW_FOCUS_DISTORTION_SCALE: f64 = 1.03;
 
+/// Which of a stereo rig's two channels (the right one moves by the extra relative offset when refocused).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Channel {
+    Left,
+    Right,
+}
+
+/// Intrinsics moved along the focus model from `from_mm` to `to_mm`: the principal-point shifts and the distortion
+/// change are per 60 mm of travel (100 -> 160 mm), scaled linearly; the focal lengths follow the thin lens.
+fn focus_travel(i: &Intrinsics, channel: Channel, from_mm: f64, to_mm: f64) -> Intrinsics {
+    let s = (to_mm - from_mm) / 60.0;
+    let offset = match channel {
+        Channel::Left => 0.0,
+        Channel::Right => NARROW_FOCUS_CHANNEL_OFFSET_PX,
+    };
+    let dx = NARROW_FOCUS_SHIFT_PX[0] + offset;
+    i.refocused(
+        NARROW_LENS_FOCAL_MM,
+        from_mm,
+        to_mm,
+        [dx * s, NARROW_FOCUS_SHIFT_PX[1] * s],
+        1.0 + (NARROW_FOCUS_DISTORTION_SCALE - 1.0) * s,
+    )
+}
+
 /// The narrow (laparoscope-like) rig's left camera at 100 mm focus: 720x486, ~75° horizontal field of view,
 /// barrel distortion, non-square pixels of NTSC D1 (4:3 display of 720x486: `fy = 0.9 fx`).
 pub const NARROW_LEFT_100: Intrinsics = Intrinsics {
@@ -195,21 +220,11 @@ pub const NARROW_RIGHT_100: Intrinsics = Intrinsics {
 impl RigSpec {
     /// The narrow rig focused at `focus_mm` (100 mm: the base intrinsics; another distance: refocused).
     pub fn narrow(focus_mm: f64) -> Self {
-        // `channel` is 0 for the left camera, 1 for the right (which moves by the extra relative offset).
-        let refocus = |i: &Intrinsics, channel: f64| {
+        let refocus = |i: &Intrinsics, channel: Channel| {
             if focus_mm == 100.0 {
                 *i
             } else {
-                // The shifts are per 60 mm of focus travel (100 -> 160 mm), scaled linearly to other distances.
-                let s = (focus_mm - 100.0) / 60.0;
-                let dx = NARROW_FOCUS_SHIFT_PX[0] + channel * NARROW_FOCUS_CHANNEL_OFFSET_PX;
-                i.refocused(
-                    NARROW_LENS_FOCAL_MM,
-                    100.0,
-                    focus_mm,
-                    [dx * s, NARROW_FOCUS_SHIFT_PX[1] * s],
-                    1.0 + (NARROW_FOCUS_DISTORTION_SCALE - 1.0) * s,
-                )
+                focus_travel(i, channel, 100.0, focus_mm)
             }
         };
         Self {
@@ -227,9 +242,30 @@ impl RigSpec {
             working_distance_mm: focus_mm,
             view_tilt_deg: [20.0, 10.0],
             field_jitter_px: 0.0,
-            left: refocus(&NARROW_LEFT_100, 0.0),
-            right: refocus(&NARROW_RIGHT_100, 1.0),
+            left: refocus(&NARROW_LEFT_100, Channel::Left),
+            right: refocus(&NARROW_RIGHT_100, Channel::Right),
         }
+    }
+
+    /// This rig with its focus moved from `focus_mm` to `to_mm` along the lab's focus model (the narrow lens's:
+    /// thin-lens breathing, the focusing group's decentring and the channels' relative offset, each per mm of
+    /// travel as [`RigSpec::narrow`] has them between 100 and 160 mm). Everything else (name, working distance)
+    /// stays. `RigSpec::narrow(a).refocused_to(b)` is `RigSpec::narrow(b)` up to the distortion scale's
+    /// compounding (a relative 1e-3 over 60 mm). An error when `to_mm` is outside the lens's focus range.
+    pub fn refocused_to(&self, to_mm: f64) -> Result<Self> {
+        let [near, far] = self.focus_range_mm;
+        if !(to_mm.is_finite() && to_mm >= near && to_mm <= far) {
+            return Err(invalid(
+                format!("rig {}.focus_mm", self.name),
+                format!("{to_mm} mm is outside the lens's focus range {near}-{far} mm"),
+            ));
+        }
+        Ok(Self {
+            focus_mm: to_mm,
+            left: focus_travel(&self.left, Channel::Left, self.focus_mm, to_mm),
+            right: focus_travel(&self.right, Channel::Right, self.focus_mm, to_mm),
+            ..self.clone()
+        })
     }
 
     /// The wide rig: two 1280x960 cameras 75 mm apart, toed in to meet at 150 mm, focused there.
@@ -459,6 +495,29 @@ mod tests {
         a.validate("rigs[0]").unwrap();
         b.validate("rigs[1]").unwrap();
         RigSpec::wide().validate("rigs[2]").unwrap();
+    }
+
+    #[test]
+    fn refocusing_a_rig_follows_the_narrow_presets_focus_model() {
+        let a = RigSpec::narrow(100.0);
+        let b = a.refocused_to(160.0).unwrap();
+        let c = RigSpec::narrow(160.0);
+        assert_eq!(b.left, c.left);
+        assert_eq!(b.right, c.right);
+        assert_eq!((b.focus_mm, b.name.as_str()), (160.0, "narrow-100"));
+        // From 160 to 165 mm: the preset at 165 mm up to the distortion scale's compounding.
+        let d = c.refocused_to(165.0).unwrap();
+        let e = RigSpec::narrow(165.0);
+        for (x, y) in [(&d.left, &e.left), (&d.right, &e.right)] {
+            for (p, q) in x.to_array().iter().zip(y.to_array()) {
+                assert!((p - q).abs() <= 1e-3 * q.abs().max(1e-3), "{p} against {q}");
+            }
+        }
+        // The right channel moves by the extra offset relative to the left.
+        let rel = (d.right.cx - c.right.cx) - (d.left.cx - c.left.cx);
+        assert!((rel - NARROW_FOCUS_CHANNEL_OFFSET_PX * 5.0 / 60.0).abs() < 1e-12);
+        assert!(a.refocused_to(20.0).is_err());
+        assert!(a.refocused_to(f64::NAN).is_err());
     }
 
     #[test]

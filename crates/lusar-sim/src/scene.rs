@@ -14,7 +14,9 @@ use lusar_models::{FaceColour, PhantomFiducials, ProbeMarker};
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::apparatus::{BoardTarget, Imaging, ProbeBody};
-use crate::render::camera::{BodyPlane, CameraScene, ConvexBody, PlaneObject, Sphere, first_hit};
+use crate::render::camera::{
+    BodyPlane, Bow, CameraScene, ConvexBody, PlaneObject, Sphere, first_hit,
+};
 use crate::render::pattern::{Checker, PlanarPattern};
 
 /// Points sampled along each edge of an outline for the scene's projected bounds.
@@ -46,17 +48,35 @@ pub(crate) fn board_extent(b: &BoardTarget) -> [f64; 4] {
     ]
 }
 
-/// The inner corners of the board in the board frame, by id `r * cols + c`.
+/// Half the diagonal of the board's outline (mm).
+pub(crate) fn board_half_diagonal(b: &BoardTarget) -> f64 {
+    let e = board_extent(b);
+    0.5 * (e[1] - e[0]).hypot(e[3] - e[2])
+}
+
+/// The board's bow as the renderer takes it (`None` when flat): `z = k ρ²` about the outline's centre.
+pub(crate) fn board_bow(b: &BoardTarget) -> Option<Bow> {
+    if b.bow_mm == 0.0 {
+        return None;
+    }
+    let e = board_extent(b);
+    let r = board_half_diagonal(b);
+    Some(Bow {
+        centre: [0.5 * (e[0] + e[1]), 0.5 * (e[2] + e[3])],
+        curvature: b.bow_mm / (r * r),
+    })
+}
+
+/// The inner corners of the board in the board frame, by id `r * cols + c` (on the bowed surface, if bowed).
 pub(crate) fn board_corners(b: &BoardTarget) -> Vec<Point3<f64>> {
     let [nx, ny] = b.squares;
+    let bow = board_bow(b);
     let mut out = Vec::new();
     for r in 0..ny - 1 {
         for c in 0..nx - 1 {
-            out.push(Point3::new(
-                f64::from(c) * b.square_mm,
-                f64::from(r) * b.square_mm,
-                0.0,
-            ));
+            let (x, y) = (f64::from(c) * b.square_mm, f64::from(r) * b.square_mm);
+            let z = bow.map_or(0.0, |w| w.z(x, y));
+            out.push(Point3::new(x, y, z));
         }
     }
     out
@@ -94,6 +114,7 @@ pub fn board_scene(b: &BoardTarget, camera_from_board: &Isometry3<f64>) -> Camer
             camera_from_plane: *camera_from_board,
             pattern,
             extent,
+            bow: board_bow(b),
         }],
         bodies: vec![],
         spheres: vec![],

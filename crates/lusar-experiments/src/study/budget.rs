@@ -52,6 +52,26 @@ pub fn sources(model: &ErrorModel) -> Vec<(String, ErrorModel)> {
         model.pinhead_elevation_mm > 0.0,
         |m| m.pinhead_elevation_mm = 0.0,
     );
+    push("board_bow_mm", model.board_bow_mm > 0.0, |m| {
+        m.board_bow_mm = 0.0
+    });
+    push("marker_scale_sd", model.marker_scale_sd > 0.0, |m| {
+        m.marker_scale_sd = 0.0
+    });
+    push(
+        "face_placement",
+        model.face_placement_mm > 0.0 || model.face_rotation_deg > 0.0,
+        |m| {
+            m.face_placement_mm = 0.0;
+            m.face_rotation_deg = 0.0
+        },
+    );
+    push("wire_hole_mm", model.wire_hole_mm > 0.0, |m| {
+        m.wire_hole_mm = 0.0
+    });
+    push("focus_setting_mm", model.focus_setting_mm > 0.0, |m| {
+        m.focus_setting_mm = 0.0
+    });
     out.push(("all".to_string(), ErrorModel::none()));
     out
 }
@@ -111,6 +131,11 @@ mod tests {
                 "field_jitter_px",
                 "board_scale_sd",
                 "pinhead_elevation_mm",
+                "board_bow_mm",
+                "marker_scale_sd",
+                "face_placement",
+                "wire_hole_mm",
+                "focus_setting_mm",
                 "all"
             ]
         );
@@ -119,7 +144,10 @@ mod tests {
         assert_eq!(s[1].1.field_jitter_px, m.field_jitter_px);
         assert_eq!(s[3].1.channel_drift_px, 0.0);
         assert_eq!(s[5].1.board_scale_sd, 0.0);
-        assert_eq!(s[7].1, ErrorModel::none());
+        assert_eq!(s[9].1.face_placement_mm, 0.0);
+        assert_eq!(s[9].1.face_rotation_deg, 0.0);
+        assert_eq!(s[9].1.wire_hole_mm, m.wire_hole_mm);
+        assert_eq!(s[12].1, ErrorModel::none());
         // The paper's model has no drift: that column is not run.
         assert!(
             !sources(&ErrorModel::paper())

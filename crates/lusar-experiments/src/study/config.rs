@@ -48,6 +48,24 @@ pub struct ErrorModel {
     /// Largest offset (mm, uniform) of the pinhead from the image plane's centre in the reconstruction poses: how
     /// well an operator centres a 2.5 mm sphere in the beam's slab by eye.
     pub pinhead_elevation_mm: f64,
+    /// Largest bow (mm, uniform in ±) of the calibration board: its outline's corners that far out of the plane of
+    /// its centre, one draw per trial; calibrated as flat.
+    pub board_bow_mm: f64,
+    /// Standard deviation of the probe marker's print scale (relative): both strips are rendered with squares
+    /// `square_mm · (1 + ε)`, one draw per trial, and tracked as `square_mm` (see `study::built`).
+    pub marker_scale_sd: f64,
+    /// Standard deviation (mm per in-plane axis) of each marker face's placement on its flat (the tape applied by
+    /// hand), one draw per face and trial.
+    pub face_placement_mm: f64,
+    /// Standard deviation (degrees about each axis) of each marker face's rotation on its flat and of the flat's
+    /// own angle, one draw per face and trial.
+    pub face_rotation_deg: f64,
+    /// Standard deviation (mm per axis across the wire) of each N-wire hole's position relative to the phantom's
+    /// drawing (its fiducials' frame), one draw per hole and trial.
+    pub wire_hole_mm: f64,
+    /// Standard deviation (mm) of the refocused rig's focus setting: where the focus ring lands when turned by hand
+    /// to the sharpest image; one draw per trial, the intrinsics following the lab's focus model.
+    pub focus_setting_mm: f64,
 }
 
 impl Default for ErrorModel {
@@ -69,6 +87,12 @@ impl ErrorModel {
             interlaced_rigs: vec!["narrow-100".into(), "narrow-160".into()],
             board_scale_sd: 0.002,
             pinhead_elevation_mm: 1.0,
+            board_bow_mm: 0.3,
+            marker_scale_sd: 0.002,
+            face_placement_mm: 0.02,
+            face_rotation_deg: 0.05,
+            wire_hole_mm: 0.1,
+            focus_setting_mm: 5.0,
         }
     }
 
@@ -83,6 +107,12 @@ impl ErrorModel {
             interlaced_rigs: vec![],
             board_scale_sd: 0.0,
             pinhead_elevation_mm: 0.0,
+            board_bow_mm: 0.0,
+            marker_scale_sd: 0.0,
+            face_placement_mm: 0.0,
+            face_rotation_deg: 0.0,
+            wire_hole_mm: 0.0,
+            focus_setting_mm: 0.0,
         }
     }
 
@@ -95,6 +125,12 @@ impl ErrorModel {
             ("errors.field_jitter_px", self.field_jitter_px),
             ("errors.board_scale_sd", self.board_scale_sd),
             ("errors.pinhead_elevation_mm", self.pinhead_elevation_mm),
+            ("errors.board_bow_mm", self.board_bow_mm),
+            ("errors.marker_scale_sd", self.marker_scale_sd),
+            ("errors.face_placement_mm", self.face_placement_mm),
+            ("errors.face_rotation_deg", self.face_rotation_deg),
+            ("errors.wire_hole_mm", self.wire_hole_mm),
+            ("errors.focus_setting_mm", self.focus_setting_mm),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ExperimentError::InvalidProtocol(format!(

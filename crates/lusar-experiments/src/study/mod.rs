@@ -24,6 +24,7 @@
 
 pub mod bound;
 pub mod budget;
+pub mod built;
 pub mod capture;
 pub mod config;
 pub mod phantom;
@@ -42,7 +43,7 @@ use lusar_camera::StereoRig;
 use lusar_geometry::transform::difference;
 use lusar_sim::lab::seed_for;
 use lusar_sim::nwire_phantom::pinhead_centre;
-use lusar_sim::{Job, Kind, Lab, Models};
+use lusar_sim::{Job, Kind};
 use lusar_tracking::phantom_registration::PhantomPose;
 use lusar_tracking::{PoseEstimate, PoseMethod};
 use lusar_ultrasound::calibration::RigPrior;
@@ -52,7 +53,6 @@ use lusar_ultrasound::point_target::point_statistics;
 use nalgebra::{Isometry3, Point3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 use serde::Serialize;
 
 use crate::error::{ExperimentError, Result};
@@ -214,10 +214,9 @@ pub struct GroupFailure {
 pub struct StudyResult {
     /// The seed.
     pub seed: u64,
-    /// This trial's drift of the narrow rig's right channel (px, see `ErrorModel::channel_drift_px`).
-    pub narrow_channel_drift_px: f64,
-    /// This trial's relative error of the board's print scale (see `ErrorModel::board_scale_sd`).
-    pub board_scale_error: f64,
+    /// This trial's draws of the apparatus as built (print scales, face placements, wire holes, focus setting,
+    /// channel drift; see [`built`]).
+    pub built: built::BuiltDraws,
     /// The variants computed.
     pub variants: Vec<Variant>,
     /// The rig calibrations.
@@ -366,23 +365,11 @@ pub fn run_study(
     let seed = config.seed;
     let p = &config.protocol;
     let apparatus = config.errors.apply(&config.apparatus);
-    // The boards are recorded before the drift, the probe after it (see `ErrorModel::channel_drift_px`), with the
-    // board's printed scale off by one draw (`ErrorModel::board_scale_sd`).
-    let board_scale_error = Normal::new(0.0, config.errors.board_scale_sd)
-        .map_err(|e| ExperimentError::InvalidProtocol(format!("errors.board_scale_sd: {e}")))?
-        .sample(&mut rng(seed, "board-scale"));
-    let nominal_square_mm = apparatus.board.square_mm;
-    let mut printed = apparatus.clone();
-    printed.board.square_mm *= 1.0 + board_scale_error;
-    let boards_lab = Lab::new(printed, Models::paper())?;
-    let drift = Normal::new(0.0, config.errors.channel_drift_px)
-        .map_err(|e| ExperimentError::InvalidProtocol(format!("errors.channel_drift_px: {e}")))?
-        .sample(&mut rng(seed, "drift"));
-    let mut drifted = apparatus;
-    if let Some(r) = drifted.rigs.iter_mut().find(|r| r.name == p.narrow_rig) {
-        r.right.cx += drift;
-    }
-    let lab = Lab::new(drifted, Models::paper())?;
+    // The world (what the lab renders) is the apparatus as built; the pipeline knows the drawings
+    // (see `built`).
+    let labs = built::build(&apparatus, &config.errors, p, &|what| rng(seed, what))?;
+    let (boards_lab, lab, known) = (&labs.boards, &labs.world, &labs.known);
+    let nominal_square_mm = labs.nominal_square_mm;
     let click_px = config.errors.click_px;
     // The lab's elevation offsets are uniform in ±e: SD e/√3.
     let elevation_sd_mm = config.errors.pinhead_elevation_mm / 3f64.sqrt();
@@ -400,7 +387,7 @@ pub fn run_study(
     let mut rig_cals = Vec::new();
     for name in rig_names {
         rig_cals.push(rig_calibration::calibrate_rig(
-            &boards_lab,
+            boards_lab,
             name,
             seed,
             nominal_square_mm,
@@ -434,7 +421,7 @@ pub fn run_study(
 
     // 2. The calibration poses, seen by both rigs.
     let cal = record(
-        &lab,
+        lab,
         &Job {
             rig: p.narrow_rig.clone(),
             kind: Kind::Calibration,
@@ -446,7 +433,7 @@ pub fn run_study(
     done(1, &mut times, &mut clock);
 
     // 3. The phantom, per rig: clicked and detected.
-    let fiducials = &lab.models.fiducials;
+    let fiducials = &known.models.fiducials;
     let mut phantom_summary = Vec::new();
     let mut registrations = Vec::new();
     for (view, rig) in cal.views.iter().zip([&narrow_rig, &wide_rig]) {
@@ -490,7 +477,7 @@ pub fn run_study(
     {
         let poses = track_frames(
             rig,
-            &lab.models.marker,
+            &known.models.marker,
             &view.images,
             "tracking the calibration poses",
         )?;
@@ -505,15 +492,15 @@ pub fn run_study(
     done(3, &mut times, &mut clock);
 
     // 5. The N-wire echoes.
-    let echoes: Vec<Option<WireEchoes>> = segment_wires(&lab, &cal.us)?;
-    let geometry = NWireGeometry::new(&lab.phantom)
+    let echoes: Vec<Option<WireEchoes>> = segment_wires(known, &cal.us)?;
+    let geometry = NWireGeometry::new(&known.phantom)
         .map_err(|e| ExperimentError::stage("phantom geometry", e))?;
     done(4, &mut times, &mut clock);
 
     // 6. The reconstruction poses, by the narrow rig (and the wide one for the discussion).
     let pin = pinhead_centre(&lab.apparatus.phantom);
     let rec = record(
-        &lab,
+        lab,
         &Job {
             rig: p.narrow_rig.clone(),
             kind: Kind::Reconstruction,
@@ -522,7 +509,7 @@ pub fn run_study(
         seed,
         None,
     )?;
-    let rec_targets = pinhead::segment_pinheads(&lab, &rec.us)?;
+    let rec_targets = pinhead::segment_pinheads(known, &rec.us)?;
     let mut rec_sides = Vec::new();
     for ((view, rig), rc) in rec
         .views
@@ -540,7 +527,7 @@ pub fn run_study(
         )?;
         let poses = track_frames(
             rig,
-            &lab.models.marker,
+            &known.models.marker,
             &view.images,
             "tracking the reconstruction poses",
         )?;
@@ -559,7 +546,7 @@ pub fn run_study(
 
     // 7. The refocused poses: tracked with the stale (100 mm) and the right (160 mm) calibration.
     let foc = record(
-        &lab,
+        lab,
         &Job {
             rig: p.refocused_rig.clone(),
             kind: Kind::Reconstruction,
@@ -568,7 +555,7 @@ pub fn run_study(
         seed,
         Some(p.refocused_poses),
     )?;
-    let foc_targets = pinhead::segment_pinheads(&lab, &foc.us)?;
+    let foc_targets = pinhead::segment_pinheads(known, &foc.us)?;
     let foc_view = foc
         .views
         .first()
@@ -588,7 +575,7 @@ pub fn run_study(
     ] {
         let poses = track_frames(
             rig,
-            &lab.models.marker,
+            &known.models.marker,
             &foc_view.images,
             "tracking the refocused poses",
         )?;
@@ -617,7 +604,7 @@ pub fn run_study(
             let registration = side.registration(v);
             let bundle = us::BundleContext::new(
                 &side.rig,
-                &lab.models.marker,
+                &known.models.marker,
                 fiducials,
                 registration,
                 match v.fiducials {
@@ -635,7 +622,7 @@ pub fn run_study(
                     .filter(|&&i| echoes[i].is_some() && probe_from_phantom[i].is_some())
                     .count();
                 match calibrate_group(
-                    &lab,
+                    known,
                     &geometry,
                     &echoes,
                     &probe_from_phantom,
@@ -669,7 +656,12 @@ pub fn run_study(
                 let tracked_sensitivities = if v.tracking == PoseMethod::StereoReprojection {
                     let refs: Vec<Option<&PoseEstimate>> =
                         tracked_poses.iter().map(|p| p.as_ref()).collect();
-                    bound::rig_sensitivities(&rs.rig, &lab.models.marker, &rs.tracked.poses, &refs)
+                    bound::rig_sensitivities(
+                        &rs.rig,
+                        &known.models.marker,
+                        &rs.tracked.poses,
+                        &refs,
+                    )
                 } else {
                     Vec::new()
                 };
@@ -680,7 +672,7 @@ pub fn run_study(
                     let retracked = match (&group.rig, same_rig) {
                         (Some(rig), true) => Some(track::retrack(
                             rig,
-                            &lab.models.marker,
+                            &known.models.marker,
                             &rs.tracked.poses,
                             v.tracking,
                         )?),
@@ -709,7 +701,7 @@ pub fn run_study(
                             (Some(r), Some(j), true) => (
                                 Some(bound::rig_sensitivities(
                                     r,
-                                    &lab.models.marker,
+                                    &known.models.marker,
                                     &rs.tracked.poses,
                                     &estimates,
                                 )),
@@ -805,8 +797,7 @@ pub fn run_study(
     done(7, &mut times, &mut clock);
     Ok(StudyResult {
         seed,
-        narrow_channel_drift_px: drift,
-        board_scale_error,
+        built: labs.draws,
         variants: VARIANTS.to_vec(),
         rigs,
         phantom: phantom_summary,

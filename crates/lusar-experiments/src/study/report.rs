@@ -423,9 +423,18 @@ pub fn trials_markdown(t: &TrialsResult) -> String {
         for c in t.cells.iter().filter(|c| c.figure == figure) {
             let paper = paper_figure(&c.key, figure);
             let d = &c.best_minus_paper_method;
+            let label = if c.missing_seeds.is_empty() {
+                key_label(&c.key)
+            } else {
+                format!(
+                    "{} (without seeds {:?}: a column had no group)",
+                    key_label(&c.key),
+                    c.missing_seeds
+                )
+            };
             s.push_str(&format!(
                 "| {} | {} | {} | {} | {} | {:.2} [{:.2}, {:.2}] |\n",
-                key_label(&c.key),
+                label,
                 paper
                     .map(|p| format!("{p:.1}"))
                     .unwrap_or_else(|| "—".into()),

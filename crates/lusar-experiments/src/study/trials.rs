@@ -126,6 +126,8 @@ pub struct TrialCell {
     pub best: Spread,
     /// best − paper's method, per trial.
     pub best_minus_paper_method: Spread,
+    /// The trials left out of this cell because a column had no group (see [`cell_value`]).
+    pub missing_seeds: Vec<u64>,
     /// Accuracy against the truth only: the uncertainty check of each column (paper's method, best).
     pub uncertainty: Option<[UncertaintyCheck; 2]>,
 }
@@ -227,9 +229,15 @@ pub fn table_cells(config: &StudyConfig) -> Vec<CellKey> {
     out
 }
 
-/// A cell's figure in one trial, for one variant.
-pub fn cell_value(r: &StudyResult, key: &CellKey, variant: &str, figure: Figure) -> Result<f64> {
-    summary(
+/// A cell's figure in one trial, for one variant; `None` when the cell has no group in that trial (every group's
+/// calibration failed, or no reconstruction frame was tracked).
+pub fn cell_value(
+    r: &StudyResult,
+    key: &CellKey,
+    variant: &str,
+    figure: Figure,
+) -> Result<Option<f64>> {
+    Ok(summary(
         r,
         key.table,
         (key.calibration_rig, key.tracking_rig),
@@ -238,16 +246,11 @@ pub fn cell_value(r: &StudyResult, key: &CellKey, variant: &str, figure: Figure)
         variant,
         figure,
     )?
-    .map(|c| c.mean_mm)
-    .ok_or_else(|| {
-        ExperimentError::failed(
-            "trials",
-            format!("trial seed {}: cell {key:?} has no group", r.seed),
-        )
-    })
+    .map(|c| c.mean_mm))
 }
 
-/// Runs `n` trials with seeds `config.seed + k` (in parallel); `progress(done, n)` as trials finish.
+/// Runs `n` trials with seeds `config.seed + k` (in parallel); `progress(done, n)` as trials finish; a cell leaves
+/// out (and names) the trials in which one of its columns has no group.
 pub fn run_trials(
     config: &StudyConfig,
     n: usize,
@@ -278,13 +281,25 @@ pub fn run_trials(
             Figure::AccuracyTruth,
             Figure::Precision,
         ] {
-            let (mut pm, mut best, mut diff) = (vec![], vec![], vec![]);
+            let (mut pm, mut best, mut diff, mut missing) = (vec![], vec![], vec![], vec![]);
             for t in &trials {
                 let a = cell_value(t, &key, PAPER_METHOD.name, figure)?;
                 let b = cell_value(t, &key, BEST.name, figure)?;
-                pm.push(a);
-                best.push(b);
-                diff.push(b - a);
+                // The pairing needs both columns: a trial missing either is left out of the cell, and named.
+                match (a, b) {
+                    (Some(a), Some(b)) => {
+                        pm.push(a);
+                        best.push(b);
+                        diff.push(b - a);
+                    }
+                    _ => missing.push(t.seed),
+                }
+            }
+            if pm.is_empty() {
+                return Err(ExperimentError::failed(
+                    "trials",
+                    format!("cell {key:?} has no group in any of the {n} trials"),
+                ));
             }
             cells.push(TrialCell {
                 key,
@@ -292,6 +307,7 @@ pub fn run_trials(
                 paper_method: Spread::of(pm)?,
                 best: Spread::of(best)?,
                 best_minus_paper_method: Spread::of(diff)?,
+                missing_seeds: missing,
                 uncertainty: (figure == Figure::AccuracyTruth).then(|| {
                     [
                         uncertainty_check(&trials, &key, PAPER_METHOD.name),

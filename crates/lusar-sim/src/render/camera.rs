@@ -43,6 +43,28 @@ pub struct PlaneObject {
     pub pattern: PlanarPattern,
     /// The plane's extent `[x0, x1, y0, y1]` (mm); near its edge the box mean blends with the background.
     pub extent: [f64; 4],
+    /// Its bow, if it is not flat.
+    pub bow: Option<Bow>,
+}
+
+/// A plane's small bow: the surface `z = k ((x − x_c)² + (y − y_c)²)` in the plane's frame. The renderer meets it
+/// exactly (Newton's method from the flat plane's hit) and reads the pattern at the hit's `(x, y)`; the shading and
+/// the pixel footprint keep the flat plane's normal, a relative error of the order of the squared slope
+/// (`(2 k ρ)²`, 1.6e-3 at the largest bow the apparatus allows).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bow {
+    /// `(x_c, y_c)` (mm, plane frame).
+    pub centre: [f64; 2],
+    /// `k` (1/mm).
+    pub curvature: f64,
+}
+
+impl Bow {
+    /// The surface's `z` at `(x, y)`.
+    pub fn z(&self, x: f64, y: f64) -> f64 {
+        let (dx, dy) = (x - self.centre[0], y - self.centre[1]);
+        self.curvature * (dx * dx + dy * dy)
+    }
 }
 
 /// One bounding plane of a convex body: points `p` inside satisfy `normal · p <= offset` (camera frame).

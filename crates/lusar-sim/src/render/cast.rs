@@ -11,7 +11,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
-use crate::render::camera::{CameraScene, ConvexBody, Exposure};
+use crate::render::camera::{Bow, CameraScene, ConvexBody, Exposure};
 use crate::render::pattern::PlanarPattern;
 
 /// Smallest `|n · r|` (cosine times ray length) for a plane to count as hit: grazing rays see nothing.
@@ -67,13 +67,44 @@ impl Frame {
     }
 }
 
+/// Newton steps from the flat plane's hit to a bowed plane's: the bow's slope is below 4 % (twice the apparatus's
+/// `MAX_BOW_FRACTION`), so each step gains more than a factor 50 and four reach machine precision.
+const BOW_NEWTON_STEPS: usize = 4;
+
+/// Where the ray `r` meets the (maybe bowed) plane `f`: the flat plane's `t = (n · o) / (n · r)`, then Newton's
+/// method on `g(t) = q_z(t) − k ρ²(t)` with `q(t) = Rᵀ (r t − o)` the hit in the plane's frame. `None` for a
+/// grazing ray.
+#[inline]
+fn plane_t(f: &Frame, bow: Option<&Bow>, r: &Vector3<f64>) -> Option<f64> {
+    let nr = f.n.dot(r);
+    if nr.abs() < GRAZING {
+        return None;
+    }
+    let mut t = f.no / nr;
+    if let Some(b) = bow {
+        let m = f.rt * r;
+        for _ in 0..BOW_NEWTON_STEPS {
+            let q = m * t - f.rto;
+            let (dx, dy) = (q.x - b.centre[0], q.y - b.centre[1]);
+            let g = q.z - b.curvature * (dx * dx + dy * dy);
+            let dg = m.z - 2.0 * b.curvature * (dx * m.x + dy * m.y);
+            if dg.abs() < GRAZING {
+                return None;
+            }
+            t -= g / dg;
+        }
+    }
+    Some(t)
+}
+
 /// One surface, flattened out of the scene.
 #[derive(Clone, Copy, Debug)]
 enum Surface<'a> {
-    /// A finite patterned plane (blends with the background at its edge).
+    /// A finite patterned plane (blends with the background at its edge), maybe bowed.
     Plane {
         frame: Frame,
         pattern: &'a PlanarPattern,
+        bow: Option<Bow>,
     },
     /// A bounding plane of a convex body.
     Face {
@@ -205,6 +236,7 @@ impl<'a> Caster<'a> {
             surfaces.push(Surface::Plane {
                 frame: Frame::new(&p.camera_from_plane),
                 pattern: &p.pattern,
+                bow: p.bow,
             });
         }
         let mut body_first = Vec::with_capacity(scene.bodies.len());
@@ -270,14 +302,12 @@ impl<'a> Caster<'a> {
         let mut best = f64::INFINITY;
         let mut hit = NO_HIT;
         for (i, pl) in self.scene.planes.iter().enumerate() {
-            let Surface::Plane { frame: f, .. } = &self.surfaces[i] else {
+            let Surface::Plane { frame: f, bow, .. } = &self.surfaces[i] else {
                 continue;
             };
-            let nr = f.n.dot(r);
-            if nr.abs() < GRAZING {
+            let Some(t) = plane_t(f, bow.as_ref(), r) else {
                 continue;
-            }
-            let t = f.no / nr;
+            };
             if !(t > 0.0 && t < best) {
                 continue;
             }
@@ -362,13 +392,7 @@ impl<'a> Caster<'a> {
     #[inline]
     pub(crate) fn t_on(&self, id: SurfaceId, r: &Vector3<f64>) -> Option<f64> {
         let t = match self.surfaces.get(id.checked_sub(1)? as usize)? {
-            Surface::Plane { frame: f, .. } => {
-                let nr = f.n.dot(r);
-                if nr.abs() < GRAZING {
-                    return None;
-                }
-                f.no / nr
-            }
+            Surface::Plane { frame: f, bow, .. } => plane_t(f, bow.as_ref(), r)?,
             Surface::Face { normal, offset, .. } => {
                 let den = normal.dot(r);
                 if den.abs() < GRAZING {
@@ -450,7 +474,7 @@ impl<'a> Caster<'a> {
             return self.e.background_dn;
         };
         match s {
-            Surface::Plane { frame, pattern } => {
+            Surface::Plane { frame, pattern, .. } => {
                 self.pattern_value(frame, pattern, t, r, ru, rv, var_px, true)
             }
             Surface::Face {
@@ -529,6 +553,37 @@ mod tests {
         }
         let behind = [Vector3::new(0.0, 0.0, 5.0), Vector3::new(0.0, 0.0, -1.0)];
         assert!(ray_box(&behind).is_none());
+    }
+
+    #[test]
+    fn a_bowed_plane_is_met_on_its_surface() {
+        // A plane 100 mm away, tilted 30° about x, bowed by 0.5 mm over a 40 mm radius.
+        let pose = Isometry3::from_parts(
+            nalgebra::Translation3::new(3.0, -4.0, 100.0),
+            nalgebra::UnitQuaternion::from_euler_angles(30f64.to_radians(), 0.0, 0.0),
+        );
+        let bow = Bow {
+            centre: [5.0, -2.0],
+            curvature: 0.5 / 1600.0,
+        };
+        let f = Frame::new(&pose);
+        for (i, j) in [(-0.2, -0.15), (0.0, 0.0), (0.1, 0.2), (0.25, -0.05)] {
+            let r = Vector3::new(i, j, 1.0);
+            let flat = plane_t(&f, None, &r).unwrap();
+            let t = plane_t(&f, Some(&bow), &r).unwrap();
+            let q = pose.inverse() * nalgebra::Point3::from(r * t);
+            assert!(
+                (q.z - bow.z(q.x, q.y)).abs() < 1e-12,
+                "off the surface by {}",
+                q.z - bow.z(q.x, q.y)
+            );
+            // The bowed surface lies behind the flat one (z into the plane, positive bow) except at its centre.
+            let qf = pose.inverse() * nalgebra::Point3::from(r * flat);
+            assert!(
+                t >= flat - 1e-12 && (t - flat) * r.norm() < 1.0,
+                "{t} vs {flat} at {qf}"
+            );
+        }
     }
 
     #[test]

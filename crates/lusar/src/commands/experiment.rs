@@ -28,7 +28,7 @@ struct Output<'a> {
 /// The results file's format name and version.
 const FORMAT: &str = "lusar-paper-study";
 /// See [`FORMAT`].
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 
 pub fn run_paper(args: &ExperimentArgs) -> Result<(), Failure> {
     let mut config = match &args.config {
