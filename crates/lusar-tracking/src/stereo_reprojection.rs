@@ -220,7 +220,7 @@ pub fn cramer_rao_bound(
 }
 
 /// The starting pose (see the module documentation), or why there is none.
-fn start_pose(
+pub(crate) fn start_pose(
     rig: &StereoRig,
     marker: &ProbeMarker,
     observations: &MarkerObservations,
@@ -478,16 +478,16 @@ pub fn refine(
 
 /// One single-image observation prepared for [`solve_lm`]: the camera, its pose from the left camera (with the
 /// rotation as a matrix, used by every Jacobian), the model point and the observed pixel.
-struct Ray<'a> {
-    camera: &'a CameraModel,
-    camera_from_left: Isometry3<f64>,
-    rotation: Matrix3<f64>,
-    point: Point3<f64>,
-    observed: Point2<f64>,
+pub(crate) struct Ray<'a> {
+    pub(crate) camera: &'a CameraModel,
+    pub(crate) camera_from_left: Isometry3<f64>,
+    pub(crate) rotation: Matrix3<f64>,
+    pub(crate) point: Point3<f64>,
+    pub(crate) observed: Point2<f64>,
 }
 
 /// One [`Ray`] per single-image observation of `ids` (the order of [`residuals_for`]).
-fn rays_for<'a>(
+pub(crate) fn rays_for<'a>(
     rig: &'a StereoRig,
     marker: &ProbeMarker,
     observations: &MarkerObservations,
@@ -523,15 +523,15 @@ fn rays_for<'a>(
 }
 
 /// The Gauss-Newton normal equations of the (robustified) residuals at one pose.
-struct Normal {
+pub(crate) struct Normal {
     /// `½ Σ ρ(|r|²)`.
-    cost: f64,
+    pub(crate) cost: f64,
     /// `Σ |r|²` of the plain residuals (px²).
-    squared_px: f64,
+    pub(crate) squared_px: f64,
     /// `J̃ᵀJ̃`.
-    h: Matrix6<f64>,
+    pub(crate) h: Matrix6<f64>,
     /// `J̃ᵀr̃` (the gradient of the cost).
-    g: Vector6<f64>,
+    pub(crate) g: Vector6<f64>,
 }
 
 /// The normal equations at pose parameters `x`; `None` when a point cannot be projected or a value is not finite.
@@ -567,7 +567,7 @@ fn linearize(rays: &[Ray], x: &Vector6<f64>, loss: Loss) -> Option<Normal> {
 /// `lusar_geometry::lsq::solve` at its default options (the constants below), specialised to one 6-parameter
 /// block (fixed-size matrices, no boxed residuals). Returns the solution and its normal equations (for the
 /// covariance), or why it failed.
-fn solve_lm(
+pub(crate) fn solve_lm(
     rays: &[Ray],
     mut x: Vector6<f64>,
     loss: Loss,
@@ -671,7 +671,7 @@ fn solve_cholesky6(l: &Matrix6<f64>, b: &Vector6<f64>) -> Vector6<f64> {
 
 /// `A⁻¹` of a symmetric positive definite 6x6 matrix by Cholesky, refused (as `lusar_geometry::lsq::covariance`
 /// at its default options) when a pivot falls below [`COVARIANCE_MIN_RELATIVE_PIVOT`] of its diagonal entry.
-fn cholesky_inverse6(a: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+pub(crate) fn cholesky_inverse6(a: &Matrix6<f64>) -> Option<Matrix6<f64>> {
     let l = cholesky6(a, COVARIANCE_MIN_RELATIVE_PIVOT)?;
     let mut inv = Matrix6::zeros();
     for c in 0..6 {

@@ -9,7 +9,8 @@
 //! null), `camera_from_probe` (row-major 4x4, mm), `covariance` (6x6 row-major over `[rx, ry, rz, tx, ty, tz]` of
 //! `camera_from_probe`, rad² and mm², for pixel noise `sigma_px`), `sigma_px`, `sigma_source` (`"known"` /
 //! `"estimated"`), `fre_mm` (the paper's method only), `reprojection_rms_px`, `points_used`, `points_detected`, and
-//! the search counters `roi_searches`, `roi_hits`, `roi_vetoes`, `full_searches`, `symmetric_dropped`. The pose
+//! the search counters `roi_searches`, `roi_hits`, `roi_vetoes`, `full_searches`, `symmetric_dropped`, and `focus` (only with a calibration library: the chosen focus setting, its score and the
+//! stale flag, `crate::focus_record`). The pose
 //! fields are null exactly when the frame is not tracked. Full description: `docs/formats.md`.
 //!
 //! ## Conventions
@@ -29,6 +30,7 @@ use nalgebra::{Isometry3, Matrix6};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, TrackingError};
+use crate::focus_record::FocusRecord;
 use crate::pose::{PoseMethod, PoseOutcome, SigmaSource};
 use crate::record_file::{
     check_covariance, check_non_negative, file_error, record_error, rigid, rows6,
@@ -102,6 +104,10 @@ pub struct TrackedFrame {
     pub full_searches: usize,
     /// Detections of 180°-symmetric faces dropped because their orientation could not be decided.
     pub symmetric_dropped: usize,
+    /// With a calibration library (`lusar track --calibrations`): the chosen focus setting, its score and the stale
+    /// flag ([`FocusRecord`]); absent (and not written) otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub focus: Option<FocusRecord>,
 }
 
 impl TrackedFrame {
@@ -139,6 +145,7 @@ impl TrackedFrame {
             roi_vetoes: result.search.roi_vetoes,
             full_searches: result.search.full_searches,
             symmetric_dropped: result.search.symmetric_dropped,
+            focus: None,
         }
     }
 

@@ -125,6 +125,17 @@ impl Tracker {
         }
     }
 
+    /// Replaces the rig (another focus setting was chosen, `crate::focus_select`); the motion history is kept (the
+    /// poses are in the left camera's frame under either calibration, and only choose where to search).
+    pub fn set_rig(&mut self, rig: StereoRig) {
+        self.rig = rig;
+    }
+
+    /// The rig in use.
+    pub fn rig(&self) -> &StereoRig {
+        &self.rig
+    }
+
     /// Replaces the history by one pose (e.g. the pose of a frame tracked elsewhere), or clears it with `None`.
     pub fn set_last_pose(&mut self, pose: Option<Isometry3<f64>>) {
         self.history = pose.into_iter().collect();

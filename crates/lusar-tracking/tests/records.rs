@@ -75,6 +75,7 @@ fn tracked(frame: usize) -> TrackedFrame {
         roi_vetoes: 1,
         full_searches: 2,
         symmetric_dropped: 0,
+        focus: None,
     }
 }
 
@@ -98,6 +99,7 @@ fn not_tracked(frame: usize) -> TrackedFrame {
         roi_vetoes: 0,
         full_searches: 4,
         symmetric_dropped: 1,
+        focus: None,
     }
 }
 

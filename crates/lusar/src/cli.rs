@@ -514,8 +514,21 @@ pub struct TrackArgs {
     pub phantom: Option<TrackCommand>,
     /// Stereo rig: the project's JSON (.json) or OpenCV FileStorage YAML (camera matrices, distortion, R and T of
     /// right_from_left).
-    #[arg(long, value_name = "FILE", required = true)]
+    #[arg(
+        long,
+        value_name = "FILE",
+        required_unless_present = "calibrations",
+        conflicts_with = "calibrations"
+    )]
     pub rig: Option<PathBuf>,
+    /// A calibration library instead of one rig: a folder with `library.toml` naming each focus setting's rig file
+    /// (docs/formats.md). Each frame scores every setting from the marker, the best is chosen with hysteresis and
+    /// tracked with, and the frame records the choice, its score and a stale flag (`focus` in the output).
+    #[arg(long, value_name = "DIR")]
+    pub calibrations: Option<PathBuf>,
+    /// With --calibrations: the per-frame false-alarm rate of the stale test.
+    #[arg(long, value_name = "ALPHA", default_value_t = lusar_tracking::focus_score::DEFAULT_FALSE_ALARM_RATE, requires = "calibrations")]
+    pub stale_alpha: f64,
     /// Probe marker model (TOML, kind = "probe-marker").
     #[arg(long, value_name = "FILE", required = true)]
     pub marker: Option<PathBuf>,

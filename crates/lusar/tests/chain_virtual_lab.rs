@@ -502,6 +502,7 @@ fn merging_the_true_poses_gives_the_labs_own_file() {
             roi_vetoes: 0,
             full_searches: 0,
             symmetric_dropped: 0,
+            focus: None,
         })
         .collect();
     let track = work.join("true-track.json");

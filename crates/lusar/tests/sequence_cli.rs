@@ -58,6 +58,7 @@ fn frame(i: usize, tracked: bool) -> TrackedFrame {
         roi_vetoes: 0,
         full_searches: 2,
         symmetric_dropped: 0,
+        focus: None,
     }
 }
 

@@ -2,6 +2,8 @@
 //! rendered by the virtual lab (`lusar_sim::PairRenderer`) through a test's own rig.
 #![allow(dead_code)]
 
+pub mod focus;
+
 use lusar_camera::{CameraModel, Distortion, StereoRig};
 use lusar_geometry::rotation::{EulerOrder, rotation_from_euler};
 use lusar_sim::{Lab, PairRenderer, RigSpec};

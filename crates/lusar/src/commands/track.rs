@@ -10,9 +10,10 @@ use lusar_tracking::phantom_registration::{
     PhantomConfig, phantom_from_images, phantom_from_picked, read_picked,
 };
 use lusar_tracking::{
-    PhantomRegistration, PoseConfig, PoseMethod, Prediction, RegistrationMethod, SigmaSource,
-    TrackedFrame, TrackedSequence, Tracker, TrackerConfig, read_rig, write_phantom_registration,
-    write_tracked_sequence,
+    CalibrationLibrary, FocusConfig, FocusRecord, FocusSelector, PhantomRegistration, PoseConfig,
+    PoseMethod, PoseOutcome, Prediction, RegistrationMethod, SigmaSource, TrackedFrame,
+    TrackedSequence, Tracker, TrackerConfig, estimate_pose, read_calibration_library, read_rig,
+    score_settings, write_phantom_registration, write_tracked_sequence,
 };
 use lusar_vision::GreyImage;
 
@@ -80,9 +81,29 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
             args.right.len()
         )));
     }
-    let rig_path = required(&args.rig, "--rig")?;
+    if args.calibrations.is_some() && !(args.stale_alpha > 0.0 && args.stale_alpha < 1.0) {
+        return Err(Failure::BadInput(anyhow::anyhow!(
+            "--stale-alpha must be between 0 and 1, got {}",
+            args.stale_alpha
+        )));
+    }
     let marker_path = required(&args.marker, "--marker")?;
-    let rig = read_rig(rig_path).bad_input()?;
+    let (rig_label, rig, library): (String, _, Option<CalibrationLibrary>) =
+        match &args.calibrations {
+            Some(dir) => {
+                let library = read_calibration_library(dir).bad_input()?;
+                let rig = library.settings()[0].rig.clone();
+                (dir.display().to_string(), rig, Some(library))
+            }
+            None => {
+                let rig_path = required(&args.rig, "--rig")?;
+                (
+                    rig_path.display().to_string(),
+                    read_rig(rig_path).bad_input()?,
+                    None,
+                )
+            }
+        };
     let marker = read_probe_marker(marker_path).bad_input()?;
     let method = match args.method {
         TrackMethodArg::Paper => PoseMethod::TriangulateRegister,
@@ -108,6 +129,17 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
         },
         ..TrackerConfig::default()
     };
+    let focus_config = FocusConfig {
+        corner_sigma_px: args.sigma,
+        false_alarm_rate: args.stale_alpha,
+        ..FocusConfig::default()
+    };
+    let pose_config = config.pose.clone();
+    let mut selector = match &library {
+        Some(l) => Some(FocusSelector::new(l, &focus_config).bad_input()?),
+        None => None,
+    };
+    let mut in_use = 0usize;
     let mut tracker = Tracker::new(rig, marker.clone(), config)
         .map_err(|e| anyhow::anyhow!("{}: {e}", marker_path.display()))
         .bad_input()?;
@@ -118,25 +150,58 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
             .track(&l, &r)
             .map_err(|e| anyhow::anyhow!("frame {i} ({} / {}): {e}", lp.display(), rp.display()))
             .bad_input()?;
-        frames.push(TrackedFrame::from_result(
-            i,
-            lp.display().to_string(),
-            rp.display().to_string(),
-            &f,
-        ));
+        let mut f = f;
+        let mut focus = None;
+        if let (Some(library), Some(selector)) = (&library, selector.as_mut()) {
+            let scores = score_settings(library, &marker, &f.observations, &focus_config)
+                .map_err(|e| anyhow::anyhow!("frame {i}: {e}"))
+                .bad_input()?;
+            let decision = selector.update(&scores);
+            if let Some(chosen) = decision.setting
+                && chosen != in_use
+            {
+                // Another setting fits better: track with it from now on, and this frame's pose under it.
+                in_use = chosen;
+                let rig = library.settings()[chosen].rig.clone();
+                f.outcome = estimate_pose(&rig, &marker, &f.observations, &pose_config)
+                    .map_err(|e| anyhow::anyhow!("frame {i}: {e}"))
+                    .bad_input()?;
+                tracker.set_rig(rig);
+                tracker.set_last_pose(match &f.outcome {
+                    PoseOutcome::Tracked(p) => Some(p.camera_from_probe),
+                    PoseOutcome::NotTracked(_) => None,
+                });
+            }
+            focus = Some(FocusRecord::new(library, &scores, &decision));
+        }
+        let mut frame =
+            TrackedFrame::from_result(i, lp.display().to_string(), rp.display().to_string(), &f);
+        frame.focus = focus;
+        frames.push(frame);
     }
-    let record = TrackedSequence::new(
-        rig_path.display().to_string(),
-        marker_path.display().to_string(),
-        method,
-        frames,
-    );
+    let record = TrackedSequence::new(rig_label, marker_path.display().to_string(), method, frames);
     let tracked = record.frames_tracked();
-    let summary = format!(
+    let mut summary = format!(
         "{tracked} of {} frames tracked ({})",
         record.frames.len(),
         method.name()
     );
+    if library.is_some() {
+        let stale = record
+            .frames
+            .iter()
+            .filter(|f| f.focus.as_ref().and_then(|x| x.stale) == Some(true))
+            .count();
+        let last = record
+            .frames
+            .iter()
+            .rev()
+            .find_map(|f| f.focus.as_ref().and_then(|x| x.setting.clone()))
+            .unwrap_or_else(|| "none".into());
+        summary.push_str(&format!(
+            "; focus setting {last} at the end, {stale} frames flagged stale (no setting fits)"
+        ));
+    }
     finish(
         &args.out,
         || record.to_json_string(),

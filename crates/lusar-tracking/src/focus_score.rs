@@ -1,0 +1,458 @@
+//! Scoring every pre-calibrated focus setting of a [`CalibrationLibrary`] on one frame, from the probe's marker
+//! alone: how well the rigid marker model explains both images under each calibration.
+//!
+//! ## Mathematics
+//! The null hypothesis of setting `s` is "the rig is as calibration `s` says (within its stated covariance) and the
+//! corners are the marker's points plus independent Gaussian noise of σ px per axis" (σ =
+//! [`FocusConfig::corner_sigma_px`]). Every setting sees the same observations (see "Observations" below). With
+//! `x̂_s` the stereo-reprojection pose under `s` ([`crate::stereo_reprojection`], plain least squares), `m` scalar
+//! residuals `r` and `n` stereo pairs:
+//!
+//! ```text
+//! fit        T_fit   = Σ |r|² / σ²                         ~ χ²(m − 6)
+//! scale      λ̂       = −g_λ / S_λ,  g_λ = Σ j_λᵀ r,  S_λ = H_λλ − H_λpᵀ H_pp⁻¹ H_λp
+//!            T_scale = λ̂² / (σ²/S_λ + dλ̂/dθ Σ_θ dλ̂/dθᵀ)   ~ χ²(1)
+//! epipolar   T_epi   = Σ d_i² / (2σ²)                       ~ χ²(n)       (approximately, see below)
+//! ```
+//!
+//! - `λ` is the log-scale of the marker model (`b → e^λ b` about the probe origin), so `e^λ̂ · 3.175 mm` is the
+//!   square size the images imply under `s`; `j_λ = ∂π/∂p · R_cam · R(x̂) b` its Jacobian column, `H` the
+//!   Gauss-Newton matrix of `[pose, λ]` at `(x̂_s, 0)`. `T_scale` is Rao's score test of `λ = 0` (one Gauss-Newton
+//!   step from the rigid fit, where the pose gradient vanishes): asymptotically the likelihood ratio of "the marker has
+//!   another size", the most powerful single direction against a focus change, which mostly changes the two
+//!   channels' relative offset (disparity) and the focal length, i.e. the depth the stereo pair implies against the
+//!   size the model implies.
+//! - Its variance has a noise part `σ²/S_λ` and a calibration part: with `b = j_λ − J_p H_pp⁻¹ H_pλ` (the
+//!   λ-column reduced against the pose) a change `dθ` of the calibration moves `λ̂` by `−(1/S_λ) Σ bᵀ J_θ dθ`
+//!   (`J_θ` the pixel Jacobian wrt each camera's ten intrinsics, `lusar_camera`, and wrt `right_from_left`), so
+//!   `dλ̂/dθ Σ_θ dλ̂/dθᵀ` with `Σ_θ` the calibration file's blocks (left 10x10, right 10x10, `right_from_left`
+//!   6x6; their cross-covariances are not stored and are taken as zero). Without a covariance in the file this part
+//!   is zero. `T_fit` and `T_epi` use the corner noise only.
+//! - `d_i` is the symmetric epipolar distance (`StereoRig::epipolar_distance`, pixels of the undistorted images) of
+//!   pair `i`; on a near-rectified rig it is the vertical disparity error, whose variance is `2σ²` (both corners'
+//!   noise across the line; undistortion scales it by the local magnification, up to ~1.3 at the image corners of
+//!   the narrow rig, which this approximation ignores).
+//!
+//! The three statistics are components of one likelihood (`T_scale` and `T_epi` are, to first order, parts of
+//! `T_fit`), tested separately because a focus change concentrates in the scale direction. Each is turned into a
+//! p-value ([`crate::chi_square::chi_square_p_value`]) and combined by Bonferroni: `p_s = min(1, 3 min(p_fit,
+//! p_scale, p_epi))`. Setting `s` **fits** when `p_s ≥ α` ([`FocusConfig::false_alarm_rate`]), so a correct
+//! calibration is rejected in at most a fraction α of frames when the null hypothesis holds.
+//!
+//! The **score** of `s` is its log-likelihood `ℓ_s = −½ T_fit` (the constant terms are equal across settings:
+//! same observations, same σ), which [`crate::focus_select`] compares between settings.
+//!
+//! ## Observations
+//! A stereo pair farther than [`FocusConfig::max_epipolar_px`] from its epipolar line under *every* setting is
+//! dropped (a wrong id or a broken corner is off by squares, tens of pixels; a focus change by a pixel or two). All
+//! settings are fitted; observations farther than `max(1 px, 6σ)` (the pose estimator's outlier rule) from their
+//! reprojection under the best-fitting setting are dropped from every setting and all are refitted once.
+
+use lusar_camera::StereoRig;
+use lusar_geometry::lsq::Loss;
+use lusar_geometry::transform::{
+    isometry_from_params, params_from_isometry, transform_point_with_jacobians,
+};
+use lusar_models::marker::ProbeMarker;
+use nalgebra::{Isometry3, Matrix2x6, SMatrix, SVector, Vector2, Vector6};
+
+use crate::calibration_library::{CalibrationLibrary, CalibrationSetting};
+use crate::chi_square::chi_square_p_value;
+use crate::error::{Result, TrackingError};
+use crate::observation::{MarkerObservations, Side};
+use crate::pose::{
+    DEFAULT_CORNER_SIGMA_PX, DEFAULT_MAX_EPIPOLAR_PX, MIN_POINT_SPREAD_MM, NotTracked,
+    line_spread_mm,
+};
+use crate::stereo_reprojection::{
+    OUTLIER_PX, OUTLIER_SIGMAS, Ray, cholesky_inverse6, rays_for, solve_lm, start_pose,
+};
+use crate::triangulate_register::MIN_STEREO_POINTS;
+
+/// Default false-alarm rate α of the per-frame fit test: a correct calibration is called stale in at most one frame
+/// in a thousand under the null hypothesis (at 30 frames/s, one false warning every half minute at worst; the
+/// selector's hysteresis does not depend on it).
+pub const DEFAULT_FALSE_ALARM_RATE: f64 = 1e-3;
+/// Default evidence (natural log of the likelihood ratio) for switching settings: 1000:1, Wald's usual bound for a
+/// sequential test with error rates of 10⁻³ ([`crate::focus_select`]).
+pub const DEFAULT_SWITCH_LOG_ODDS: f64 = 6.907_755_278_982_137;
+/// The number of component tests in the Bonferroni combination (fit, scale, epipolar).
+const NUM_TESTS: f64 = 3.0;
+
+/// Options of the focus scoring and selection.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FocusConfig {
+    /// Corner noise σ (px per axis) of the null hypothesis. Default [`DEFAULT_CORNER_SIGMA_PX`] (the pose
+    /// estimator's; the lab's renders measure 0.085 px, `docs/tracking.md`).
+    pub corner_sigma_px: f64,
+    /// Per-frame false-alarm rate α of the fit test. Default [`DEFAULT_FALSE_ALARM_RATE`].
+    pub false_alarm_rate: f64,
+    /// Evidence (log likelihood ratio) the selector needs to switch settings. Default
+    /// [`DEFAULT_SWITCH_LOG_ODDS`].
+    pub switch_log_odds: f64,
+    /// Stereo pairs farther than this (px) from their epipolar line under every setting are dropped. Default
+    /// [`DEFAULT_MAX_EPIPOLAR_PX`] (the pose estimator's).
+    pub max_epipolar_px: f64,
+    /// Whether the calibration files' covariances enter the scale test. Default `true`.
+    pub use_calibration_covariance: bool,
+}
+
+impl Default for FocusConfig {
+    fn default() -> Self {
+        Self {
+            corner_sigma_px: DEFAULT_CORNER_SIGMA_PX,
+            false_alarm_rate: DEFAULT_FALSE_ALARM_RATE,
+            switch_log_odds: DEFAULT_SWITCH_LOG_ODDS,
+            max_epipolar_px: DEFAULT_MAX_EPIPOLAR_PX,
+            use_calibration_covariance: true,
+        }
+    }
+}
+
+impl FocusConfig {
+    /// Checks the values: σ, the epipolar limit and the switching evidence positive and finite, α in (0, 1).
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("corner_sigma_px", self.corner_sigma_px),
+            ("max_epipolar_px", self.max_epipolar_px),
+            ("switch_log_odds", self.switch_log_odds),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(TrackingError::InvalidInput(format!(
+                    "focus option {name} must be positive and finite, got {v}"
+                )));
+            }
+        }
+        if !(self.false_alarm_rate > 0.0 && self.false_alarm_rate < 1.0) {
+            return Err(TrackingError::InvalidInput(format!(
+                "focus option false_alarm_rate must be in (0, 1), got {}",
+                self.false_alarm_rate
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// One setting's score on one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SettingScore {
+    /// The rigid stereo-reprojection pose under this setting.
+    pub camera_from_probe: Isometry3<f64>,
+    /// Its 6x6 covariance (`σ² H⁻¹`, `[rvec, tvec]`).
+    pub covariance: nalgebra::Matrix6<f64>,
+    /// `T_fit = Σ|r|²/σ²`.
+    pub chi2_fit: f64,
+    /// Its degrees of freedom `m − 6`.
+    pub dof_fit: usize,
+    /// RMS reprojection residual (px per observation).
+    pub reprojection_rms_px: f64,
+    /// `e^λ̂`: the marker's size the images imply, relative to the model.
+    pub scale: f64,
+    /// Standard deviation of `λ̂` from the corner noise.
+    pub scale_sd_noise: f64,
+    /// Standard deviation of `λ̂` from the calibration's covariance (0 without one).
+    pub scale_sd_calibration: f64,
+    /// `T_scale`.
+    pub chi2_scale: f64,
+    /// `T_epi`.
+    pub chi2_epipolar: f64,
+    /// Its degrees of freedom (stereo pairs).
+    pub dof_epipolar: usize,
+    /// The Bonferroni-combined p-value of the three tests.
+    pub p_value: f64,
+    /// The score `ℓ = −½ T_fit`.
+    pub log_likelihood: f64,
+    /// Whether the setting fits (`p_value ≥ α`).
+    pub fits: bool,
+}
+
+/// Every setting's score on one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameFocusScores {
+    /// Per setting of the library, in its order; `None` when the fit failed under that setting.
+    pub settings: Vec<Option<SettingScore>>,
+    /// Single-image observations used (the same for every setting).
+    pub observations_used: usize,
+    /// Stereo pairs used.
+    pub stereo_points: usize,
+    /// Observations dropped by the outlier rule.
+    pub outliers_dropped: usize,
+    /// Nominal square size of the marker (mm, the mean over its faces), for [`SettingScore::scale`].
+    pub model_square_mm: f64,
+}
+
+impl FrameFocusScores {
+    /// The setting with the highest score (`None` if every fit failed).
+    pub fn best(&self) -> Option<usize> {
+        self.settings
+            .iter()
+            .enumerate()
+            .filter_map(|(i, s)| s.as_ref().map(|s| (i, s.log_likelihood)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+    }
+
+    /// Whether no setting fits (the calibration library is stale for this frame).
+    pub fn stale(&self) -> bool {
+        !self.settings.iter().flatten().any(|s| s.fits)
+    }
+}
+
+/// The result of scoring one frame.
+#[allow(clippy::large_enum_variant)] // one per frame
+#[derive(Clone, Debug, PartialEq)]
+pub enum FocusOutcome {
+    /// The scores.
+    Scored(FrameFocusScores),
+    /// Too little of the marker to score, and why.
+    NotScored(NotTracked),
+}
+
+/// Scores every setting of `library` on a frame's observations (see the module documentation).
+pub fn score_settings(
+    library: &CalibrationLibrary,
+    marker: &ProbeMarker,
+    observations: &MarkerObservations,
+    config: &FocusConfig,
+) -> Result<FocusOutcome> {
+    config.validate()?;
+    if observations.is_empty() {
+        return Ok(FocusOutcome::NotScored(NotTracked::NoMarker));
+    }
+    // Pairs that no setting's epipolar geometry accepts are wrong matches; every setting sees what is left.
+    let mut obs = observations.clone();
+    for o in observations.points() {
+        if let (Some(l), Some(r)) = (o.left, o.right) {
+            let accepted = library.settings().iter().any(|s| {
+                s.rig
+                    .epipolar_distance(&l, &r)
+                    .is_ok_and(|d| d <= config.max_epipolar_px)
+            });
+            if !accepted {
+                obs.clear(o.id, Side::Left);
+                obs.clear(o.id, Side::Right);
+            }
+        }
+    }
+    if let Some(why) = unscorable(marker, &obs) {
+        return Ok(FocusOutcome::NotScored(why));
+    }
+    let model_square_mm =
+        marker.faces.iter().map(|f| f.square_mm).sum::<f64>() / marker.faces.len().max(1) as f64;
+    let mut settings = fit_all(library, marker, &obs, config);
+    // One round of outlier rejection under the best-fitting setting, applied to all.
+    let mut outliers_dropped = 0;
+    let best = settings
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| s.as_ref().map(|s| (i, s.chi2_fit)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i);
+    if let Some(b) = best
+        && let Some(score) = &settings[b]
+    {
+        let limit = OUTLIER_PX.max(OUTLIER_SIGMAS * config.corner_sigma_px);
+        let rig = &library.settings()[b].rig;
+        let mut cleaned = obs.clone();
+        for o in obs.points() {
+            let Some(mp) = marker.point(o.id) else {
+                continue;
+            };
+            for (side, camera, c_from_l) in [
+                (Side::Left, &rig.left, Isometry3::identity()),
+                (Side::Right, &rig.right, rig.right_from_left),
+            ] {
+                if let Some(px) = o.pixel(side) {
+                    let p = c_from_l * (score.camera_from_probe * mp.position);
+                    let far = match camera.project(&p) {
+                        Ok(q) => (q - px).norm() > limit,
+                        Err(_) => true,
+                    };
+                    if far {
+                        cleaned.clear(o.id, side);
+                        outliers_dropped += 1;
+                    }
+                }
+            }
+        }
+        if outliers_dropped > 0 {
+            if let Some(why) = unscorable(marker, &cleaned) {
+                return Ok(FocusOutcome::NotScored(why));
+            }
+            obs = cleaned;
+            settings = fit_all(library, marker, &obs, config);
+        }
+    }
+    Ok(FocusOutcome::Scored(FrameFocusScores {
+        settings,
+        observations_used: obs.num_observations(),
+        stereo_points: obs.num_stereo(),
+        outliers_dropped,
+        model_square_mm,
+    }))
+}
+
+/// Why these observations cannot be scored (too few stereo pairs for a stereo start and the epipolar test, or
+/// collinear points), or `None`.
+fn unscorable(marker: &ProbeMarker, obs: &MarkerObservations) -> Option<NotTracked> {
+    let stereo = obs.num_stereo();
+    if stereo < MIN_STEREO_POINTS {
+        return Some(NotTracked::TooFewPoints {
+            what: "stereo points",
+            got: stereo,
+            needed: MIN_STEREO_POINTS,
+        });
+    }
+    let model: Vec<_> = obs
+        .points()
+        .iter()
+        .filter_map(|p| marker.point(p.id).map(|m| m.position))
+        .collect();
+    let spread_mm = line_spread_mm(&model);
+    if spread_mm < MIN_POINT_SPREAD_MM {
+        return Some(NotTracked::Collinear { spread_mm });
+    }
+    None
+}
+
+fn fit_all(
+    library: &CalibrationLibrary,
+    marker: &ProbeMarker,
+    obs: &MarkerObservations,
+    config: &FocusConfig,
+) -> Vec<Option<SettingScore>> {
+    let ids: Vec<u32> = obs.points().iter().map(|p| p.id).collect();
+    library
+        .settings()
+        .iter()
+        .map(|s| score_one(s, marker, obs, &ids, config))
+        .collect()
+}
+
+/// Per-ray quantities of the scale test.
+struct RayTerms {
+    right: bool,
+    j_pose: Matrix2x6<f64>,
+    j_scale: Vector2<f64>,
+    j_intrinsics: SMatrix<f64, 2, 10>,
+    j_extrinsics: Matrix2x6<f64>,
+}
+
+/// One setting's score, or `None` when its fit fails.
+fn score_one(
+    setting: &CalibrationSetting,
+    marker: &ProbeMarker,
+    obs: &MarkerObservations,
+    ids: &[u32],
+    config: &FocusConfig,
+) -> Option<SettingScore> {
+    let rig: &StereoRig = &setting.rig;
+    let start = start_pose(rig, marker, obs)?;
+    let rays: Vec<Ray> = rays_for(rig, marker, obs, ids);
+    let m = 2 * rays.len();
+    if m <= 7 {
+        return None;
+    }
+    let (x, eqs) = solve_lm(&rays, params_from_isometry(&start), Loss::Squared).ok()?;
+    let h_inv = cholesky_inverse6(&eqs.h)?;
+    let sigma2 = config.corner_sigma_px * config.corner_sigma_px;
+    let translation = x.fixed_rows::<3>(3).into_owned();
+    let x_ext = params_from_isometry(&rig.right_from_left);
+    // Scale test: one pass for the Jacobian columns and the gradient.
+    let mut terms = Vec::with_capacity(rays.len());
+    let (mut h_pl, mut h_ll, mut g_l) = (Vector6::zeros(), 0.0, 0.0);
+    for ray in &rays {
+        let (p_left, j_x, _) = transform_point_with_jacobians(&x, &ray.point);
+        let p_cam = ray.camera_from_left * p_left;
+        let proj = ray.camera.project_with_jacobians(&p_cam).ok()?;
+        let dp_left = proj.d_point * ray.rotation;
+        let j_pose: Matrix2x6<f64> = dp_left * j_x;
+        let j_scale: Vector2<f64> = dp_left * (p_left.coords - translation);
+        let right = !std::ptr::eq(ray.camera, &rig.left);
+        let j_extrinsics = if right {
+            let (_, j_e, _) = transform_point_with_jacobians(&x_ext, &p_left);
+            proj.d_point * j_e
+        } else {
+            Matrix2x6::zeros()
+        };
+        let r = proj.pixel - ray.observed;
+        h_pl += j_pose.transpose() * j_scale;
+        h_ll += j_scale.norm_squared();
+        g_l += j_scale.dot(&r);
+        terms.push(RayTerms {
+            right,
+            j_pose,
+            j_scale,
+            j_intrinsics: proj.d_intrinsics,
+            j_extrinsics,
+        });
+    }
+    let u = h_inv * h_pl;
+    let s_l = h_ll - h_pl.dot(&u);
+    if !(s_l > 0.0 && s_l.is_finite()) {
+        return None;
+    }
+    let lambda = -g_l / s_l;
+    let var_noise = sigma2 / s_l;
+    let mut var_calib = 0.0;
+    if config.use_calibration_covariance {
+        let (mut a_l, mut a_r, mut a_e) = (
+            SVector::<f64, 10>::zeros(),
+            SVector::<f64, 10>::zeros(),
+            Vector6::zeros(),
+        );
+        for t in &terms {
+            let b = t.j_scale - t.j_pose * u;
+            if t.right {
+                a_r += t.j_intrinsics.transpose() * b;
+                a_e += t.j_extrinsics.transpose() * b;
+            } else {
+                a_l += t.j_intrinsics.transpose() * b;
+            }
+        }
+        let c = &setting.calibration;
+        if let Some(cov) = &c.left.intrinsic_covariance {
+            var_calib += (a_l.transpose() * cov * a_l)[(0, 0)];
+        }
+        if let Some(cov) = &c.right.intrinsic_covariance {
+            var_calib += (a_r.transpose() * cov * a_r)[(0, 0)];
+        }
+        if let Some(cov) = &c.pose_covariance {
+            var_calib += (a_e.transpose() * cov * a_e)[(0, 0)];
+        }
+        var_calib = var_calib.max(0.0) / (s_l * s_l);
+    }
+    let chi2_scale = lambda * lambda / (var_noise + var_calib);
+    // Epipolar test on the stereo pairs.
+    let (mut chi2_epipolar, mut dof_epipolar) = (0.0, 0usize);
+    for o in obs.points() {
+        if let (Some(l), Some(r)) = (o.left, o.right) {
+            let d = rig.epipolar_distance(&l, &r).ok()?;
+            chi2_epipolar += d * d / (2.0 * sigma2);
+            dof_epipolar += 1;
+        }
+    }
+    let chi2_fit = eqs.squared_px / sigma2;
+    let dof_fit = m - 6;
+    let p_min = chi_square_p_value(chi2_fit, dof_fit)
+        .min(chi_square_p_value(chi2_scale, 1))
+        .min(chi_square_p_value(chi2_epipolar, dof_epipolar.max(1)));
+    let p_value = (NUM_TESTS * p_min).min(1.0);
+    let c = h_inv * sigma2;
+    Some(SettingScore {
+        camera_from_probe: isometry_from_params(&x),
+        covariance: nalgebra::Matrix6::from_fn(|r, k| 0.5 * (c[(r, k)] + c[(k, r)])),
+        chi2_fit,
+        dof_fit,
+        reprojection_rms_px: (eqs.squared_px / rays.len() as f64).sqrt(),
+        scale: lambda.exp(),
+        scale_sd_noise: var_noise.sqrt(),
+        scale_sd_calibration: var_calib.sqrt(),
+        chi2_scale,
+        chi2_epipolar,
+        dof_epipolar,
+        p_value,
+        log_likelihood: -0.5 * chi2_fit,
+        fits: p_value >= config.false_alarm_rate,
+    })
+}
