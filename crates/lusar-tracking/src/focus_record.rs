@@ -36,7 +36,7 @@ pub struct FocusRecord {
     pub reason: Option<String>,
     /// The chosen setting's score `ℓ = −½ T_fit`.
     pub log_likelihood: Option<f64>,
-    /// Its combined p-value (Bonferroni over the three tests).
+    /// Its combined p-value (Bonferroni over the scale and epipolar tests).
     pub p_value: Option<f64>,
     /// Its `T_fit` and degrees of freedom.
     pub chi2_fit: Option<f64>,
@@ -44,14 +44,18 @@ pub struct FocusRecord {
     pub dof_fit: Option<usize>,
     /// The square size the images imply under the chosen setting (mm).
     pub square_mm: Option<f64>,
-    /// Its standard deviation (mm; corner noise and calibration covariance).
+    /// Its standard deviation (mm; corner noise and shared offsets).
     pub square_sd_mm: Option<f64>,
     /// `T_scale` (1 degree of freedom).
     pub chi2_scale: Option<f64>,
-    /// `T_epi`.
+    /// The mean signed epipolar distance of the stereo pairs (px) and its standard deviation.
+    pub epipolar_offset_px: Option<f64>,
+    /// Standard deviation of `epipolar_offset_px` (px).
+    pub epipolar_offset_sd_px: Option<f64>,
+    /// `T_epi` (1 degree of freedom).
     pub chi2_epipolar: Option<f64>,
-    /// Degrees of freedom of `chi2_epipolar` (stereo pairs).
-    pub dof_epipolar: Option<usize>,
+    /// The corner noise σ̂ estimated from the frame's residuals under the chosen setting (px per axis).
+    pub residual_sigma_px: Option<f64>,
     /// The CUSUM evidence (nats) of the strongest challenger.
     pub challenger_evidence: f64,
     /// Every setting's score, in the library's order (empty when the frame could not be scored).
@@ -97,12 +101,12 @@ impl FocusRecord {
             chi2_fit: score.map(|s| s.chi2_fit),
             dof_fit: score.map(|s| s.dof_fit),
             square_mm: score.zip(square).map(|(s, q)| q * s.scale),
-            square_sd_mm: score
-                .zip(square)
-                .map(|(s, q)| q * s.scale * s.scale_sd_noise.hypot(s.scale_sd_calibration)),
+            square_sd_mm: score.zip(square).map(|(s, q)| q * s.scale * s.scale_sd),
             chi2_scale: score.map(|s| s.chi2_scale),
+            epipolar_offset_px: score.map(|s| s.epipolar_offset_px),
+            epipolar_offset_sd_px: score.map(|s| s.epipolar_offset_sd_px),
             chi2_epipolar: score.map(|s| s.chi2_epipolar),
-            dof_epipolar: score.map(|s| s.dof_epipolar),
+            residual_sigma_px: score.map(|s| s.residual_sigma_px),
             challenger_evidence: decision.challenger_evidence,
             scores,
         }

@@ -2,45 +2,50 @@
 //! alone: how well the rigid marker model explains both images under each calibration.
 //!
 //! ## Mathematics
-//! The null hypothesis of setting `s` is "the rig is as calibration `s` says (within its stated covariance) and the
-//! corners are the marker's points plus independent Gaussian noise of σ px per axis" (σ =
-//! [`FocusConfig::corner_sigma_px`]). Every setting sees the same observations (see "Observations" below). With
-//! `x̂_s` the stereo-reprojection pose under `s` ([`crate::stereo_reprojection`], plain least squares), `m` scalar
-//! residuals `r` and `n` stereo pairs:
+//! Every setting sees the same observations (see "Observations"). Under setting `s`, `x̂_s` is the rigid
+//! stereo-reprojection pose ([`crate::stereo_reprojection`], plain least squares) with `m` scalar residuals `r`
+//! (pixels). The corner errors are modelled as independent noise of σ px per axis plus, per image, an offset shared
+//! by all its corners of σ_b px per axis ([`FocusConfig::shared_offset_sigma_px`]): the lab's renders show exactly
+//! this structure (`docs/tracking.md`: the inner saddles of a frame share a mean offset of 0.055 px per axis), and a
+//! small error of a calibration's relative principal points has the same effect.
 //!
 //! ```text
-//! fit        T_fit   = Σ |r|² / σ²                         ~ χ²(m − 6)
+//! score      ℓ_s     = −½ T_fit,   T_fit = Σ |r|² / σ²           (σ = FocusConfig::corner_sigma_px)
 //! scale      λ̂       = −g_λ / S_λ,  g_λ = Σ j_λᵀ r,  S_λ = H_λλ − H_λpᵀ H_pp⁻¹ H_λp
-//!            T_scale = λ̂² / (σ²/S_λ + dλ̂/dθ Σ_θ dλ̂/dθᵀ)   ~ χ²(1)
-//! epipolar   T_epi   = Σ d_i² / (2σ²)                       ~ χ²(n)       (approximately, see below)
+//!            var λ̂   = σ̂² / S_λ + σ_b² Σ_k |Σ_{i∈k} b_i|² / S_λ²,   b_i = j_λ,i − J_p,i H_pp⁻¹ H_pλ
+//!            T_scale = λ̂² / var λ̂                                   ~ χ²(1)
+//! epipolar   d̄       = mean signed epipolar distance of the n stereo pairs
+//!            T_epi   = d̄² / (2σ̂²/n + 2σ_b²)                          ~ χ²(1)
+//! σ̂²        = (Σ |r|² − g_λ² / S_λ) / (m − 7)                        (the frame's own noise, scale removed)
 //! ```
 //!
-//! - `λ` is the log-scale of the marker model (`b → e^λ b` about the probe origin), so `e^λ̂ · 3.175 mm` is the
-//!   square size the images imply under `s`; `j_λ = ∂π/∂p · R_cam · R(x̂) b` its Jacobian column, `H` the
-//!   Gauss-Newton matrix of `[pose, λ]` at `(x̂_s, 0)`. `T_scale` is Rao's score test of `λ = 0` (one Gauss-Newton
-//!   step from the rigid fit, where the pose gradient vanishes): asymptotically the likelihood ratio of "the marker has
-//!   another size", the most powerful single direction against a focus change, which mostly changes the two
-//!   channels' relative offset (disparity) and the focal length, i.e. the depth the stereo pair implies against the
-//!   size the model implies.
-//! - Its variance has a noise part `σ²/S_λ` and a calibration part: with `b = j_λ − J_p H_pp⁻¹ H_pλ` (the
-//!   λ-column reduced against the pose) a change `dθ` of the calibration moves `λ̂` by `−(1/S_λ) Σ bᵀ J_θ dθ`
-//!   (`J_θ` the pixel Jacobian wrt each camera's ten intrinsics, `lusar_camera`, and wrt `right_from_left`), so
-//!   `dλ̂/dθ Σ_θ dλ̂/dθᵀ` with `Σ_θ` the calibration file's blocks (left 10x10, right 10x10, `right_from_left`
-//!   6x6; their cross-covariances are not stored and are taken as zero). Without a covariance in the file this part
-//!   is zero. `T_fit` and `T_epi` use the corner noise only.
-//! - `d_i` is the symmetric epipolar distance (`StereoRig::epipolar_distance`, pixels of the undistorted images) of
-//!   pair `i`; on a near-rectified rig it is the vertical disparity error, whose variance is `2σ²` (both corners'
-//!   noise across the line; undistortion scales it by the local magnification, up to ~1.3 at the image corners of
-//!   the narrow rig, which this approximation ignores).
+//! - **Scale.** `λ` is the log-scale of the marker model (`b → e^λ b` about the probe origin), so `e^λ̂ · 3.175 mm`
+//!   is the square size the two images imply under `s` (the "triangulated square size"); `j_λ = ∂π/∂p · R_cam ·
+//!   R(x̂) b` is its Jacobian column and `H` the Gauss-Newton matrix of `[pose, λ]` at `(x̂_s, 0)`. `λ̂` is one
+//!   Gauss-Newton step from the rigid fit (where the pose gradient vanishes), `T_scale` Rao's score test of `λ = 0`.
+//!   It is the direction a refocus shows in: the two channels' relative offset changes (a disparity change), which
+//!   moves the depth the stereo pair implies against the size the marker's image implies. A pure focal-length
+//!   change (a zoom) is invisible to it, and harmless: it rescales depth and size alike. The variance's first term
+//!   is the noise (σ estimated from the frame's residuals, so the test does not depend on the configured σ), the
+//!   second the shared offsets: an offset `o_k` of image `k` moves `λ̂` by `Σ_{i∈k} b_iᵀ o_k / S_λ`.
+//! - **Epipolar.** The signed distance of each right pixel to the epipolar line of its left pixel (and back,
+//!   averaged; pixels of the undistorted images, `StereoRig::fundamental`): a vertical misalignment of the channels
+//!   shifts them all alike, noise averages out (`2σ̂²/n`), a shared offset does not (`2σ_b²`: one offset per image,
+//!   across the lines).
+//! - **Fit.** `T_fit` (with its p-value under `χ²(m − 6)`, reported) is the log-likelihood under independent noise:
+//!   the score that ranks the settings (equal σ for all settings, so the ranking does not depend on it). It is not
+//!   part of the stale test: on the lab's renders it rejects correct calibrations in ~5 % of frames at α = 10⁻³
+//!   (`T_fit/dof` up to 2.2: the corner errors are not independent), see `docs/tracking.md`.
+//! - **Calibration covariance** ([`FocusConfig::use_calibration_covariance`], off by default): the files' covariance
+//!   blocks (each camera's 10x10, `right_from_left`'s 6x6) propagated to `λ̂` (`dλ̂/dθ = −Σ b_iᵀ J_θ,i / S_λ`). The
+//!   files do not store the cross-covariances between the blocks, and the two cameras' principal points are
+//!   strongly correlated in a stereo calibration (their difference is far better known than each), so the blocks
+//!   overstate the disparity's uncertainty: on the lab it made the scale test blind (stale frames' `T_scale` ≤ 1.6).
 //!
-//! The three statistics are components of one likelihood (`T_scale` and `T_epi` are, to first order, parts of
-//! `T_fit`), tested separately because a focus change concentrates in the scale direction. Each is turned into a
-//! p-value ([`crate::chi_square::chi_square_p_value`]) and combined by Bonferroni: `p_s = min(1, 3 min(p_fit,
-//! p_scale, p_epi))`. Setting `s` **fits** when `p_s ≥ α` ([`FocusConfig::false_alarm_rate`]), so a correct
-//! calibration is rejected in at most a fraction α of frames when the null hypothesis holds.
-//!
-//! The **score** of `s` is its log-likelihood `ℓ_s = −½ T_fit` (the constant terms are equal across settings:
-//! same observations, same σ), which [`crate::focus_select`] compares between settings.
+//! Setting `s` **fits** when `p_s = min(1, 2 min(p_scale, p_epi)) ≥ α` (Bonferroni over the two tests,
+//! [`FocusConfig::false_alarm_rate`]): under the model a correct calibration is rejected in at most a fraction α of
+//! frames. `χ²(1)` is the large-sample law of both statistics (σ̂ is estimated from `m − 7` ≥ 60 residuals on a
+//! tracked marker, so the Student correction is under 2 % of the statistic).
 //!
 //! ## Observations
 //! A stereo pair farther than [`FocusConfig::max_epipolar_px`] from its epipolar line under *every* setting is
@@ -76,8 +81,13 @@ pub const DEFAULT_FALSE_ALARM_RATE: f64 = 1e-3;
 /// Default evidence (natural log of the likelihood ratio) for switching settings: 1000:1, Wald's usual bound for a
 /// sequential test with error rates of 10⁻³ ([`crate::focus_select`]).
 pub const DEFAULT_SWITCH_LOG_ODDS: f64 = 6.907_755_278_982_137;
-/// The number of component tests in the Bonferroni combination (fit, scale, epipolar).
-const NUM_TESTS: f64 = 3.0;
+/// The number of component tests in the Bonferroni combination (scale, epipolar).
+const NUM_TESTS: f64 = 2.0;
+/// Default shared offset σ_b (px per axis) of one image's corners: the lab's renders, measured by
+/// `cargo test -p lusar-sim --test tracking_accuracy` (the narrow rig at 100 mm, seeds 100-105, not the focus tests'
+/// frames): the inner saddles of a frame share a mean offset of 0.055 px per axis (RMS over frames,
+/// `docs/tracking.md`).
+pub const DEFAULT_SHARED_OFFSET_SIGMA_PX: f64 = 0.055;
 
 /// Options of the focus scoring and selection.
 #[derive(Clone, Debug, PartialEq)]
@@ -93,7 +103,10 @@ pub struct FocusConfig {
     /// Stereo pairs farther than this (px) from their epipolar line under every setting are dropped. Default
     /// [`DEFAULT_MAX_EPIPOLAR_PX`] (the pose estimator's).
     pub max_epipolar_px: f64,
-    /// Whether the calibration files' covariances enter the scale test. Default `true`.
+    /// The shared per-image corner offset σ_b (px per axis). Default [`DEFAULT_SHARED_OFFSET_SIGMA_PX`].
+    pub shared_offset_sigma_px: f64,
+    /// Whether the calibration files' covariance blocks enter the scale test. Default `false` (see the module
+    /// documentation: without the cross-covariances they overstate the disparity's uncertainty).
     pub use_calibration_covariance: bool,
 }
 
@@ -104,14 +117,22 @@ impl Default for FocusConfig {
             false_alarm_rate: DEFAULT_FALSE_ALARM_RATE,
             switch_log_odds: DEFAULT_SWITCH_LOG_ODDS,
             max_epipolar_px: DEFAULT_MAX_EPIPOLAR_PX,
-            use_calibration_covariance: true,
+            shared_offset_sigma_px: DEFAULT_SHARED_OFFSET_SIGMA_PX,
+            use_calibration_covariance: false,
         }
     }
 }
 
 impl FocusConfig {
-    /// Checks the values: σ, the epipolar limit and the switching evidence positive and finite, α in (0, 1).
+    /// Checks the values: σ, the epipolar limit and the switching evidence positive and finite, σ_b finite and
+    /// not negative, α in (0, 1).
     pub fn validate(&self) -> Result<()> {
+        if !(self.shared_offset_sigma_px.is_finite() && self.shared_offset_sigma_px >= 0.0) {
+            return Err(TrackingError::InvalidInput(format!(
+                "focus option shared_offset_sigma_px must be finite and not negative, got {}",
+                self.shared_offset_sigma_px
+            )));
+        }
         for (name, v) in [
             ("corner_sigma_px", self.corner_sigma_px),
             ("max_epipolar_px", self.max_epipolar_px),
@@ -138,27 +159,35 @@ impl FocusConfig {
 pub struct SettingScore {
     /// The rigid stereo-reprojection pose under this setting.
     pub camera_from_probe: Isometry3<f64>,
-    /// Its 6x6 covariance (`σ² H⁻¹`, `[rvec, tvec]`).
+    /// Its 6x6 covariance (`σ² H⁻¹`, `[rvec, tvec]`, σ the configured corner noise).
     pub covariance: nalgebra::Matrix6<f64>,
     /// `T_fit = Σ|r|²/σ²`.
     pub chi2_fit: f64,
     /// Its degrees of freedom `m − 6`.
     pub dof_fit: usize,
+    /// Its p-value under `χ²(m − 6)` (reported, not part of the stale test).
+    pub p_fit: f64,
     /// RMS reprojection residual (px per observation).
     pub reprojection_rms_px: f64,
+    /// σ̂, the frame's corner noise estimated from the residuals with the scale direction removed (px per axis).
+    pub residual_sigma_px: f64,
     /// `e^λ̂`: the marker's size the images imply, relative to the model.
     pub scale: f64,
-    /// Standard deviation of `λ̂` from the corner noise.
-    pub scale_sd_noise: f64,
-    /// Standard deviation of `λ̂` from the calibration's covariance (0 without one).
-    pub scale_sd_calibration: f64,
+    /// Standard deviation of `λ̂` (noise, shared offsets and, when enabled, the calibration covariance).
+    pub scale_sd: f64,
     /// `T_scale`.
     pub chi2_scale: f64,
+    /// Mean signed epipolar distance of the stereo pairs (px).
+    pub epipolar_offset_px: f64,
+    /// Its standard deviation (px).
+    pub epipolar_offset_sd_px: f64,
+    /// RMS (unsigned) symmetric epipolar distance of the stereo pairs (px).
+    pub epipolar_rms_px: f64,
     /// `T_epi`.
     pub chi2_epipolar: f64,
-    /// Its degrees of freedom (stereo pairs).
-    pub dof_epipolar: usize,
-    /// The Bonferroni-combined p-value of the three tests.
+    /// Stereo pairs.
+    pub stereo_pairs: usize,
+    /// The Bonferroni-combined p-value of the scale and epipolar tests.
     pub p_value: f64,
     /// The score `ℓ = −½ T_fit`.
     pub log_likelihood: f64,
@@ -338,6 +367,26 @@ struct RayTerms {
     j_extrinsics: Matrix2x6<f64>,
 }
 
+/// The signed symmetric epipolar distance (px of the undistorted images) of a stereo pair: `q_rᵀ F q_l` over the
+/// norm of each line's normal, averaged (the sign of `q_rᵀ F q_l`; [`StereoRig::epipolar_distance`] is its absolute
+/// value).
+fn signed_epipolar(
+    rig: &StereoRig,
+    f: &nalgebra::Matrix3<f64>,
+    l: &nalgebra::Point2<f64>,
+    r: &nalgebra::Point2<f64>,
+) -> Option<f64> {
+    let ql = rig.left.k_matrix() * rig.left.undistort_ray(l).ok()?;
+    let qr = rig.right.k_matrix() * rig.right.undistort_ray(r).ok()?;
+    let (ql, qr) = (ql / ql.z, qr / qr.z);
+    let line_r = f * ql;
+    let line_l = f.transpose() * qr;
+    let e = qr.dot(&line_r);
+    let nr = line_r.x.hypot(line_r.y);
+    let nl = line_l.x.hypot(line_l.y);
+    (nr > 0.0 && nl > 0.0).then(|| 0.5 * (e / nr + e / nl))
+}
+
 /// One setting's score, or `None` when its fit fails.
 fn score_one(
     setting: &CalibrationSetting,
@@ -350,7 +399,7 @@ fn score_one(
     let start = start_pose(rig, marker, obs)?;
     let rays: Vec<Ray> = rays_for(rig, marker, obs, ids);
     let m = 2 * rays.len();
-    if m <= 7 {
+    if m <= 8 {
         return None;
     }
     let (x, eqs) = solve_lm(&rays, params_from_isometry(&start), Loss::Squared).ok()?;
@@ -369,7 +418,7 @@ fn score_one(
         let j_pose: Matrix2x6<f64> = dp_left * j_x;
         let j_scale: Vector2<f64> = dp_left * (p_left.coords - translation);
         let right = !std::ptr::eq(ray.camera, &rig.left);
-        let j_extrinsics = if right {
+        let j_extrinsics = if right && config.use_calibration_covariance {
             let (_, j_e, _) = transform_point_with_jacobians(&x_ext, &p_left);
             proj.d_point * j_e
         } else {
@@ -393,50 +442,62 @@ fn score_one(
         return None;
     }
     let lambda = -g_l / s_l;
-    let var_noise = sigma2 / s_l;
-    let mut var_calib = 0.0;
-    if config.use_calibration_covariance {
-        let (mut a_l, mut a_r, mut a_e) = (
-            SVector::<f64, 10>::zeros(),
-            SVector::<f64, 10>::zeros(),
-            Vector6::zeros(),
-        );
-        for t in &terms {
-            let b = t.j_scale - t.j_pose * u;
-            if t.right {
-                a_r += t.j_intrinsics.transpose() * b;
-                a_e += t.j_extrinsics.transpose() * b;
-            } else {
-                a_l += t.j_intrinsics.transpose() * b;
-            }
+    let explained = g_l * g_l / s_l;
+    let sigma_hat2 = (eqs.squared_px - explained).max(0.0) / (m - 7) as f64;
+    // Sums of the reduced scale column per image (shared offsets) and, when enabled, its calibration Jacobians.
+    let (mut sum_b_left, mut sum_b_right) = (Vector2::zeros(), Vector2::zeros());
+    let (mut a_l, mut a_r, mut a_e) = (
+        SVector::<f64, 10>::zeros(),
+        SVector::<f64, 10>::zeros(),
+        Vector6::zeros(),
+    );
+    for t in &terms {
+        let b = t.j_scale - t.j_pose * u;
+        if t.right {
+            sum_b_right += b;
+            a_r += t.j_intrinsics.transpose() * b;
+            a_e += t.j_extrinsics.transpose() * b;
+        } else {
+            sum_b_left += b;
+            a_l += t.j_intrinsics.transpose() * b;
         }
+    }
+    let sb2 = config.shared_offset_sigma_px * config.shared_offset_sigma_px;
+    let mut var_lambda = sigma_hat2 / s_l
+        + sb2 * (sum_b_left.norm_squared() + sum_b_right.norm_squared()) / (s_l * s_l);
+    if config.use_calibration_covariance {
         let c = &setting.calibration;
+        let mut v = 0.0;
         if let Some(cov) = &c.left.intrinsic_covariance {
-            var_calib += (a_l.transpose() * cov * a_l)[(0, 0)];
+            v += (a_l.transpose() * cov * a_l)[(0, 0)];
         }
         if let Some(cov) = &c.right.intrinsic_covariance {
-            var_calib += (a_r.transpose() * cov * a_r)[(0, 0)];
+            v += (a_r.transpose() * cov * a_r)[(0, 0)];
         }
         if let Some(cov) = &c.pose_covariance {
-            var_calib += (a_e.transpose() * cov * a_e)[(0, 0)];
+            v += (a_e.transpose() * cov * a_e)[(0, 0)];
         }
-        var_calib = var_calib.max(0.0) / (s_l * s_l);
+        var_lambda += v.max(0.0) / (s_l * s_l);
     }
-    let chi2_scale = lambda * lambda / (var_noise + var_calib);
-    // Epipolar test on the stereo pairs.
-    let (mut chi2_epipolar, mut dof_epipolar) = (0.0, 0usize);
+    let chi2_scale = lambda * lambda / var_lambda;
+    // Epipolar offset test on the stereo pairs.
+    let f = rig.fundamental();
+    let (mut sum_d, mut sum_d2, mut n) = (0.0, 0.0, 0usize);
     for o in obs.points() {
         if let (Some(l), Some(r)) = (o.left, o.right) {
-            let d = rig.epipolar_distance(&l, &r).ok()?;
-            chi2_epipolar += d * d / (2.0 * sigma2);
-            dof_epipolar += 1;
+            let d = signed_epipolar(rig, &f, &l, &r)?;
+            sum_d += d;
+            sum_d2 += d * d;
+            n += 1;
         }
     }
+    let nf = n.max(1) as f64;
+    let epipolar_offset_px = sum_d / nf;
+    let var_offset = 2.0 * sigma_hat2 / nf + 2.0 * sb2;
+    let chi2_epipolar = epipolar_offset_px * epipolar_offset_px / var_offset;
     let chi2_fit = eqs.squared_px / sigma2;
     let dof_fit = m - 6;
-    let p_min = chi_square_p_value(chi2_fit, dof_fit)
-        .min(chi_square_p_value(chi2_scale, 1))
-        .min(chi_square_p_value(chi2_epipolar, dof_epipolar.max(1)));
+    let p_min = chi_square_p_value(chi2_scale, 1).min(chi_square_p_value(chi2_epipolar, 1));
     let p_value = (NUM_TESTS * p_min).min(1.0);
     let c = h_inv * sigma2;
     Some(SettingScore {
@@ -444,13 +505,17 @@ fn score_one(
         covariance: nalgebra::Matrix6::from_fn(|r, k| 0.5 * (c[(r, k)] + c[(k, r)])),
         chi2_fit,
         dof_fit,
+        p_fit: chi_square_p_value(chi2_fit, dof_fit),
         reprojection_rms_px: (eqs.squared_px / rays.len() as f64).sqrt(),
+        residual_sigma_px: sigma_hat2.sqrt(),
         scale: lambda.exp(),
-        scale_sd_noise: var_noise.sqrt(),
-        scale_sd_calibration: var_calib.sqrt(),
+        scale_sd: var_lambda.sqrt(),
         chi2_scale,
+        epipolar_offset_px,
+        epipolar_offset_sd_px: var_offset.sqrt(),
+        epipolar_rms_px: (sum_d2 / nf).sqrt(),
         chi2_epipolar,
-        dof_epipolar,
+        stereo_pairs: n,
         p_value,
         log_likelihood: -0.5 * chi2_fit,
         fits: p_value >= config.false_alarm_rate,

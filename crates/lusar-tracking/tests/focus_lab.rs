@@ -13,8 +13,8 @@
 //!   The libraries {100, 160} and {60, 100, 160} share these calibrations.
 //! - **Rule (not tuned on these frames):** the scorer's defaults, σ = 0.1 px (the pose estimator's default), α =
 //!   10⁻³, switching at 1000:1 evidence ([`lusar_tracking::focus_score`], [`lusar_tracking::focus_select`]).
-//! - **Counts:** [`DEFAULT_SEEDS`] seeds x [`DEFAULT_FRAMES`] frames per true focus (`LUSAR_FOCUS_SEEDS`,
-//!   `LUSAR_FOCUS_FRAMES` for more). A fresh selector per (library, focus, seed) sequence; only frames the scorer
+//! - **Counts:** [`DEFAULT_SEEDS`] seeds (1-5) x [`DEFAULT_FRAMES`] frames per true focus (`LUSAR_FOCUS_SEEDS`,
+//!   `LUSAR_FOCUS_FRAMES` for more, `LUSAR_FOCUS_FIRST_SEED` for other seeds). A fresh selector per (library, focus, seed) sequence; only frames the scorer
 //!   could score count (the rest are printed).
 //!
 //! Run with `--nocapture` for the table.
@@ -89,24 +89,48 @@ fn frames(
 
 /// Per (library, true focus): scored frames, frames whose chosen setting is the true focus, frames flagged stale,
 /// frames not scored.
-#[derive(Default, Clone, Copy)]
+#[derive(Clone, Copy)]
 struct Tally {
     scored: usize,
     picked: usize,
     stale: usize,
     unscored: usize,
+    /// Smallest p-value of the true setting (in the library) / largest p-value of any setting (stale scenes).
+    p_extreme: f64,
+    /// Largest `T_fit / dof` and `T_scale` of the true setting, or smallest of the best setting (stale scenes).
+    fit_extreme: f64,
+    /// See `fit_extreme`.
+    scale_extreme: f64,
+    /// `T_epi / dof`, as `fit_extreme`.
+    epi_extreme: f64,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Self {
+            scored: 0,
+            picked: 0,
+            stale: 0,
+            unscored: 0,
+            p_extreme: f64::NAN,
+            fit_extreme: f64::NAN,
+            scale_extreme: f64::NAN,
+            epi_extreme: f64::NAN,
+        }
+    }
 }
 
 #[test]
 fn focus_settings_are_picked_and_stale_calibrations_flagged() {
     let seeds: u64 = env_or("LUSAR_FOCUS_SEEDS", DEFAULT_SEEDS);
     let n: usize = env_or("LUSAR_FOCUS_FRAMES", DEFAULT_FRAMES);
+    let first: u64 = env_or("LUSAR_FOCUS_FIRST_SEED", 1);
     let lab = Lab::paper().unwrap();
     let marker = lab.models.marker.clone();
     let config = FocusConfig::default();
     let libraries: [&[f64]; 2] = [&[100.0, 160.0], &LIBRARY_FOCI];
     let mut tally = vec![[Tally::default(); TRUE_FOCI.len()]; libraries.len()];
-    for seed in 1..=seeds {
+    for seed in first..first + seeds {
         let cals: Vec<CalibratedRig> = LIBRARY_FOCI.iter().map(|f| calibrate(*f, seed)).collect();
         let build = |foci: &[f64]| {
             CalibrationLibrary::new(
@@ -129,10 +153,29 @@ fn focus_settings_are_picked_and_stale_calibrations_flagged() {
                 for o in &obs {
                     let out = score_settings(lib, &marker, o, &config).unwrap();
                     let d = selector.update(&out);
-                    let FocusOutcome::Scored(_) = out else {
+                    let FocusOutcome::Scored(scores) = out else {
                         t.unscored += 1;
                         continue;
                     };
+                    let true_setting = lib.settings().iter().position(|s| s.focus_mm == *focus);
+                    match true_setting {
+                        Some(k) => {
+                            if let Some(s) = &scores.settings[k] {
+                                t.p_extreme = s.p_value.min(t.p_extreme);
+                                t.fit_extreme = (s.chi2_fit / s.dof_fit as f64).max(t.fit_extreme);
+                                t.scale_extreme = s.chi2_scale.max(t.scale_extreme);
+                                t.epi_extreme = s.chi2_epipolar.max(t.epi_extreme);
+                            }
+                        }
+                        None => {
+                            for s in scores.settings.iter().flatten() {
+                                t.p_extreme = s.p_value.max(t.p_extreme);
+                                t.fit_extreme = (s.chi2_fit / s.dof_fit as f64).min(t.fit_extreme);
+                                t.scale_extreme = s.chi2_scale.min(t.scale_extreme);
+                                t.epi_extreme = s.chi2_epipolar.min(t.epi_extreme);
+                            }
+                        }
+                    }
                     t.scored += 1;
                     t.stale += usize::from(d.stale == Some(true));
                     let chosen = d.setting.map(|i| lib.settings()[i].focus_mm);
@@ -145,8 +188,11 @@ fn focus_settings_are_picked_and_stale_calibrations_flagged() {
         "library: {BOARD_VIEWS} board views per calibration, corner noise {BOARD_NOISE_PX} px"
     );
     println!(
-        "{seeds} seeds x {n} frames per true focus; σ {} px, α {}, switch at {:.2} nats",
-        config.corner_sigma_px, config.false_alarm_rate, config.switch_log_odds
+        "seeds {first}..{} ({seeds}) x {n} frames per true focus; σ {} px, α {}, switch at {:.2} nats",
+        first + seeds - 1,
+        config.corner_sigma_px,
+        config.false_alarm_rate,
+        config.switch_log_odds
     );
     println!(
         "| library (mm) | true focus (mm) | scored | not scored | picked the true setting | flagged stale |"
@@ -159,7 +205,7 @@ fn focus_settings_are_picked_and_stale_calibrations_flagged() {
             let k = t.scored.max(1) as f64;
             let in_library = foci.contains(focus);
             println!(
-                "| {foci:?} | {focus} | {} | {} | {} | {} ({:.1} %) |",
+                "| {foci:?} | {focus} | {} | {} | {} | {} ({:.1} %) | {:.2e} | {:.2} | {:.1} | {:.2} |",
                 t.scored,
                 t.unscored,
                 if in_library {
@@ -168,7 +214,11 @@ fn focus_settings_are_picked_and_stale_calibrations_flagged() {
                     "-".into()
                 },
                 t.stale,
-                100.0 * t.stale as f64 / k
+                100.0 * t.stale as f64 / k,
+                t.p_extreme,
+                t.fit_extreme,
+                t.scale_extreme,
+                t.epi_extreme
             );
             if t.scored < n * seeds as usize / 2 {
                 failures.push(format!(

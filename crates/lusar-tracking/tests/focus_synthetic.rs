@@ -50,14 +50,16 @@ fn the_statistics_have_their_null_distribution_and_a_channel_shift_is_rejected()
     let wrong = shifted(&truth_rig, 0.9);
     let lib = library(&[("a", 100.0, &truth_rig), ("b", 130.0, &wrong)]);
     let marker = ProbeMarker::paper();
+    // Independent noise only: no shared offsets in these frames, so the model's σ_b is 0.
     let config = FocusConfig {
         corner_sigma_px: SIGMA_PX,
         false_alarm_rate: TEST_ALPHA,
+        shared_offset_sigma_px: 0.0,
         ..FocusConfig::default()
     };
     let mut rng = ChaCha8Rng::seed_from_u64(15);
     let (mut frames, mut rejected_true, mut rejected_wrong, mut picked_true) = (0, 0, 0, 0);
-    let (mut sum_fit_over_dof, mut sum_scale) = (0.0, 0.0);
+    let (mut sum_fit_over_dof, mut sum_scale, mut sum_epi) = (0.0, 0.0, 0.0);
     for seed in 0..12 {
         for pose in reconstruction_poses(seed) {
             let exact = exact_observations(&truth_rig, &marker, &pose);
@@ -74,20 +76,24 @@ fn the_statistics_have_their_null_distribution_and_a_channel_shift_is_rejected()
             picked_true += usize::from(s.best() == Some(0));
             sum_fit_over_dof += t.chi2_fit / t.dof_fit as f64;
             sum_scale += t.chi2_scale;
+            sum_epi += t.chi2_epipolar;
         }
     }
     let n = frames as f64;
     println!(
         "{frames} frames: true rig rejected {rejected_true} ({:.3}, level {TEST_ALPHA}), shifted rig rejected \
-         {rejected_wrong}, true rig best {picked_true}; mean T_fit/dof {:.3}, mean T_scale {:.3}",
+         {rejected_wrong}, true rig best {picked_true}; mean T_fit/dof {:.3}, mean T_scale {:.3}, mean T_epi {:.3}",
         rejected_true as f64 / n,
         sum_fit_over_dof / n,
-        sum_scale / n
+        sum_scale / n,
+        sum_epi / n
     );
     assert!(frames >= 250, "{frames} frames scored");
-    // Under the null hypothesis T_fit/dof averages 1 and T_scale (χ²(1)) averages 1.
+    // Under the null hypothesis T_fit/dof averages 1 and T_scale, T_epi (χ²(1), sd √2 each, so the mean of ~260
+    // has sd 0.09) average 1.
     assert!((sum_fit_over_dof / n - 1.0).abs() < 0.05);
-    assert!((sum_scale / n - 1.0).abs() < 0.25);
+    assert!((sum_scale / n - 1.0).abs() < 0.3);
+    assert!((sum_epi / n - 1.0).abs() < 0.3);
     // The combined test's size is at most α (Bonferroni is conservative); allow the binomial spread of 3 sd.
     let sd = (TEST_ALPHA * (1.0 - TEST_ALPHA) / n).sqrt();
     assert!((rejected_true as f64 / n) < TEST_ALPHA + 3.0 * sd);
