@@ -34,7 +34,7 @@
 //!   across the lines).
 //! - **Fit.** `T_fit` (with its p-value under `χ²(m − 6)`, reported) is the log-likelihood under independent noise:
 //!   the score that ranks the settings (equal σ for all settings, so the ranking does not depend on it). It is not
-//!   part of the stale test: on the lab's renders it rejects correct calibrations in ~5 % of frames at α = 10⁻³
+//!   part of the stale test: on the lab's renders it rejected correct calibrations in 1-8 % of frames at α = 10⁻³
 //!   (`T_fit/dof` up to 2.2: the corner errors are not independent), see `docs/tracking.md`.
 //! - **Calibration covariance** ([`FocusConfig::use_calibration_covariance`], off by default): the files' covariance
 //!   blocks (each camera's 10x10, `right_from_left`'s 6x6) propagated to `λ̂` (`dλ̂/dθ = −Σ b_iᵀ J_θ,i / S_λ`). The
@@ -185,6 +185,11 @@ pub struct SettingScore {
     pub epipolar_rms_px: f64,
     /// `T_epi`.
     pub chi2_epipolar: f64,
+    /// The correction `δ̂` (px) of the right camera's principal point x that best explains this frame under this
+    /// setting (the channels' relative offset, what a refocus changes; [`crate::focus_refine`]).
+    pub right_cx_offset_px: f64,
+    /// Its standard deviation (px; noise and shared offsets).
+    pub right_cx_offset_sd_px: f64,
     /// Stereo pairs.
     pub stereo_pairs: usize,
     /// The Bonferroni-combined p-value of the scale and epipolar tests.
@@ -361,10 +366,49 @@ fn fit_all(
 /// Per-ray quantities of the scale test.
 struct RayTerms {
     right: bool,
+    residual: Vector2<f64>,
     j_pose: Matrix2x6<f64>,
     j_scale: Vector2<f64>,
     j_intrinsics: SMatrix<f64, 2, 10>,
     j_extrinsics: Matrix2x6<f64>,
+}
+
+/// The Gauss-Newton estimate of a correction `δ` of the right camera's principal point x at the rigid fit (the
+/// column `∂r/∂δ = (1, 0)` on right-image rays, reduced against the pose as the scale's), with its standard deviation
+/// under the noise model of the module documentation: `δ̂ = −Σ b_iᵀ r_i / S_δ`, `var = σ̂²/S_δ + σ_b² Σ_k |Σ_{i∈k}
+/// b_i|² / S_δ²`. `None` when the right image has no ray or the direction is not observable.
+fn channel_offset(
+    terms: &[RayTerms],
+    h_inv: &nalgebra::Matrix6<f64>,
+    sigma_hat2: f64,
+    sb2: f64,
+) -> Option<(f64, f64)> {
+    let e_x = Vector2::new(1.0, 0.0);
+    let mut h_pd = Vector6::zeros();
+    let mut h_dd = 0.0;
+    for t in terms.iter().filter(|t| t.right) {
+        h_pd += t.j_pose.transpose() * e_x;
+        h_dd += 1.0;
+    }
+    let u = h_inv * h_pd;
+    let s_d = h_dd - h_pd.dot(&u);
+    if !(s_d > 0.0 && s_d.is_finite()) {
+        return None;
+    }
+    let (mut g, mut sum_left, mut sum_right) = (0.0, Vector2::zeros(), Vector2::zeros());
+    for t in terms {
+        let column = if t.right { e_x } else { Vector2::zeros() };
+        let b = column - t.j_pose * u;
+        g += b.dot(&t.residual);
+        if t.right {
+            sum_right += b;
+        } else {
+            sum_left += b;
+        }
+    }
+    let var =
+        sigma_hat2 / s_d + sb2 * (sum_left.norm_squared() + sum_right.norm_squared()) / (s_d * s_d);
+    Some((-g / s_d, var.sqrt()))
 }
 
 /// The signed symmetric epipolar distance (px of the undistorted images) of a stereo pair: `q_rᵀ F q_l` over the
@@ -430,6 +474,7 @@ fn score_one(
         g_l += j_scale.dot(&r);
         terms.push(RayTerms {
             right,
+            residual: r,
             j_pose,
             j_scale,
             j_intrinsics: proj.d_intrinsics,
@@ -480,6 +525,8 @@ fn score_one(
         var_lambda += v.max(0.0) / (s_l * s_l);
     }
     let chi2_scale = lambda * lambda / var_lambda;
+    let (right_cx_offset_px, right_cx_offset_sd_px) =
+        channel_offset(&terms, &h_inv, sigma_hat2, sb2)?;
     // Epipolar offset test on the stereo pairs.
     let f = rig.fundamental();
     let (mut sum_d, mut sum_d2, mut n) = (0.0, 0.0, 0usize);
@@ -515,6 +562,8 @@ fn score_one(
         epipolar_offset_sd_px: var_offset.sqrt(),
         epipolar_rms_px: (sum_d2 / nf).sqrt(),
         chi2_epipolar,
+        right_cx_offset_px,
+        right_cx_offset_sd_px,
         stereo_pairs: n,
         p_value,
         log_likelihood: -0.5 * chi2_fit,

@@ -30,8 +30,9 @@
 //! reprojection error in both images; Cramér-Rao bound), `planar_pose` (single-camera start), [`tracker`]
 //! (video), [`phantom_registration`] (fiducials, `camera_from_phantom`), [`rig`] (rig files), [`tracked_sequence`]
 //! and [`phantom_record`] (the record files the next stages read: the tracked pose sequence, the phantom
-//! registration), [`calibration_library`], [`focus_score`] and [`focus_select`], [`focus_record`] (pre-calibrated focus settings:
-//! the library, each setting's score from the marker, the choice over frames and the stale flag), [`chi_square`],
+//! registration), [`calibration_library`], [`focus_score`] and [`focus_select`], [`focus_refine`], [`focus_record`] (pre-calibrated focus settings:
+//! the library, each setting's score from the marker, the choice over frames and the stale flag, the
+//! online refinement of the channels' offset), [`chi_square`],
 //! [`error`].
 #![deny(missing_docs)]
 #![cfg_attr(
@@ -44,6 +45,7 @@ pub mod chi_square;
 pub mod detect;
 pub mod error;
 pub mod focus_record;
+pub mod focus_refine;
 pub mod focus_score;
 pub mod focus_select;
 pub mod observation;
@@ -74,6 +76,7 @@ pub mod marker_toml {
 pub use calibration_library::{CalibrationLibrary, CalibrationSetting, read_calibration_library};
 pub use error::{Result, TrackingError};
 pub use focus_record::{FocusRecord, SettingBrief};
+pub use focus_refine::{ChannelOffsetEstimate, ChannelOffsetRefiner};
 pub use focus_score::{FocusConfig, FocusOutcome, FrameFocusScores, SettingScore, score_settings};
 pub use focus_select::{FocusDecision, FocusSelector};
 pub use lusar_models::{

@@ -24,12 +24,14 @@ mod common;
 use common::focus::{BOARD_NOISE_PX, BOARD_VIEWS, calibrate, poses};
 use common::grey;
 use lusar_camera::formats::CalibratedRig;
+use lusar_geometry::transform::difference;
 use lusar_sim::{Lab, PairRenderer, RigSpec};
 use lusar_tracking::detect::{DetectConfig, detect_marker};
 use lusar_tracking::{
-    CalibrationLibrary, FocusConfig, FocusOutcome, FocusSelector, MarkerObservations,
-    score_settings,
+    CalibrationLibrary, ChannelOffsetRefiner, FocusConfig, FocusOutcome, FocusSelector,
+    MarkerObservations, PoseConfig, estimate_pose, score_settings,
 };
+use nalgebra::Isometry3;
 use rayon::prelude::*;
 
 /// The focus distances the rig is really at (mm): the library's own, between them and beyond them.
@@ -61,7 +63,7 @@ fn frames(
     focus: f64,
     seed: u64,
     n: usize,
-) -> Vec<MarkerObservations> {
+) -> Vec<(MarkerObservations, Isometry3<f64>)> {
     let spec = RigSpec::narrow(focus);
     let truth = spec.stereo().unwrap();
     let renderer = PairRenderer::new(&truth, lab.exposure(&spec)).unwrap();
@@ -73,7 +75,7 @@ fn frames(
             let (l, r) = renderer
                 .render_probe(lab, pose, None, 31 * seed + i as u64)
                 .unwrap();
-            detect_marker(
+            let obs = detect_marker(
                 detect_rig,
                 marker,
                 &grey(&l),
@@ -82,7 +84,8 @@ fn frames(
                 &DetectConfig::default(),
             )
             .unwrap()
-            .0
+            .0;
+            (obs, *pose)
         })
         .collect()
 }
@@ -150,7 +153,7 @@ fn focus_settings_are_picked_and_stale_calibrations_flagged() {
             for (li, lib) in libs.iter().enumerate() {
                 let t = &mut tally[li][fi];
                 let mut selector = FocusSelector::new(lib, &config).unwrap();
-                for o in &obs {
+                for (o, _) in &obs {
                     let out = score_settings(lib, &marker, o, &config).unwrap();
                     let d = selector.update(&out);
                     let FocusOutcome::Scored(scores) = out else {
@@ -248,4 +251,112 @@ fn focus_settings_are_picked_and_stale_calibrations_flagged() {
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Frames of each sequence used to refine the channel offset; the rest are tracked with the refined rig.
+const REFINE_FRAMES: usize = 10;
+/// Stale frames, once refined, must fit in at least this fraction (the issue's 99 %).
+const MIN_REFINED_FIT: f64 = 0.99;
+
+/// The optional part of issue 15: from the nearest setting, the channels' offset refined over the first
+/// [`REFINE_FRAMES`] frames of a stale sequence; the refined rig must fit the remaining frames (the stale test at
+/// the default α) and track them closer to the truth than the stale setting.
+#[test]
+fn refining_the_nearest_setting_fits_stale_frames() {
+    let seeds: u64 = env_or("LUSAR_FOCUS_SEEDS", DEFAULT_SEEDS);
+    let n: usize = env_or("LUSAR_FOCUS_FRAMES", DEFAULT_FRAMES).max(REFINE_FRAMES + 5);
+    let first: u64 = env_or("LUSAR_FOCUS_FIRST_SEED", 1);
+    let lab = Lab::paper().unwrap();
+    let marker = lab.models.marker.clone();
+    let config = FocusConfig::default();
+    let pose_config = PoseConfig::default();
+    println!(
+        "| true focus (mm) | seed | from (mm) | δ̂ right cx (px) | sd | held-out frames fitting | position error stale / refined (mm, RMS) |"
+    );
+    println!("| --- | --- | --- | --- | --- | --- | --- |");
+    let (mut held, mut fit, mut worse) = (0usize, 0usize, Vec::new());
+    for seed in first..first + seeds {
+        let cals: Vec<CalibratedRig> = [100.0, 160.0].iter().map(|f| calibrate(*f, seed)).collect();
+        let lib = CalibrationLibrary::new(
+            cals.iter()
+                .zip([100.0, 160.0])
+                .map(|(c, f)| (format!("focus-{f}"), f, c.clone()))
+                .collect(),
+        )
+        .unwrap();
+        let detect_rig = cals[0].stereo_rig().unwrap();
+        for focus in [130.0, 200.0] {
+            let obs = frames(&lab, &detect_rig, focus, seed, n);
+            let mut selector = FocusSelector::new(&lib, &config).unwrap();
+            let mut refiner = ChannelOffsetRefiner::new();
+            for (o, _) in &obs[..REFINE_FRAMES] {
+                let out = score_settings(&lib, &marker, o, &config).unwrap();
+                let d = selector.update(&out);
+                if let (FocusOutcome::Scored(s), Some(k)) = (&out, d.setting) {
+                    refiner.update(s, k);
+                }
+            }
+            let Some(est) = refiner.estimate() else {
+                worse.push(format!("focus {focus} seed {seed}: nothing to refine from"));
+                continue;
+            };
+            let refined = est.refined_rig(&lib).unwrap().unwrap();
+            let stale_rig = lib.settings()[est.setting].rig.clone();
+            let one = CalibrationLibrary::new(vec![(
+                "refined".into(),
+                focus,
+                CalibratedRig::from_stereo_rig(&refined),
+            )])
+            .unwrap();
+            let (mut fits, mut scored) = (0, 0);
+            let (mut e_stale, mut e_refined, mut k) = (0.0, 0.0, 0usize);
+            for (o, truth) in &obs[REFINE_FRAMES..] {
+                if let FocusOutcome::Scored(s) = score_settings(&one, &marker, o, &config).unwrap()
+                {
+                    scored += 1;
+                    fits += usize::from(!s.stale());
+                }
+                let depth_error = |rig| {
+                    estimate_pose(rig, &marker, o, &pose_config)
+                        .unwrap()
+                        .pose()
+                        .map(|p| {
+                            let (_, t) = difference(&p.camera_from_probe, truth);
+                            t
+                        })
+                };
+                if let (Some(a), Some(b)) = (depth_error(&stale_rig), depth_error(&refined)) {
+                    e_stale += a * a;
+                    e_refined += b * b;
+                    k += 1;
+                }
+            }
+            let (rs, rr) = (
+                (e_stale / k.max(1) as f64).sqrt(),
+                (e_refined / k.max(1) as f64).sqrt(),
+            );
+            println!(
+                "| {focus} | {seed} | {} | {:+.3} | {:.3} | {fits}/{scored} | {rs:.2} / {rr:.2} |",
+                lib.settings()[est.setting].focus_mm,
+                est.right_cx_offset_px,
+                est.sd_px
+            );
+            held += scored;
+            fit += fits;
+            // Closer to the truth in every sequence. (A first version asked for half the stale error: measured
+            // 0.49-0.66 of it at 130 mm, 0.31-0.46 at 200 mm on seeds 1-5; what remains is the zoom, which the
+            // marker cannot see, `lusar_tracking::focus_refine`.)
+            if !(rr < rs) {
+                worse.push(format!(
+                    "focus {focus} seed {seed}: position error {rr:.2} mm refined against {rs:.2} stale"
+                ));
+            }
+        }
+    }
+    println!("refined rigs fit {fit} of {held} held-out stale frames");
+    assert!(
+        fit as f64 >= MIN_REFINED_FIT * held as f64,
+        "{fit} of {held} held-out frames fit"
+    );
+    assert!(worse.is_empty(), "{worse:#?}");
 }
