@@ -28,23 +28,33 @@ fn bench(c: &mut Criterion) {
     .unwrap();
     let spec = RigSpec::narrow(160.0);
     let truth = spec.stereo().unwrap();
-    let pose = common::focus::poses(&marker, 160.0, 1, 1)[0];
     let renderer = PairRenderer::new(&truth, lab.exposure(&spec)).unwrap();
-    let (l, r) = renderer.render_probe(&lab, &pose, None, 5).unwrap();
     let rig = &library.settings()[2].rig;
-    let (obs, _) = detect_marker(
-        rig,
-        &marker,
-        &common::grey(&l),
-        &common::grey(&r),
-        None,
-        &DetectConfig::default(),
-    )
-    .unwrap();
-    assert!(
-        obs.num_stereo() > 20,
-        "only {} stereo points",
-        obs.num_stereo()
+    // The first of the lab test's poses (seed 1) where the marker is well seen (some are not: too oblique).
+    let obs = common::focus::poses(&marker, 160.0, 1, 10)
+        .iter()
+        .enumerate()
+        .map(|(i, pose)| {
+            let (l, r) = renderer
+                .render_probe(&lab, pose, None, 5 + i as u64)
+                .unwrap();
+            detect_marker(
+                rig,
+                &marker,
+                &common::grey(&l),
+                &common::grey(&r),
+                None,
+                &DetectConfig::default(),
+            )
+            .unwrap()
+            .0
+        })
+        .find(|o| o.num_stereo() > 20)
+        .expect("a well-seen frame among 10");
+    println!(
+        "frame: {} stereo points, {} observations",
+        obs.num_stereo(),
+        obs.num_observations()
     );
     let config = FocusConfig::default();
     let FocusOutcome::Scored(s) = score_settings(&library, &marker, &obs, &config).unwrap() else {

@@ -113,6 +113,11 @@ fn the_focus_setting_is_chosen_and_a_stale_library_flagged() {
         let square = focus["square_mm"].as_f64().unwrap();
         assert!((square - 3.175).abs() < 0.1, "{square}");
     }
+    // The record reads back (the focus fields are part of the format) and says the same.
+    let record = lusar_tracking::read_tracked_sequence(d.join("a.json")).unwrap();
+    let focus = record.frames[2].focus.as_ref().unwrap();
+    assert_eq!(focus.setting.as_deref(), Some("focus-160"));
+    assert_eq!(focus.stale, Some(false));
     // The frame's pose is tracked with the chosen setting: the first frame switches to it.
     assert_eq!(v["frames"][0]["focus"]["switched"], true);
     // With only the 100 mm setting every frame is stale, and still tracked.
