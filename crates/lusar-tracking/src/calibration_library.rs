@@ -12,8 +12,8 @@
 //! file = "narrow-100.json" # a rig file, relative to the folder (the project's JSON or OpenCV YAML)
 //! ```
 //! Each file is read by `lusar_camera::formats::read_rig`, so the uncertainty a JSON calibration carries (each
-//! camera's 10x10 intrinsic covariance, the 6x6 covariance of `right_from_left`) comes with it; the focus tests use
-//! it ([`crate::focus_score`]). Every setting must have the same image sizes (one rig, refocused). The settings are
+//! camera's 10x10 intrinsic covariance, the 6x6 covariance of `right_from_left`) comes with it; the scale test can
+//! use it (`FocusConfig::use_calibration_covariance`, off by default, see [`crate::focus_score`]). Every setting must have the same image sizes (one rig, refocused). The settings are
 //! kept in increasing focus order.
 
 use std::path::{Path, PathBuf};
