@@ -81,6 +81,9 @@ pub const DEFAULT_FALSE_ALARM_RATE: f64 = 1e-3;
 /// Default evidence (natural log of the likelihood ratio) for switching settings: 1000:1, Wald's usual bound for a
 /// sequential test with error rates of 10⁻³ ([`crate::focus_select`]).
 pub const DEFAULT_SWITCH_LOG_ODDS: f64 = 6.907_755_278_982_137;
+/// Fewest scalar residuals to score a setting: the seven parameters of the scale step (pose and scale) plus two
+/// left to estimate σ̂ (`m − 7` degrees of freedom).
+const MIN_SCALAR_RESIDUALS: usize = 9;
 /// The number of component tests in the Bonferroni combination (scale, epipolar).
 const NUM_TESTS: f64 = 2.0;
 /// Default shared offset σ_b (px per axis) of one image's corners: the lab's renders, measured by
@@ -443,7 +446,7 @@ fn score_one(
     let start = start_pose(rig, marker, obs)?;
     let rays: Vec<Ray> = rays_for(rig, marker, obs, ids);
     let m = 2 * rays.len();
-    if m <= 8 {
+    if m < MIN_SCALAR_RESIDUALS {
         return None;
     }
     let (x, eqs) = solve_lm(&rays, params_from_isometry(&start), Loss::Squared).ok()?;
