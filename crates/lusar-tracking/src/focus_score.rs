@@ -527,6 +527,8 @@ fn score_one(
         }
         var_lambda += v.max(0.0) / (s_l * s_l);
     }
+    // A frame fitted exactly (synthetic, noise-free) has no variance: the statistic is then 0, not 0/0.
+    let var_lambda = var_lambda.max(f64::MIN_POSITIVE);
     let chi2_scale = lambda * lambda / var_lambda;
     let (right_cx_offset_px, right_cx_offset_sd_px) =
         channel_offset(&terms, &h_inv, sigma_hat2, sb2)?;
@@ -543,7 +545,7 @@ fn score_one(
     }
     let nf = n.max(1) as f64;
     let epipolar_offset_px = sum_d / nf;
-    let var_offset = 2.0 * sigma_hat2 / nf + 2.0 * sb2;
+    let var_offset = (2.0 * sigma_hat2 / nf + 2.0 * sb2).max(f64::MIN_POSITIVE);
     let chi2_epipolar = epipolar_offset_px * epipolar_offset_px / var_offset;
     let chi2_fit = eqs.squared_px / sigma2;
     let dof_fit = m - 6;
