@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::calibration_library::CalibrationLibrary;
+use crate::focus_refine::ChannelOffsetEstimate;
 use crate::focus_score::{FocusOutcome, SettingScore};
 use crate::focus_select::FocusDecision;
 
@@ -60,15 +61,25 @@ pub struct FocusRecord {
     pub challenger_evidence: f64,
     /// Every setting's score, in the library's order (empty when the frame could not be scored).
     pub scores: Vec<SettingBrief>,
+    /// The online refinement of the chosen setting so far ([`crate::focus_refine`]): the correction of the right
+    /// camera's principal point x (px), null before a frame was scored under it.
+    pub refined_right_cx_offset_px: Option<f64>,
+    /// Its standard deviation (px).
+    pub refined_right_cx_offset_sd_px: Option<f64>,
+    /// Frames it is estimated from.
+    pub refined_frames: usize,
 }
 
 impl FocusRecord {
-    /// The record of one frame from its scores and the selector's decision.
+    /// The record of one frame from its scores, the selector's decision and the refinement of the chosen setting
+    /// so far (`None` when not refined).
     pub fn new(
         library: &CalibrationLibrary,
         outcome: &FocusOutcome,
         decision: &FocusDecision,
+        refined: Option<&ChannelOffsetEstimate>,
     ) -> Self {
+        let refined = refined.filter(|r| Some(r.setting) == decision.setting);
         let chosen = decision.setting.and_then(|i| library.settings().get(i));
         let (reason, score, square, scores): (_, Option<&SettingScore>, _, _) = match outcome {
             FocusOutcome::NotScored(why) => (Some(why.to_string()), None, None, Vec::new()),
@@ -109,6 +120,9 @@ impl FocusRecord {
             residual_sigma_px: score.map(|s| s.residual_sigma_px),
             challenger_evidence: decision.challenger_evidence,
             scores,
+            refined_right_cx_offset_px: refined.map(|r| r.right_cx_offset_px),
+            refined_right_cx_offset_sd_px: refined.map(|r| r.sd_px),
+            refined_frames: refined.map_or(0, |r| r.frames),
         }
     }
 }

@@ -74,7 +74,7 @@ use crate::stereo_reprojection::{
 };
 use crate::triangulate_register::MIN_STEREO_POINTS;
 
-/// Default false-alarm rate α of the per-frame fit test: a correct calibration is called stale in at most one frame
+/// Default false-alarm rate α of the per-frame stale test: a correct calibration is called stale in at most one frame
 /// in a thousand under the null hypothesis (at 30 frames/s, one false warning every half minute at worst; the
 /// selector's hysteresis does not depend on it).
 pub const DEFAULT_FALSE_ALARM_RATE: f64 = 1e-3;

@@ -126,6 +126,13 @@ fn the_focus_setting_is_chosen_and_a_stale_library_flagged() {
         assert_eq!(f["focus"]["stale"], true, "{}", f["focus"]);
         assert_eq!(f["focus"]["setting"], "focus-100");
     }
+    // The refinement from the 100 mm setting finds the channels' relative offset of the focus model, +1.75 px
+    // between 100 and 160 mm (`lusar_sim::rig::NARROW_FOCUS_CHANNEL_OFFSET_PX`). Measured (2026-12-22) +1.671 ±
+    // 0.046 px after the three frames; the bounds check the sign and the size (a wrong sign or a unit slip fails).
+    let last = &v["frames"][2]["focus"];
+    assert_eq!(last["refined_frames"], 3);
+    let offset = last["refined_right_cx_offset_px"].as_f64().unwrap();
+    assert!((1.2..2.2).contains(&offset), "{offset}");
     // Without a library there is no focus field.
     let plain = d.join("plain.json");
     let rig = d.join("library-1").join("narrow-100.json");

@@ -10,10 +10,11 @@ use lusar_tracking::phantom_registration::{
     PhantomConfig, phantom_from_images, phantom_from_picked, read_picked,
 };
 use lusar_tracking::{
-    CalibrationLibrary, FocusConfig, FocusRecord, FocusSelector, PhantomRegistration, PoseConfig,
-    PoseMethod, PoseOutcome, Prediction, RegistrationMethod, SigmaSource, TrackedFrame,
-    TrackedSequence, Tracker, TrackerConfig, estimate_pose, read_calibration_library, read_rig,
-    score_settings, write_phantom_registration, write_tracked_sequence,
+    CalibrationLibrary, ChannelOffsetRefiner, FocusConfig, FocusOutcome, FocusRecord,
+    FocusSelector, PhantomRegistration, PoseConfig, PoseMethod, PoseOutcome, Prediction,
+    RegistrationMethod, SigmaSource, TrackedFrame, TrackedSequence, Tracker, TrackerConfig,
+    estimate_pose, read_calibration_library, read_rig, score_settings, write_phantom_registration,
+    write_tracked_sequence,
 };
 use lusar_vision::GreyImage;
 
@@ -140,6 +141,7 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
         None => None,
     };
     let mut in_use = 0usize;
+    let mut refiner = ChannelOffsetRefiner::new();
     let mut tracker = Tracker::new(rig, marker.clone(), config)
         .map_err(|e| anyhow::anyhow!("{}: {e}", marker_path.display()))
         .bad_input()?;
@@ -172,7 +174,15 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
                     PoseOutcome::NotTracked(_) => None,
                 });
             }
-            focus = Some(FocusRecord::new(library, &scores, &decision));
+            if let (FocusOutcome::Scored(s), Some(chosen)) = (&scores, decision.setting) {
+                refiner.update(s, chosen);
+            }
+            focus = Some(FocusRecord::new(
+                library,
+                &scores,
+                &decision,
+                refiner.estimate().as_ref(),
+            ));
         }
         let mut frame =
             TrackedFrame::from_result(i, lp.display().to_string(), rp.display().to_string(), &f);
