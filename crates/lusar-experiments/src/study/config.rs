@@ -87,7 +87,7 @@ impl ErrorModel {
             interlaced_rigs: vec!["narrow-100".into(), "narrow-160".into()],
             board_scale_sd: 0.002,
             pinhead_elevation_mm: 1.0,
-            board_bow_mm: 0.3,
+            board_bow_mm: 0.1,
             marker_scale_sd: 0.002,
             face_placement_mm: 0.02,
             face_rotation_deg: 0.05,

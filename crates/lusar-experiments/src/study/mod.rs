@@ -27,6 +27,7 @@ pub mod budget;
 pub mod built;
 pub mod capture;
 pub mod config;
+pub mod focus_auto;
 pub mod phantom;
 pub mod pinhead;
 pub mod plots;
@@ -68,6 +69,10 @@ use variant::{FiducialMethod, VARIANTS, Variant};
 /// that covers hand-picked centres too; weighted by that, the adjustment let the echoes' small biases move the
 /// phantom (wide / wide 0.31 mm against 0.22 mm with 0.05 px, seeds 1-4).
 const DETECTED_FIDUCIAL_SIGMA_PX: f64 = 0.05;
+
+/// The table number of Table 3's rows with the focus setting chosen automatically per frame (issue 15): not one
+/// of the paper's tables (1, 2, 3; 0 is the discussion).
+pub const TABLE_3_AUTOMATIC: u8 = 4;
 
 /// The stages, in order, for progress reports.
 pub const STAGES: [&str; 8] = [
@@ -217,6 +222,8 @@ pub struct StudyResult {
     /// This trial's draws of the apparatus as built (print scales, face placements, wire holes, focus setting,
     /// channel drift; see [`built`]).
     pub built: built::BuiltDraws,
+    /// Table 3's automatic focus-setting selection (see [`focus_auto`]).
+    pub focus_selection: focus_auto::FocusSelectionSummary,
     /// The variants computed.
     pub variants: Vec<Variant>,
     /// The rig calibrations.
@@ -254,6 +261,7 @@ impl StudyResult {
 }
 
 /// A rig's view of a part, tracked: the poses of every frame.
+#[derive(Clone)]
 struct Tracked {
     poses: Vec<FramePoses>,
 }
@@ -346,6 +354,7 @@ impl CalibrationSide {
 }
 
 /// A reconstruction part as one rig tracked it with one calibration, and its reference.
+#[derive(Clone)]
 struct ReconstructionSide {
     tracked: Tracked,
     /// The calibration that tracked it, and its covariance.
@@ -590,6 +599,30 @@ pub fn run_study(
             targets: foc_targets.clone(),
         });
     }
+    // Table 3 with the setting chosen per frame from the marker (see `focus_auto`): each frame's pose is the chosen
+    // calibration's tracking of it.
+    let (chosen, focus_selection) = focus_auto::select(
+        (&p.narrow_rig, 100.0, &rig_cals[0].calibration),
+        (&p.refocused_rig, 160.0, &rig_cals[2].calibration),
+        &known.models.marker,
+        &foc_sides[0].tracked.poses,
+    )?;
+    let auto_poses = chosen
+        .iter()
+        .enumerate()
+        .map(|(i, c)| match c {
+            Some(right) => foc_sides[usize::from(*right)].tracked.poses[i].clone(),
+            None => FramePoses {
+                by_method: [None, None],
+                observations: foc_sides[0].tracked.poses[i].observations.clone(),
+            },
+        })
+        .collect();
+    // The rig and covariance of the side serve the bound only: the refocused setting's, which the selection picks.
+    let auto_side = ReconstructionSide {
+        tracked: Tracked { poses: auto_poses },
+        ..foc_sides[1].clone()
+    };
     done(6, &mut times, &mut clock);
 
     // 8. Per variant: the groups' calibrations and every cell.
@@ -781,6 +814,15 @@ pub fn run_study(
                     });
                 }
             }
+            cells.push(CellResult {
+                table: TABLE_3_AUTOMATIC,
+                calibration_rig: cal_role,
+                tracking_rig: RigRole::Narrow,
+                camera_focus_mm: None,
+                size: p.table3_group_size,
+                variant: v.name,
+                groups: figures(&auto_side, p.table3_group_size, false)?,
+            });
             for (focus, rs) in [(100u32, &foc_sides[0]), (160, &foc_sides[1])] {
                 cells.push(CellResult {
                     table: 3,
@@ -798,6 +840,7 @@ pub fn run_study(
     Ok(StudyResult {
         seed,
         built: labs.draws,
+        focus_selection,
         variants: VARIANTS.to_vec(),
         rigs,
         phantom: phantom_summary,

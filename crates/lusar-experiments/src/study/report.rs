@@ -157,6 +157,15 @@ pub fn tables(result: &StudyResult) -> Result<Vec<Table>> {
                 figure,
             )?);
         }
+        for rigs in [Rigs::NarrowNarrow, Rigs::WideNarrow] {
+            rows.push(row(
+                result,
+                format!("{}, setting chosen from the marker", rigs.label()),
+                None,
+                (crate::study::TABLE_3_AUTOMATIC, roles(rigs), 15, None),
+                figure,
+            )?);
+        }
         out.push(Table {
             title: title.into(),
             rows,
@@ -296,6 +305,20 @@ pub fn checks_markdown(result: &StudyResult) -> String {
             t.part, t.rig, t.calibration, t.method, t.tracked[0], t.tracked[1], t.rms_position_mm
         ));
     }
+    let f = &result.focus_selection;
+    s.push_str(&format!(
+        "\nFocus-setting selection over the {} refocused frames (`study::focus_auto`): {} scored; the refocused \
+         setting chosen for {} and the stale one for {}; flagged stale with both settings in the library (false \
+         alarms) {} of {}; with the stale setting alone (detections) {} of {}.\n",
+        f.frames,
+        f.scored,
+        f.picked_right,
+        f.picked_stale,
+        f.false_alarms,
+        f.scored,
+        f.flagged_stale_only,
+        f.scored_stale_only
+    ));
     s
 }
 
@@ -373,6 +396,7 @@ pub(crate) fn key_label(k: &CellKey) -> String {
     let table = match k.table {
         0 => "discussion".to_string(),
         1 => "Tables 1-2".to_string(),
+        crate::study::TABLE_3_AUTOMATIC => "Table 3, setting chosen from the marker".to_string(),
         t => format!("Table {t}"),
     };
     let focus = k
@@ -454,6 +478,32 @@ pub fn trials_markdown(t: &TrialsResult) -> String {
         }
         s.push('\n');
     }
+    let sum = |f: fn(&crate::study::focus_auto::FocusSelectionSummary) -> usize| -> usize {
+        t.trials.iter().map(|r| f(&r.focus_selection)).sum()
+    };
+    let (scored, right, stale) = (
+        sum(|f| f.scored),
+        sum(|f| f.picked_right),
+        sum(|f| f.picked_stale),
+    );
+    let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
+    s.push_str(&format!(
+        "## Table 3's focus-setting selection over the trials (`study::focus_auto`)\n\n\
+         | frames | scored | given a setting | the refocused setting chosen | false alarms (both settings) | stale \
+         flagged (stale setting alone) |\n| --- | --- | --- | --- | --- | --- |\n\
+         | {} | {} | {} | {} ({:.1} %) | {} of {} ({:.2} %) | {} of {} ({:.1} %) |\n\n",
+        sum(|f| f.frames),
+        scored,
+        right + stale,
+        right,
+        pct(right, right + stale),
+        sum(|f| f.false_alarms),
+        scored,
+        pct(sum(|f| f.false_alarms), scored),
+        sum(|f| f.flagged_stale_only),
+        sum(|f| f.scored_stale_only),
+        pct(sum(|f| f.flagged_stale_only), sum(|f| f.scored_stale_only)),
+    ));
     s.push_str(
         "## Reported uncertainty against the error (accuracy against the truth, RMS over groups and trials, mm)\n\n\
          | cell | paper's method: actual | predicted | lusar's best: actual | predicted | bound with the nuisances |\n\

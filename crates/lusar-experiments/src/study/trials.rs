@@ -191,7 +191,7 @@ pub struct TrialsResult {
     pub cells: Vec<TrialCell>,
 }
 
-/// Every cell of the tables, in the tables' order: Tables 1-2, Table 3, the discussion.
+/// Every cell of the tables, in the tables' order: Tables 1-2, Table 3 (and its automatic rows), the discussion.
 pub fn table_cells(config: &StudyConfig) -> Vec<CellKey> {
     let p = &config.protocol;
     let sizes: Vec<usize> = p.groups.iter().map(|g| g.0).collect();
@@ -213,6 +213,14 @@ pub fn table_cells(config: &StudyConfig) -> Vec<CellKey> {
                         focus: Some(focus),
                     });
                 }
+                // Table 3 with the setting chosen from the marker (`study::focus_auto`).
+                out.push(CellKey {
+                    table: crate::study::TABLE_3_AUTOMATIC,
+                    calibration_rig: cal,
+                    tracking_rig: tracking,
+                    size: p.table3_group_size,
+                    focus: None,
+                });
                 continue;
             }
             for &size in &sizes {
