@@ -7,6 +7,8 @@
 //! - lusar's best beats the paper's method in every correctly calibrated accuracy cell, against the truth;
 //! - the goal: lusar's best with the laparoscope alone (narrow/narrow) is at or below the paper's method with the
 //!   second camera (wide/narrow), against the truth;
+//! - Table 3 with the focus setting chosen from the marker (issue 15): the refocused setting chosen, the automatic
+//!   rows as accurate as the correctly calibrated ones, the stale setting flagged, correct frames not;
 //! - the joint bundle adjustment alone (`+bundle`) corrects most of the clicked fiducials' registration error that
 //!   the paper's method carries into every narrow/narrow calibration.
 //!
@@ -15,7 +17,7 @@
 use lusar_experiments::StudyConfig;
 use lusar_experiments::study::report::{Figure, trials_markdown};
 use lusar_experiments::study::trials::{CellKey, TrialsResult, run_trials};
-use lusar_experiments::study::{RigRole, STAGES};
+use lusar_experiments::study::{RigRole, STAGES, TABLE_3_AUTOMATIC};
 
 /// Trials run (seeds 1..=4): enough for the means to settle the paper's large effects, few enough for a debug test.
 const TRIALS: usize = 4;
@@ -27,6 +29,15 @@ const STALE_MAX_MM: f64 = 30.0;
 /// The bundle adjustment alone must at least halve the paper's method's narrow/narrow error (20 trials: 3.15 to
 /// 1.04 mm; seeds 1-4: 3.27 to 1.37 mm): the registration of the clicked fiducials it corrects is most of that error.
 const BUNDLE_GAIN: f64 = 0.5;
+/// Issue 15's must-shows in Table 3's scenario: the refocused setting chosen in at least this share of the frames
+/// given a setting, ...
+const MIN_RIGHT_SETTING_SHARE: f64 = 0.99;
+/// ... the automatic rows' accuracy within this fraction of the correctly calibrated rows', ...
+const AUTOMATIC_WITHIN: f64 = 0.10;
+/// ... the stale setting alone flagged in at least this share of the scored frames, and correctly calibrated frames
+/// flagged in under this share.
+const MIN_STALE_DETECTION: f64 = 0.99;
+const MAX_FALSE_ALARMS: f64 = 0.01;
 /// Fewest board views of 20 each rig calibration must use: the solver's 3-MAD view rejection drops up to three
 /// good views of the wide rig (seed 3: 17 used, RMS 0.037 px); a detector or solver that loses a quarter of the
 /// views is broken.
@@ -142,6 +153,39 @@ fn the_paper_study_reproduces_the_papers_findings_and_lusar_does_better() {
             right < STALE_MIN_MM / 2.0,
             "{cal:?}: {right:.1} mm with the 160 mm calibration"
         );
+    }
+    // Table 3 with the setting chosen from the marker (issue 15).
+    let sum =
+        |f: fn(&lusar_experiments::study::focus_auto::FocusSelectionSummary) -> usize| -> f64 {
+            t.trials
+                .iter()
+                .map(|r| f(&r.focus_selection))
+                .sum::<usize>() as f64
+        };
+    let right = sum(|f| f.picked_right) / (sum(|f| f.picked_right) + sum(|f| f.picked_stale));
+    assert!(
+        right >= MIN_RIGHT_SETTING_SHARE,
+        "the refocused setting chosen in {right:.3} of frames"
+    );
+    let detected = sum(|f| f.flagged_stale_only) / sum(|f| f.scored_stale_only);
+    assert!(
+        detected >= MIN_STALE_DETECTION,
+        "stale setting flagged in {detected:.3} of frames"
+    );
+    let alarms = sum(|f| f.false_alarms) / sum(|f| f.scored);
+    assert!(
+        alarms < MAX_FALSE_ALARMS,
+        "correct frames flagged stale: {alarms:.3}"
+    );
+    for cal in [n, w] {
+        for best in [false, true] {
+            let right = mean(&t, &key(3, cal, 15, Some(160)), truth, best);
+            let auto = mean(&t, &key(TABLE_3_AUTOMATIC, cal, 15, None), truth, best);
+            assert!(
+                (auto - right).abs() <= AUTOMATIC_WITHIN * right,
+                "{cal:?}/narrow (best: {best}): automatic {auto:.2} mm against {right:.2} mm at the right setting"
+            );
+        }
     }
     // The bundle adjustment alone: narrow/narrow against the truth, mean over trials and groups of 15.
     let variant_mean = |variant: &str| -> f64 {

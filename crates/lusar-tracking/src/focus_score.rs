@@ -12,7 +12,7 @@
 //! ```text
 //! score      ℓ_s     = −½ T_fit,   T_fit = Σ |r|² / σ²           (σ = FocusConfig::corner_sigma_px)
 //! scale      λ̂       = −g_λ / S_λ,  g_λ = Σ j_λᵀ r,  S_λ = H_λλ − H_λpᵀ H_pp⁻¹ H_λp
-//!            var λ̂   = σ̂² / S_λ + σ_b² Σ_k |Σ_{i∈k} b_i|² / S_λ²,   b_i = j_λ,i − J_p,i H_pp⁻¹ H_pλ
+//!            var λ̂   = σ̂² / S_λ + σ_b² Σ_k |Σ_{i∈k} b_i|² / S_λ² + σ_s²,   b_i = j_λ,i − J_p,i H_pp⁻¹ H_pλ
 //!            T_scale = λ̂² / var λ̂                                   ~ χ²(1)
 //! epipolar   d̄       = mean signed epipolar distance of the n stereo pairs
 //!            T_epi   = d̄² / (2σ̂²/n + 2σ_b²)                          ~ χ²(1)
@@ -27,7 +27,9 @@
 //!   moves the depth the stereo pair implies against the size the marker's image implies. A pure focal-length
 //!   change (a zoom) is invisible to it, and harmless: it rescales depth and size alike. The variance's first term
 //!   is the noise (σ estimated from the frame's residuals, so the test does not depend on the configured σ), the
-//!   second the shared offsets: an offset `o_k` of image `k` moves `λ̂` by `Σ_{i∈k} b_iᵀ o_k / S_λ`.
+//!   second the shared offsets: an offset `o_k` of image `k` moves `λ̂` by `Σ_{i∈k} b_iᵀ o_k / S_λ`, the third
+//!   the model's own scale uncertainty `σ_s²` ([`FocusConfig::model_scale_sd`]: a marker printed 0.2 % large, or
+//!   a rig calibrated on a board printed 0.2 % small, is a true `λ` of that size).
 //! - **Epipolar.** The signed distance of each right pixel to the epipolar line of its left pixel (and back,
 //!   averaged; pixels of the undistorted images, `StereoRig::fundamental`): a vertical misalignment of the channels
 //!   shifts them all alike, noise averages out (`2σ̂²/n`), a shared offset does not (`2σ_b²`: one offset per image,
@@ -91,6 +93,11 @@ const NUM_TESTS: f64 = 2.0;
 /// frames): the inner saddles of a frame share a mean offset of 0.055 px per axis (RMS over frames,
 /// `docs/tracking.md`).
 pub const DEFAULT_SHARED_OFFSET_SIGMA_PX: f64 = 0.055;
+/// Default relative SD of the marker model's scale against the rig's ([`FocusConfig::model_scale_sd`]): the
+/// marker's and the calibration board's print scales, each ~0.2 % on an office printer, in quadrature (0.28 %),
+/// rounded up. Without it, on the paper's study (whose lab prints both at 0.2 %), 18 % of correctly calibrated
+/// frames were called stale (50 of 274, 20 trials).
+pub const DEFAULT_MODEL_SCALE_SD: f64 = 0.003;
 
 /// Options of the focus scoring and selection.
 #[derive(Clone, Debug, PartialEq)]
@@ -108,6 +115,10 @@ pub struct FocusConfig {
     pub max_epipolar_px: f64,
     /// The shared per-image corner offset σ_b (px per axis). Default [`DEFAULT_SHARED_OFFSET_SIGMA_PX`].
     pub shared_offset_sigma_px: f64,
+    /// Relative SD of the marker model's scale against the rig's (the print scales of the marker and of the
+    /// board that calibrated the rig): a bias `λ` the scale test must tolerate, added to `var λ̂`. Default
+    /// [`DEFAULT_MODEL_SCALE_SD`]; 0 for a measured marker and a certified board.
+    pub model_scale_sd: f64,
     /// Whether the calibration files' covariance blocks enter the scale test. Default `false` (see the module
     /// documentation: without the cross-covariances they overstate the disparity's uncertainty).
     pub use_calibration_covariance: bool,
@@ -121,6 +132,7 @@ impl Default for FocusConfig {
             switch_log_odds: DEFAULT_SWITCH_LOG_ODDS,
             max_epipolar_px: DEFAULT_MAX_EPIPOLAR_PX,
             shared_offset_sigma_px: DEFAULT_SHARED_OFFSET_SIGMA_PX,
+            model_scale_sd: DEFAULT_MODEL_SCALE_SD,
             use_calibration_covariance: false,
         }
     }
@@ -134,6 +146,12 @@ impl FocusConfig {
             return Err(TrackingError::InvalidInput(format!(
                 "focus option shared_offset_sigma_px must be finite and not negative, got {}",
                 self.shared_offset_sigma_px
+            )));
+        }
+        if !(self.model_scale_sd.is_finite() && self.model_scale_sd >= 0.0) {
+            return Err(TrackingError::InvalidInput(format!(
+                "focus option model_scale_sd must be finite and not negative, got {}",
+                self.model_scale_sd
             )));
         }
         for (name, v) in [
@@ -512,7 +530,8 @@ fn score_one(
     }
     let sb2 = config.shared_offset_sigma_px * config.shared_offset_sigma_px;
     let mut var_lambda = sigma_hat2 / s_l
-        + sb2 * (sum_b_left.norm_squared() + sum_b_right.norm_squared()) / (s_l * s_l);
+        + sb2 * (sum_b_left.norm_squared() + sum_b_right.norm_squared()) / (s_l * s_l)
+        + config.model_scale_sd * config.model_scale_sd;
     if config.use_calibration_covariance {
         let c = &setting.calibration;
         let mut v = 0.0;

@@ -50,11 +50,13 @@ fn the_statistics_have_their_null_distribution_and_a_channel_shift_is_rejected()
     let wrong = shifted(&truth_rig, 0.9);
     let lib = library(&[("a", 100.0, &truth_rig), ("b", 130.0, &wrong)]);
     let marker = ProbeMarker::paper();
-    // Independent noise only: no shared offsets in these frames, so the model's σ_b is 0.
+    // Independent noise only: no shared offsets in these frames and an exact marker model, so the model's σ_b
+    // and σ_s are 0.
     let config = FocusConfig {
         corner_sigma_px: SIGMA_PX,
         false_alarm_rate: TEST_ALPHA,
         shared_offset_sigma_px: 0.0,
+        model_scale_sd: 0.0,
         ..FocusConfig::default()
     };
     let mut rng = ChaCha8Rng::seed_from_u64(15);
@@ -179,6 +181,10 @@ fn too_little_marker_is_not_scored_and_bad_options_are_refused() {
         },
         FocusConfig {
             corner_sigma_px: -1.0,
+            ..FocusConfig::default()
+        },
+        FocusConfig {
+            model_scale_sd: f64::NAN,
             ..FocusConfig::default()
         },
     ] {
