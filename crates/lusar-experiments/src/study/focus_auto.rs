@@ -9,10 +9,12 @@
 //! one has no setting and is left out. The stale test (`lusar_tracking::focus_score`: the marker's scale and the
 //! epipolar offset against their expected spread, α = 10⁻³) is run twice: with both settings (a flag is then a
 //! false alarm, since the 160 mm setting is right) and with the 100 mm setting alone (every frame is then stale: a
-//! flag is a detection).
+//! flag is a detection). The interlaced narrow rig's field jitter enters the tests' shared per-image offset σ_b
+//! (`field_jitter_px / √2` in quadrature with the renders' own 0.055 px).
 
 use lusar_camera::StereoCalibration;
 use lusar_models::ProbeMarker;
+use lusar_tracking::focus_score::DEFAULT_SHARED_OFFSET_SIGMA_PX;
 use lusar_tracking::{
     CalibrationLibrary, FocusConfig, FocusOutcome, FocusSelector, score_settings,
 };
@@ -60,10 +62,18 @@ pub fn select(
     right: (&str, f64, &StereoCalibration),
     marker: &ProbeMarker,
     frames: &[FramePoses],
+    field_jitter_px: f64,
 ) -> Result<(Vec<Option<bool>>, FocusSelectionSummary)> {
     let both = library(&[stale, right])?;
     let alone = library(&[stale])?;
-    let config = FocusConfig::default();
+    // An interlaced camera's two fields each shift by the line-sync jitter (σ_j px along x): an image's mean offset
+    // is σ_j/√2, shared by all its corners, on top of the renders' own shared offset. A user of such a scope sets
+    // this from its video standard; the study knows it from its error model.
+    let jitter = field_jitter_px / std::f64::consts::SQRT_2;
+    let config = FocusConfig {
+        shared_offset_sigma_px: DEFAULT_SHARED_OFFSET_SIGMA_PX.hypot(jitter),
+        ..FocusConfig::default()
+    };
     let mut selector = FocusSelector::new(&both, &config)
         .map_err(|e| ExperimentError::stage("focus selector", e))?;
     let right_index = both.position(right.0).ok_or_else(|| {

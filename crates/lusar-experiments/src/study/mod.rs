@@ -606,6 +606,11 @@ pub fn run_study(
         (&p.refocused_rig, 160.0, &rig_cals[2].calibration),
         &known.models.marker,
         &foc_sides[0].tracked.poses,
+        if config.errors.interlaced_rigs.contains(&p.refocused_rig) {
+            config.errors.field_jitter_px
+        } else {
+            0.0
+        },
     )?;
     let auto_poses = chosen
         .iter()
