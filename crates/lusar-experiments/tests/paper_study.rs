@@ -9,8 +9,7 @@
 //! - the goal: lusar's best with the laparoscope alone (narrow/narrow) is at or below the paper's method with the
 //!   second camera (wide/narrow), against the truth;
 //! - Table 3 with the focus setting chosen from the marker (issue 15): the refocused setting chosen, the automatic
-//!   rows as accurate as the correctly calibrated ones, the stale setting flagged (the false-alarm rate is printed:
-//!   it misses issue 15's figure here);
+//!   rows as accurate as the correctly calibrated ones, the stale setting flagged, correctly calibrated frames not;
 //! - the joint bundle adjustment alone (`+bundle`) corrects most of the clicked fiducials' registration error that
 //!   the paper's method carries into every narrow/narrow calibration.
 //!
@@ -37,8 +36,10 @@ const BUNDLE_GAIN: f64 = 0.5;
 const MIN_RIGHT_SETTING_SHARE: f64 = 0.99;
 /// ... the automatic rows' accuracy within this fraction of the correctly calibrated rows', ...
 const AUTOMATIC_WITHIN: f64 = 0.10;
-/// ... and the stale setting alone flagged in at least this share of the scored frames.
+/// ... the stale setting alone flagged in at least this share of the scored frames, and correctly calibrated frames
+/// in under this share.
 const MIN_STALE_DETECTION: f64 = 0.99;
+const MAX_FALSE_ALARMS: f64 = 0.01;
 /// Fewest board views of 20 each rig calibration must use: the solver's 3-MAD view rejection drops up to three
 /// good views of the wide rig (seed 3: 17 used, RMS 0.037 px); a detector or solver that loses a quarter of the
 /// views is broken.
@@ -173,11 +174,10 @@ fn the_paper_study_reproduces_the_papers_findings_and_lusar_does_better() {
         detected >= MIN_STALE_DETECTION,
         "stale setting flagged in {detected:.3} of frames"
     );
-    // Issue 15's false-alarm figure (< 1 %) is not met in this scenario (20 trials: 36 of 274 correctly calibrated
-    // frames flagged stale, docs/experiments.md), so it is printed, not asserted.
-    println!(
-        "correctly calibrated frames flagged stale: {:.3}",
-        sum(|f| f.false_alarms) / sum(|f| f.scored)
+    let alarms = sum(|f| f.false_alarms) / sum(|f| f.scored);
+    assert!(
+        alarms < MAX_FALSE_ALARMS,
+        "correctly calibrated frames flagged stale: {alarms:.3}"
     );
     for cal in [n, w] {
         for best in [false, true] {
