@@ -117,6 +117,7 @@ impl DotFinder {
                         position_px: [cx, cy],
                         intensity,
                         area_px: self.pixels.len(),
+                        minor_semi_axis_px: minor_semi_axis(&self.pixels),
                     });
                 }
                 x += 1;
@@ -150,6 +151,30 @@ impl DotFinder {
             }
         }
     }
+}
+
+/// The minor semi-axis (pixels) of the uniform ellipse with the same second moments as the pixel set (each pixel
+/// counted once, whatever its value): `2 sqrt(λ_min)` of the coordinates' covariance (a uniform ellipse of semi-axis
+/// `a` has variance `a² / 4` along it), and at least half a pixel (a blob one pixel thick).
+fn minor_semi_axis(pixels: &[(u32, u32, u8)]) -> f64 {
+    let n = pixels.len() as f64;
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for &(x, y, _) in pixels {
+        sx += f64::from(x);
+        sy += f64::from(y);
+    }
+    let (mx, my) = (sx / n, sy / n);
+    let (mut xx, mut xy, mut yy) = (0.0, 0.0, 0.0);
+    for &(x, y, _) in pixels {
+        let (dx, dy) = (f64::from(x) - mx, f64::from(y) - my);
+        xx += dx * dx;
+        xy += dx * dy;
+        yy += dy * dy;
+    }
+    let (xx, xy, yy) = (xx / n, xy / n, yy / n);
+    let half_trace = (xx + yy) / 2.0;
+    let lambda_min = half_trace - (((xx - yy) / 2.0).powi(2) + xy * xy).sqrt();
+    (2.0 * lambda_min.max(0.0).sqrt()).max(0.5)
 }
 
 /// Sorts `candidates` brightest first (a stable sort: equal intensities keep the scan order) and keeps the first

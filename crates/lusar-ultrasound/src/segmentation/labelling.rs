@@ -27,6 +27,11 @@ use super::result::{CandidateLine, DotCandidate, LabelledPattern, SegmentationFa
 /// 10⁵ pairs for two patterns). The bound keeps a pathological frame from taking seconds.
 pub const MAX_PAIR_CHECKS: usize = 20_000_000;
 
+/// Whether two lines use a common candidate (the lines of one pattern set may not).
+pub(crate) fn lines_share_candidate(a: &CandidateLine, b: &CandidateLine) -> bool {
+    a.candidates.iter().any(|c| b.candidates.contains(c))
+}
+
 /// Whether lines `earlier` (brighter) and `later` can belong to one pattern set: PLUS's pair test with the line
 /// ranked later as its first line.
 fn compatible(
@@ -35,11 +40,7 @@ fn compatible(
     later: &CandidateLine,
     px: &PixelSettings,
 ) -> bool {
-    if later
-        .candidates
-        .iter()
-        .any(|c| earlier.candidates.contains(c))
-    {
+    if lines_share_candidate(earlier, later) {
         return false;
     }
     let (a, b) = (later.direction, earlier.direction);

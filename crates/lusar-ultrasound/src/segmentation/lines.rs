@@ -199,6 +199,7 @@ mod tests {
             position_px: [x, y],
             intensity: 1.0,
             area_px: 1,
+            minor_semi_axis_px: 0.5,
         };
         let dots = [dot(0.0, 0.0), dot(10.0, 10.0), dot(20.0, 20.0)];
         let line = fit_line(&dots, [0, 1, 2]);

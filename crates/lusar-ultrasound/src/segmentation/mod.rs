@@ -36,6 +36,7 @@
 //!   top-hats); the region also keeps the disc radius from the frame's edge when the disc is larger than the bar.
 //! - Equal intensities keep their scan order (PLUS's sort is not stable).
 
+pub mod diagnosis;
 pub mod diagnostic;
 pub(crate) mod dots;
 pub mod labelling;
@@ -43,6 +44,7 @@ pub(crate) mod lines;
 pub(crate) mod morphology;
 pub mod params;
 pub mod result;
+pub mod tuning;
 
 pub use diagnostic::{render_diagnostic, write_diagnostic_png};
 pub use params::{PatternModel, PhantomModel, PixelRect, PixelSettings, SegmentationConfig};
@@ -214,6 +216,25 @@ impl Segmenter {
             &self.px,
         );
         Ok(result)
+    }
+}
+
+impl Segmenter {
+    /// The line search and the labelling of `candidates` (a frame's dots, as [`Self::segment`] found them) under
+    /// other pixel settings `px`: what a different spacing or tolerance would have made of the same dots, without
+    /// running the morphology again. `lines` receives the candidate lines.
+    pub(crate) fn relabel(
+        &mut self,
+        candidates: &[DotCandidate],
+        px: &PixelSettings,
+        lines: &mut Vec<CandidateLine>,
+    ) -> std::result::Result<Vec<LabelledPattern>, SegmentationFailure> {
+        if candidates.is_empty() {
+            lines.clear();
+            return Err(SegmentationFailure::NoCandidates);
+        }
+        self.lines.find(candidates, px, lines);
+        labelling::label(candidates, lines, self.phantom.patterns.len(), px)
     }
 }
 

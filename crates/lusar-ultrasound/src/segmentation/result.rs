@@ -14,6 +14,9 @@ pub struct DotCandidate {
     pub intensity: f64,
     /// Number of pixels in the blob.
     pub area_px: usize,
+    /// The blob's minor semi-axis (pixels): that of the uniform ellipse with the blob's second moments, at least
+    /// half a pixel. The echo size the tuning compares the morphology's disc with.
+    pub minor_semi_axis_px: f64,
 }
 
 /// Three candidates on one line, spaced as an N pattern's echoes can be.
