@@ -44,6 +44,7 @@ pub mod nwire;
 pub mod pipeline;
 pub mod plus_results;
 pub mod point_target;
+pub mod quality;
 pub mod segmentation;
 pub mod sequence;
 

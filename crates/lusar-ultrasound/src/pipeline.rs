@@ -30,7 +30,9 @@ use crate::config::DeviceSet;
 use crate::config::phantom::PhantomDefinition;
 use crate::error::{Location, Result, UltrasoundError};
 use crate::nwire::NWireGeometry;
-use crate::segmentation::Segmenter;
+use crate::segmentation::diagnosis::{RejectionSummary, closest_miss};
+use crate::segmentation::tuning::{SegmentationTuning, tune_segmentation};
+use crate::segmentation::{SegmentationConfig, Segmenter};
 use crate::sequence::orientation::is_mf;
 use crate::sequence::{PixelType, Sequence};
 
@@ -68,6 +70,10 @@ pub struct PipelineOptions {
     pub probe_transform: String,
     /// The frame transform of the phantom's reference marker (PLUS name). Default `ReferenceToTracker`.
     pub reference_transform: String,
+    /// Tune the segmentation parameters on the calibration sequence before segmenting
+    /// ([`crate::segmentation::tuning`]); the device set's values are the hints. Default `true`; `false` uses
+    /// the device set's values as PLUS does.
+    pub tune_segmentation: bool,
 }
 
 impl Default for PipelineOptions {
@@ -79,6 +85,7 @@ impl Default for PipelineOptions {
             rejection_k: Some(crate::calibration::DEFAULT_REJECTION_K),
             probe_transform: "ProbeToTracker".into(),
             reference_transform: "ReferenceToTracker".into(),
+            tune_segmentation: true,
         }
     }
 }
@@ -96,6 +103,11 @@ pub struct Observations {
     pub points: Vec<WirePoint>,
     /// Per used frame: the echoes and pose of the phantom.
     pub echoes: Vec<FrameEchoes>,
+    /// The segmentation's rejections by rule ([`crate::segmentation::diagnosis`]).
+    pub rejections: RejectionSummary,
+    /// Frames skipped because a transform was missing or INVALID (the tracker did not see the probe or the
+    /// phantom): not segmented, and not counted against the segmentation.
+    pub untracked: usize,
 }
 
 /// Segments every frame of a sequence and forms the correspondences.
@@ -120,6 +132,8 @@ pub fn observe(
         skipped: Vec::new(),
         points: Vec::new(),
         echoes: Vec::new(),
+        rejections: RejectionSummary::default(),
+        untracked: 0,
     };
     for frame in sequence.frames() {
         let i = frame.index;
@@ -132,12 +146,29 @@ pub fn observe(
             Ok(p) => p,
             Err(e) => {
                 out.skipped.push((i, format!("transforms: {e}")));
+                out.untracked += 1;
                 continue;
             }
         };
         let seg = segmenter.segment(frame.image, w, h)?;
         if let Some(f) = seg.failure() {
-            out.skipped.push((i, format!("segmentation: {f}")));
+            let miss = closest_miss(&seg, segmenter.config(), segmenter.phantom_model());
+            out.rejections.add(miss, Some(f));
+            out.skipped.push((
+                i,
+                match miss {
+                    Some(m) => format!(
+                        "segmentation: {f} ({} dots, {} lines); closest: {m}",
+                        seg.candidates.len(),
+                        seg.lines.len()
+                    ),
+                    None => format!(
+                        "segmentation: {f} ({} dots, {} lines)",
+                        seg.candidates.len(),
+                        seg.lines.len()
+                    ),
+                },
+            ));
             continue;
         }
         let probe_from_phantom =
@@ -222,6 +253,10 @@ pub struct CalibrationReport {
     /// Spread of the image corners over calibrations of disjoint thirds of the calibration frames; `None` when a
     /// third is too small to be calibrated on its own.
     pub reproducibility: Option<Reproducibility>,
+    /// The segmentation settings used (the device set's, or the tuned ones).
+    pub segmentation: SegmentationConfig,
+    /// What the tuning found, when it ran ([`PipelineOptions::tune_segmentation`]).
+    pub tuning: Option<SegmentationTuning>,
 }
 
 fn in_plane_summary(
@@ -305,7 +340,21 @@ pub fn calibrate(
         }
     }
     let geometry = NWireGeometry::new(phantom)?;
-    let mut segmenter = Segmenter::new(parameters, phantom)?;
+    let hint = SegmentationConfig::from_parameters(parameters)?;
+    let tuning = if options.tune_segmentation && calibration.pixel_type() == PixelType::U8 {
+        let frames: Vec<&[u8]> = calibration.frames().map(|f| f.image).collect();
+        Some(tune_segmentation(
+            &frames,
+            calibration.width(),
+            calibration.height(),
+            &hint,
+            phantom,
+        )?)
+    } else {
+        None
+    };
+    let segmentation = tuning.as_ref().map_or(hint, |t| t.tuned.clone());
+    let mut segmenter = Segmenter::with_config(segmentation.clone(), phantom)?;
     let cal_obs = observe(
         calibration,
         &mut segmenter,
@@ -426,5 +475,7 @@ pub fn calibrate(
         closed_form_validation_error,
         in_plane,
         reproducibility,
+        segmentation,
+        tuning,
     })
 }

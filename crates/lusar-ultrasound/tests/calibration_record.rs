@@ -91,6 +91,8 @@ fn record() -> UsCalibrationRecord {
         }],
         reproducibility_mm: Some([AWKWARD[0], 1e-300, 0.0, AWKWARD[3], AWKWARD[4]]),
         solver: "LM: Converged after 7 iterations".into(),
+        segmentation: None,
+        quality_warnings: Vec::new(),
     }
 }
 

@@ -44,6 +44,7 @@ mod points;
 pub mod record;
 mod refine;
 mod reproducibility;
+pub mod segmentation_record;
 
 pub use closed_form::{solve_closed_form, solve_known_spacing};
 pub use in_plane::{InPlaneError, in_plane_errors};

@@ -22,6 +22,9 @@
 //! - `calibration_error`, `validation_error`, `closed_form_validation_error` (PRE3D: `mean_mm`, `sd_mm`,
 //!   `trimmed_mean_95_mm` as PLUS reports it, `max_mm`, `points`), `in_plane_error` (per wire: `pattern`, `wire`,
 //!   `mean_px`, `sd_px`, `n`), `reproducibility_mm` (image corners TL, TR, BR, BL and centre, or null).
+//! - optional (absent in files written before them; still version 1): `segmentation` (the settings used, what
+//!   the tuning changed and the rejections by rule, [`super::segmentation_record`]) and `quality_warnings` (the
+//!   quality gates, [`crate::quality`], a result failed and was kept past with `--accept`).
 //!
 //! ## Exactness and checks
 //! Matrices are kept as the rows written and numbers are written in their shortest round-trip form, so write →
@@ -35,6 +38,7 @@ use lusar_geometry::transform::{from_row_major, to_row_major};
 use nalgebra::{Isometry3, SMatrix};
 use serde::{Deserialize, Serialize};
 
+use super::segmentation_record::SegmentationRecord;
 use super::{ScaleModel, UsCalibration};
 use crate::error::{Result, UltrasoundError, record_error as bad, record_file_error};
 use crate::pipeline::{CalibrationReport, ErrorSummary, Objective, Observations, PipelineOptions};
@@ -193,6 +197,14 @@ pub struct UsCalibrationRecord {
     pub reproducibility_mm: Option<[f64; 5]>,
     /// The solver's summary.
     pub solver: String,
+    /// The segmentation's settings, tuning and rejections ([`super::segmentation_record`]); absent in files
+    /// written before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub segmentation: Option<SegmentationRecord>,
+    /// The quality gates ([`crate::quality`]) the result failed and was kept past (`--accept`); absent when it
+    /// passed them all.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub quality_warnings: Vec<String>,
 }
 
 fn check_non_negative(values: &[f64], source: &Path, field: &str) -> Result<()> {
@@ -313,6 +325,8 @@ impl UsCalibrationRecord {
                 .collect(),
             reproducibility_mm: report.reproducibility.as_ref().map(|r| r.spread_mm),
             solver: report.refined.summary.text_without_time(),
+            segmentation: Some(SegmentationRecord::from_report(report)),
+            quality_warnings: Vec::new(),
         }
     }
 
