@@ -290,3 +290,63 @@ fn malformed_xml_and_values_name_the_line() {
     let err = parse_device_set(&pattern_type, Path::new("u.xml")).unwrap_err();
     assert!(matches!(err, UltrasoundError::Unsupported { .. }), "{err}");
 }
+
+/// PLUS's older layout (fCal 1.0 configs): `<NWire>` directly under `<Geometry>`, wires with `Id` and an optional
+/// `Name`. The fCal 1.2 phantom rewritten that way reads as the same patterns, and its phantom TOML round-trips.
+#[test]
+fn older_nwire_layout_reads_as_the_same_phantom() {
+    let Some(path) = lusar_testdata::data_file(
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+    ) else {
+        return;
+    };
+    let text = std::fs::read_to_string(&path).unwrap();
+    let current = parse_device_set(&text, &path).unwrap().phantom.unwrap();
+    assert_eq!(text.matches("<Pattern Type=\"NWire\">").count(), 3);
+    let mut id = 0;
+    let older: String = text
+        .replace("<Pattern Type=\"NWire\">", "<NWire>")
+        .replace("</Pattern>", "</NWire>")
+        .split("<Wire Name=")
+        .enumerate()
+        .map(|(i, part)| {
+            if i == 0 {
+                part.to_string()
+            } else {
+                id += 1;
+                // every other wire without a Name, as the older configs allow
+                if id % 2 == 0 {
+                    let rest = &part[part[1..].find('"').unwrap() + 2..];
+                    format!("<Wire Id=\"{id}\"{rest}")
+                } else {
+                    format!("<Wire Id=\"{id}\" Name={part}")
+                }
+            }
+        })
+        .collect();
+    assert!(older.contains("<NWire>") && !older.contains("<Pattern"));
+    let read = parse_device_set(&older, Path::new("older.xml"))
+        .unwrap()
+        .phantom
+        .unwrap();
+    assert_eq!(read.patterns.len(), current.patterns.len());
+    for (a, b) in read.wires().zip(current.wires()) {
+        assert_eq!((a.front, a.back), (b.front, b.back));
+    }
+    assert_eq!(read.patterns[0].wires[1].name, "wire 2");
+    assert_eq!(
+        read.patterns[0].wires[0].name,
+        current.patterns[0].wires[0].name
+    );
+    let toml = lusar_ultrasound::config::phantom_toml::phantom_to_toml(&read);
+    let again =
+        lusar_ultrasound::config::phantom_toml::parse_phantom_toml(&toml, Path::new("older.toml"))
+            .unwrap();
+    // The TOML keeps names and end points (PLUS's wire ids are not part of it).
+    let key = |p: &lusar_ultrasound::config::PhantomDefinition| {
+        p.wires()
+            .map(|w| (w.name.clone(), w.front, w.back))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(key(&again), key(&read));
+}

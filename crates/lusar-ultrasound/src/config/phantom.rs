@@ -14,6 +14,8 @@
 //!   </Geometry>
 //! </PhantomDefinition>
 //! ```
+//! The older layout of PLUS's fCal 1.0 configs, `<NWire>` elements (each with three `<Wire Id=".." Name=".."
+//! EndPointFront=".." EndPointBack=".."/>`, `Name` optional) directly under `<Geometry>`, is read the same way.
 //! Coordinates are millimetres in the phantom frame. Each pattern is an "N": wires 1 and 3 are parallel, wire 2 is
 //! the diagonal, in the same plane, crossing the lines of both. The echo of the diagonal between the echoes of
 //! wires 1 and 3 locates the image plane along the wires (the N-wire method).
@@ -201,8 +203,18 @@ pub(crate) fn parse_phantom(xml: &Xml<'_, '_>, node: Node<'_, '_>) -> Result<Pha
     }
     let geometry = Xml::child(node, "Geometry")
         .ok_or_else(|| xml.error(node, "<PhantomDefinition> has no <Geometry>".to_string()))?;
-    for (index, pattern) in Xml::children(geometry, "Pattern").enumerate() {
-        let kind = xml.required(pattern, "Type")?;
+    // PLUS's current layout wraps each N in `<Pattern Type="NWire">`; the older one (PLUS's fCal 1.0 configs,
+    // read by its vtkCalibrationController) puts `<NWire>` elements directly under `<Geometry>`.
+    let patterns = geometry
+        .children()
+        .filter(|c| c.is_element() && matches!(c.tag_name().name(), "Pattern" | "NWire"));
+    for (index, pattern) in patterns.enumerate() {
+        let older = pattern.tag_name().name() == "NWire";
+        let kind = if older {
+            "NWire"
+        } else {
+            xml.required(pattern, "Type")?
+        };
         if kind != "NWire" {
             return Err(UltrasoundError::Unsupported {
                 at: Location::line(xml.path, xml.line(pattern)),
@@ -216,9 +228,16 @@ pub(crate) fn parse_phantom(xml: &Xml<'_, '_>, node: Node<'_, '_>) -> Result<Pha
                     .map(Point3::from)
                     .ok_or_else(|| xml.error(w, format!("<Wire> has no {k}")))
             };
+            let id = xml.integer(w, "Id")?;
+            let name = match (w.attribute("Name"), older, id) {
+                (Some(n), _, _) => n.to_string(),
+                // The older layout's Name is optional (PLUS copies it when present); the Id names the wire.
+                (None, true, Some(id)) => format!("wire {id}"),
+                _ => xml.required(w, "Name")?.to_string(),
+            };
             wires.push(Wire {
-                id: xml.integer(w, "Id")?,
-                name: xml.required(w, "Name")?.to_string(),
+                id,
+                name,
                 front: point("EndPointFront")?,
                 back: point("EndPointBack")?,
             });
@@ -235,7 +254,10 @@ pub(crate) fn parse_phantom(xml: &Xml<'_, '_>, node: Node<'_, '_>) -> Result<Pha
         phantom.patterns.push(NWirePattern { wires });
     }
     if phantom.patterns.is_empty() {
-        return Err(xml.error(geometry, "<Geometry> has no <Pattern>".to_string()));
+        return Err(xml.error(
+            geometry,
+            "<Geometry> has no <Pattern> (nor an older-layout <NWire>)".to_string(),
+        ));
     }
     if let Some(landmarks) = Xml::child(geometry, "Landmarks") {
         for l in Xml::children(landmarks, "Landmark") {
