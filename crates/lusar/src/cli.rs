@@ -264,6 +264,15 @@ pub struct UltrasoundArgs {
     /// UltrasoundImageOrientation is then wrong (a UF recording labelled MF).
     #[arg(long)]
     pub no_handedness_check: bool,
+    /// Use the device set's Segmentation values as they are (as PLUS does). By default they are hints: the
+    /// spacing, the morphology sizes and the pattern tolerances are tuned on a sample of the calibration frames
+    /// and the changed values reported.
+    #[arg(long)]
+    pub no_tune: bool,
+    /// Write the result even when a quality gate says it is probably wrong (too few frames used, many outliers,
+    /// validation error far above the calibration error, a calibrated spacing far from the segmentation's).
+    #[arg(long)]
+    pub accept: bool,
     /// Frame transform of the probe marker (PLUS name).
     #[arg(long, default_value = "ProbeToTracker", value_name = "NAME")]
     pub probe_transform: String,

@@ -8,6 +8,7 @@ use lusar_ultrasound::calibration::{
 use lusar_ultrasound::config::phantom_toml::read_phantom_toml;
 use lusar_ultrasound::handedness::check_handedness;
 use lusar_ultrasound::pipeline::{Objective, Observations, PipelineOptions, calibrate};
+use lusar_ultrasound::quality::check_quality;
 use lusar_ultrasound::segmentation::Segmenter;
 use lusar_ultrasound::segmentation::diagnostic::{encode_png_rgb, render_diagnostic};
 use lusar_ultrasound::{ReadOptions, Reorientation, read_device_set, read_sequence_mf};
@@ -75,20 +76,23 @@ fn parse_spacing(s: &str) -> anyhow::Result<[f64; 2]> {
 /// Writes `<which>_frameNNNN.png` for every frame whose segmentation failed; returns how many.
 fn write_diagnostics(
     dir: &std::path::Path,
-    device_set: &lusar_ultrasound::DeviceSet,
+    segmentation: (
+        &lusar_ultrasound::segmentation::SegmentationConfig,
+        Option<&lusar_ultrasound::config::PhantomDefinition>,
+    ),
     sequence: &lusar_ultrasound::Sequence,
     observations: &Observations,
     which: &str,
     force: bool,
     outputs: &mut Outputs,
 ) -> Result<usize, Failure> {
-    let (Some(params), Some(phantom)) = (&device_set.segmentation, &device_set.phantom) else {
+    let (config, Some(phantom)) = segmentation else {
         return Ok(0);
     };
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))
         .bad_input()?;
-    let mut segmenter = Segmenter::new(params, phantom).job_failed()?;
+    let mut segmenter = Segmenter::with_config(config.clone(), phantom).job_failed()?;
     let mut n = 0;
     for (index, reason) in &observations.skipped {
         if !reason.starts_with("segmentation") {
@@ -110,6 +114,42 @@ fn write_diagnostics(
         n += 1;
     }
     Ok(n)
+}
+
+/// Prints what the tuning changed and why the segmentation rejected frames.
+fn say_segmentation(report: &lusar_ultrasound::pipeline::CalibrationReport) {
+    if let Some(t) = &report.tuning {
+        let n = t.sample.len();
+        if t.changed() {
+            say!(
+                "segmentation tuned on {n} sample frames ({} labelled with the device set's values, {} tuned); \
+                 write these back into the PLUS config's Segmentation element:",
+                t.labelled_with_hint,
+                t.labelled_tuned
+            );
+            for c in &t.changes {
+                say!(
+                    "  {}: {} -> {:.4} ({})",
+                    c.parameter,
+                    c.hint,
+                    c.tuned,
+                    c.reason
+                );
+            }
+        } else {
+            say!(
+                "segmentation: the device set's values fit the echoes ({} of {n} sample frames labelled)",
+                t.labelled_tuned
+            );
+        }
+    }
+    let sequences = std::iter::once(("calibration", &report.calibration))
+        .chain(report.validation.iter().map(|v| ("validation", v)));
+    for (which, obs) in sequences {
+        if obs.rejections.rejected > 0 {
+            say!("{which}: {}", obs.rejections);
+        }
+    }
 }
 
 /// Says on stderr (stdout may carry JSON) that a sequence's frames were flipped to MF on read.
@@ -195,6 +235,7 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         rejection_k: (args.reject_k > 0.0).then_some(args.reject_k),
         probe_transform: args.probe_transform.clone(),
         reference_transform: args.reference_transform.clone(),
+        tune_segmentation: !args.no_tune,
     };
     let report = calibrate(
         &device_set,
@@ -225,26 +266,29 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         }
     }
     if let Some(dir) = &args.diagnostics {
+        // The diagnostic images are kept even when a quality gate fails below: they are what explains it.
+        let mut pictures = Outputs::new(args.out.force);
         let written = write_diagnostics(
             dir,
-            &device_set,
+            (&report.segmentation, device_set.phantom.as_ref()),
             &calibration,
             &report.calibration,
             "calibration",
             args.out.force,
-            &mut outputs,
+            &mut pictures,
         )? + match (&validation, &report.validation) {
             (Some(seq), Some(obs)) => write_diagnostics(
                 dir,
-                &device_set,
+                (&report.segmentation, device_set.phantom.as_ref()),
                 seq,
                 obs,
                 "validation",
                 args.out.force,
-                &mut outputs,
+                &mut pictures,
             )?,
             _ => 0,
         };
+        pictures.keep();
         if !args.out.json {
             say!(
                 "{written} diagnostic images of failed frames written to {}",
@@ -258,7 +302,20 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
         calibration: args.calibration.display().to_string(),
         validation: args.validation.as_ref().map(|p| p.display().to_string()),
     };
-    let out = UsCalibrationRecord::from_report(&report, &options, &sources);
+    let findings = check_quality(&report, model);
+    if !findings.is_empty() && !args.accept {
+        let text: Vec<String> = findings.iter().map(ToString::to_string).collect();
+        return Err(Failure::Job(anyhow::anyhow!(
+            "{}: the calibration is probably wrong, nothing was written (--accept keeps it): {}",
+            args.calibration.display(),
+            text.join("; ")
+        )));
+    }
+    let mut out = UsCalibrationRecord::from_report(&report, &options, &sources);
+    out.quality_warnings = findings.iter().map(ToString::to_string).collect();
+    for w in &out.quality_warnings {
+        eprintln!("lusar: warning: accepted although {w}");
+    }
     if let Some(o) = &args.out.output {
         write_us_calibration(o, &out, args.out.force).bad_input()?;
         outputs.wrote(o);
@@ -277,6 +334,7 @@ pub fn run(args: &UltrasoundArgs) -> Result<(), Failure> {
     if args.out.json {
         say!("{}", out.to_json_string().job_failed()?);
     } else {
+        say_segmentation(&report);
         say!(
             "ultrasound calibration ({}): {} of {} calibration frames used, {} outliers rejected",
             match out.scale_model {
