@@ -11,8 +11,8 @@
 //!   (a client sends only queries). A message with a bad CRC or content is skipped (the stream is still in step); a
 //!   header that is garbage, an oversized body or a connection that ends mid-message closes that client only.
 //! - **Queries** (spec, "Query and streaming control", <http://openigtlink.org/protocols/v2_query.html>):
-//!   `GET_TRANSFORM` (the device named, or every transform when the name is empty), `GET_IMAGE`, `GET_STATUS` are
-//!   answered from the latest frame; `STT_TRANSFORM`/`STT_TDATA` and `STT_IMAGE` start, `STP_` stop, the streaming
+//!   `GET_TRANS` (the type name OpenIGTLink gives the TRANSFORM query, `TYPE` being 12 bytes; the device named, or every transform when the name is empty), `GET_IMAGE`, `GET_STATUS` are
+//!   answered from the latest frame; `STT_TRANS`/`STT_TDATA` and `STT_IMAGE` start, `STP_` stop, the streaming
 //!   of transforms or images to that client, answered with `RTS_<TYPE>` of one byte (0 done, 1 not supported).
 //!   Every client starts with both streams on (as PlusServer pushes to every client). Other types are skipped.
 //! - **Versions.** Messages go out with [`ServerConfig::header_version`]; a client that sends a header-version-2
@@ -504,7 +504,7 @@ fn read_loop(shared: &Shared, client: &ClientState, mut socket: TcpStream) {
 /// Which stream a `STT_`/`STP_` type names: transforms (true) or images (false).
 fn stream_of(type_suffix: &str) -> Option<bool> {
     match type_suffix {
-        "TRANSFORM" | "TDATA" => Some(true),
+        "TRANS" | "TDATA" => Some(true),
         "IMAGE" => Some(false),
         _ => None,
     }
@@ -516,7 +516,7 @@ fn answer(shared: &Shared, client: &ClientState, m: &Message) {
     let ts = Timestamp::now();
     let latest = lock(&shared.latest).clone();
     let replies: Vec<std::result::Result<Vec<u8>, CodecError>> = match &m.content {
-        Content::Get(t) if t == "TRANSFORM" => {
+        Content::Get(t) if t == "TRANS" => {
             let Some(f) = latest else {
                 client.reply_or_skip(status_message(
                     version,
