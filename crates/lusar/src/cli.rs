@@ -43,6 +43,62 @@ pub enum Command {
     /// Tables 1-3 and the discussion's figures, with the paper's method and with lusar's best).
     #[command(subcommand)]
     Experiment(ExperimentCommand),
+    /// Stream tracked ultrasound frames over OpenIGTLink (to 3D Slicer's OpenIGTLinkIF, PlusServer's names):
+    /// TRANSFORM ProbeToReference and ImageToProbe, IMAGE Image, from recorded files or the virtual lab.
+    Serve(ServeArgs),
+}
+
+/// Arguments of `lusar serve`.
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// The tracked pose sequence `lusar track -o` wrote (with --us-calibration and --sequence).
+    #[arg(long, value_name = "TRACK.json", requires_all = ["us_calibration", "sequence"], conflicts_with = "sim")]
+    pub track: Option<PathBuf>,
+    /// The ultrasound calibration `lusar calibrate ultrasound -o` wrote.
+    #[arg(long, value_name = "CAL.json", requires = "track")]
+    pub us_calibration: Option<PathBuf>,
+    /// The ultrasound sequence (.mha, .mhd, .nrrd), frame i taken with tracked frame i.
+    #[arg(long, value_name = "SEQ", requires = "track")]
+    pub sequence: Option<PathBuf>,
+    /// Stream the virtual lab instead: the paper apparatus's reconstruction sweep over the pinhead, its rendered
+    /// ultrasound frames with their true poses.
+    #[arg(long, required_unless_present = "track")]
+    pub sim: bool,
+    /// Seed of the virtual lab's poses and speckle (with --sim).
+    #[arg(long, default_value_t = 1, requires = "sim")]
+    pub seed: u64,
+    /// Address to listen on. The default is loopback: OpenIGTLink has no authentication, so any other address lets
+    /// every host that reaches it read the stream (a warning says so).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1")]
+    pub listen: std::net::IpAddr,
+    /// TCP port (OpenIGTLink's registered port by default; 0 lets the system choose, printed on stderr).
+    #[arg(long, default_value_t = 18944)]
+    pub port: u16,
+    /// Frames per second.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    /// Clients served at once; one more is told the server is busy and closed.
+    #[arg(long, default_value_t = 16)]
+    pub max_clients: usize,
+    /// Frames queued per client before its oldest is dropped (a slow client never stalls the others).
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    pub queue: usize,
+    /// Start over at the end of the recording (until --frames or --duration, or forever).
+    #[arg(long = "loop")]
+    pub repeat: bool,
+    /// Stop after N frames.
+    #[arg(long, value_name = "N")]
+    pub frames: Option<u64>,
+    /// Stop after S seconds.
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Wait for N clients to connect before the first frame.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub wait_clients: usize,
+    /// OpenIGTLink header version of what is sent: 1 (protocol v1/v2 framing) or 2 (protocol v3: extended header
+    /// and metadata). A client that sends version 2 gets version 2 in any case.
+    #[arg(long, value_name = "V", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=2))]
+    pub header_version: u16,
 }
 
 /// The experiments.

@@ -7,6 +7,7 @@ mod experiment;
 mod reconstruct;
 mod register;
 mod sequence;
+mod serve;
 mod simulate;
 mod track;
 mod triangulate;
@@ -28,6 +29,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Sequence(SequenceCommand::Merge(args)) => sequence::run_merge(&args),
         Command::Reconstruct(args) => reconstruct::run(&args),
         Command::Experiment(ExperimentCommand::Paper(args)) => experiment::run_paper(&args),
+        Command::Serve(args) => serve::run(&args),
     }
 }
 
