@@ -21,6 +21,9 @@ pub enum ArError {
     /// The inputs of a stream source do not fit together.
     #[error("stream source: {0}")]
     Source(String),
+    /// An overlay's inputs cannot be drawn (sizes that disagree, a point that does not project).
+    #[error("overlay: {0}")]
+    Overlay(String),
 }
 
 /// Result with [`ArError`].

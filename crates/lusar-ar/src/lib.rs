@@ -1,8 +1,8 @@
 //! # lusar-ar
 //!
-//! Augmented reality for tracked laparoscopic ultrasound. Today: streaming the tracked ultrasound frames to 3D
-//! Slicer (OpenIGTLinkIF) or any OpenIGTLink peer. To come (issue 16): the overlay of the ultrasound image in the
-//! laparoscope's view.
+//! Augmented reality for tracked laparoscopic ultrasound: the ultrasound image warped into the laparoscope's view
+//! through the distorted camera model with the probe's axes and the projected 95 % error ([`overlay`]), and the
+//! tracked frames streamed to 3D Slicer (OpenIGTLinkIF) or any OpenIGTLink peer.
 //!
 //! ## OpenIGTLink, as implemented here
 //! The protocol (spec: <http://openigtlink.org/protocols/v2_index.html>, and for version 3 the OpenIGTLink
@@ -41,6 +41,7 @@ pub mod client;
 pub mod encode;
 pub mod error;
 pub mod igtl;
+pub mod overlay;
 pub mod server;
 pub mod source;
 

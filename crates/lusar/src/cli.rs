@@ -39,6 +39,11 @@ pub enum Command {
     /// frame through the tracked `camera_from_probe` and `probe_from_image`, each estimate with its propagated
     /// covariance; accuracy and precision against `--reference`.
     Reconstruct(ReconstructArgs),
+    /// Overlay the ultrasound image on the stereo laparoscope frames: per frame, track the probe, warp the
+    /// ultrasound frame into the left and right images through `camera_from_probe * probe_from_image` and the
+    /// distorted camera models, draw its outline, the probe's axes and the 95 % error ring of the image centre
+    /// (and of the point target with --sphere-radius); PNGs, overlay.json with the per-frame latency.
+    Overlay(OverlayArgs),
     /// Run an experiment on the virtual lab (`paper`: the paper's study end to end, from rendered pixels to
     /// Tables 1-3 and the discussion's figures, with the paper's method and with lusar's best).
     #[command(subcommand)]
@@ -136,6 +141,45 @@ pub struct ExperimentArgs {
     #[arg(long)]
     pub json: bool,
     /// Replace existing files in `--out`.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Arguments of `lusar overlay`.
+#[derive(Debug, Args)]
+pub struct OverlayArgs {
+    /// The stereo rig (`lusar calibrate stereo -o`, a lusar-rig JSON or OpenCV YAML).
+    #[arg(long, value_name = "RIG")]
+    pub rig: PathBuf,
+    /// The probe's marker model (TOML).
+    #[arg(long, value_name = "probe.toml")]
+    pub marker: PathBuf,
+    /// The ultrasound calibration (`lusar calibrate ultrasound -o`).
+    #[arg(long, value_name = "CAL.json")]
+    pub us_calibration: PathBuf,
+    /// Left images, in frame order.
+    #[arg(long, num_args = 1.., required = true, value_name = "PNG")]
+    pub left: Vec<PathBuf>,
+    /// Right images, paired with --left.
+    #[arg(long, num_args = 1.., required = true, value_name = "PNG")]
+    pub right: Vec<PathBuf>,
+    /// The ultrasound sequence (.mha, .mhd, .nrrd): frame i goes with stereo pair i.
+    #[arg(long, value_name = "SEQ")]
+    pub ultrasound: PathBuf,
+    /// Output folder: left_NNNN.png, right_NNNN.png and overlay.json (created; files in it kept unless --force).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Also find the point target (a sphere of this radius, mm: the pinhead) in each ultrasound frame and draw it
+    /// with its own 95 % ring.
+    #[arg(long, value_name = "MM")]
+    pub sphere_radius: Option<f64>,
+    /// Standard deviation (mm) of the point target's distance from the image plane, in its ring.
+    #[arg(long, default_value_t = 0.0, value_name = "MM")]
+    pub elevation_sd: f64,
+    /// Blend weight of the ultrasound image, in (0, 1].
+    #[arg(long, default_value_t = 0.6)]
+    pub alpha: f64,
+    /// Overwrite existing files.
     #[arg(long)]
     pub force: bool,
 }

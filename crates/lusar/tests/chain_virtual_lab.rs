@@ -43,6 +43,9 @@ const PINHEAD_ELEVATION_SD_MM: &str = "0.115";
 const PINHEAD_MAX_ACCURACY_MM: f64 = 0.4;
 /// Largest distance (mm) of any one estimate from the truth (measured RMS 0.22 mm narrow, 0.14 mm wide).
 const PINHEAD_MAX_DISTANCE_MM: f64 = 0.8;
+/// Share of the overlay's views whose pinhead lies inside its 95 % ring around the true projection (issue 16's
+/// must-show: at least 95 % of frames).
+const RING_MIN_SHARE: f64 = 0.95;
 /// The calibration's objective (see the module documentation).
 const OBJECTIVE: &str = "in-plane";
 
@@ -455,6 +458,97 @@ fn reconstruct(rig: &str, work: &Path) {
     assert!(
         precision > 0.0 && precision < PINHEAD_MAX_DISTANCE_MM,
         "{rig}: precision {precision}"
+    );
+    overlay(rig, &part, &truth, &dir, work, tracking.tracked);
+}
+
+/// `lusar overlay` on the reconstruction part through the chain's calibration: every tracked frame overlaid, and
+/// the overlaid pinhead (found in the ultrasound frame, mapped through the tracked pose and the calibration,
+/// projected through the distorted cameras) inside its reported 95 % ring around the pinhead's true projection in
+/// at least [`RING_MIN_SHARE`] of the frames, in both cameras.
+fn overlay(rig: &str, part: &Path, truth: &PartTruth, dir: &Path, work: &Path, tracked: usize) {
+    let lab = lab(CALIBRATION_SEED);
+    let out = dir.join("overlay");
+    let (lefts, rights) = images(part, truth);
+    let pinhead = truth.frames[0].pinhead.as_ref().unwrap();
+    let radius = format!("{}", pinhead.radius_mm);
+    let (rig_file, marker, calibration, us) = (
+        dir.join("rig.json"),
+        lab.join("probe.toml"),
+        work.join("uscal.json"),
+        part.join("us.mha"),
+    );
+    let mut args = vec![
+        "overlay",
+        "--rig",
+        s(&rig_file),
+        "--marker",
+        s(&marker),
+        "--us-calibration",
+        s(&calibration),
+        "--ultrasound",
+        s(&us),
+        "--out",
+        s(&out),
+        "--sphere-radius",
+        &radius,
+        "--elevation-sd",
+        PINHEAD_ELEVATION_SD_MM,
+        "--left",
+    ];
+    args.extend(lefts.iter().map(String::as_str));
+    args.push("--right");
+    args.extend(rights.iter().map(String::as_str));
+    let say = run_ok(&args);
+    println!("{rig} overlay: {say}");
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("overlay.json")).unwrap()).unwrap();
+    assert_eq!(record["frames_tracked"].as_u64().unwrap() as usize, tracked);
+    let cameras = [camera(&truth.left_camera), camera(&truth.right_camera)];
+    let right_from_left = from_row_major(&truth.right_from_left).unwrap();
+    let p_left = nalgebra::Point3::from(nalgebra::Vector3::from(pinhead.camera_mm));
+    let truths = [
+        cameras[0].project(&p_left).unwrap(),
+        cameras[1].project(&(right_from_left * p_left)).unwrap(),
+    ];
+    let (mut inside, mut counted) = (0, 0);
+    for f in record["frames"].as_array().unwrap() {
+        let i = f["frame"].as_u64().unwrap() as usize;
+        assert!(out.join(format!("left_{i:04}.png")).is_file());
+        assert!(out.join(format!("right_{i:04}.png")).is_file());
+        for (k, side) in ["left", "right"].iter().enumerate() {
+            let t = &f[*side]["target"];
+            if t.is_null() {
+                continue;
+            }
+            let px: Vec<f64> = serde_json::from_value(t["px"].clone()).unwrap();
+            let c: Vec<Vec<f64>> = serde_json::from_value(t["covariance_px2"].clone()).unwrap();
+            let d = nalgebra::Vector2::new(truths[k].x - px[0], truths[k].y - px[1]);
+            let cov = nalgebra::Matrix2::new(c[0][0], c[0][1], c[1][0], c[1][1]);
+            let m2 = (d.transpose() * cov.try_inverse().unwrap() * d)[(0, 0)];
+            counted += 1;
+            if m2 <= lusar_ar::overlay::CHI2_2DOF_95 {
+                inside += 1;
+            }
+            println!(
+                "{rig} frame {i} {side}: pinhead {:.2} px from its true projection, 95% radius {:.2} px, d² {m2:.2}",
+                d.norm(),
+                t["radius_95_px"].as_f64().unwrap()
+            );
+        }
+    }
+    assert!(
+        counted >= tracked,
+        "{rig}: {counted} rings for {tracked} tracked frames"
+    );
+    let share = inside as f64 / counted as f64;
+    println!(
+        "{rig} overlay: pinhead inside its 95% ring in {inside} of {counted} views ({:.0} %)",
+        100.0 * share
+    );
+    assert!(
+        share >= RING_MIN_SHARE,
+        "{rig}: pinhead inside its ring in {inside} of {counted} views"
     );
 }
 

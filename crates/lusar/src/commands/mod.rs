@@ -4,6 +4,7 @@ mod calibrate_camera;
 mod calibrate_ultrasound;
 mod detect;
 mod experiment;
+mod overlay;
 mod reconstruct;
 mod register;
 mod sequence;
@@ -28,6 +29,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Simulate(args) => simulate::run(&args),
         Command::Sequence(SequenceCommand::Merge(args)) => sequence::run_merge(&args),
         Command::Reconstruct(args) => reconstruct::run(&args),
+        Command::Overlay(args) => overlay::run(&args),
         Command::Experiment(ExperimentCommand::Paper(args)) => experiment::run_paper(&args),
         Command::Serve(args) => serve::run(&args),
     }
