@@ -92,7 +92,13 @@ impl Canvas {
         Ok(Self {
             width,
             height,
-            rgb: grey.iter().flat_map(|&v| [v, v, v]).collect(),
+            rgb: {
+                let mut rgb = vec![0u8; 3 * grey.len()];
+                for (o, &v) in rgb.chunks_exact_mut(3).zip(grey) {
+                    o.fill(v);
+                }
+                rgb
+            },
         })
     }
 
@@ -328,6 +334,57 @@ pub fn warp_ultrasound(
             }
         }
     }
+    Ok(stats)
+}
+
+/// Colours of the drawn marks.
+pub mod colours {
+    /// The ultrasound image's outline.
+    pub const OUTLINE: [u8; 3] = [255, 220, 0];
+    /// The image centre's 95 % ring.
+    pub const CENTRE_RING: [u8; 3] = [0, 230, 255];
+    /// A point target's 95 % ring.
+    pub const TARGET_RING: [u8; 3] = [255, 60, 200];
+    /// The border of a tracked frame.
+    pub const TRACKED: [u8; 3] = [40, 200, 60];
+    /// The border of a frame not tracked.
+    pub const LOST: [u8; 3] = [230, 30, 30];
+}
+
+/// Length (mm) of the drawn probe axes.
+pub const AXIS_LENGTH_MM: f64 = 10.0;
+
+/// Border (pixels) showing the tracking status.
+pub const STATUS_BORDER_PX: usize = 4;
+
+/// One camera's overlay of a tracked frame: the ultrasound image warped and blended, its outline, the probe's
+/// axes, the rings given (projected points and their colours) and a green border. `camera_from_probe` is in this
+/// camera's frame.
+pub fn render_view(
+    canvas: &mut Canvas,
+    camera: &CameraModel,
+    camera_from_probe: &Isometry3<f64>,
+    calibration: &UsCalibration,
+    us: &UsFrame<'_>,
+    rings: &[(ProjectedPoint, [u8; 3])],
+    config: &OverlayConfig,
+) -> Result<WarpStats> {
+    let camera_from_image = camera_from_probe * calibration.probe_from_image;
+    let stats = warp_ultrasound(canvas, camera, &camera_from_image, calibration, us, config)?;
+    draw::outline(
+        canvas,
+        camera,
+        &camera_from_image,
+        calibration.spacing_mm,
+        us.width,
+        us.height,
+        colours::OUTLINE,
+    );
+    draw::axes(canvas, camera, camera_from_probe, AXIS_LENGTH_MM);
+    for (p, colour) in rings {
+        draw::ring(canvas, p, *colour);
+    }
+    draw::border(canvas, colours::TRACKED, STATUS_BORDER_PX);
     Ok(stats)
 }
 

@@ -18,9 +18,10 @@
 use std::path::Path;
 use std::time::Instant;
 
-use lusar_ar::overlay::draw::{axes, border, outline, ring};
+use lusar_ar::overlay::draw::border;
 use lusar_ar::overlay::{
-    Canvas, OverlayConfig, ProjectedPoint, UsFrame, project_with_covariance, warp_ultrasound,
+    Canvas, OverlayConfig, ProjectedPoint, STATUS_BORDER_PX, UsFrame, colours,
+    project_with_covariance, render_view,
 };
 use lusar_camera::CameraModel;
 use lusar_models::marker_toml::read_probe_marker;
@@ -40,17 +41,6 @@ use crate::io::{Outputs, check_folder_to_create, write_atomic};
 
 /// `format` of the overlay record.
 pub const OVERLAY_FORMAT: &str = "lusar-overlay";
-
-/// Length (mm) of the drawn probe axes.
-const AXIS_LENGTH_MM: f64 = 10.0;
-/// Border (pixels) showing the tracking status.
-const STATUS_BORDER_PX: usize = 4;
-/// Colours of the marks.
-const OUTLINE_COLOUR: [u8; 3] = [255, 220, 0];
-const CENTRE_RING_COLOUR: [u8; 3] = [0, 230, 255];
-const TARGET_RING_COLOUR: [u8; 3] = [255, 60, 200];
-const TRACKED_COLOUR: [u8; 3] = [40, 200, 60];
-const LOST_COLOUR: [u8; 3] = [230, 30, 30];
 
 fn projected_json(p: Option<&ProjectedPoint>) -> Value {
     match p {
@@ -250,8 +240,6 @@ pub fn run(args: &OverlayArgs) -> Result<(), Failure> {
                     camera_from_probe: p.camera_from_probe,
                     covariance: p.covariance,
                 };
-                let camera_from_image =
-                    p.camera_from_probe * calibration.calibration.probe_from_image;
                 let centre_mapped = map_point(&centre, &calibration, &pose).job_failed()?;
                 let target = match args.sphere_radius {
                     Some(_) => reconstruct_point(
@@ -269,42 +257,25 @@ pub fn run(args: &OverlayArgs) -> Result<(), Failure> {
                 };
                 entry["tracked"] = json!(true);
                 for (k, (view, canvas)) in views.iter().zip(canvases.iter_mut()).enumerate() {
-                    let from_image = view.from_left * camera_from_image;
-                    warp_ultrasound(
-                        canvas,
-                        view.camera,
-                        &from_image,
-                        &calibration.calibration,
-                        &us,
-                        &config,
-                    )
-                    .job_failed()?;
-                    outline(
-                        canvas,
-                        view.camera,
-                        &from_image,
-                        calibration.calibration.spacing_mm,
-                        uw,
-                        uh,
-                        OUTLINE_COLOUR,
-                    );
-                    axes(
-                        canvas,
-                        view.camera,
-                        &(view.from_left * p.camera_from_probe),
-                        AXIS_LENGTH_MM,
-                    );
                     let c = view.project(&centre_mapped.camera_mm, &centre_mapped.covariance);
-                    if let Some(c) = &c {
-                        ring(canvas, c, CENTRE_RING_COLOUR);
-                    }
                     let t = target
                         .as_ref()
                         .and_then(|m| view.project(&m.camera_mm, &m.covariance));
-                    if let Some(t) = &t {
-                        ring(canvas, t, TARGET_RING_COLOUR);
-                    }
-                    border(canvas, TRACKED_COLOUR, STATUS_BORDER_PX);
+                    let rings: Vec<(ProjectedPoint, [u8; 3])> = c
+                        .iter()
+                        .map(|p| (*p, colours::CENTRE_RING))
+                        .chain(t.iter().map(|p| (*p, colours::TARGET_RING)))
+                        .collect();
+                    render_view(
+                        canvas,
+                        view.camera,
+                        &(view.from_left * p.camera_from_probe),
+                        &calibration.calibration,
+                        &us,
+                        &rings,
+                        &config,
+                    )
+                    .job_failed()?;
                     entry[["left", "right"][k]] = json!({
                         "centre": projected_json(c.as_ref()),
                         "target": projected_json(t.as_ref()),
@@ -314,7 +285,7 @@ pub fn run(args: &OverlayArgs) -> Result<(), Failure> {
             PoseOutcome::NotTracked(why) => {
                 entry["reason"] = json!(why.to_string());
                 for canvas in canvases.iter_mut() {
-                    border(canvas, LOST_COLOUR, STATUS_BORDER_PX);
+                    border(canvas, colours::LOST, STATUS_BORDER_PX);
                 }
             }
         }
