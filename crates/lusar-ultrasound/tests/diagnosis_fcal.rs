@@ -2,27 +2,12 @@
 //! `AngleToleranceDegrees` gives a rejection summary naming that tolerance (and the tuning repairs it); the correct
 //! config passes every gate; a disc larger than the echoes (4 of 188 frames used) fails the frames-used gate.
 
-use std::path::Path;
-
 use lusar_ultrasound::calibration::ScaleModel;
-use lusar_ultrasound::pipeline::{CalibrationReport, PipelineOptions, calibrate};
 use lusar_ultrasound::quality::{Gate, check_quality};
 use lusar_ultrasound::segmentation::diagnosis::Rule;
-use lusar_ultrasound::{DeviceSet, Sequence, read_device_set, read_sequence};
+use lusar_ultrasound::{read_device_set, read_sequence};
 
-fn run(
-    set: &DeviceSet,
-    config: &Path,
-    cal: &Sequence,
-    val: &Sequence,
-    tune: bool,
-) -> CalibrationReport {
-    let options = PipelineOptions {
-        tune_segmentation: tune,
-        ..PipelineOptions::default()
-    };
-    calibrate(set, config, cal, Some(val), &options).unwrap()
-}
+mod common;
 
 #[test]
 fn a_wrong_angle_tolerance_is_named_and_tuned_and_the_gates_judge() {
@@ -36,7 +21,7 @@ fn a_wrong_angle_tolerance_is_named_and_tuned_and_the_gates_judge() {
     let set = read_device_set(&config).unwrap();
     let cal = read_sequence(&cal_path).unwrap();
     let val = read_sequence(&val_path).unwrap();
-    let correct = run(&set, &config, &cal, &val, false);
+    let correct = common::calibrate_tuned(&set, &config, &cal, &val, false);
     assert_eq!(correct.calibration.rejections.rejected, 0);
     let findings = check_quality(&correct, ScaleModel::Anisotropic);
     assert!(findings.is_empty(), "the correct config fails {findings:?}");
@@ -46,7 +31,7 @@ fn a_wrong_angle_tolerance_is_named_and_tuned_and_the_gates_judge() {
     let mut p = set.segmentation.clone().unwrap();
     p.angle_tolerance_deg = Some(0.5);
     tight.segmentation = Some(p);
-    let r = run(&tight, &config, &cal, &val, false);
+    let r = common::calibrate_tuned(&tight, &config, &cal, &val, false);
     let summary = &r.calibration.rejections;
     println!("{summary}");
     assert!(summary.rejected > 94, "{} rejected", summary.rejected);
@@ -79,7 +64,7 @@ fn a_wrong_angle_tolerance_is_named_and_tuned_and_the_gates_judge() {
     );
 
     // Tuned: the tolerance is raised, every frame of both recordings is used.
-    let t = run(&tight, &config, &cal, &val, true);
+    let t = common::calibrate_tuned(&tight, &config, &cal, &val, true);
     let change = t
         .tuning
         .as_ref()
@@ -105,7 +90,7 @@ fn a_wrong_angle_tolerance_is_named_and_tuned_and_the_gates_judge() {
     let mut p = set.segmentation.clone().unwrap();
     p.morphological_opening_circle_radius_mm = Some(0.54);
     wide.segmentation = Some(p);
-    let r = run(&wide, &config, &cal, &val, false);
+    let r = common::calibrate_tuned(&wide, &config, &cal, &val, false);
     println!(
         "disc doubled, untuned: {} frames used",
         r.calibration.used_frames

@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use lusar_geometry::rotation::{angle_between, nearest_rotation};
 use lusar_ultrasound::handedness::check_handedness;
 use lusar_ultrasound::pipeline::{CalibrationReport, PipelineOptions, calibrate};
 use lusar_ultrasound::sequence::orientation::flip_frames;
@@ -11,7 +10,9 @@ use lusar_ultrasound::{
     ReadOptions, Sequence, UltrasoundError, WriteOptions, read_device_set, read_sequence,
     read_sequence_mf, write_sequence,
 };
-use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+use nalgebra::Vector4;
+
+mod common;
 
 /// The bounds for "the same calibration": 0.1 mm and 0.1°.
 const SAME_MM: f64 = 0.1;
@@ -25,23 +26,6 @@ fn mirrored_copy(seq: &Sequence, label: &str, dir: &Path, name: &str) -> std::pa
     let path = dir.join(name);
     write_sequence(&path, &m, &WriteOptions::default()).unwrap();
     path
-}
-
-/// Position (mm) and orientation (degrees) difference of two `ImageToProbe` matrices (columns normalised).
-fn compare(a: &Matrix4<f64>, b: &Matrix4<f64>) -> (f64, f64) {
-    let rot = |m: &Matrix4<f64>| {
-        let c: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
-        nearest_rotation(&Matrix3::from_columns(&[
-            c.column(0).normalize(),
-            c.column(1).normalize(),
-            c.column(2).normalize(),
-        ]))
-    };
-    let t = |m: &Matrix4<f64>| Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
-    (
-        (t(a) - t(b)).norm(),
-        angle_between(&rot(a), &rot(b)).to_degrees(),
-    )
 }
 
 fn run(config: &Path, cal: &Sequence, val: &Sequence) -> CalibrationReport {
@@ -75,7 +59,7 @@ fn mirrored_ufa_calibrates_as_the_original_mapped_through_the_mirror_and_a_lying
     let mirrored = run(&config, &mcal, &mval);
     assert_eq!(mirrored.calibration.used_frames, 188);
     let b = mirrored.refined.calibration.image_to_probe();
-    let (dt, da) = compare(&a, &b);
+    let (dt, da) = common::image_to_probe_difference(&a, &b);
     println!("UFA copy vs original (MF frames): {dt:.2e} mm, {da:.2e} deg");
     assert!(dt < SAME_MM && da < SAME_DEG, "{dt} mm {da} deg");
     // For the stored (mirrored) pixels, probe_from_stored = probe_from_image * mf_from_stored: a stored pixel

@@ -1,12 +1,13 @@
 //! The whole ultrasound calibration from PLUS's real fCal recording: the project's own segmentation, N-wire geometry,
 //! solver and metrics, against PLUS's result.
 
-use lusar_geometry::rotation::{angle_between, nearest_rotation};
 use lusar_ultrasound::calibration::ScaleModel;
 use lusar_ultrasound::pipeline::{Objective, PipelineOptions, calibrate};
 use lusar_ultrasound::plus_results::read_calibration_result;
 use lusar_ultrasound::{read_device_set, read_sequence};
-use nalgebra::{Matrix3, Matrix4, Vector2, Vector3};
+use nalgebra::{Matrix4, Vector2};
+
+mod common;
 
 /// Agreement of each wire's in-plane error statistics on the validation frames with PLUS's (px, norm of the
 /// difference of the (x, y) means, and of the sds). Measured (2026-12-17): means 0.25-0.35 px apart, sds 0.036-0.055
@@ -38,22 +39,6 @@ fn plus_wire_stats(results: &std::path::Path) -> Vec<([f64; 2], [f64; 2])> {
         .collect()
 }
 
-fn compare(ours: &Matrix4<f64>, plus: &Matrix4<f64>) -> (f64, f64) {
-    let rot = |m: &Matrix4<f64>| {
-        let c: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
-        nearest_rotation(&Matrix3::from_columns(&[
-            c.column(0).normalize(),
-            c.column(1).normalize(),
-            c.column(2).normalize(),
-        ]))
-    };
-    let t = |m: &Matrix4<f64>| Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
-    (
-        (t(ours) - t(plus)).norm(),
-        angle_between(&rot(ours), &rot(plus)).to_degrees(),
-    )
-}
-
 #[test]
 fn end_to_end_calibration_matches_plus() {
     let Some([config, result, cal, val]) = lusar_testdata::data_files([
@@ -80,10 +65,12 @@ fn end_to_end_calibration_matches_plus() {
         report.calibration.skipped
     );
     assert_eq!(report.validation.as_ref().unwrap().used_frames, 94);
-    let (dt, da) = compare(&report.refined.calibration.image_to_probe(), &plus_m);
+    let (dt, da) =
+        common::image_to_probe_difference(&report.refined.calibration.image_to_probe(), &plus_m);
     let v = report.validation_error.as_ref().unwrap();
     let cf = report.closed_form_validation_error.as_ref().unwrap();
-    let (dt_cf, da_cf) = compare(&report.closed_form.image_to_probe(), &plus_m);
+    let (dt_cf, da_cf) =
+        common::image_to_probe_difference(&report.closed_form.image_to_probe(), &plus_m);
     // the standard error of a mean of ~280 PRE3Ds
     let se = v.all.sd / (v.all.n as f64).sqrt();
     println!(
@@ -138,7 +125,8 @@ fn end_to_end_calibration_matches_plus() {
         ..PipelineOptions::default()
     };
     let ri = calibrate(&set, &config, &cal, Some(&val), &in_plane).unwrap();
-    let (dt, da) = compare(&ri.refined.calibration.image_to_probe(), &plus_m);
+    let (dt, da) =
+        common::image_to_probe_difference(&ri.refined.calibration.image_to_probe(), &plus_m);
     let vi = ri.validation_error.as_ref().unwrap();
     let sd = ri.refined.std_devs();
     let means = |r: &lusar_ultrasound::pipeline::CalibrationReport| -> Vec<f64> {
@@ -193,7 +181,8 @@ fn end_to_end_calibration_matches_plus() {
         ..PipelineOptions::default()
     };
     let rl = calibrate(&set, &config, &cal, Some(&val), &linear).unwrap();
-    let (dt, da) = compare(&rl.refined.calibration.image_to_probe(), &plus_m);
+    let (dt, da) =
+        common::image_to_probe_difference(&rl.refined.calibration.image_to_probe(), &plus_m);
     let vl = rl.validation_error.as_ref().unwrap();
     println!(
         "linear objective: {dt:.3} mm, {da:.3} deg from PLUS; validation PRE3D 95% {:.4} mm",
@@ -217,7 +206,8 @@ fn end_to_end_calibration_matches_plus() {
         ..PipelineOptions::default()
     };
     let rk = calibrate(&set, &config, &cal, Some(&val), &known).unwrap();
-    let (dt, da) = compare(&rk.refined.calibration.image_to_probe(), &plus_m);
+    let (dt, da) =
+        common::image_to_probe_difference(&rk.refined.calibration.image_to_probe(), &plus_m);
     assert!(dt < 1.0 && da < 0.5);
     assert_eq!(rk.refined.std_devs()[6], 0.0);
 }

@@ -2,49 +2,15 @@
 //! morphology sizes wrong, the tuned calibration uses at least 95 % of the frames the correct config uses and gives
 //! `probe_from_image` within 0.1 mm and 0.1° of the correct config's result (issue 18's must-show).
 
-use std::path::Path;
+use lusar_ultrasound::{read_device_set, read_sequence};
 
-use lusar_geometry::rotation::{angle_between, nearest_rotation};
-use lusar_ultrasound::pipeline::{CalibrationReport, PipelineOptions, calibrate};
-use lusar_ultrasound::{DeviceSet, Sequence, read_device_set, read_sequence};
-use nalgebra::{Matrix3, Matrix4, Vector3};
+mod common;
 
 /// The issue's bounds for "the same calibration".
 const SAME_MM: f64 = 0.1;
 const SAME_DEG: f64 = 0.1;
 /// The issue's share of the correct config's frames that every tuned run must use.
 const MIN_FRAME_SHARE: f64 = 0.95;
-
-/// Position (mm, the image origin) and orientation (degrees) difference of two `ImageToProbe` matrices.
-fn compare(a: &Matrix4<f64>, b: &Matrix4<f64>) -> (f64, f64) {
-    let rot = |m: &Matrix4<f64>| {
-        let c: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
-        nearest_rotation(&Matrix3::from_columns(&[
-            c.column(0).normalize(),
-            c.column(1).normalize(),
-            c.column(2).normalize(),
-        ]))
-    };
-    let t = |m: &Matrix4<f64>| Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
-    (
-        (t(a) - t(b)).norm(),
-        angle_between(&rot(a), &rot(b)).to_degrees(),
-    )
-}
-
-fn run(
-    set: &DeviceSet,
-    config: &Path,
-    cal: &Sequence,
-    val: &Sequence,
-    tune: bool,
-) -> CalibrationReport {
-    let options = PipelineOptions {
-        tune_segmentation: tune,
-        ..PipelineOptions::default()
-    };
-    calibrate(set, config, cal, Some(val), &options).unwrap()
-}
 
 #[test]
 fn wrong_spacing_and_morphology_are_tuned_to_the_correct_result() {
@@ -58,8 +24,8 @@ fn wrong_spacing_and_morphology_are_tuned_to_the_correct_result() {
     let set = read_device_set(&config).unwrap();
     let cal = read_sequence(&cal_path).unwrap();
     let val = read_sequence(&val_path).unwrap();
-    let plus = run(&set, &config, &cal, &val, false);
-    let correct = run(&set, &config, &cal, &val, true);
+    let plus = common::calibrate_tuned(&set, &config, &cal, &val, false);
+    let correct = common::calibrate_tuned(&set, &config, &cal, &val, true);
     let tuning = correct.tuning.as_ref().unwrap();
     println!(
         "correct config: {:?}, echo semi-axis {:?} px",
@@ -107,10 +73,11 @@ fn wrong_spacing_and_morphology_are_tuned_to_the_correct_result() {
         let mut p = segmentation.clone();
         edit(&mut p);
         s.segmentation = Some(p);
-        let r = run(&s, &config, &cal, &val, true);
+        let r = common::calibrate_tuned(&s, &config, &cal, &val, true);
         let t = r.tuning.as_ref().unwrap();
-        let (dt, da) = compare(&reference, &r.refined.calibration.image_to_probe());
-        let (pt, pa) = compare(
+        let (dt, da) =
+            common::image_to_probe_difference(&reference, &r.refined.calibration.image_to_probe());
+        let (pt, pa) = common::image_to_probe_difference(
             &plus.refined.calibration.image_to_probe(),
             &r.refined.calibration.image_to_probe(),
         );

@@ -2,24 +2,9 @@
 //! exit 2, no panic, nothing written, an existing output kept.
 
 use std::net::TcpListener;
-use std::process::Output;
 
 mod common;
-use common::{lusar, s, stderr};
-
-fn assert_refused(o: &Output, code: i32, needles: &[&str]) {
-    let e = stderr(o);
-    assert_eq!(o.status.code(), Some(code), "stderr: {e}");
-    assert!(!e.contains("panicked"), "{e}");
-    assert_eq!(
-        e.trim_end().lines().count(),
-        1,
-        "error must be one line: {e:?}"
-    );
-    for n in needles {
-        assert!(e.contains(n), "{e:?} should mention {n:?}");
-    }
-}
+use common::{assert_refused, lusar, s, stderr};
 
 #[test]
 fn overlay_refuses_bad_input_before_any_work() {

@@ -6,7 +6,7 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 
 use lusar_camera::{CameraModel, IntrinsicParams};
@@ -15,25 +15,10 @@ use lusar_models::marker_toml::{phantom_fiducials_to_toml, probe_marker_to_toml}
 use nalgebra::{Isometry3, Point3, Vector3};
 
 mod common;
-use common::{lusar, s, stderr};
+use common::{assert_refused, lusar, s, stderr};
 
 fn tmpdir(name: &str) -> PathBuf {
     lusar_testdata::scratch(name)
-}
-
-/// One line on stderr, the exit code, every needle in the line, and no panic.
-fn assert_refused(o: &Output, code: i32, needles: &[&str]) {
-    let e = stderr(o);
-    assert_eq!(o.status.code(), Some(code), "stderr: {e}");
-    assert!(!e.contains("panicked"), "{e}");
-    assert_eq!(
-        e.trim_end().lines().count(),
-        1,
-        "error must be one line: {e:?}"
-    );
-    for n in needles {
-        assert!(e.contains(n), "{e:?} should mention {n:?}");
-    }
 }
 
 /// The names in a folder (recursively), sorted; a missing folder is empty.

@@ -2,8 +2,6 @@
 //! lusar's client: every frame's TRANSFORM ProbeToReference (rigid), ImageToProbe (the lab's true calibration, to
 //! f32 precision) and IMAGE arrive, in order, and the server exits 0 with its summary.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use lusar_ar::Client;
@@ -11,40 +9,24 @@ use lusar_ar::igtl::message::Content;
 use lusar_sim::Lab;
 use lusar_ultrasound::calibration::UsCalibration;
 
+mod common;
+
 /// Frames of the paper apparatus's reconstruction sweep (the pinhead's 22 poses).
 const SWEEP_FRAMES: usize = 22;
 
 #[test]
 fn serve_sim_streams_every_frame_to_a_client() {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lusar"))
-        .args([
-            "serve",
-            "--sim",
-            "--port",
-            "0",
-            "--wait-clients",
-            "1",
-            "--fps",
-            "100",
-            "--duration",
-            "60",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut err = BufReader::new(child.stderr.take().unwrap());
-    let mut line = String::new();
-    let addr = loop {
-        line.clear();
-        assert!(
-            err.read_line(&mut line).unwrap() > 0,
-            "serve ended before listening"
-        );
-        if let Some(rest) = line.strip_prefix("lusar serve: listening on ") {
-            break rest.split_whitespace().next().unwrap().to_string();
-        }
-    };
+    let (child, addr) = common::spawn_serve(&[
+        "--sim",
+        "--port",
+        "0",
+        "--wait-clients",
+        "1",
+        "--fps",
+        "100",
+        "--duration",
+        "60",
+    ]);
     assert!(
         addr.starts_with("127.0.0.1:"),
         "loopback by default: {addr}"

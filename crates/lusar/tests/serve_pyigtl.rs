@@ -3,13 +3,14 @@
 //! the sweep's `camera_from_probe`, ImageToProbe the lab's calibration, and the IMAGE is placed by their product.
 //! Needs `LUSAR_PYTHON` (a python with pyigtl, which `.ci/run` installs in its venv); prints SKIP without it.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 use lusar_sim::{Kind, Lab};
 use lusar_ultrasound::calibration::UsCalibration;
 use nalgebra::Matrix4;
 use serde_json::Value;
+
+mod common;
 
 /// Frames of the paper apparatus's reconstruction sweep.
 const SWEEP_FRAMES: usize = 22;
@@ -32,35 +33,21 @@ fn pyigtl_receives_the_tracked_stream() {
         println!("SKIP: pyigtl interop needs a python with pyigtl (set LUSAR_PYTHON)");
         return;
     };
-    let mut server = Command::new(env!("CARGO_BIN_EXE_lusar"))
-        .args([
-            "serve",
-            "--sim",
-            "--port",
-            "0",
-            "--wait-clients",
-            "1",
-            "--fps",
-            "10",
-            "--duration",
-            "60",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut err = BufReader::new(server.stderr.take().unwrap());
-    let mut line = String::new();
-    let port = loop {
-        line.clear();
-        assert!(
-            err.read_line(&mut line).unwrap() > 0,
-            "serve ended before listening"
-        );
-        if let Some(rest) = line.strip_prefix("lusar serve: listening on 127.0.0.1:") {
-            break rest.split_whitespace().next().unwrap().to_string();
-        }
-    };
+    let (mut server, addr) = common::spawn_serve(&[
+        "--sim",
+        "--port",
+        "0",
+        "--wait-clients",
+        "1",
+        "--fps",
+        "10",
+        "--duration",
+        "60",
+    ]);
+    let port = addr
+        .strip_prefix("127.0.0.1:")
+        .expect("loopback")
+        .to_string();
     let script =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/pyigtl_client.py");
     let out = Command::new(py)

@@ -86,3 +86,41 @@ pub fn wire_crossing(image_from_phantom: &Isometry3<f64>, wire: &Wire) -> Point3
     let d = image_from_phantom * wire.direction();
     f + d * (-f.z / d.z)
 }
+
+/// Position (mm, the image origin) and orientation (degrees) difference of two `ImageToProbe` matrices (their
+/// columns normalised, the nearest rotation taken).
+pub fn image_to_probe_difference(
+    a: &nalgebra::Matrix4<f64>,
+    b: &nalgebra::Matrix4<f64>,
+) -> (f64, f64) {
+    use lusar_geometry::rotation::{angle_between, nearest_rotation};
+    use nalgebra::Matrix3;
+    let rot = |m: &nalgebra::Matrix4<f64>| {
+        let c: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
+        nearest_rotation(&Matrix3::from_columns(&[
+            c.column(0).normalize(),
+            c.column(1).normalize(),
+            c.column(2).normalize(),
+        ]))
+    };
+    let t = |m: &nalgebra::Matrix4<f64>| Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
+    (
+        (t(a) - t(b)).norm(),
+        angle_between(&rot(a), &rot(b)).to_degrees(),
+    )
+}
+
+/// The pipeline's calibration of `cal` validated on `val`, with the segmentation tuned or as the device set has it.
+pub fn calibrate_tuned(
+    set: &lusar_ultrasound::DeviceSet,
+    config: &std::path::Path,
+    cal: &lusar_ultrasound::Sequence,
+    val: &lusar_ultrasound::Sequence,
+    tune: bool,
+) -> lusar_ultrasound::pipeline::CalibrationReport {
+    let options = lusar_ultrasound::pipeline::PipelineOptions {
+        tune_segmentation: tune,
+        ..lusar_ultrasound::pipeline::PipelineOptions::default()
+    };
+    lusar_ultrasound::pipeline::calibrate(set, config, cal, Some(val), &options).unwrap()
+}
