@@ -2,8 +2,9 @@
 //! ultrasound frame (the lab's frame resampled to that size, its spacing scaled to match), from frames already
 //! decoded in memory.
 //!
-//! - `overlay, both views`: the ultrasound frame warped into the left and right images, outline, axes, the centre's
-//!   ring, the status border (`lusar_ar::overlay::render_view` twice, the canvases made from the grey images);
+//! - `overlay, both views`: the ultrasound frame warped into the left and right images, outline, axes, the status
+//!   border (`lusar_ar::overlay::render_view` twice, into canvases reused from frame to frame and refilled from the
+//!   grey images, as a real-time loop does); `canvases from the grey images` is a fresh allocation's cost alone;
 //! - `track + overlay, one pair`: detection and pose (`lusar_tracking::Tracker`, predicted from the previous frame,
 //!   as in a video) and the above: issue 16's target is under 5 ms on one core;
 //! - `pipelined on 2 threads`: tracking of frame k+1 on one thread while frame k is overlaid on another (a bounded
@@ -50,6 +51,7 @@ fn resample(src: &[u8], w: usize, h: usize) -> Vec<u8> {
 }
 
 fn overlay_pair(
+    canvases: &mut [Canvas; 2],
     rig: &lusar_camera::StereoRig,
     camera_from_probe: &Isometry3<f64>,
     cal: &UsCalibration,
@@ -61,22 +63,24 @@ fn overlay_pair(
         width: US_WIDTH,
         height: US_HEIGHT,
     };
-    let mut n = 0;
-    for (camera, image, pose) in [
+    let views = [
         (&rig.left, &f.left, *camera_from_probe),
         (
             &rig.right,
             &f.right,
             rig.right_from_left * camera_from_probe,
         ),
-    ] {
-        let mut canvas = Canvas::from_grey(
-            image.width() as usize,
-            image.height() as usize,
-            image.data(),
-        )
-        .unwrap();
-        n += render_view(&mut canvas, camera, &pose, cal, &us, &[], config)
+    ];
+    let mut n = 0;
+    for ((camera, image, pose), canvas) in views.into_iter().zip(canvases.iter_mut()) {
+        canvas
+            .set_from_grey(
+                image.width() as usize,
+                image.height() as usize,
+                image.data(),
+            )
+            .unwrap();
+        n += render_view(canvas, camera, &pose, cal, &us, &[], config)
             .unwrap()
             .pixels;
         black_box(&canvas);
@@ -124,15 +128,39 @@ fn bench(c: &mut Criterion) {
         ],
     };
     let config = OverlayConfig::default();
+    let blank = || Canvas::from_grey(1, 1, &[0]).unwrap();
+    let mut canvases = [blank(), blank()];
     let truth = plan.probe_poses[0].camera_from_probe;
     assert!(
-        overlay_pair(&rig, &truth, &cal, &frames[0], &config) > 0,
+        overlay_pair(&mut canvases, &rig, &truth, &cal, &frames[0], &config) > 0,
         "the overlay draws nothing"
     );
 
     let mut g = c.benchmark_group("AR 720x486 pair + 560x400 ultrasound");
+    g.bench_function(
+        "canvases from the grey images, both views (part of the overlay)",
+        |b| {
+            b.iter(|| {
+                for im in [&frames[0].left, &frames[0].right] {
+                    black_box(
+                        Canvas::from_grey(im.width() as usize, im.height() as usize, im.data())
+                            .unwrap(),
+                    );
+                }
+            })
+        },
+    );
     g.bench_function("overlay, both views", |b| {
-        b.iter(|| overlay_pair(&rig, &truth, &cal, black_box(&frames[0]), &config))
+        b.iter(|| {
+            overlay_pair(
+                &mut canvases,
+                &rig,
+                &truth,
+                &cal,
+                black_box(&frames[0]),
+                &config,
+            )
+        })
     });
     let mut tracker = Tracker::new(
         rig.clone(),
@@ -147,7 +175,7 @@ fn bench(c: &mut Criterion) {
             k += 1;
             let r = tracker.track(&f.left, &f.right).unwrap();
             if let PoseOutcome::Tracked(p) = &r.outcome {
-                overlay_pair(&rig, &p.camera_from_probe, &cal, f, &config);
+                overlay_pair(&mut canvases, &rig, &p.camera_from_probe, &cal, f, &config);
             }
         })
     });
@@ -176,9 +204,17 @@ fn bench(c: &mut Criterion) {
                             }
                         }
                     });
+                    let mut canvases = [blank(), blank()];
                     for (i, pose) in rx.iter() {
                         if let Some(p) = pose {
-                            overlay_pair(&rig, &p, &cal, &frames[i % FRAMES], &config);
+                            overlay_pair(
+                                &mut canvases,
+                                &rig,
+                                &p,
+                                &cal,
+                                &frames[i % FRAMES],
+                                &config,
+                            );
                         }
                     }
                 });

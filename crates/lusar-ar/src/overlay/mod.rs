@@ -82,6 +82,17 @@ pub struct Canvas {
 impl Canvas {
     /// A canvas from a grey camera image (each value into R, G and B).
     pub fn from_grey(width: usize, height: usize, grey: &[u8]) -> Result<Self> {
+        let mut c = Self {
+            width,
+            height,
+            rgb: Vec::new(),
+        };
+        c.set_from_grey(width, height, grey)?;
+        Ok(c)
+    }
+
+    /// Makes this canvas a copy of a grey camera image, reusing its buffer (a real-time loop allocates once).
+    pub fn set_from_grey(&mut self, width: usize, height: usize, grey: &[u8]) -> Result<()> {
         if grey.len() != width * height {
             return Err(ArError::Overlay(format!(
                 "a {width}x{height} camera image needs {} bytes, got {}",
@@ -89,29 +100,38 @@ impl Canvas {
                 grey.len()
             )));
         }
-        Ok(Self {
-            width,
-            height,
-            rgb: {
-                let mut rgb = vec![0u8; 3 * grey.len()];
-                for (o, &v) in rgb.chunks_exact_mut(3).zip(grey) {
-                    o.fill(v);
-                }
-                rgb
-            },
-        })
+        self.width = width;
+        self.height = height;
+        self.rgb.resize(3 * grey.len(), 0);
+        let mut out = self.rgb.chunks_exact_mut(12);
+        let mut inp = grey.chunks_exact(4);
+        // Four pixels at a time (12 bytes), which the compiler turns into a few shuffles.
+        for (o, g) in (&mut out).zip(&mut inp) {
+            let [a, b, c, d] = [g[0], g[1], g[2], g[3]];
+            o.copy_from_slice(&[a, a, a, b, b, b, c, c, c, d, d, d]);
+        }
+        for (o, &v) in out
+            .into_remainder()
+            .chunks_exact_mut(3)
+            .zip(inp.remainder())
+        {
+            o.copy_from_slice(&[v, v, v]);
+        }
+        Ok(())
     }
 
-    /// Blends `colour` into pixel `(x, y)` with weight `a` (outside the canvas: nothing).
+    /// Blends `colour` into pixel `(x, y)` with weight `a` in [0, 1], to 1/256 (outside the canvas: nothing).
     #[inline]
     pub fn blend(&mut self, x: i64, y: i64, colour: [u8; 3], a: f64) {
         if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
             return;
         }
         let i = 3 * (y as usize * self.width + x as usize);
+        // weights in 1/256ths: out = (old (256 - w) + new w + 128) / 256
+        let w = (a.clamp(0.0, 1.0) * 256.0).round() as u32;
         for (k, c) in colour.iter().enumerate() {
-            let v = f64::from(self.rgb[i + k]) * (1.0 - a) + f64::from(*c) * a;
-            self.rgb[i + k] = v.round().clamp(0.0, 255.0) as u8;
+            let v = (u32::from(self.rgb[i + k]) * (256 - w) + u32::from(*c) * w + 128) >> 8;
+            self.rgb[i + k] = v.min(255) as u8;
         }
     }
 }
