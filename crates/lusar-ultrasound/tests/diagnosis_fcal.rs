@@ -1,6 +1,7 @@
 //! Why frames were rejected, and the quality gates, on PLUS's real fCal 1.2 recording: a deliberately wrong
 //! `AngleToleranceDegrees` gives a rejection summary naming that tolerance (and the tuning repairs it); the correct
-//! config passes every gate; a disc larger than the echoes (4 of 188 frames used) fails the frames-used gate.
+//! config passes every gate; a disc larger than the echoes (4 of 188 frames used) fails the frames-used gate; a
+//! phantom definition with two wires swapped fails the gross-outlier gate.
 
 use lusar_ultrasound::calibration::ScaleModel;
 use lusar_ultrasound::quality::{Gate, check_quality};
@@ -99,5 +100,39 @@ fn a_wrong_angle_tolerance_is_named_and_tuned_and_the_gates_judge() {
     assert!(
         findings.iter().any(|f| f.gate == Gate::FramesUsed),
         "{findings:?}"
+    );
+}
+
+/// Wires 1 and 3 of the first N swapped in the phantom definition (a wiring mistake): every frame's first
+/// middle-wire point is placed at the mirrored ratio, millimetres off. The quality gates fail the calibration.
+#[test]
+fn a_miswired_phantom_fails_the_gates() {
+    let Some([config, cal_path, val_path]) = lusar_testdata::data_files([
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
+        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
+    ]) else {
+        return;
+    };
+    let set = read_device_set(&config).unwrap();
+    let cal = read_sequence(&cal_path).unwrap();
+    let val = read_sequence(&val_path).unwrap();
+    let mut miswired = set.clone();
+    let phantom = miswired.phantom.as_mut().unwrap();
+    phantom.patterns[0].wires.swap(0, 2);
+    let r = common::calibrate_tuned(&miswired, &config, &cal, &val, false);
+    let findings = check_quality(&r, ScaleModel::Anisotropic);
+    println!(
+        "miswired: {} of {} points rejected, calibration {:.2} mm, validation {:.2} mm; {findings:?}",
+        r.kept.iter().filter(|k| !**k).count(),
+        r.kept.len(),
+        r.calibration_error.trimmed_mean,
+        r.validation_error.as_ref().unwrap().trimmed_mean
+    );
+    // Measured: the k-sigma rejection removes all 188 points of that N, 167 of them more than 5 mm off; the
+    // validation error (2.85 mm against 1.07) stays under the validation gate's 3x.
+    assert!(
+        findings.iter().any(|f| f.gate == Gate::Outliers),
+        "a miswired phantom passes the outlier gate: {findings:?}"
     );
 }
