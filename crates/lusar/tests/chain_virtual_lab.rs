@@ -465,7 +465,7 @@ fn reconstruct(rig: &str, work: &Path) {
 /// `lusar overlay` on the reconstruction part through the chain's calibration: every tracked frame overlaid, and
 /// the overlaid pinhead (found in the ultrasound frame, mapped through the tracked pose and the calibration,
 /// projected through the distorted cameras) inside its reported 95 % ring around the pinhead's true projection in
-/// at least [`RING_MIN_SHARE`] of the frames, in both cameras.
+/// at least [`RING_MIN_SHARE`] of the frames, in both cameras; run twice, the same bytes.
 fn overlay(rig: &str, part: &Path, truth: &PartTruth, dir: &Path, work: &Path, tracked: usize) {
     let lab = lab(CALIBRATION_SEED);
     let out = dir.join("overlay");
@@ -501,6 +501,20 @@ fn overlay(rig: &str, part: &Path, truth: &PartTruth, dir: &Path, work: &Path, t
     args.extend(rights.iter().map(String::as_str));
     let say = run_ok(&args);
     println!("{rig} overlay: {say}");
+    assert!(out.join("latency.csv").is_file() && out.join("latency.png").is_file());
+    // The same inputs give the same bytes (the measured latency lives in latency.csv only).
+    let again = dir.join("overlay-again");
+    let mut args_again = args.clone();
+    let at = args_again.iter().position(|a| *a == "--out").unwrap() + 1;
+    args_again[at] = s(&again);
+    run_ok(&args_again);
+    for f in ["overlay.json", "left_0000.png", "right_0005.png"] {
+        assert_eq!(
+            std::fs::read(out.join(f)).unwrap(),
+            std::fs::read(again.join(f)).unwrap(),
+            "{rig}: {f}"
+        );
+    }
     let record: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("overlay.json")).unwrap()).unwrap();
     assert_eq!(record["frames_tracked"].as_u64().unwrap() as usize, tracked);

@@ -7,10 +7,11 @@
 //! point target (pinhead) found in the ultrasound frame with its own ring (adding the segmentation and the
 //! elevation). A frame not tracked keeps its camera images with a red border.
 //!
-//! Writes `DIR/left_NNNN.png`, `DIR/right_NNNN.png` and `DIR/overlay.json` (`"format": "lusar-overlay"`, version
-//! 1): per frame `frame`, `tracked`, `reason` (when not), `latency_ms` (`track`: detection and pose; `overlay`:
-//! both views warped and drawn; PNG decoding and encoding excluded), and per camera (`left`, `right`) the image
-//! centre's pixel, its 2x2 pixel covariance and 95 % radius, and the target's likewise (or null). Every output is
+//! Writes `DIR/left_NNNN.png`, `DIR/right_NNNN.png`, `DIR/overlay.json` (`"format": "lusar-overlay"`, version
+//! 1: per frame `frame`, `tracked`, `reason` (when not), and per camera (`left`, `right`) the image centre's pixel,
+//! its 2x2 pixel covariance and 95 % radius, and the target's likewise, or null; the same inputs give the same
+//! bytes), and the measured latency per frame, `DIR/latency.csv` (`track_ms`: detection and pose; `overlay_ms`: both
+//! views warped and drawn; PNG decoding and encoding excluded) and its plot `DIR/latency.png`. Every output is
 //! checked before any work and written atomically; a failed run leaves none.
 //!
 //! Exit codes: 0 done, 1 no frame tracked, 2 bad input (unreadable file, counts that differ, a bad option).
@@ -135,6 +136,8 @@ pub fn run(args: &OverlayArgs) -> Result<(), Failure> {
     }
     let name = |side: &str, i: usize| args.out.join(format!("{side}_{i:04}.png"));
     let record_path = args.out.join("overlay.json");
+    let latency_csv = args.out.join("latency.csv");
+    let latency_png = args.out.join("latency.png");
     for i in 0..n {
         outputs
             .file_in_new_folder(&name("left", i), "overlay")
@@ -293,7 +296,6 @@ pub fn run(args: &OverlayArgs) -> Result<(), Failure> {
         let (a, b) = ((t1 - t0).as_secs_f64() * 1e3, (t2 - t1).as_secs_f64() * 1e3);
         track_ms.push(a);
         overlay_ms.push(b);
-        entry["latency_ms"] = json!({ "track": a, "overlay": b });
         for (side, canvas) in ["left", "right"].iter().zip(canvases) {
             let path = name(side, i);
             let png = encode(canvas, &path)?;
@@ -310,12 +312,44 @@ pub fn run(args: &OverlayArgs) -> Result<(), Failure> {
         "us_calibration": args.us_calibration.display().to_string(),
         "ultrasound": args.ultrasound.display().to_string(),
         "frames_tracked": tracked_count,
-        "median_latency_ms": { "track": median(track_ms.clone()), "overlay": median(overlay_ms.clone()) },
         "frames": frames,
     });
     let text = serde_json::to_string_pretty(&summary).job_failed()?;
     write_atomic(&record_path, text.as_bytes(), args.force).bad_input()?;
     outputs.wrote(&record_path);
+    // The latency, measured, differs from run to run: kept out of overlay.json so that it is deterministic.
+    let mut csv = String::from("frame,track_ms,overlay_ms\n");
+    for (i, (a, b)) in track_ms.iter().zip(&overlay_ms).enumerate() {
+        csv.push_str(&format!("{i},{a:.3},{b:.3}\n"));
+    }
+    write_atomic(&latency_csv, csv.as_bytes(), args.force).bad_input()?;
+    outputs.wrote(&latency_csv);
+    let series = |label: &str, v: &[f64]| {
+        lusar_plot::Series::line(
+            label,
+            v.iter().enumerate().map(|(i, &y)| [i as f64, y]).collect(),
+        )
+    };
+    let chart = lusar_plot::Chart::new(
+        "lusar overlay: latency per frame (PNG decoding and encoding excluded)",
+        "frame",
+        "ms",
+    );
+    let plot = lusar_plot::line_plot(
+        &chart,
+        &[
+            series("tracking (detection + pose)", &track_ms),
+            series("overlay (both views)", &overlay_ms),
+        ],
+    )
+    .job_failed()?;
+    write_atomic(
+        &latency_png,
+        &lusar_plot::encode_png(&plot).job_failed()?,
+        args.force,
+    )
+    .bad_input()?;
+    outputs.wrote(&latency_png);
     if tracked_count == 0 {
         return Err(Failure::Job(anyhow::anyhow!(
             "no frame tracked: nothing to overlay"
