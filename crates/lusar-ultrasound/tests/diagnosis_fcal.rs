@@ -6,22 +6,14 @@
 use lusar_ultrasound::calibration::ScaleModel;
 use lusar_ultrasound::quality::{Gate, check_quality};
 use lusar_ultrasound::segmentation::diagnosis::Rule;
-use lusar_ultrasound::{read_device_set, read_sequence};
 
 mod common;
 
 #[test]
 fn a_wrong_angle_tolerance_is_named_and_tuned_and_the_gates_judge() {
-    let Some([config, cal_path, val_path]) = lusar_testdata::data_files([
-        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
-        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
-        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
-    ]) else {
+    let Some((config, set, cal, val)) = common::fcal() else {
         return;
     };
-    let set = read_device_set(&config).unwrap();
-    let cal = read_sequence(&cal_path).unwrap();
-    let val = read_sequence(&val_path).unwrap();
     let correct = common::calibrate_tuned(&set, &config, &cal, &val, false);
     assert_eq!(correct.calibration.rejections.rejected, 0);
     let findings = check_quality(&correct, ScaleModel::Anisotropic);
@@ -107,16 +99,9 @@ fn a_wrong_angle_tolerance_is_named_and_tuned_and_the_gates_judge() {
 /// middle-wire point is placed at the mirrored ratio, millimetres off. The quality gates fail the calibration.
 #[test]
 fn a_miswired_phantom_fails_the_gates() {
-    let Some([config, cal_path, val_path]) = lusar_testdata::data_files([
-        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
-        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
-        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
-    ]) else {
+    let Some((config, set, cal, val)) = common::fcal() else {
         return;
     };
-    let set = read_device_set(&config).unwrap();
-    let cal = read_sequence(&cal_path).unwrap();
-    let val = read_sequence(&val_path).unwrap();
     let mut miswired = set.clone();
     let phantom = miswired.phantom.as_mut().unwrap();
     phantom.patterns[0].wires.swap(0, 2);

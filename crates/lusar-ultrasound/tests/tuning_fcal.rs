@@ -2,8 +2,6 @@
 //! morphology sizes wrong, the tuned calibration uses at least 95 % of the frames the correct config uses and gives
 //! `probe_from_image` within 0.1 mm and 0.1° of the correct config's result (issue 18's must-show).
 
-use lusar_ultrasound::{read_device_set, read_sequence};
-
 mod common;
 
 /// The issue's bounds for "the same calibration".
@@ -14,16 +12,9 @@ const MIN_FRAME_SHARE: f64 = 0.95;
 
 #[test]
 fn wrong_spacing_and_morphology_are_tuned_to_the_correct_result() {
-    let Some([config, cal_path, val_path]) = lusar_testdata::data_files([
-        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
-        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
-        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
-    ]) else {
+    let Some((config, set, cal, val)) = common::fcal() else {
         return;
     };
-    let set = read_device_set(&config).unwrap();
-    let cal = read_sequence(&cal_path).unwrap();
-    let val = read_sequence(&val_path).unwrap();
     let plus = common::calibrate_tuned(&set, &config, &cal, &val, false);
     let correct = common::calibrate_tuned(&set, &config, &cal, &val, true);
     let tuning = correct.tuning.as_ref().unwrap();

@@ -21,7 +21,7 @@
 use std::fmt;
 
 use super::SegmentationConfig;
-use super::labelling::lines_share_candidate;
+use super::labelling::{lines_share_candidate, pair_angle, pair_distance, pair_shift};
 use super::lines::{accept_angle, distance_to_line};
 use super::params::{PhantomModel, PixelSettings};
 use super::result::{CandidateLine, DotCandidate, FrameSegmentation, SegmentationFailure};
@@ -250,9 +250,7 @@ fn pair_miss(
 ) -> Option<RuleMiss> {
     let s = config.spacing_mm_per_px;
     let distance_percent = config.line_pair_distance_error_percent;
-    let pos = |i: usize| dots[i].position_px;
-    let (a, b) = (later.direction, earlier.direction);
-    let angle = (a[0] * b[0] + a[1] * b[1]).abs().min(1.0).acos();
+    let angle = pair_angle(earlier, later);
     if angle >= px.angle_tolerance_rad {
         if angle >= px.line_pair_angle_rad.0 && angle <= px.line_pair_angle_rad.1 {
             return None;
@@ -264,14 +262,11 @@ fn pair_miss(
             "°",
         );
     }
-    let d = distance_to_line(pos(later.start), pos(earlier.start), pos(earlier.end));
+    let d = pair_distance(dots, earlier, later);
     let (lo, hi) = px.line_pair_distance;
     // As a percentage error against the nearer end of the N planes' distances, the unit of
     // MaxLinePairDistanceErrorPercent.
-    let error_percent = 100.0
-        * (1.0 - d * s / model.min_plane_distance_mm)
-            .max(d * s / model.max_plane_distance_mm - 1.0)
-            .max(0.0);
+    let error_percent = model.plane_distance_error_percent(d * s);
     let distance_miss = if d > hi || d < lo {
         Some(RuleMiss {
             rule: Rule::LinePairDistance,
@@ -288,19 +283,7 @@ fn pair_miss(
     } else {
         None
     };
-    let middle = |l: &CandidateLine| {
-        let (p, q) = (pos(l.start), pos(l.end));
-        [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]
-    };
-    let (m1, m2) = (middle(later), middle(earlier));
-    let (p, q) = (pos(later.start), pos(later.end));
-    let (ux, uy) = (q[0] - p[0], q[1] - p[1]);
-    let norm = ux.hypot(uy);
-    let shift = if norm > 0.0 {
-        ((m2[0] - m1[0]) * ux + (m2[1] - m1[1]) * uy) / norm
-    } else {
-        0.0
-    };
+    let shift = pair_shift(dots, earlier, later);
     worst([
         distance_miss,
         upper(

@@ -32,6 +32,44 @@ pub(crate) fn lines_share_candidate(a: &CandidateLine, b: &CandidateLine) -> boo
     a.candidates.iter().any(|c| b.candidates.contains(c))
 }
 
+/// The angle (radians, in [0, π/2]) between two lines' directions.
+pub(crate) fn pair_angle(earlier: &CandidateLine, later: &CandidateLine) -> f64 {
+    let (a, b) = (later.direction, earlier.direction);
+    (a[0] * b[0] + a[1] * b[1]).abs().min(1.0).acos()
+}
+
+/// The distance (pixels) of `later`'s start from the line of `earlier`: the distance between the patterns' lines.
+pub(crate) fn pair_distance(
+    dots: &[DotCandidate],
+    earlier: &CandidateLine,
+    later: &CandidateLine,
+) -> f64 {
+    let pos = |i: usize| dots[i].position_px;
+    distance_to_line(pos(later.start), pos(earlier.start), pos(earlier.end))
+}
+
+/// The signed shift (pixels) of `earlier`'s middle from `later`'s, along `later` (0 for a line of zero length).
+pub(crate) fn pair_shift(
+    dots: &[DotCandidate],
+    earlier: &CandidateLine,
+    later: &CandidateLine,
+) -> f64 {
+    let pos = |i: usize| dots[i].position_px;
+    let middle = |l: &CandidateLine| {
+        let (s, e) = (pos(l.start), pos(l.end));
+        [(s[0] + e[0]) / 2.0, (s[1] + e[1]) / 2.0]
+    };
+    let (m1, m2) = (middle(later), middle(earlier));
+    let (s, e) = (pos(later.start), pos(later.end));
+    let (ux, uy) = (e[0] - s[0], e[1] - s[1]);
+    let norm = ux.hypot(uy);
+    if norm > 0.0 {
+        ((m2[0] - m1[0]) * ux + (m2[1] - m1[1]) * uy) / norm
+    } else {
+        0.0
+    }
+}
+
 /// Whether lines `earlier` (brighter) and `later` can belong to one pattern set: PLUS's pair test with the line
 /// ranked later as its first line.
 fn compatible(
@@ -43,28 +81,13 @@ fn compatible(
     if lines_share_candidate(earlier, later) {
         return false;
     }
-    let (a, b) = (later.direction, earlier.direction);
-    let angle = (a[0] * b[0] + a[1] * b[1]).abs().min(1.0).acos();
+    let angle = pair_angle(earlier, later);
     if angle < px.angle_tolerance_rad {
-        let pos = |i: usize| dots[i].position_px;
-        let d = distance_to_line(pos(later.start), pos(earlier.start), pos(earlier.end));
+        let d = pair_distance(dots, earlier, later);
         if d > px.line_pair_distance.1 || d < px.line_pair_distance.0 {
             return false;
         }
-        let middle = |l: &CandidateLine| {
-            let (s, e) = (pos(l.start), pos(l.end));
-            [(s[0] + e[0]) / 2.0, (s[1] + e[1]) / 2.0]
-        };
-        let (m1, m2) = (middle(later), middle(earlier));
-        let (s, e) = (pos(later.start), pos(later.end));
-        let (ux, uy) = (e[0] - s[0], e[1] - s[1]);
-        let norm = ux.hypot(uy);
-        let shift = if norm > 0.0 {
-            ((m2[0] - m1[0]) * ux + (m2[1] - m1[1]) * uy) / norm
-        } else {
-            0.0
-        };
-        shift.abs() <= px.max_line_shift
+        pair_shift(dots, earlier, later).abs() <= px.max_line_shift
     } else {
         angle >= px.line_pair_angle_rad.0 && angle <= px.line_pair_angle_rad.1
     }

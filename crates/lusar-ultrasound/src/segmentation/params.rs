@@ -305,6 +305,17 @@ pub struct PhantomModel {
 }
 
 impl PhantomModel {
+    /// The error (percent) of a distance `d_mm` between two patterns' lines against the nearer end of the N planes'
+    /// distances, the unit of `MaxLinePairDistanceErrorPercent` (0 inside them, and 0 without two parallel planes).
+    pub fn plane_distance_error_percent(&self, d_mm: f64) -> f64 {
+        if !(self.max_plane_distance_mm > 0.0 && self.min_plane_distance_mm.is_finite()) {
+            return 0.0;
+        }
+        let low = 1.0 - d_mm / self.min_plane_distance_mm;
+        let high = d_mm / self.max_plane_distance_mm - 1.0;
+        100.0 * low.max(high).max(0.0)
+    }
+
     /// Derives the model from a phantom definition (PLUS: `PlusFidPatternRecognition::ReadPhantomDefinition` and
     /// `PlusFidLabeling::UpdateParameters`). An error when it has no pattern or a degenerate one.
     pub fn new(phantom: &PhantomDefinition) -> Result<Self> {

@@ -36,6 +36,7 @@
 //! The result says which values changed and why ([`TunedValue`]), so that a user can write them back into the
 //! PLUS config.
 
+use super::labelling::{pair_angle, pair_distance, pair_shift};
 use super::params::PixelSettings;
 use super::result::{CandidateLine, DotCandidate, LabelledPattern};
 use super::{SegmentationConfig, Segmenter};
@@ -334,31 +335,12 @@ fn needed_tolerances(
         }
         for i in 0..chosen.len() {
             for j in 0..i {
-                let (u, v) = (chosen[i].direction, chosen[j].direction);
-                let angle = (u[0] * v[0] + u[1] * v[1]).abs().min(1.0).acos();
-                need[0] = need[0].max(angle.to_degrees());
-                let d = super::lines::distance_to_line(
-                    pos(chosen[i].start),
-                    pos(chosen[j].start),
-                    pos(chosen[j].end),
-                ) * s;
-                if model.max_plane_distance_mm > 0.0 && model.min_plane_distance_mm.is_finite() {
-                    let low = 1.0 - d / model.min_plane_distance_mm;
-                    let high = d / model.max_plane_distance_mm - 1.0;
-                    need[1] = need[1].max(100.0 * low.max(high).max(0.0));
-                }
-                let middle = |l: &CandidateLine| {
-                    let (p, q) = (pos(l.start), pos(l.end));
-                    [(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]
-                };
-                let (m1, m2) = (middle(chosen[i]), middle(chosen[j]));
-                let (p, q) = (pos(chosen[i].start), pos(chosen[i].end));
-                let (ux, uy) = (q[0] - p[0], q[1] - p[1]);
-                let norm = ux.hypot(uy);
-                if norm > 0.0 {
-                    let shift = ((m2[0] - m1[0]) * ux + (m2[1] - m1[1]) * uy) / norm;
-                    need[2] = need[2].max(shift.abs() * s);
-                }
+                let frame_dots = &dots.per_frame[frame];
+                let (later, earlier) = (chosen[i], chosen[j]);
+                need[0] = need[0].max(pair_angle(earlier, later).to_degrees());
+                let d = pair_distance(frame_dots, earlier, later) * s;
+                need[1] = need[1].max(model.plane_distance_error_percent(d));
+                need[2] = need[2].max(pair_shift(frame_dots, earlier, later).abs() * s);
             }
         }
     }
@@ -468,23 +450,19 @@ fn relax_tolerances(
     (count >= needed).then_some((tuned, proposed, count, saturated))
 }
 
-/// The device set's morphology at `at_spacing`, fitted once and kept in `base`.
-fn base_fit<'a>(
+/// The labelled count of the device set's morphology at `at_spacing`, fitted once and kept in `base`.
+fn base_count(
     sample: &Sample<'_>,
     at_spacing: &SegmentationConfig,
-    base: &'a mut Option<Fit>,
-) -> Result<&'a Fit> {
+    base: &mut Option<Fit>,
+) -> Result<usize> {
     if base.is_none() {
         *base = Some(fit_spacing(sample, at_spacing.clone(), false, None)?);
     }
-    base.as_ref().ok_or_else(|| {
-        crate::error::UltrasoundError::Calibration(
-            "tuning: no fit of the device set's morphology".into(),
-        )
-    })
+    Ok(base.as_ref().map_or(0, |b| b.2))
 }
 
-/// [`base_fit`], taken.
+/// The device set's morphology at `at_spacing`: the fit kept in `base`, or made now.
 fn take_base(
     sample: &Sample<'_>,
     at_spacing: &SegmentationConfig,
@@ -560,7 +538,7 @@ pub fn tune_segmentation(
                 let compared = if fit.2 == take {
                     None
                 } else {
-                    Some(base_fit(&sample, &at_spacing, &mut base)?.2)
+                    Some(base_count(&sample, &at_spacing, &mut base)?)
                 };
                 if compared.is_none_or(|n| fit.2 + gain > n) {
                     morphology_reason = Some(format!(

@@ -124,3 +124,22 @@ pub fn calibrate_tuned(
     };
     lusar_ultrasound::pipeline::calibrate(set, config, cal, Some(val), &options).unwrap()
 }
+
+/// PLUS's fCal 1.2 recording read: the device-set path, the device set, the calibration and validation sequences;
+/// `None` (with SKIP printed) without the data.
+pub fn fcal() -> Option<(
+    std::path::PathBuf,
+    lusar_ultrasound::DeviceSet,
+    lusar_ultrasound::Sequence,
+    lusar_ultrasound::Sequence,
+)> {
+    let [config, cal, val] = lusar_testdata::data_files([
+        "plus-fcal-1.2/PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml",
+        "plus-fcal-1.2/fCal_Test_Calibration_3NWires.igs.mha",
+        "plus-fcal-1.2/fCal_Test_Validation_3NWires.igs.mha",
+    ])?;
+    let set = lusar_ultrasound::read_device_set(&config).unwrap();
+    let cal = lusar_ultrasound::read_sequence(&cal).unwrap();
+    let val = lusar_ultrasound::read_sequence(&val).unwrap();
+    Some((config, set, cal, val))
+}
