@@ -126,13 +126,68 @@ fn planned_paths(out: &Path, parts: &[(Job, usize)]) -> Vec<PathBuf> {
     v
 }
 
-/// Writes the dataset into `out`; `progress(part, done, total)` is called after each frame.
+/// What a run of [`write_dataset`] created: the files that did not exist before and the folders it made, so that
+/// a failed run (a full disk, a folder that turns out read-only) can remove them again.
+#[derive(Debug, Default)]
+struct Created {
+    files: Vec<PathBuf>,
+    dirs: Vec<PathBuf>,
+}
+
+impl Created {
+    /// `create_dir_all(d)`, remembering every folder it makes.
+    fn mkdir(&mut self, d: &Path) -> Result<()> {
+        let mut missing: Vec<PathBuf> = d
+            .ancestors()
+            .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+            .map(Path::to_path_buf)
+            .collect();
+        std::fs::create_dir_all(d).map_err(|e| SimError::Io {
+            path: d.to_path_buf(),
+            source: e,
+        })?;
+        missing.reverse();
+        self.dirs.extend(missing);
+        Ok(())
+    }
+
+    /// Removes what the run created: its files, then its folders, deepest first (a folder that holds anything
+    /// else stays).
+    fn undo(&self) {
+        for f in self.files.iter().rev() {
+            let _ = std::fs::remove_file(f);
+        }
+        for d in self.dirs.iter().rev() {
+            let _ = std::fs::remove_dir(d);
+        }
+    }
+}
+
+/// Writes the dataset into `out`; `progress(part, done, total)` is called after each frame. A run that fails
+/// part-way removes the files and folders it created (files that existed before, and were not replaced, stay),
+/// so `out` is left as it was found unless `force` replaced files in it.
 pub fn write_dataset(
     lab: &Lab,
     out: &Path,
     seed: u64,
     options: &DatasetOptions,
     progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<DatasetSummary> {
+    let mut created = Created::default();
+    let outcome = write_dataset_recording(lab, out, seed, options, progress, &mut created);
+    if outcome.is_err() {
+        created.undo();
+    }
+    outcome
+}
+
+fn write_dataset_recording(
+    lab: &Lab,
+    out: &Path,
+    seed: u64,
+    options: &DatasetOptions,
+    progress: &mut dyn FnMut(&str, usize, usize),
+    created: &mut Created,
 ) -> Result<DatasetSummary> {
     let jobs = selected_jobs(lab, options);
     let mut plans = Vec::new();
@@ -147,16 +202,18 @@ pub fn write_dataset(
     {
         return Err(SimError::Exists { path: p });
     }
-    let mkdir = |d: &Path| {
-        std::fs::create_dir_all(d).map_err(|e| SimError::Io {
-            path: d.to_path_buf(),
-            source: e,
-        })
-    };
-    mkdir(out)?;
+    created.mkdir(out)?;
     let mut summary = DatasetSummary::default();
-    let put = |path: PathBuf, bytes: &[u8], summary: &mut DatasetSummary| -> Result<()> {
+    let put = |path: PathBuf,
+               bytes: &[u8],
+               summary: &mut DatasetSummary,
+               created: &mut Created|
+     -> Result<()> {
+        let new = !path.exists();
         write_atomic(&path, bytes, options.force)?;
+        if new {
+            created.files.push(path);
+        }
         summary.files += 1;
         summary.bytes += bytes.len() as u64;
         Ok(())
@@ -166,29 +223,38 @@ pub fn write_dataset(
         out.join("apparatus.toml"),
         a.to_toml()?.as_bytes(),
         &mut summary,
+        created,
     )?;
     put(
         out.join("phantom.toml"),
         phantom_to_toml(&lab.phantom).as_bytes(),
         &mut summary,
+        created,
     )?;
     put(
         out.join("probe.toml"),
         probe_marker_to_toml(&lab.models.marker).as_bytes(),
         &mut summary,
+        created,
     )?;
     put(
         out.join("fiducials.toml"),
         phantom_fiducials_to_toml(&lab.models.fiducials).as_bytes(),
         &mut summary,
+        created,
     )?;
     let xml = device_set_xml(&lab.phantom, &segmentation_parameters(&a.ultrasound));
-    put(out.join("plus-config.xml"), xml.as_bytes(), &mut summary)?;
+    put(
+        out.join("plus-config.xml"),
+        xml.as_bytes(),
+        &mut summary,
+        created,
+    )?;
     let mut rays_cache: BTreeMap<String, RigRays> = BTreeMap::new();
     for (plan, n) in &plans {
         let name = format!("{}/{}", plan.rig.name, plan.job.kind.name());
         let dir = out.join(&plan.rig.name).join(plan.job.kind.name());
-        mkdir(&dir)?;
+        created.mkdir(&dir)?;
         if !rays_cache.contains_key(&plan.rig.name) {
             rays_cache.insert(plan.rig.name.clone(), RigRays::new(&plan.cams)?);
         }
@@ -223,8 +289,18 @@ pub fn write_dataset(
                 .collect();
             for (i, f) in (start..).zip(encoded) {
                 let f = f?;
-                put(dir.join(&f.truth.left_image), &f.left_png, &mut summary)?;
-                put(dir.join(&f.truth.right_image), &f.right_png, &mut summary)?;
+                put(
+                    dir.join(&f.truth.left_image),
+                    &f.left_png,
+                    &mut summary,
+                    created,
+                )?;
+                put(
+                    dir.join(&f.truth.right_image),
+                    &f.right_png,
+                    &mut summary,
+                    created,
+                )?;
                 if let (Some(us), Some(cp), Some(cph)) =
                     (&f.us, f.truth.camera_from_probe, plan.camera_from_phantom)
                 {
@@ -250,6 +326,9 @@ pub fn write_dataset(
         }
         if plan.job.kind != Kind::Board {
             let path = dir.join("us.mha");
+            if !path.exists() {
+                created.files.push(path.clone());
+            }
             write_sequence(
                 &path,
                 &seq,
@@ -265,6 +344,7 @@ pub fn write_dataset(
             dir.join("truth.json"),
             &json("truth", &truth)?,
             &mut summary,
+            created,
         )?;
         summary.frames.insert(name, *n);
     }

@@ -483,7 +483,12 @@ pub struct BoardCalibrationArgs {
     #[arg(long, value_name = "COLSxROWS")]
     pub board: Option<String>,
     /// Side of one square (mm, or any unit: the extrinsics come out in it).
-    #[arg(long, value_name = "MM", default_value_t = 1.0)]
+    #[arg(
+        long,
+        value_name = "MM",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
     pub square: f64,
     /// Estimate the skew (K[0][1]); by default it is held at 0, as OpenCV and the Caltech toolbox do.
     #[arg(long)]

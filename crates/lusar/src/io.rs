@@ -140,6 +140,8 @@ pub struct Outputs {
     /// Planned files: path, identity, whether it existed when planned.
     planned: Vec<(PathBuf, PathBuf, bool)>,
     written: Vec<PathBuf>,
+    /// Folders this run created (outermost first).
+    folders: Vec<PathBuf>,
     kept: bool,
 }
 
@@ -150,6 +152,7 @@ impl Outputs {
             force,
             planned: Vec::new(),
             written: Vec::new(),
+            folders: Vec::new(),
             kept: false,
         }
     }
@@ -186,6 +189,21 @@ impl Outputs {
         Ok(())
     }
 
+    /// Creates `dir` and its missing parents, remembering the ones it made: a failed run removes them again (when
+    /// empty), so it leaves no folder either.
+    pub fn create_folder(&mut self, dir: &Path) -> anyhow::Result<()> {
+        let mut missing: Vec<PathBuf> = dir
+            .ancestors()
+            .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+            .map(Path::to_path_buf)
+            .collect();
+        fs::create_dir_all(dir)
+            .map_err(|e| anyhow::anyhow!("cannot create the folder {}: {e}", dir.display()))?;
+        missing.reverse();
+        self.folders.extend(missing);
+        Ok(())
+    }
+
     /// Records a file this run wrote (planned or not).
     pub fn wrote(&mut self, path: &Path) {
         self.written.push(path.to_path_buf());
@@ -210,6 +228,9 @@ impl Drop for Outputs {
             if !existed && p.is_file() {
                 let _ = fs::remove_file(p);
             }
+        }
+        for d in self.folders.iter().rev() {
+            let _ = fs::remove_dir(d);
         }
     }
 }

@@ -57,9 +57,7 @@ pub fn run(args: &DetectArgs) -> Result<(), Failure> {
                 )
                 .bad_input()?;
         }
-        std::fs::create_dir_all(dir)
-            .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))
-            .bad_input()?;
+        outputs.create_folder(dir).bad_input()?;
     }
     let config = DetectorConfig::default();
     let mut found_any = 0;

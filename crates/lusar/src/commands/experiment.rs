@@ -15,6 +15,7 @@ use serde::Serialize;
 
 use crate::cli::ExperimentArgs;
 use crate::failure::{BadInput, Failure, JobFailed};
+use crate::io::Outputs;
 
 /// What `results.json` and `--json` hold.
 #[derive(Serialize)]
@@ -81,7 +82,9 @@ fn study_failure(e: ExperimentError) -> Failure {
     }
 }
 
-/// Writes the three files into `--out` (each atomically).
+/// Writes the three files and the figures into `--out` (each atomically). All are planned first; a write that
+/// fails (a full disk, a read-only folder) removes the ones this run already wrote, so `--out` keeps either the
+/// whole result or none of it.
 fn write_out(
     args: &ExperimentArgs,
     config: &StudyConfig,
@@ -93,23 +96,36 @@ fn write_out(
     let Some(dir) = &args.out else {
         return Ok(());
     };
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow!("{}: {e}", dir.display()))
-        .job_failed()?;
+    let mut outputs = Outputs::new(args.force);
+    for name in files
+        .iter()
+        .copied()
+        .chain(images.iter().map(|(n, _)| n.as_str()))
+    {
+        outputs
+            .file_in_new_folder(&dir.join(name), name)
+            .bad_input()?;
+    }
+    outputs.create_folder(dir).bad_input()?;
     let study = config.to_toml().job_failed()?;
     for (name, bytes) in files
         .iter()
         .zip([markdown.as_bytes(), json.as_bytes(), study.as_bytes()])
     {
-        lusar_io::write_atomic(&dir.join(name), bytes, args.force)
+        let path = dir.join(name);
+        lusar_io::write_atomic(&path, bytes, args.force)
             .map_err(anyhow::Error::from)
-            .job_failed()?;
+            .bad_input()?;
+        outputs.wrote(&path);
     }
     for (name, image) in images {
-        lusar_plot::write_png(dir.join(name), image, args.force)
+        let path = dir.join(name);
+        lusar_plot::write_png(&path, image, args.force)
             .map_err(anyhow::Error::from)
-            .job_failed()?;
+            .bad_input()?;
+        outputs.wrote(&path);
     }
+    outputs.keep();
     let pngs: Vec<&str> = images.iter().map(|(n, _)| n.as_str()).collect();
     eprintln!(
         "wrote {} and {} to {}",
