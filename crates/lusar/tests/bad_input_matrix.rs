@@ -44,10 +44,27 @@ enum Kind {
 struct Spec {
     command: &'static str,
     args: Vec<Arg>,
+    /// Whether the good run is run first (not for `experiment`, whose good run is the whole study: minutes).
+    good_run: bool,
+    /// Only the bad variants whose label contains one of these (`None`: all).
+    only: Option<&'static [&'static str]>,
 }
 
+impl Default for Spec {
+    fn default() -> Self {
+        Self {
+            command: "",
+            args: Vec::new(),
+            good_run: true,
+            only: None,
+        }
+    }
+}
+
+/// A fresh folder; its path has the same length in every run (the pid zero-padded), because records name their
+/// input files and the "truncated" rows' line and column numbers depend on those names' length.
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lusar-matrix-{}-{name}", std::process::id()));
+    let d = std::env::temp_dir().join(format!("lusar-matrix-{:010}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -72,6 +89,8 @@ fn fixture() -> &'static Path {
             "board",
             "--only",
             "calibration",
+            "--only",
+            "reconstruction",
             "--max-frames",
             "4",
         ]);
@@ -145,6 +164,28 @@ fn fixture() -> &'static Path {
                 .collect();
             std::fs::write(f.join(format!("{side}.txt")), txt).unwrap();
         }
+        // The reconstruction sweep tracked, and an ultrasound calibration of the lab's probe (a record lusar's chain
+        // wrote, kept as a fuzzing seed).
+        let rec = f.join("sim/wide/reconstruction");
+        let mut args = vec!["track", "--rig", s(&rig), "--marker", s(&marker), "--left"];
+        let lefts: Vec<String> = (0..4)
+            .map(|i| s(&rec.join(format!("left_0{i}.png"))).to_string())
+            .collect();
+        let rights: Vec<String> = (0..4)
+            .map(|i| s(&rec.join(format!("right_0{i}.png"))).to_string())
+            .collect();
+        args.extend(lefts.iter().map(String::as_str));
+        args.push("--right");
+        args.extend(rights.iter().map(String::as_str));
+        let rtrack = f.join("rtrack.json");
+        args.extend(["-o", s(&rtrack)]);
+        ok(&args);
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../lusar-fuzz/seeds/calibration-json/us-calibration.json"),
+            f.join("us-calibration.json"),
+        )
+        .unwrap();
         std::fs::write(f.join("model.txt"), "0 0 0\n10 0 0\n0 10 0\n0 0 10\n").unwrap();
         std::fs::write(f.join("measured.txt"), "5 5 5\n5 15 5\n-5 5 5\n5 5 15\n").unwrap();
         f
@@ -175,6 +216,7 @@ fn specs() -> Vec<Spec> {
                 Lit("--draw"),
                 Out("drawn"),
             ],
+            ..Spec::default()
         },
         Spec {
             command: "register",
@@ -187,6 +229,7 @@ fn specs() -> Vec<Spec> {
                 Lit("-o"),
                 Out("reg.json"),
             ],
+            ..Spec::default()
         },
         Spec {
             command: "triangulate",
@@ -203,6 +246,7 @@ fn specs() -> Vec<Spec> {
                 Lit("-o"),
                 Out("tri.json"),
             ],
+            ..Spec::default()
         },
         Spec {
             command: "calibrate camera",
@@ -220,6 +264,7 @@ fn specs() -> Vec<Spec> {
                 Lit("-o"),
                 Out("cam.json"),
             ],
+            ..Spec::default()
         },
         Spec {
             command: "calibrate stereo",
@@ -243,6 +288,7 @@ fn specs() -> Vec<Spec> {
                 Lit("-o"),
                 Out("rig.json"),
             ],
+            ..Spec::default()
         },
         Spec {
             command: "track",
@@ -259,6 +305,7 @@ fn specs() -> Vec<Spec> {
                 Lit("-o"),
                 Out("track.json"),
             ],
+            ..Spec::default()
         },
         Spec {
             command: "track phantom",
@@ -276,6 +323,7 @@ fn specs() -> Vec<Spec> {
                 Lit("-o"),
                 Out("phantom.json"),
             ],
+            ..Spec::default()
         },
         Spec {
             command: "sequence merge",
@@ -291,6 +339,7 @@ fn specs() -> Vec<Spec> {
                 Lit("-o"),
                 Out("merged.mha"),
             ],
+            ..Spec::default()
         },
         Spec {
             command: "simulate",
@@ -304,8 +353,90 @@ fn specs() -> Vec<Spec> {
                 Lit("--max-frames"),
                 Lit("1"),
             ],
+            ..Spec::default()
         },
     ];
+    let rec = f.join("sim/wide/reconstruction");
+    let uscal = f.join("us-calibration.json");
+    v.push(Spec {
+        command: "reconstruct",
+        args: vec![
+            Lit("reconstruct"),
+            Lit("--sequence"),
+            In(Sequence, rec.join("us.mha")),
+            Lit("--track"),
+            In(Json, f.join("rtrack.json")),
+            Lit("--us-calibration"),
+            In(Json, uscal.clone()),
+            Lit("--sphere-radius"),
+            Lit("1.25"),
+            Lit("-o"),
+            Out("rec.json"),
+        ],
+        ..Spec::default()
+    });
+    v.push(Spec {
+        command: "overlay",
+        args: vec![
+            Lit("overlay"),
+            Lit("--rig"),
+            In(Json, f.join("rig.json")),
+            Lit("--marker"),
+            In(Toml, f.join("sim/probe.toml")),
+            Lit("--us-calibration"),
+            In(Json, uscal.clone()),
+            Lit("--left"),
+            png(rec.join("left_00.png")),
+            fixed(rec.join("left_01.png")),
+            fixed(rec.join("left_02.png")),
+            fixed(rec.join("left_03.png")),
+            Lit("--right"),
+            png(rec.join("right_00.png")),
+            fixed(rec.join("right_01.png")),
+            fixed(rec.join("right_02.png")),
+            fixed(rec.join("right_03.png")),
+            Lit("--ultrasound"),
+            In(Sequence, rec.join("us.mha")),
+            Lit("--out"),
+            Out("ov"),
+        ],
+        ..Spec::default()
+    });
+    v.push(Spec {
+        command: "serve",
+        args: vec![
+            Lit("serve"),
+            Lit("--track"),
+            In(Json, f.join("rtrack.json")),
+            Lit("--us-calibration"),
+            In(Json, uscal),
+            Lit("--sequence"),
+            In(Sequence, rec.join("us.mha")),
+            Lit("--port"),
+            Lit("0"),
+            Lit("--frames"),
+            Lit("1"),
+        ],
+        ..Spec::default()
+    });
+    // The study itself takes minutes: no good run, and only the variants that cannot be a valid study file (an
+    // empty or cut study file can be one, and would run the whole study).
+    let study = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/studies/split-b.toml");
+    v.push(Spec {
+        command: "experiment",
+        args: vec![
+            Lit("experiment"),
+            Lit("paper"),
+            Lit("--config"),
+            In(Toml, study),
+            Lit("--apparatus"),
+            In(Toml, f.join("sim/apparatus.toml")),
+            Lit("--out"),
+            Out("study"),
+        ],
+        good_run: false,
+        only: Some(&["missing", "garbage", "a number NaN", "output"]),
+    });
     if let Some(d) = data() {
         let fcal = d.join("plus-fcal-1.2");
         v.push(Spec {
@@ -325,6 +456,7 @@ fn specs() -> Vec<Spec> {
                 Lit("-o"),
                 Out("us.json"),
             ],
+            ..Spec::default()
         });
     }
     // "" placeholders (kept so that a spec reads like its command line) are dropped.
@@ -517,7 +649,10 @@ fn cases(spec: &Spec, n: &mut usize) -> Vec<Case> {
                     d1,
                 )];
                 // `simulate --out` and `detect --draw` create their folder: a missing parent is theirs to make.
-                if !matches!(spec.command, "simulate" | "detect") {
+                if !matches!(
+                    spec.command,
+                    "simulate" | "detect" | "overlay" | "experiment"
+                ) {
                     v.push((
                         format!("output `{name}` in a folder that does not exist"),
                         s(&missing).to_string(),
@@ -530,6 +665,12 @@ fn cases(spec: &Spec, n: &mut usize) -> Vec<Case> {
             Arg::Lit(_) => Vec::new(),
         };
         for (what, replacement, unchanged, dir) in variants {
+            if spec
+                .only
+                .is_some_and(|only| !only.iter().any(|o| what.contains(o)))
+            {
+                continue;
+            }
             let (args, outputs) = build(spec, &dir, Some((i, replacement)));
             out.push(Case {
                 command: spec.command,
@@ -581,22 +722,24 @@ fn every_command_refuses_every_bad_input_with_exit_2_one_line_and_nothing_writte
     let mut n = 0;
     let mut rows = 0;
     for spec in specs() {
-        // The good run first: the bad runs below must fail because of what was changed.
-        let dir = scratch(&format!("good-{}", spec.command.replace(' ', "-")));
-        let (args, outputs) = build(&spec, &dir, None);
-        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-        let o = lusar(&refs);
-        assert!(
-            o.status.success(),
-            "{}: the good run failed: {}",
-            spec.command,
-            stderr(&o)
-        );
-        assert!(
-            outputs.iter().all(|p| p.exists()),
-            "{}: outputs missing",
-            spec.command
-        );
+        if spec.good_run {
+            // The good run first: the bad runs below must fail because of what was changed.
+            let dir = scratch(&format!("good-{}", spec.command.replace(' ', "-")));
+            let (args, outputs) = build(&spec, &dir, None);
+            let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+            let o = lusar(&refs);
+            assert!(
+                o.status.success(),
+                "{}: the good run failed: {}",
+                spec.command,
+                stderr(&o)
+            );
+            assert!(
+                outputs.iter().all(|p| p.exists()),
+                "{}: outputs missing",
+                spec.command
+            );
+        }
         for case in cases(&spec, &mut n) {
             let refs: Vec<&str> = case.args.iter().map(String::as_str).collect();
             let o = lusar(&refs);

@@ -45,6 +45,8 @@ pub fn run_paper(args: &ExperimentArgs) -> Result<(), Failure> {
     }
     let files = ["tables.md", "results.json", "study.toml"];
     if let Some(dir) = &args.out {
+        // Before the study runs (minutes): a `--out` that is a file, or under one, is refused now.
+        crate::io::check_folder_to_create(dir).bad_input()?;
         for f in files.iter().chain(&plots::FILE_NAMES) {
             let p = dir.join(f);
             if p.exists() && !args.force {

@@ -203,9 +203,7 @@ pub fn run(args: &OverlayArgs) -> Result<(), Failure> {
         covariance_px: Matrix2::zeros(),
         elevation_sd_mm: 0.0,
     };
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", args.out.display()))
-        .bad_input()?;
+    outputs.create_folder(&args.out).bad_input()?;
     let mut frames = Vec::with_capacity(n);
     let (mut track_ms, mut overlay_ms) = (Vec::new(), Vec::new());
     let mut tracked_count = 0usize;
