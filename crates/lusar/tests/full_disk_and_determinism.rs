@@ -93,7 +93,7 @@ fn a_full_disk_is_a_clear_error_and_leaves_the_folder_as_it_was() {
         "--only",
         "board",
         "--max-frames",
-        "2",
+        "4",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let board = lab.join("wide/board");
@@ -113,6 +113,50 @@ fn a_full_disk_is_a_clear_error_and_leaves_the_folder_as_it_was() {
         files_under(d),
         before,
         "detect --draw left files on the full disk: {e}"
+    );
+
+    // calibrate camera and stereo with a report: the calibration fits, the report's PNGs do not.
+    let lefts: Vec<String> = (0..4)
+        .map(|i| s(&board.join(format!("left_0{i}.png"))).to_string())
+        .collect();
+    let rights: Vec<String> = (0..4)
+        .map(|i| s(&board.join(format!("right_0{i}.png"))).to_string())
+        .collect();
+    let (cal, rep) = (d.join("cal.json"), d.join("report"));
+    let mut args = vec!["calibrate", "camera", "--board", "7x9", "--square", "5"];
+    args.extend(lefts.iter().map(String::as_str));
+    args.extend(["-o", s(&cal), "--report", s(&rep)]);
+    let o = lusar(&args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("No space left on device"), "{e}");
+    assert_eq!(
+        files_under(d),
+        before,
+        "calibrate camera --report left files on the full disk: {e}"
+    );
+    let mut args = vec![
+        "calibrate",
+        "stereo",
+        "--board",
+        "7x9",
+        "--square",
+        "5",
+        "--left",
+    ];
+    args.extend(lefts.iter().map(String::as_str));
+    args.push("--right");
+    args.extend(rights.iter().map(String::as_str));
+    let rig = d.join("rig.json");
+    args.extend(["-o", s(&rig), "--report", s(&rep)]);
+    let o = lusar(&args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("No space left on device"), "{e}");
+    assert_eq!(
+        files_under(d),
+        before,
+        "calibrate stereo --report left files on the full disk: {e}"
     );
     assert_eq!(
         std::fs::read_to_string(d.join("user.txt")).unwrap(),

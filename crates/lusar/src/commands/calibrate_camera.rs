@@ -341,6 +341,7 @@ pub fn run_camera(args: &CameraCalibrationArgs) -> Result<(), Failure> {
             .report_data("camera", &views, Some(spec))
             .map_err(|e| anyhow::Error::from(e).context("report"))
             .job_failed()?;
+        outputs.create_folder(dir).bad_input()?;
         for p in write_report(dir, &data, common.out.force)
             .map_err(anyhow::Error::from)
             .bad_input()?
@@ -580,6 +581,7 @@ pub fn run_stereo(args: &StereoCalibrationArgs) -> Result<(), Failure> {
             .map_err(|e| anyhow::Error::from(e).context("report"))
             .job_failed()?;
         for (data, sub) in [(l, "left"), (r, "right")] {
+            outputs.create_folder(&dir.join(sub)).bad_input()?;
             for p in write_report(dir.join(sub), &data, common.out.force)
                 .map_err(anyhow::Error::from)
                 .bad_input()?

@@ -89,9 +89,7 @@ fn write_diagnostics(
     let (config, Some(phantom)) = segmentation else {
         return Ok(0);
     };
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))
-        .bad_input()?;
+    outputs.create_folder(dir).bad_input()?;
     let mut segmenter = Segmenter::with_config(config.clone(), phantom).job_failed()?;
     let mut n = 0;
     for (index, reason) in &observations.skipped {
