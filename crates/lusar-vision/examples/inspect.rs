@@ -27,6 +27,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         map.max_response,
         cands.len()
     );
+    // The coarser levels (the detector's pyramid): the same stages on 2x2, 4x4 and 8x8 means.
+    let mut level = img.clone();
+    for scale in [2usize, 4, 8] {
+        let Some(next) = level.half() else { break };
+        level = next;
+        let map = saddle::ResponseMap::compute_level(&level, scale);
+        let noise = saddle::noise_level(&level);
+        let mc = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
+        let cands = saddle::find_saddles(&map, cfg.relative_threshold, mc);
+        let links = grid::link(&map, &cands, cfg.max_square_px);
+        let degrees: Vec<usize> = (0..5)
+            .map(|d| links.neighbours.iter().filter(|n| n.len() == d).count())
+            .collect();
+        println!(
+            "level 1/{scale}: max response {:.0}, min contrast {mc:.1}, {} candidates, link degrees 0..4: {degrees:?}",
+            map.max_response,
+            cands.len()
+        );
+    }
     match lusar_vision::find_grid(&img, &cfg, board.cols, board.rows)? {
         None => println!("no grid"),
         Some(f) => {

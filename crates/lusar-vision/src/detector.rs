@@ -536,8 +536,9 @@ fn confirm_predicted(
         })?;
     let spacing = g.local_spacing(neighbour.0)?;
     let (ai, aj) = axes_at(g, neighbour.0)?;
-    // A small window locks onto the nearest saddle; the final pass uses the full one.
-    let half = half_window(cfg, spacing).min(CONFIRM_HALF_WINDOW_PX);
+    // A small window locks onto the nearest saddle; the final pass uses the full one. On a coarser level the
+    // window grows with the level's scale: the corners found there are as soft, in full-resolution pixels.
+    let half = half_window(cfg, spacing).min(CONFIRM_HALF_WINDOW_PX * map.scale as f64);
     let r = refine::refine(image, pred[0], pred[1], half, cfg.refine)?;
     let p = [r.x, r.y];
     if len2d(p[0] - pred[0], p[1] - pred[1]) > PREDICTION_RADIUS_FRACTION * spacing {
