@@ -534,7 +534,8 @@ pub struct CameraCalibrationArgs {
         conflicts_with = "points"
     )]
     pub images: Vec<PathBuf>,
-    /// Corners found elsewhere: a point file (.json or .csv, docs/formats.md) instead of images.
+    /// Corners found elsewhere: a point file (.json or .csv, docs/formats.md), or a folder of OpenCV-style `x y` text
+    /// files (one view per file, with --board and --square), instead of images.
     #[arg(long, value_name = "FILE")]
     pub points: Option<PathBuf>,
     /// Image size WxH (with --points when the file does not give it).
@@ -554,7 +555,9 @@ pub struct StereoCalibrationArgs {
     /// Right images, paired with --left in order.
     #[arg(long, value_name = "IMAGES", num_args = 1.., required_unless_present = "right_points")]
     pub right: Vec<PathBuf>,
-    /// Left corners from a point file instead of images (views paired with --right-points by name order).
+    /// Left corners from a point file, or a folder of OpenCV-style `x y` files (with --board and --square), instead
+    /// of images. Views pair with --right-points by name: names that differ only by `left`/`right` (`left-1095`,
+    /// `right-1095`) are one stereo view; views without a partner are left out, with a note.
     #[arg(
         long,
         value_name = "FILE",
@@ -562,7 +565,7 @@ pub struct StereoCalibrationArgs {
         conflicts_with = "left"
     )]
     pub left_points: Option<PathBuf>,
-    /// Right corners from a point file.
+    /// Right corners from a point file or a folder of OpenCV-style `x y` files.
     #[arg(
         long,
         value_name = "FILE",

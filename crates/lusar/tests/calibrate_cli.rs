@@ -258,3 +258,110 @@ fn stereo_refuses_unpaired_images_and_unknown_formats() {
     args.extend(l.iter().map(String::as_str));
     assert_one_line_error(&lusar(&args), 2, "extension");
 }
+
+/// OpenCV's own corners of its stereo sample, as its tools store them (one `x y` text file per view), renamed the way
+/// scope recordings name frames (`left-1001.txt`, `right-1001.txt`); `skip` right views left out.
+fn opencv_corner_folders(tag: &str, skip: &[&str]) -> Option<(PathBuf, PathBuf)> {
+    let first =
+        lusar_testdata::data_file("opencv-stereo/opencv-4.10-reference/corners_left/left01.txt")?;
+    let reference = first.parent()?.parent()?.to_path_buf();
+    let d = tmpdir(tag);
+    let (l, r) = (d.join("L"), d.join("R"));
+    std::fs::create_dir_all(&l).unwrap();
+    std::fs::create_dir_all(&r).unwrap();
+    for (side, out) in [("left", &l), ("right", &r)] {
+        for e in std::fs::read_dir(reference.join(format!("corners_{side}"))).unwrap() {
+            let p = e.unwrap().path();
+            let number = p
+                .file_stem()
+                .unwrap()
+                .to_str()
+                .unwrap()
+                .trim_start_matches(side)
+                .to_string();
+            if side == "right" && skip.contains(&number.as_str()) {
+                continue;
+            }
+            std::fs::copy(&p, out.join(format!("{side}-10{number}.txt"))).unwrap();
+        }
+    }
+    Some((l, r))
+}
+
+#[test]
+fn folders_of_opencv_text_files_calibrate_and_pair_views_by_frame_number() {
+    let Some((l, r)) = opencv_corner_folders("txt-all", &[]) else {
+        println!("SKIP: OpenCV's reference corners (set LUSAR_DATA)");
+        return;
+    };
+    let run = |l: &Path, r: &Path| {
+        lusar(&[
+            "calibrate",
+            "stereo",
+            "--left-points",
+            l.to_str().unwrap(),
+            "--right-points",
+            r.to_str().unwrap(),
+            "--board",
+            "9x6",
+            "--square",
+            "1",
+            "--image-size",
+            "640x480",
+        ])
+    };
+    let all = run(&l, &r);
+    let out = String::from_utf8_lossy(&all.stdout).to_string();
+    assert!(all.status.success(), "{}", stderr(&all));
+    assert!(out.contains("13 of 13 pairs"), "{out}");
+    // OpenCV 4.10's stereoCalibrate on the same corners gives T = [-3.32812, 0.03736, 0.01481] squares with the
+    // intrinsics fixed; lusar's free joint fit lands within a hundredth of a square in x.
+    let t_line = out
+        .lines()
+        .find(|l| l.starts_with("right_from_left: T"))
+        .unwrap();
+    let tx: f64 = t_line
+        .split('[')
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((tx + 3.328).abs() < 0.01, "{t_line}");
+    // One right view missing: its left view is left out, by name, and the rest still pair frame by frame.
+    let (l, r) = opencv_corner_folders("txt-missing", &["05"]).unwrap();
+    let some = run(&l, &r);
+    let e = stderr(&some);
+    assert!(some.status.success(), "{e}");
+    assert!(String::from_utf8_lossy(&some.stdout).contains("12 of 12 pairs"));
+    assert!(e.contains("left out: left-1005"), "{e}");
+    // Mono from a folder, and the board it needs.
+    let mono = lusar(&[
+        "calibrate",
+        "camera",
+        "--points",
+        l.to_str().unwrap(),
+        "--board",
+        "9x6",
+        "--image-size",
+        "640x480",
+    ]);
+    assert!(mono.status.success(), "{}", stderr(&mono));
+    assert!(String::from_utf8_lossy(&mono.stdout).contains("13 of 13 views"));
+    let no_board = lusar(&[
+        "calibrate",
+        "camera",
+        "--points",
+        l.to_str().unwrap(),
+        "--image-size",
+        "640x480",
+    ]);
+    assert_eq!(no_board.status.code(), Some(2));
+    assert!(
+        stderr(&no_board).contains("needs --board"),
+        "{}",
+        stderr(&no_board)
+    );
+}

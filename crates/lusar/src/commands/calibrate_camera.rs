@@ -11,6 +11,8 @@ use lusar_camera::calibration::{
 };
 use lusar_camera::formats::CalibrationFormat;
 use lusar_camera::formats::points::PointViews;
+
+use super::point_input::{pair_by_name, read_points};
 use lusar_camera::report::{report_file_names, write_report};
 use lusar_camera::{
     CalibratedCamera, CalibratedRig, CameraError, CameraModel, Rectification, RectifyScaling,
@@ -70,22 +72,21 @@ fn board_of(common: &BoardCalibrationArgs) -> Result<lusar_vision::BoardSpec, Fa
         .bad_input()
 }
 
-fn read_points(path: &Path) -> Result<PointViews, Failure> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
-    let read = match ext.as_str() {
-        "csv" => PointViews::read_csv(path),
-        "json" => PointViews::read_json(path),
-        _ => {
-            return Err(Failure::BadInput(anyhow!(
-                "{}: a point file must be .json or .csv",
-                path.display()
-            )));
-        }
-    };
-    read.map_err(anyhow::Error::from).bad_input()
+/// The board with its square size, for point files that give only pixels; `None` without `--board`.
+fn points_board(common: &BoardCalibrationArgs) -> Result<Option<lusar_vision::BoardSpec>, Failure> {
+    if common.board.is_none() {
+        return Ok(None);
+    }
+    let board = board_of(common)?;
+    Ok(Some(lusar_vision::BoardSpec {
+        square_size: common.square,
+        ..board
+    }))
+}
+
+/// The `--image-size` given, parsed (`None` without it).
+fn given_size(given: Option<&str>) -> Result<Option<(u32, u32)>, Failure> {
+    given.map(parse_image_size).transpose().bad_input()
 }
 
 fn image_size_of(
@@ -290,7 +291,11 @@ type MonoInput = (Vec<CalibrationView>, (u32, u32), usize);
 
 fn camera_views(args: &CameraCalibrationArgs) -> Result<MonoInput, Failure> {
     if let Some(points) = &args.points {
-        let file = read_points(points)?;
+        let file = read_points(
+            points,
+            points_board(&args.common)?,
+            given_size(args.image_size.as_deref())?,
+        )?;
         let size = image_size_of(&file, args.image_size.as_deref(), points)?;
         let views = views_from_points(&file);
         let n = views.len();
@@ -494,8 +499,14 @@ type StereoInput = (
 
 fn stereo_views(args: &StereoCalibrationArgs) -> Result<StereoInput, Failure> {
     if let (Some(lp), Some(rp)) = (&args.left_points, &args.right_points) {
-        let (lf, rf) = (read_points(lp)?, read_points(rp)?);
+        let board = points_board(&args.common)?;
+        let size = given_size(args.image_size.as_deref())?;
+        let (lf, rf) = (read_points(lp, board, size)?, read_points(rp, board, size)?);
         let size = image_size_of(&lf, args.image_size.as_deref(), lp)?;
+        let (lf, rf, note) = pair_by_name(lf, rf)?;
+        if !note.is_empty() {
+            eprintln!("note: {note}");
+        }
         let (l, r) = (views_from_points(&lf), views_from_points(&rf));
         let n = l.len();
         return Ok((l, r, size, n));

@@ -5,6 +5,7 @@ mod calibrate_ultrasound;
 mod detect;
 mod experiment;
 mod overlay;
+mod point_input;
 mod reconstruct;
 mod register;
 mod sequence;
