@@ -49,6 +49,7 @@ pub mod error;
 pub mod grid;
 pub mod identify;
 pub mod image;
+pub mod pixel_aspect;
 pub mod refine;
 pub mod saddle;
 mod scratch;
@@ -62,6 +63,7 @@ pub use detector::{
 };
 pub use error::{Result, VisionError};
 pub use image::{GreyImage, Roi};
+pub use pixel_aspect::{AspectDetector, pixel_aspect_for};
 pub use refine::RefineMethod;
 pub use strip::{
     StripConfig, StripDetection, StripPoint, StripSpec, detect_strip, detect_strip_in,

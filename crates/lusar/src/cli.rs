@@ -413,6 +413,12 @@ pub struct DetectArgs {
     /// Write each image with its detections drawn into DIR (as <name>.detected.png).
     #[arg(long, value_name = "DIR")]
     pub draw: Option<PathBuf>,
+    /// A pixel's height over its width: 2 for one field of an interlaced frame (1920x540 stored for 1920x1080),
+    /// detected with square pixels and reported in the field's own pixels. Default: 2 for images at least 2.5 times
+    /// as wide as high (said so), else 1.
+    #[arg(long, value_name = "H/W")]
+    pub pixel_aspect: Option<f64>,
+
     /// Overwrite drawn images that exist.
     #[arg(long)]
     pub force: bool,
@@ -482,6 +488,12 @@ pub struct BoardCalibrationArgs {
     /// Inner-corner counts COLSxROWS (OpenCV's patternSize, e.g. 9x6). Needed with images.
     #[arg(long, value_name = "COLSxROWS")]
     pub board: Option<String>,
+    /// A pixel's height over its width: 2 for one field of an interlaced frame (1920x540 stored for 1920x1080),
+    /// detected with square pixels and reported in the field's own pixels. Default: 2 for images at least 2.5 times
+    /// as wide as high (said so), else 1.
+    #[arg(long, value_name = "H/W")]
+    pub pixel_aspect: Option<f64>,
+
     /// Side of one square (mm, or any unit: the extrinsics come out in it).
     #[arg(
         long,

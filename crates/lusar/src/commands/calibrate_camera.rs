@@ -23,6 +23,7 @@ use lusar_vision::calibration_views::{
     ImageDetection, detect_in_image, mono_views, stereo_views as pair_views, view_name,
 };
 use lusar_vision::detector::CheckerboardDetector;
+use lusar_vision::pixel_aspect::{AspectDetector, pixel_aspect_for};
 use serde::Serialize;
 
 use crate::cli::{BoardCalibrationArgs, CameraCalibrationArgs, StereoCalibrationArgs};
@@ -43,14 +44,33 @@ fn progress(len: usize, what: &str) -> ProgressBar {
 }
 
 /// Detects the board in one image (complete or partial boards are both kept).
+/// Detects the board in one image; `aspect` is `--pixel-aspect` (see `lusar_vision::pixel_aspect`). Says once per
+/// run when an image's shape made it a field of an interlaced frame.
 fn detect(
     path: &Path,
     board: &lusar_vision::BoardSpec,
     square: f64,
+    aspect: Option<f64>,
 ) -> Result<ImageDetection, Failure> {
-    detect_in_image(path, board, square, &CheckerboardDetector::default())
+    let detector = AspectDetector {
+        inner: CheckerboardDetector::default(),
+        aspect,
+    };
+    let d = detect_in_image(path, board, square, &detector)
         .map_err(anyhow::Error::from)
-        .bad_input()
+        .bad_input()?;
+    static SAID: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    let (a, guessed) = pixel_aspect_for(d.size.0, d.size.1, aspect);
+    if guessed && !SAID.swap(true, std::sync::atomic::Ordering::Relaxed) {
+        eprintln!(
+            "note: {} is {}x{}, taken as one field of an interlaced frame (pixel aspect {a}; corners in the field's \
+             pixels); --pixel-aspect 1 to not",
+            path.display(),
+            d.size.0,
+            d.size.1
+        );
+    }
+    Ok(d)
 }
 
 fn board_of(common: &BoardCalibrationArgs) -> Result<lusar_vision::BoardSpec, Failure> {
@@ -65,6 +85,11 @@ fn board_of(common: &BoardCalibrationArgs) -> Result<lusar_vision::BoardSpec, Fa
             "--square must be a positive length, got {}",
             common.square
         )));
+    }
+    if let Some(a) = common.pixel_aspect {
+        lusar_vision::pixel_aspect::check_pixel_aspect(a)
+            .map_err(|e| anyhow!("--pixel-aspect {a}: {e}"))
+            .bad_input()?;
     }
     let (cols, rows) = (c as u32, r as u32);
     lusar_vision::BoardSpec::new(cols, rows)
@@ -305,7 +330,7 @@ fn camera_views(args: &CameraCalibrationArgs) -> Result<MonoInput, Failure> {
     let bar = progress(args.images.len(), "detecting");
     let mut detections = Vec::with_capacity(args.images.len());
     for path in &args.images {
-        let d = detect(path, &board, args.common.square)?;
+        let d = detect(path, &board, args.common.square, args.common.pixel_aspect)?;
         bar.inc(1);
         detections.push(d);
     }
@@ -522,8 +547,18 @@ fn stereo_views(args: &StereoCalibrationArgs) -> Result<StereoInput, Failure> {
     let bar = progress(args.left.len(), "detecting");
     let (mut left, mut right) = (Vec::new(), Vec::new());
     for (lp, rp) in args.left.iter().zip(&args.right) {
-        left.push(detect(lp, &board, args.common.square)?);
-        right.push(detect(rp, &board, args.common.square)?);
+        left.push(detect(
+            lp,
+            &board,
+            args.common.square,
+            args.common.pixel_aspect,
+        )?);
+        right.push(detect(
+            rp,
+            &board,
+            args.common.square,
+            args.common.pixel_aspect,
+        )?);
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -2,8 +2,9 @@
 
 use std::path::Path;
 
-use lusar_vision::detector::{DetectorConfig, detect_board};
+use lusar_vision::detector::{BoardDetector, CheckerboardDetector};
 use lusar_vision::draw::draw_detection;
+use lusar_vision::pixel_aspect::{AspectDetector, check_pixel_aspect, pixel_aspect_for};
 use lusar_vision::{BoardSpec, GreyImage};
 use serde::Serialize;
 
@@ -59,13 +60,34 @@ pub fn run(args: &DetectArgs) -> Result<(), Failure> {
         }
         outputs.create_folder(dir).bad_input()?;
     }
-    let config = DetectorConfig::default();
+    if let Some(a) = args.pixel_aspect {
+        check_pixel_aspect(a)
+            .map_err(|e| anyhow::anyhow!("--pixel-aspect {a}: {e}"))
+            .bad_input()?;
+    }
+    let detector = AspectDetector {
+        inner: CheckerboardDetector::default(),
+        aspect: args.pixel_aspect,
+    };
     let mut found_any = 0;
+    let mut said_field = false;
     for path in &args.images {
         let image = GreyImage::load(path)
             .map_err(anyhow::Error::new)
             .bad_input()?;
-        let detection = detect_board(&image, &spec, &config)
+        let (aspect, guessed) = pixel_aspect_for(image.width(), image.height(), args.pixel_aspect);
+        if guessed && !said_field {
+            eprintln!(
+                "note: {} is {}x{}, taken as one field of an interlaced frame (pixel aspect {aspect}; corners in \
+                 the field's pixels); --pixel-aspect 1 to not",
+                path.display(),
+                image.width(),
+                image.height()
+            );
+            said_field = true;
+        }
+        let detection = detector
+            .detect(&image, &spec)
             .map_err(|e| anyhow::Error::new(e).context(path.display().to_string()))
             .bad_input()?;
         let out = ImageOut {
