@@ -241,3 +241,22 @@ fn ros_camera_info_round_trip() {
     }
     let _ = CalibratedCamera::from_model(model(1.0));
 }
+
+/// Found by `lusar-fuzz` (target opencv-yaml): a distortion matrix claiming 2^63 rows overflowed `rows * cols` and
+/// panicked; it is refused with the key and line named.
+#[test]
+fn ros_camera_info_with_an_overflowing_matrix_size_is_refused_not_a_panic() {
+    let text = RosCameraInfo::mono("left", &model(530.0))
+        .to_yaml_string()
+        .unwrap();
+    let lying = text.replacen(
+        "rows: 1\n  cols: 5",
+        "rows: 9223372036854775808\n  cols: 5",
+        1,
+    );
+    assert_ne!(lying, text, "the distortion matrix's size is in the text");
+    let e = RosCameraInfo::from_yaml_str(&lying, "l.yaml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("distortion_coefficients"), "{e}");
+}

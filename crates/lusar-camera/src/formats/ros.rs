@@ -246,7 +246,9 @@ impl RosCameraInfo {
         let d = &dm.value.data;
         let line = dm.referenced.line();
         let dist = match d.len() {
-            5 if dm.value.rows * dm.value.cols == 5 && d.iter().all(|x| x.is_finite()) => {
+            5 if dm.value.rows.checked_mul(dm.value.cols) == Some(5)
+                && d.iter().all(|x| x.is_finite()) =>
+            {
                 Distortion::from_array([d[0], d[1], d[2], d[3], d[4]])
             }
             n => {
