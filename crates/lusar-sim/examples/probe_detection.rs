@@ -1,14 +1,14 @@
 //! How completely the marker is detected on the virtual lab's probe views: per frame, the points found by
 //! `detect_marker` (both faces, both images) and by one `detect_strip` per face on the whole image, against the
-//! points the truth marks visible.
+//! points the truth marks visible, and whether each pose method tracks the frame from them (`[TT]`: both).
 //!
 //! `cargo run -p lusar-sim --example probe_detection -- [RIG] [KIND] [SEED] [OUT_DIR]`
 //! (defaults: narrow-100 reconstruction 100; with OUT_DIR the left/right PNGs are written there).
 
 use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, RigRays};
-use lusar_tracking::Side;
 use lusar_tracking::detect::{DetectConfig, detect_marker, strip_spec};
+use lusar_tracking::{PoseConfig, PoseMethod, PoseOutcome, Side, estimate_pose};
 use lusar_vision::{GreyImage, StripConfig, detect_strip};
 
 /// A detected point farther than this from its true pixel is a wrong id (as the tests).
@@ -36,6 +36,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let rays = RigRays::new(&plan.cams)?;
     let rig = plan.cams.stereo_rig()?;
     let (mut found, mut visible, mut wrong) = (0usize, 0usize, 0usize);
+    // Frames tracked by each pose method (triangulate + register, stereo reprojection).
+    let mut tracked = [0usize; 2];
     for i in 0..Lab::frame_count(&plan) {
         let f = lab.render_frame(&plan, &rays, i)?;
         let grey = |g: &lusar_sim::GreyFrame| {
@@ -70,8 +72,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
         }
+        let mut status = String::new();
+        for (k, method) in [
+            PoseMethod::TriangulateRegister,
+            PoseMethod::StereoReprojection,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let config = PoseConfig {
+                method,
+                ..PoseConfig::default()
+            };
+            match estimate_pose(&rig, &lab.models.marker, &obs, &config)? {
+                PoseOutcome::Tracked(_) => {
+                    tracked[k] += 1;
+                    status += "T";
+                }
+                PoseOutcome::NotTracked(_) => status += "-",
+            }
+        }
         let mut line = format!(
-            "frame {i:2}: marker L {:2} R {:2} stereo {:2} (symmetric dropped {}, worst {:.2} px id {}) | strips:",
+            "frame {i:2} [{status}]: marker L {:2} R {:2} stereo {:2} (symmetric dropped {}, worst {:.2} px id {}) | strips:",
             obs.num_on(Side::Left),
             obs.num_on(Side::Right),
             obs.num_stereo(),
@@ -105,8 +127,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     println!(
-        "{rig_name} seed {seed}: detect_marker found {found} of {visible} visible points ({:.0} %), {wrong} more than {WRONG_ID_PX} px from their truth",
-        100.0 * found as f64 / visible.max(1) as f64
+        "{rig_name} seed {seed}: detect_marker found {found} of {visible} visible points ({:.0} %), {wrong} more than {WRONG_ID_PX} px from their truth; frames tracked {} (triangulate + register), {} (stereo reprojection) of {}",
+        100.0 * found as f64 / visible.max(1) as f64,
+        tracked[0],
+        tracked[1],
+        Lab::frame_count(&plan)
     );
     Ok(())
 }

@@ -27,10 +27,11 @@ const DEFAULT_SEEDS: u64 = 6;
 const MIN_GAIN: f64 = 1.5;
 /// The issue's figure: the optimal method's RMS error within 20 % of the Cramér-Rao bound.
 const MAX_RMS_OVER_CRB: f64 = 1.2;
-/// Fewest frames with a pose from both methods, as a fraction of the rendered frames: a floor under the 0.80
-/// (105 of 132) measured with seeds 100..106 (the misses are frames where the strip detector misses the
-/// foreshortened or dim 7x2 in both images, so the symmetric 6x2 cannot be oriented, see docs/tracking.md).
-const MIN_TRACKED: f64 = 0.75;
+/// Fewest frames with a pose from both methods, as a fraction of the rendered frames: issue 14's figure. Measured
+/// 132 of 132 with seeds 100..106 (105 before every candidate saddle row was tried and the 6x2 could be oriented
+/// from the 7x2's inner row or its squares in the image, `lusar_tracking`'s `symmetry`; the misses were frames
+/// whose foreshortened or dim 7x2 was not identified in either image).
+const MIN_TRACKED: f64 = 0.98;
 /// A detected point farther than this from its true pixel is a wrong id.
 const WRONG_ID_PX: f64 = 2.0;
 
@@ -295,9 +296,9 @@ fn optimal_method_on_rendered_narrow_rig_images() {
     );
 }
 
-/// The issue's second figure on the renders. **Fails** (measured 2.57 / 2.68 with 6 seeds): the renders' corner
-/// errors are not the independent noise the bound assumes. The inner saddles of a frame share a mean offset of
-/// 0.055 px per axis (RMS over frames; independent errors of their size would share ~0.018 px), so the pose error
+/// The issue's second figure on the renders. **Fails** (measured 2.71 / 2.81 with 6 seeds, 132 frames): the renders'
+/// corner errors are not the independent noise the bound assumes. The inner saddles of a frame share a mean offset
+/// of 0.029 px per axis (RMS over frames; independent errors of their size would share ~0.018 px), so the pose error
 /// does not fall with the number of points as the bound does. On independent corner noise the optimal method sits
 /// at 1.005x the bound (`lusar-tracking`'s `tests/accuracy.rs`). Kept so that the gap stays visible:
 /// `cargo test -p lusar-sim --test tracking_accuracy -- --ignored --nocapture`.

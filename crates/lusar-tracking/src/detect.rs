@@ -15,10 +15,7 @@
 //!   the whole image, so a wrong prediction costs time, never an id.
 //!
 //! - A 180°-symmetric face (the 6x2: `squares_long + squares_short` even) is identified by `lusar_vision::strip`
-//!   only up to a half turn (its vertex 0 is the one nearer the image's top-left corner, a convention). Its
-//!   orientation is decided from the marker itself: the asymmetric face with the most points (either image) gives a
-//!   single-camera pose (homography), which predicts the symmetric face's vertices under both labellings; the one
-//!   `SYMMETRY_MARGIN` times closer wins, otherwise (or with no asymmetric face in view) the face is dropped.
+//!   only up to a half turn; `crate::symmetry` decides its orientation from the rest of the marker.
 //!
 //! ## Limits (from `lusar_vision::strip`)
 //! A partial view of one strip's end can be taken for the other strip when that one is not in view; the ROI check
@@ -34,13 +31,8 @@ use nalgebra::{Isometry3, Point2, Vector3};
 use crate::error::{Result, TrackingError};
 use crate::observation::{MarkerObservations, Side};
 use crate::planar_pose::homography;
+use crate::symmetry::{self, half_turn, is_symmetric};
 
-/// Identified points of one image: (marker id, pixel).
-type IdPixels = Vec<(u32, Point2<f64>)>;
-
-/// A symmetric face's labelling (or its half turn) is accepted when its RMS distance to the reference prediction
-/// is this many times smaller than the other's.
-pub(crate) const SYMMETRY_MARGIN: f64 = 3.0;
 /// Smallest ROI side (px): `lusar_vision::strip` searches images under 64 px at full resolution only, which misses
 /// larger squares' corners; a little more leaves room for its borders.
 pub(crate) const MIN_ROI_SIDE_PX: f64 = 80.0;
@@ -432,7 +424,7 @@ fn detect_image(
             report.roi_searches += 1;
             if let Some(det) = detect_strip(&sub, &spec, &strip_config)? {
                 let pts = to_points(&det, face, f64::from(roi.x0), f64::from(roi.y0));
-                // A symmetric face's labelling is decided later (`resolve_symmetric`), so either turn agrees.
+                // A symmetric face's labelling is decided later (`symmetry::resolve_symmetric`), so either turn agrees.
                 let turned: Vec<(u32, Point2<f64>)> = pts
                     .iter()
                     .map(|(id, q)| (face.id_offset + half_turn(face, id - face.id_offset), *q))
@@ -473,118 +465,6 @@ fn detect_image(
     Ok(out)
 }
 
-/// Whether a face's pattern is unchanged by a half turn (`squares_long + squares_short` even): its detected ids
-/// are then known only up to that turn.
-pub(crate) fn is_symmetric(face: &MarkerFace) -> bool {
-    (face.squares_long + face.squares_short).is_multiple_of(2)
-}
-
-/// The local id of vertex `(c, r)` after a half turn: `(L − c, S − r)`.
-fn half_turn(face: &MarkerFace, local: u32) -> u32 {
-    let cols = face.vertex_cols();
-    let (c, r) = (local % cols, local / cols);
-    (face.squares_short - r) * cols + (face.squares_long - c)
-}
-
-/// Decides the orientation of every detected 180°-symmetric face (see the module documentation): a reference pose
-/// from the asymmetric face with the most points (in either image, its homography) predicts the symmetric face's
-/// vertices; the detected labelling is kept, turned, or (when neither is [`SYMMETRY_MARGIN`] times closer than the
-/// other, or there is no reference) dropped.
-fn resolve_symmetric(
-    rig: &StereoRig,
-    marker: &ProbeMarker,
-    left: Vec<(u32, Point2<f64>)>,
-    right: Vec<(u32, Point2<f64>)>,
-    report: &mut SearchReport,
-) -> (IdPixels, IdPixels) {
-    let face_of = |id: u32| marker.faces.iter().position(|f| f.local_id(id).is_some());
-    if !marker.faces.iter().any(is_symmetric) {
-        return (left, right);
-    }
-    // Reference pose (left-camera frame).
-    let mut best: Option<(usize, Isometry3<f64>)> = None;
-    for (side, pts) in [(Side::Left, &left), (Side::Right, &right)] {
-        let camera = match side {
-            Side::Left => &rig.left,
-            Side::Right => &rig.right,
-        };
-        for (fi, face) in marker.faces.iter().enumerate() {
-            if is_symmetric(face) {
-                continue;
-            }
-            let (mut f, mut px) = (Vec::new(), Vec::new());
-            for (id, q) in pts.iter() {
-                if let Some(p) = face.local_id(*id).and_then(|l| face.face_point(l)) {
-                    f.push(p);
-                    px.push(*q);
-                }
-            }
-            if best.as_ref().is_some_and(|b| b.0 >= f.len()) {
-                continue;
-            }
-            if let Some(c_from_face) = crate::planar_pose::planar_pose(camera, &f, &px) {
-                let c_from_probe = c_from_face * marker.faces[fi].probe_from_face.inverse();
-                let left_from_probe = match side {
-                    Side::Left => c_from_probe,
-                    Side::Right => rig.right_from_left.inverse() * c_from_probe,
-                };
-                best = Some((f.len(), left_from_probe));
-            }
-        }
-    }
-    let reference = best.map(|b| b.1);
-    let mut resolve =
-        |pts: Vec<(u32, Point2<f64>)>, camera: &CameraModel, c_from_left: Isometry3<f64>| {
-            let mut out = Vec::new();
-            for (fi, face) in marker.faces.iter().enumerate() {
-                let mine: Vec<(u32, Point2<f64>)> = pts
-                    .iter()
-                    .copied()
-                    .filter(|(id, _)| face_of(*id) == Some(fi))
-                    .collect();
-                if mine.is_empty() {
-                    continue;
-                }
-                if !is_symmetric(face) {
-                    out.extend(mine);
-                    continue;
-                }
-                let Some(reference) = reference else {
-                    report.symmetric_dropped += 1;
-                    continue;
-                };
-                let pose = c_from_left * reference;
-                let err = |turn: bool| -> f64 {
-                    let mut s = 0.0;
-                    for (id, q) in &mine {
-                        let local = face.local_id(*id).unwrap_or(0);
-                        let local = if turn { half_turn(face, local) } else { local };
-                        match face.probe_point(local).map(|p| camera.project(&(pose * p))) {
-                            Some(Ok(pr)) => s += (pr - q).norm_squared(),
-                            _ => return f64::INFINITY,
-                        }
-                    }
-                    s
-                };
-                let (keep, turn) = (err(false), err(true));
-                if keep * SYMMETRY_MARGIN * SYMMETRY_MARGIN < turn {
-                    out.extend(mine);
-                } else if turn * SYMMETRY_MARGIN * SYMMETRY_MARGIN < keep {
-                    out.extend(mine.into_iter().map(|(id, q)| {
-                        let local = face.local_id(id).unwrap_or(0);
-                        (face.id_offset + half_turn(face, local), q)
-                    }));
-                } else {
-                    report.symmetric_dropped += 1;
-                }
-            }
-            out
-        };
-    let l = resolve(left, &rig.left, Isometry3::identity());
-    let r = resolve(right, &rig.right, rig.right_from_left);
-    (l, r)
-}
-
 /// Detects the marker's faces in a stereo pair (see the module documentation). `prediction` is a predicted
 /// `camera_from_probe` (left camera) whose ROIs are searched first.
 pub fn detect_marker(
@@ -613,7 +493,7 @@ pub fn detect_marker(
         config,
         &mut report,
     )?;
-    let (l, r) = resolve_symmetric(rig, marker, l, r, &mut report);
+    let (l, r) = symmetry::resolve_symmetric(rig, marker, [left, right], l, r, &mut report);
     let mut obs = MarkerObservations::new();
     for (side, pts) in [(Side::Left, l), (Side::Right, r)] {
         for (id, q) in pts {

@@ -56,6 +56,7 @@ pub mod pose;
 mod record_file;
 pub mod rig;
 pub mod stereo_reprojection;
+mod symmetry;
 pub mod tracked_sequence;
 pub mod tracker;
 pub mod triangulate_register;

@@ -21,8 +21,9 @@
 //! - On the 40 rendered random views of `tests/strip_render.rs` (`random_partial_never_wrong`), 36 give ids and 4
 //!   give nothing: all four are partial views of the 6x2 (above).
 //! - [`detect_strip_in`] sees only its region: a strip cut by the region's edge is a partial view.
-//! - Only the longest saddle row of the image is examined: with two strips in view the other one's row may be
-//!   taken (the caller paints found strips out and searches again, as `lusar-tracking`'s `detect_marker` does).
+//! - Up to four candidate saddle rows are examined (complete ones first, then the longest): with two strips
+//!   and a cluttered scene in view the strip's own row may be beyond them (the caller paints found strips out and
+//!   searches again, as `lusar-tracking`'s `detect_marker` does).
 //! - A strongly foreshortened face (across length under half the along length, e.g. the probe's tilted face seen
 //!   obliquely) gets no measured across vector (`MAX_V_RATIO`) and then no border vertices, or is not found;
 //!   dim strips (contrast under [`StripConfig::border_contrast_ratio`] (2) times `min_contrast`) give their inner
@@ -31,8 +32,8 @@
 //! ## Method
 //! 1. (`row`) Saddle candidates ([`crate::saddle`]; at half resolution, and at full resolution only when that
 //!    finds no complete row, near the half resolution's X-junction-like peaks), linked into collinear runs of evenly
-//!    spaced saddles joined by one edge each (`crate::grid::edge_between`); the longest run is the strip's inner
-//!    row.
+//!    spaced saddles joined by one edge each (`crate::grid::edge_between`); every maximal run not longer than the
+//!    strip's row is a candidate, complete ones first, and steps 2-4 run on each in turn until one gives ids.
 //! 2. (`measure`) Inner corners are refined by [`crate::refine`] (half window [`StripConfig::window_ratio`]
 //!    (0.4) x the spacing, then again with that ratio of the smaller of the along and across square sides once the
 //!    across vector is measured: on a foreshortened face the first window reaches the tape, which took the inner
@@ -116,13 +117,15 @@ pub fn detect_strip(
         |h| 2.0 * saddle::noise_level(h),
     );
     let min_contrast = cfg.min_contrast.max(saddle::NOISE_CONTRAST_FACTOR * noise);
-    let Some(coarse) = row::inner_row(img, half.as_ref(), n_sq, min_contrast, cfg) else {
-        return Ok(None);
-    };
-    let Some(row) = measure::measure_row(img, cfg, n_sq, min_contrast, coarse) else {
-        return Ok(None);
-    };
-    let Some(placement) = identify::place(img, spec, &row) else {
+    // The first candidate row that measures and identifies (see `row`).
+    let Some((row, placement)) = row::inner_rows(img, half.as_ref(), n_sq, min_contrast, cfg)
+        .into_iter()
+        .find_map(|coarse| {
+            let row = measure::measure_row(img, cfg, n_sq, min_contrast, coarse)?;
+            let placement = identify::place(img, spec, &row)?;
+            Some((row, placement))
+        })
+    else {
         return Ok(None);
     };
     let vc = spec.vertex_cols() as i64;

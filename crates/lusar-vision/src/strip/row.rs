@@ -1,6 +1,11 @@
-//! Step 1 of [`crate::strip`]: the strip's inner row. Saddle candidates ([`crate::saddle`]) are linked to their
-//! neighbours along an edge direction when one edge joins them ([`crate::grid::edge_between`]), and the longest
-//! collinear, evenly spaced run of links is the row of inner corners (a strip two squares across has exactly one).
+//! Step 1 of [`crate::strip`]: candidate inner rows. Saddle candidates ([`crate::saddle`]) are linked to their
+//! neighbours along an edge direction when one edge joins them ([`crate::grid::edge_between`]); every maximal
+//! collinear, evenly spaced run of links (one not contained in a longer run) is a candidate row of inner corners
+//! (a strip two squares across has exactly one). Runs longer than the strip's `squares_long - 1` corners belong to
+//! another, longer strip and are not candidates; the others are ranked complete first, then by length, and the
+//! caller measures and identifies them in that order until one gives ids (at most [`MAX_ROW_CANDIDATES`]). Taking
+//! only the longest run lost the 6x2 face whenever the 7x2's row was in view but could not be identified (a dim,
+//! foreshortened top face): four of the virtual lab's 22 narrow-rig reconstruction frames of seed 1.
 //!
 //! The search runs at half resolution first (a quarter of the work; it sees the larger squares' corners, whose
 //! full-resolution ring meets the tape), then, only if that finds no complete row, at full resolution within
@@ -26,19 +31,31 @@ pub(crate) const MIN_LINK_PX: f32 = 3.5;
 /// A candidate two steps beyond a run's end closes a one-saddle gap if within this fraction of the step of its
 /// prediction.
 const GAP_TOLERANCE: f64 = 0.15;
+/// Most candidate rows measured and identified per search: the strip's own row, the other strip's, and a couple
+/// of runs along the probe body's edges or the background cover a real scene; more only costs time on an image
+/// without the strip.
+pub(crate) const MAX_ROW_CANDIDATES: usize = 4;
 
-/// The coarse inner row (saddle positions, in order along the strip) of a strip of `n_sq` squares along, searched
-/// at half resolution (`half`, when given) and then, if that is incomplete, at full resolution near the half
-/// resolution's X-junction-like structure; `None` when no row of `cfg.min_inner_corners..n_sq` corners is found.
-pub(crate) fn inner_row(
+/// A run of saddles: positions in order along it (gap fills included) and the candidate indices it used.
+struct Run {
+    points: Vec<P>,
+    used: Vec<usize>,
+}
+
+/// The candidate inner rows (saddle positions, in order along the strip) of a strip of `n_sq` squares along, best
+/// first (see the module documentation), searched at half resolution (`half`, when given) and then, if that finds
+/// no complete row, at full resolution near the half resolution's X-junction-like structure. Every candidate has
+/// `cfg.min_inner_corners..n_sq` corners; empty when there is none.
+pub(crate) fn inner_rows(
     img: &GreyImage,
     half: Option<&GreyImage>,
     n_sq: i64,
     min_contrast: f32,
     cfg: &StripConfig,
-) -> Option<Vec<P>> {
+) -> Vec<Vec<P>> {
     let min_inner = cfg.min_inner_corners;
-    let mut coarse: Vec<P> = Vec::new();
+    let fits = |r: &Vec<P>| r.len() >= min_inner && (r.len() as i64) < n_sq;
+    let mut rows: Vec<Vec<P>> = Vec::new();
     let mut region = Some(Roi::full(img));
     if let Some(h) = half {
         // Half resolution sees the larger squares' corners, whose full-resolution ring meets the tape; its
@@ -47,11 +64,11 @@ pub(crate) fn inner_row(
         let map = ResponseMap::compute_level(h, 2);
         let search = saddle::search_saddles(&map, cfg.relative_threshold, mc, true);
         if search.saddles.len() >= min_inner {
-            coarse = find_row(&map, &search.saddles, cfg.max_square_px, 0.5 * mc);
+            rows = find_rows(&map, &search.saddles, cfg.max_square_px, 0.5 * mc);
+            rows.retain(fits);
         }
-        if coarse.len() as i64 >= n_sq - 1 {
-            // Complete (or too long: the wrong strip, which full resolution cannot shorten).
-            return (coarse.len() as i64 == n_sq - 1).then_some(coarse);
+        if rows.iter().any(|r| r.len() as i64 == n_sq - 1) {
+            return ranked(rows, n_sq);
         }
         region = if search.prechecked < min_inner {
             None
@@ -66,18 +83,33 @@ pub(crate) fn inner_row(
         let cands =
             saddle::search_saddles(&map, cfg.relative_threshold, min_contrast, true).saddles;
         if cands.len() >= min_inner {
-            let row = find_row(&map, &cands, cfg.max_square_px, 0.5 * min_contrast);
-            if row.len() > coarse.len() {
-                coarse = row;
-            }
+            let mut full = find_rows(&map, &cands, cfg.max_square_px, 0.5 * min_contrast);
+            full.retain(fits);
+            // Full resolution first at equal length: it sees the smaller squares' corners better.
+            full.append(&mut rows);
+            rows = full;
         }
     }
-    (coarse.len() >= min_inner && (coarse.len() as i64) < n_sq).then_some(coarse)
+    ranked(rows, n_sq)
 }
 
-/// Finds the longest collinear, evenly spaced run of linked saddles: links are at most `max_px` long and need an
-/// edge of at least `min_step` grey levels between their saddles.
-fn find_row(map: &ResponseMap, cands: &[saddle::Saddle], max_px: f32, min_step: f32) -> Vec<P> {
+/// Complete rows first, then longer before shorter (stable: earlier found first at equal rank); at most
+/// [`MAX_ROW_CANDIDATES`].
+fn ranked(mut rows: Vec<Vec<P>>, n_sq: i64) -> Vec<Vec<P>> {
+    rows.sort_by_key(|r| (r.len() as i64 != n_sq - 1, std::cmp::Reverse(r.len())));
+    rows.truncate(MAX_ROW_CANDIDATES);
+    rows
+}
+
+/// Finds the maximal collinear, evenly spaced runs of linked saddles (each not contained in a longer one), longest
+/// first: links are at most `max_px` long and need an edge of at least `min_step` grey levels between their
+/// saddles.
+fn find_rows(
+    map: &ResponseMap,
+    cands: &[saddle::Saddle],
+    max_px: f32,
+    min_step: f32,
+) -> Vec<Vec<P>> {
     let n = cands.len();
     let pts: Vec<[f32; 2]> = cands.iter().map(|c| [c.x, c.y]).collect();
     let aligned = |k: usize, d: [f32; 2], len: f32| {
@@ -103,7 +135,7 @@ fn find_row(map: &ResponseMap, cands: &[saddle::Saddle], max_px: f32, min_step: 
         }
     }
     let p = |k: usize| [pts[k][0] as f64, pts[k][1] as f64];
-    let mut best: Vec<P> = Vec::new();
+    let mut runs: Vec<Run> = Vec::new();
     for a in 0..n {
         for &b in &links[a] {
             // Grow a run a -> b -> ... greedily forwards only (every run is found from its first pair).
@@ -150,10 +182,20 @@ fn find_row(map: &ResponseMap, cands: &[saddle::Saddle], max_px: f32, min_step: 
                     None => break,
                 }
             }
-            if run.len() > best.len() {
-                best = run;
-            }
+            runs.push(Run { points: run, used });
         }
     }
-    best
+    // Longest first (ties: the order found), then keep each run not contained in one kept before it: a run grown
+    // from a later pair of a row is that row's tail.
+    runs.sort_by_key(|r| std::cmp::Reverse(r.points.len()));
+    let mut kept: Vec<Run> = Vec::new();
+    for r in runs {
+        if !kept
+            .iter()
+            .any(|k| r.used.iter().all(|i| k.used.contains(i)))
+        {
+            kept.push(r);
+        }
+    }
+    kept.into_iter().map(|r| r.points).collect()
 }
