@@ -296,9 +296,9 @@ fn optimal_method_on_rendered_narrow_rig_images() {
     );
 }
 
-/// The second figure on the renders. **Fails** (measured 2.71 / 2.81 with 6 seeds, 132 frames): the renders'
-/// corner errors are not the independent noise the bound assumes. The inner saddles of a frame share a mean offset
-/// of 0.029 px per axis (RMS over frames; independent errors of their size would share ~0.018 px), so the pose error
+/// The second figure on the renders. **Fails** (measured 2.16 / 2.29 with 6 seeds, 132 frames): the renders'
+/// corner errors are not the independent noise the bound assumes. The border vertices of a frame share a mean offset
+/// of 0.013 px per axis (RMS over frames) and are three quarters of its points, so the pose error
 /// does not fall with the number of points as the bound does. On independent corner noise the optimal method sits
 /// at 1.005x the bound (`lusar-tracking`'s `tests/accuracy.rs`). Kept so that the gap stays visible:
 /// `cargo test -p lusar-sim --test tracking_accuracy -- --ignored --nocapture`.

@@ -3,7 +3,10 @@
 //! `v` across it (the direction of the edge between the column's two squares, fitted to edge points, and its
 //! length where that edge ends at the tape on either side; then corrected by a first refinement of the
 //! long-border vertices). The inner corners are then refined again in a window no wider than the shorter square
-//! side.
+//! side, or, where `v` could not be measured (a face too foreshortened or too dim for its edges), in the smallest
+//! window: the along-spacing window reached the tape there and put every other inner corner of the virtual lab's
+//! dim 7x2 faces 0.5-1.0 px off (inner saddles of the narrow-rig study 0.076 -> 0.042 px RMS per axis, their
+//! per-frame mean offset 0.029 -> 0.009 px).
 
 use crate::image::GreyImage;
 use crate::refine::{self, RefineMethod};
@@ -104,10 +107,13 @@ pub(crate) fn measure_row(
     // at the tape on either side (perspective foreshortens across and along the strip differently).
     // The column edge's direction at each corner, where measured: border vertices are validated against it.
     let mut column_dir: Vec<Option<P>> = vec![None; m];
+    // Whether v at each corner was measured (edge or border vertices) rather than assumed perpendicular.
+    let mut v_measured = vec![false; m];
     for k in 0..m {
         if let Some(x) = estimate_v(img, q[k], u[k], contrast) {
             v[k] = x;
             column_dir[k] = Some(x);
+            v_measured[k] = true;
         }
     }
     // Improve v from the long-border vertices of the middle corners (perspective: v is not exactly perp(u)).
@@ -127,14 +133,24 @@ pub(crate) fn measure_row(
         }
         if cnt > 0.0 {
             v[k] = mul(acc, 1.0 / cnt);
+            v_measured[k] = true;
         }
     }
     // Re-refine the inner corners in a window no wider than the square across the strip: on a foreshortened face
     // a window of `window_ratio` x the along spacing reaches the tape beyond the long borders, whose edges pull the
     // corner.
+    // Where v was not measured the across side is unknown (a face too foreshortened for `estimate_v`, or too dim
+    // for its edges): the smallest window, which cannot reach the tape of any strip the saddle search finds (on
+    // the virtual lab's dim 7x2 faces the along-spacing window put every other inner corner 0.5-1.0 px off).
     for k in 0..m {
         let side = norm(u[k]).min(norm(v[k]));
-        if side < norm(u[k]) {
+        if !v_measured[k] {
+            if let Some(r) = refine::refine(img, q[k][0], q[k][1], cfg.min_half_window, cfg.refine)
+                && norm(sub([r.x, r.y], q[k])) < MAX_BORDER_SHIFT * side
+            {
+                q[k] = [r.x, r.y];
+            }
+        } else if side < norm(u[k]) {
             let hw = cfg.half_window(cfg.window_ratio, side);
             if let Some(r) = refine::refine(img, q[k][0], q[k][1], hw, cfg.refine)
                 && norm(sub([r.x, r.y], q[k])) < MAX_BORDER_SHIFT * side

@@ -37,7 +37,8 @@
 //! 2. (`measure`) Inner corners are refined by [`crate::refine`] (half window [`StripConfig::window_ratio`]
 //!    (0.4) x the spacing, then again with that ratio of the smaller of the along and across square sides once the
 //!    across vector is measured: on a foreshortened face the first window reaches the tape, which took the inner
-//!    corners of the virtual lab's narrow views from 0.117 to 0.077 px RMS). Local square vectors `u` (along the row, from the spacing) and `v` (across: the direction of the edge between
+//!    corners of the virtual lab's narrow views from 0.117 to 0.077 px RMS; where the across vector cannot be
+//!    measured, the smallest window, see `measure`). Local square vectors `u` (along the row, from the spacing) and `v` (across: the direction of the edge between
 //!    the two squares at each inner corner, fitted to edge points; its length where that edge ends at the tape on
 //!    either side; then corrected by a first refinement of the long-border vertices). A saddle missed at an end of
 //!    the row (the pattern visibly continues) is predicted and refined; one missed inside it is bridged.

@@ -36,6 +36,10 @@ const GAP_TOLERANCE: f64 = 0.15;
 /// without the strip.
 pub(crate) const MAX_ROW_CANDIDATES: usize = 4;
 
+/// A shorter run with a saddle within this fraction of its spacing of a longer run's saddle lies along that run
+/// (the same corner seen twice is well under a pixel apart; neighbouring corners a whole spacing).
+const OVERLAP_FRACTION: f64 = 0.5;
+
 /// A run of saddles: positions in order along it (gap fills included) and the candidate indices it used.
 struct Run {
     points: Vec<P>,
@@ -54,8 +58,7 @@ pub(crate) fn inner_rows(
     cfg: &StripConfig,
 ) -> Vec<Vec<P>> {
     let min_inner = cfg.min_inner_corners;
-    let fits = |r: &Vec<P>| r.len() >= min_inner && (r.len() as i64) < n_sq;
-    let mut rows: Vec<Vec<P>> = Vec::new();
+    let mut runs: Vec<Vec<P>> = Vec::new();
     let mut region = Some(Roi::full(img));
     if let Some(h) = half {
         // Half resolution sees the larger squares' corners, whose full-resolution ring meets the tape; its
@@ -64,11 +67,11 @@ pub(crate) fn inner_rows(
         let map = ResponseMap::compute_level(h, 2);
         let search = saddle::search_saddles(&map, cfg.relative_threshold, mc, true);
         if search.saddles.len() >= min_inner {
-            rows = find_rows(&map, &search.saddles, cfg.max_square_px, 0.5 * mc);
-            rows.retain(fits);
+            runs = find_rows(&map, &search.saddles, cfg.max_square_px, 0.5 * mc);
         }
+        let rows = select(runs.clone(), n_sq, min_inner);
         if rows.iter().any(|r| r.len() as i64 == n_sq - 1) {
-            return ranked(rows, n_sq);
+            return rows;
         }
         region = if search.prechecked < min_inner {
             None
@@ -84,19 +87,44 @@ pub(crate) fn inner_rows(
             saddle::search_saddles(&map, cfg.relative_threshold, min_contrast, true).saddles;
         if cands.len() >= min_inner {
             let mut full = find_rows(&map, &cands, cfg.max_square_px, 0.5 * min_contrast);
-            full.retain(fits);
             // Full resolution first at equal length: it sees the smaller squares' corners better.
-            full.append(&mut rows);
-            rows = full;
+            full.append(&mut runs);
+            runs = full;
         }
     }
-    ranked(rows, n_sq)
+    select(runs, n_sq, min_inner)
 }
 
-/// Complete rows first, then longer before shorter (stable: earlier found first at equal rank); at most
+/// The candidates among `runs` (longest first, stable): a run lying along a longer one (any of its saddles within
+/// [`OVERLAP_FRACTION`] of its spacing of the longer run's) is part of that row, seen at the other level or broken
+/// by a missed saddle, and is no candidate: tried alone it would be a partial view of the longer row, whose ends
+/// a dim strip can misread (a 4-saddle piece of a dim 7x2's row, taken as its end, gave ids two squares off
+/// before this rule). Of the rest, those of `min_inner..n_sq` saddles, complete ones first, at most
 /// [`MAX_ROW_CANDIDATES`].
-fn ranked(mut rows: Vec<Vec<P>>, n_sq: i64) -> Vec<Vec<P>> {
-    rows.sort_by_key(|r| (r.len() as i64 != n_sq - 1, std::cmp::Reverse(r.len())));
+fn select(mut runs: Vec<Vec<P>>, n_sq: i64, min_inner: usize) -> Vec<Vec<P>> {
+    runs.sort_by_key(|r| std::cmp::Reverse(r.len()));
+    let mut seen: Vec<&Vec<P>> = Vec::new();
+    let mut rows: Vec<Vec<P>> = Vec::new();
+    for r in &runs {
+        let spacing = r
+            .windows(2)
+            .map(|w| norm(sub(w[1], w[0])))
+            .fold(f64::INFINITY, f64::min);
+        let along = |k: &Vec<P>| {
+            r.iter().any(|p| {
+                k.iter()
+                    .any(|q| norm(sub(*p, *q)) < OVERLAP_FRACTION * spacing)
+            })
+        };
+        if seen.iter().any(|k| along(k)) {
+            continue;
+        }
+        seen.push(r);
+        if r.len() >= min_inner && (r.len() as i64) < n_sq {
+            rows.push(r.clone());
+        }
+    }
+    rows.sort_by_key(|r| r.len() as i64 != n_sq - 1);
     rows.truncate(MAX_ROW_CANDIDATES);
     rows
 }
