@@ -1,7 +1,8 @@
 //! The detector trait ([`BoardDetector`]), its configuration and the default checkerboard detector.
 //!
 //! ## Pipeline
-//! [`crate::saddle`] (response, candidates) → [`crate::grid`] (links, growing by ids, prediction of missing
+//! On an image pyramid (half resolution, then coarser levels for large squares, then full resolution; see
+//! [`find_grid`]): [`crate::saddle`] (response, candidates) → [`crate::grid`] (links, growing by ids, prediction of missing
 //! corners) → [`crate::refine`] (sub-pixel, window tied to the local square size) → [`crate::identify`] (board ids,
 //! or nothing when ambiguous). Each stage can end the search: too few candidates, no seed with four links, no
 //! component of [`DetectorConfig::min_corners`], no unique placement. Blank, noisy or natural images stop in the
@@ -21,6 +22,10 @@ use crate::saddle::{self, ResponseMap};
 
 /// Images smaller than this (pixels, either side) are searched at full resolution only.
 const MIN_HALF_RES_SIDE: u32 = 64;
+/// Coarser pyramid levels (1/4, 1/8, ...) are searched while they are at least this large (pixels, either side):
+/// smaller levels hold too few pixels per square of any board worth finding there (a 10-square board across 128 px
+/// has 13 px squares, near the saddle ring's smallest).
+const MIN_COARSE_LEVEL_SIDE: u32 = 128;
 /// Rounds of predicting missing corners; each round can add one ring of rows/columns. Enough for any board.
 const MAX_PREDICTION_ROUNDS: usize = 64;
 /// A predicted corner must be confirmed within this fraction of the local spacing of its prediction.
@@ -226,9 +231,14 @@ fn half_window(cfg: &DetectorConfig, spacing: f64) -> f64 {
 /// Finds the largest trustworthy grid of X-junctions, at most `max_w x max_h` (either way round), with refined
 /// positions; `None` if there is none of `cfg.min_corners`.
 ///
-/// The search runs first at half resolution (a quarter of the work; enough for squares of about 12 px and more), and
-/// again at full resolution unless the first found a complete `max_w x max_h` grid. Final positions are always
-/// refined on the full-resolution image.
+/// The search runs first at half resolution (a quarter of the work; enough for squares of about 12 px and more);
+/// unless that finds the complete `max_w x max_h` grid, on coarser levels (1/4, 1/8, ... while at least
+/// [`MIN_COARSE_LEVEL_SIDE`] px) for large, soft squares, the largest grid kept, stopping at a complete one; then
+/// at full resolution. Final positions are always refined on the full-resolution image, in a window of
+/// `window_ratio` x the local spacing capped at `max_half_window` x (level scale / 2) for a grid found on a coarse
+/// level (OpenCV's sample upscaled x3: median 0.195 -> 0.074 px from the native corners with the cap growing).
+/// Measured on OpenCV's sample (`tests/scale_blur.rs`): complete views of 26 upscaled x2 25, x3 26 (10 and 0 of 26
+/// with half and full resolution only).
 pub fn find_grid(
     image: &GreyImage,
     cfg: &DetectorConfig,
@@ -254,6 +264,30 @@ pub fn find_grid(
         // "not found" path for blank, smooth and noisy images).
         if prechecked < cfg.min_corners {
             return Ok(best);
+        }
+        // Coarser levels for large, soft squares (a close or upscaled board): each level's squares are half the
+        // last's, until one gives the whole board.
+        let mut level = half;
+        let mut scale = 2usize;
+        while let Some(next) = level
+            .half()
+            .filter(|l| l.width() >= MIN_COARSE_LEVEL_SIDE && l.height() >= MIN_COARSE_LEVEL_SIDE)
+        {
+            level = next;
+            scale *= 2;
+            let n = saddle::noise_level(&level);
+            let map = ResponseMap::compute_level(&level, scale);
+            let (found, _) = find_grid_on(image, map, n, cfg, max_w, max_h)?;
+            if let Some(f) = found
+                && best
+                    .as_ref()
+                    .is_none_or(|b| f.grid.nodes.len() > b.grid.nodes.len())
+            {
+                best = Some(f);
+            }
+            if best.as_ref().is_some_and(|b| b.grid.nodes.len() >= target) {
+                return Ok(best);
+            }
         }
     }
     let noise = noise.unwrap_or_else(|| saddle::noise_level(image));
@@ -380,13 +414,16 @@ fn find_grid_on(
         }
     }
     g.drop_inconsistent();
-    // Sub-pixel refinement with a window tied to the local square size.
+    // Sub-pixel refinement with a window tied to the local square size. A grid found on a level coarser than
+    // half resolution has squares too large (or too soft) for the finer levels: its largest window grows with the
+    // level's scale.
+    let level_max = cfg.max_half_window * (map.scale as f64 / 2.0).max(1.0);
     let mut refined = Grid::default();
     for (&id, p) in &g.nodes {
         let spacing = g
             .min_spacing(id)
             .unwrap_or(cfg.min_half_window / cfg.window_ratio);
-        let mut half = half_window(cfg, spacing);
+        let mut half = (cfg.window_ratio * spacing).clamp(cfg.min_half_window, level_max);
         let max_shift = (MAX_REFINE_SHIFT_FRACTION * spacing).max(1.0);
         loop {
             let r = refine::refine(image, p[0], p[1], half, cfg.refine);
