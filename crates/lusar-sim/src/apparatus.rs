@@ -440,6 +440,19 @@ impl Apparatus {
         }
     }
 
+    /// The HD laparoscope preset: the paper's apparatus with one rig, [`RigSpec::hd`], and one part, its board
+    /// views (`lusar simulate hd`): large, defocused, vignetted squares for the board detector.
+    pub fn hd_laparoscope() -> Self {
+        Self {
+            rigs: vec![RigSpec::hd()],
+            jobs: vec![Job {
+                rig: crate::rig::HD_NAME.into(),
+                kind: Kind::Board,
+            }],
+            ..Self::paper()
+        }
+    }
+
     /// Parses and validates an apparatus TOML file's text; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &Path) -> Result<Self> {
         let a: Apparatus = toml::from_str(text).map_err(|e| {

@@ -148,6 +148,9 @@ pub struct RigSpec {
     pub right: Intrinsics,
 }
 
+/// Name (and dataset folder) of [`RigSpec::hd`].
+pub const HD_NAME: &str = "hd";
+
 /// Focal length (mm) of the narrow rig's lens, for the focus model: a 1/3-inch sensor 720 px wide (6.7 µm
 /// pixels) at `fx = 550 px` (see `docs/virtual-lab.md`).
 pub const NARROW_LENS_FOCAL_MM: f64 = 3.7;
@@ -309,6 +312,45 @@ impl RigSpec {
                 p2: 0.0003,
                 k3: 0.0,
             },
+        }
+    }
+
+    /// An HD stereo laparoscope close to the board ([`HD_NAME`]): two 1920x1080 progressive cameras 4 mm apart,
+    /// ~70° horizontal field of view (`fx` 1370 px), moderate barrel distortion, held 90 mm from the target but
+    /// focused at 60 mm with a 0.75 mm pupil, so the 5 mm squares are 66-90 px wide and defocused (blur diameter
+    /// `0.75 · 1370 · (1/60 − 1/90)` ≈ 5.7 px at 90 mm), with strong vignetting: the imagery of issue 14's first
+    /// case. With the board detector's half and full resolution only, 37 of its 40 board views are found complete;
+    /// with the coarser levels, 40.
+    pub fn hd() -> Self {
+        let cam = |cx: f64, cy: f64, k1: f64| Intrinsics {
+            fx: 1370.0,
+            fy: 1370.0,
+            cx,
+            cy,
+            skew: 0.0,
+            k1,
+            k2: 0.05,
+            p1: 0.0002,
+            p2: -0.0001,
+            k3: 0.0,
+        };
+        Self {
+            name: HD_NAME.into(),
+            width: 1920,
+            height: 1080,
+            baseline_mm: 4.0,
+            convergence_mm: 0.0,
+            right_misalignment_deg: [0.1, -0.2, 0.1],
+            focus_mm: 60.0,
+            focus_range_mm: [20.0, 200.0],
+            aperture_mm: 0.75,
+            optical_blur_px: 0.8,
+            vignetting: 0.45,
+            field_jitter_px: 0.0,
+            working_distance_mm: 90.0,
+            view_tilt_deg: [15.0, 5.0],
+            left: cam(963.1, 541.7, -0.12),
+            right: cam(957.4, 538.9, -0.125),
         }
     }
 

@@ -1,6 +1,7 @@
 //! Rendered board views: `lusar_vision`'s detector finds the corners with their true ids, at a sub-pixel error.
 
-use lusar_sim::apparatus::{Job, Kind};
+use lusar_sim::Models;
+use lusar_sim::apparatus::{Apparatus, Job, Kind};
 use lusar_sim::lab::{Lab, RigRays};
 use lusar_vision::{BoardSpec, DetectorConfig, GreyImage, detect_board};
 
@@ -10,11 +11,16 @@ const MAX_RMS_PX: f64 = 0.15;
 /// Fewest complete detections accepted per rig, of 40 images: the detector may give a partial grid on a steep
 /// view (one of the wide rig's 40 at seed 7).
 const MIN_COMPLETE: usize = 38;
+/// Issue 14's figure for the HD preset (px RMS).
+const HD_MAX_RMS_PX: f64 = 0.1;
 /// A corner further than this from its truth means a wrong id.
 const WRONG_ID_PX: f64 = 2.0;
 
 fn run(rig: &str) -> (usize, usize, f64, f64) {
-    let lab = Lab::paper().unwrap();
+    run_in(&Lab::paper().unwrap(), rig)
+}
+
+fn run_in(lab: &Lab, rig: &str) -> (usize, usize, f64, f64) {
     let job = Job {
         rig: rig.into(),
         kind: Kind::Board,
@@ -78,4 +84,15 @@ fn wide_corners_match_the_truth() {
     let (found, total, rms, _) = run("wide");
     assert!(found >= MIN_COMPLETE, "{found}/{total} complete");
     assert!(rms < MAX_RMS_PX, "{rms}");
+}
+
+/// Issue 14's HD preset (`lusar simulate hd`): 1920x1080, squares 66-90 px, defocus blur ~5.7 px, strong
+/// vignetting. Every view found complete, corners within 0.1 px RMS of the truth (measured 40/40, 0.073 px; 37/40
+/// without the detector's coarser pyramid levels; with a 1 mm pupil, 40/40 at 0.111 px).
+#[test]
+fn hd_laparoscope_views_are_all_found_within_a_tenth_of_a_pixel() {
+    let lab = Lab::new(Apparatus::hd_laparoscope(), Models::paper()).unwrap();
+    let (found, total, rms, _) = run_in(&lab, "hd");
+    assert_eq!(found, total, "{found}/{total} complete");
+    assert!(rms < HD_MAX_RMS_PX, "{rms}");
 }

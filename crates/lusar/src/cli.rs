@@ -264,7 +264,8 @@ pub enum SimKind {
 /// Arguments of `lusar simulate`.
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// The apparatus: `paper` (the paper's preset) or an apparatus TOML file (missing fields keep the preset's).
+    /// The apparatus: `paper` (the paper's preset), `hd` (an HD 1920x1080 stereo laparoscope close to the board:
+    /// its board views only) or an apparatus TOML file (missing fields keep the paper preset's).
     #[arg(value_name = "APPARATUS")]
     pub apparatus: String,
     /// Output folder (created; see docs/virtual-lab.md for the layout).

@@ -22,6 +22,8 @@ pub fn run(args: &SimulateArgs) -> Result<(), Failure> {
     crate::io::check_folder_to_create(&args.out).bad_input()?;
     let apparatus = if args.apparatus == "paper" {
         Apparatus::paper()
+    } else if args.apparatus == "hd" {
+        Apparatus::hd_laparoscope()
     } else {
         Apparatus::read_toml(Path::new(&args.apparatus)).bad_input()?
     };
