@@ -30,6 +30,7 @@ use nalgebra::{Isometry3, Point2, Vector3};
 
 use crate::error::{Result, TrackingError};
 use crate::observation::{MarkerObservations, Side};
+use crate::pixel_aspect;
 use crate::planar_pose::homography;
 use crate::symmetry::{self, half_turn, is_symmetric};
 
@@ -50,6 +51,10 @@ pub struct DetectConfig {
     pub detector: DetectorConfig,
     /// ROI margin around a predicted face (squares). Default [`DEFAULT_ROI_MARGIN_SQUARES`].
     pub roi_margin_squares: f64,
+    /// A pixel's height over its width in the images (2 for one field of an interlaced frame; the rig calibrated
+    /// in the same pixels): each image is stretched to square pixels for the search and the points come back in
+    /// the image's own pixels (`crate::pixel_aspect`). Default 1.
+    pub pixel_aspect: f64,
 }
 
 impl Default for DetectConfig {
@@ -57,6 +62,7 @@ impl Default for DetectConfig {
         DetectConfig {
             detector: DetectorConfig::default(),
             roi_margin_squares: DEFAULT_ROI_MARGIN_SQUARES,
+            pixel_aspect: 1.0,
         }
     }
 }
@@ -476,6 +482,22 @@ pub fn detect_marker(
     config: &DetectConfig,
 ) -> Result<(MarkerObservations, SearchReport)> {
     check_image_sizes(rig, left, right)?;
+    if config.pixel_aspect != 1.0 {
+        let a = config.pixel_aspect;
+        let square = DetectConfig {
+            pixel_aspect: 1.0,
+            ..config.clone()
+        };
+        let (obs, report) = detect_marker(
+            &pixel_aspect::stretched_rig(rig, a)?,
+            marker,
+            &pixel_aspect::stretched_image(left, a)?,
+            &pixel_aspect::stretched_image(right, a)?,
+            prediction,
+            &square,
+        )?;
+        return Ok((pixel_aspect::to_field(&obs, a), report));
+    }
     if !(config.roi_margin_squares.is_finite() && config.roi_margin_squares >= 0.0) {
         return Err(TrackingError::InvalidInput(format!(
             "roi_margin_squares must be finite and >= 0, got {}",

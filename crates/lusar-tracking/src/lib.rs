@@ -51,6 +51,7 @@ pub mod focus_select;
 pub mod observation;
 pub mod phantom_record;
 pub mod phantom_registration;
+mod pixel_aspect;
 pub(crate) mod planar_pose;
 pub mod pose;
 mod record_file;

@@ -680,6 +680,11 @@ pub struct TrackArgs {
     /// Optimal method: Huber loss with threshold K * sigma.
     #[arg(long, value_name = "K")]
     pub huber: Option<f64>,
+    /// A pixel's height over its width in the images and the rig (2 for fields of interlaced frames, the rig
+    /// calibrated on fields): the marker is searched with square pixels, its points kept in the images' own pixels.
+    /// Default: 2 when the rig's images are at least 2.5 times as wide as high (said so), else 1.
+    #[arg(long, value_name = "H/W")]
+    pub pixel_aspect: Option<f64>,
     /// Paper's method: weight the registration by the triangulation covariances.
     #[arg(long)]
     pub weighted: bool,

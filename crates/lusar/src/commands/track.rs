@@ -110,7 +110,29 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
         TrackMethodArg::Paper => PoseMethod::TriangulateRegister,
         TrackMethodArg::Optimal => PoseMethod::StereoReprojection,
     };
+    if let Some(a) = args.pixel_aspect {
+        lusar_vision::pixel_aspect::check_pixel_aspect(a)
+            .map_err(|e| anyhow::anyhow!("--pixel-aspect {a}: {e}"))
+            .bad_input()?;
+    }
+    let (pixel_aspect, guessed) = lusar_vision::pixel_aspect::pixel_aspect_for(
+        rig.left.width(),
+        rig.left.height(),
+        args.pixel_aspect,
+    );
+    if guessed {
+        eprintln!(
+            "note: the rig's images are {}x{}, taken as fields of interlaced frames (pixel aspect {pixel_aspect}; \
+             points in the fields' pixels); --pixel-aspect 1 to not",
+            rig.left.width(),
+            rig.left.height()
+        );
+    }
     let config = TrackerConfig {
+        detect: lusar_tracking::detect::DetectConfig {
+            pixel_aspect,
+            ..Default::default()
+        },
         pose: PoseConfig {
             method,
             corner_sigma_px: args.sigma,
@@ -128,7 +150,6 @@ pub fn run(args: &TrackArgs) -> Result<(), Failure> {
             PredictionArg::ConstantPosition => Prediction::ConstantPosition,
             PredictionArg::ConstantVelocity => Prediction::ConstantVelocity,
         },
-        ..TrackerConfig::default()
     };
     let focus_config = FocusConfig {
         corner_sigma_px: args.sigma,
