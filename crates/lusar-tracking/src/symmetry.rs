@@ -221,6 +221,28 @@ fn reference_from_symmetric(
         }
         s
     };
+    let m2 = SYMMETRY_MARGIN * SYMMETRY_MARGIN;
+    first_decided(rig, marker, left, right, |keep, turn| {
+        let (sk, st) = (score(keep), score(turn));
+        if sk * m2 < st {
+            Some(false)
+        } else if st * m2 < sk {
+            Some(true)
+        } else {
+            None
+        }
+    })
+}
+
+/// The first symmetric face detection (left image first) whose two labellings' poses (kept, turned) `decide`
+/// tells apart (`Some(false)`: the detected labelling, `Some(true)`: the half turn), and that labelling's pose.
+fn first_decided(
+    rig: &StereoRig,
+    marker: &ProbeMarker,
+    left: &[(u32, Point2<f64>)],
+    right: &[(u32, Point2<f64>)],
+    decide: impl Fn(&Isometry3<f64>, &Isometry3<f64>) -> Option<bool>,
+) -> Option<Isometry3<f64>> {
     for (side, pts) in [(Side::Left, left), (Side::Right, right)] {
         for face in marker.faces.iter().filter(|f| is_symmetric(f)) {
             let (Some(keep), Some(turn)) = (
@@ -229,13 +251,10 @@ fn reference_from_symmetric(
             ) else {
                 continue;
             };
-            let (sk, st) = (score(&keep), score(&turn));
-            let m2 = SYMMETRY_MARGIN * SYMMETRY_MARGIN;
-            if sk * m2 < st {
-                return Some(keep);
-            }
-            if st * m2 < sk {
-                return Some(turn);
+            match decide(&keep, &turn) {
+                Some(false) => return Some(keep),
+                Some(true) => return Some(turn),
+                None => {}
             }
         }
     }
@@ -356,20 +375,11 @@ fn reference_from_checker(
             .any(|(img, camera, pose)| checker_seen(img, camera, pose, f) == Some(true))
         })
     };
-    for (side, pts) in [(Side::Left, left), (Side::Right, right)] {
-        for face in marker.faces.iter().filter(|f| is_symmetric(f)) {
-            let (Some(keep), Some(turn)) = (
-                symmetric_face_pose(rig, side, face, pts, false),
-                symmetric_face_pose(rig, side, face, pts, true),
-            ) else {
-                continue;
-            };
-            match (supported(&keep), supported(&turn)) {
-                (true, false) => return Some(keep),
-                (false, true) => return Some(turn),
-                _ => {}
-            }
+    first_decided(rig, marker, left, right, |keep, turn| {
+        match (supported(keep), supported(turn)) {
+            (true, false) => Some(false),
+            (false, true) => Some(true),
+            _ => None,
         }
-    }
-    None
+    })
 }
