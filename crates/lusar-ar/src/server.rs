@@ -394,12 +394,13 @@ fn admit(shared: &Arc<Shared>, mut socket: TcpStream) {
         send_transforms: AtomicBool::new(true),
         send_images: AtomicBool::new(true),
     });
+    // Listed before counted: a client that `wait_for_clients` counts receives the next published frame.
+    lock(&shared.clients).push(Arc::clone(&client));
     shared.connected.fetch_add(1, Ordering::SeqCst);
     shared
         .counters
         .clients_accepted
         .fetch_add(1, Ordering::Relaxed);
-    lock(&shared.clients).push(Arc::clone(&client));
     let (s1, c1) = (Arc::clone(shared), Arc::clone(&client));
     let writer = std::thread::Builder::new()
         .name("igtl-write".into())

@@ -46,6 +46,9 @@ fn twenty_clients_some_misbehaving() {
     let receivers: Vec<_> = (0..RECEIVERS)
         .map(|_| std::thread::spawn(move || receive_frames(addr, frames)))
         .collect();
+    // Every receiver is connected before the rogues start: the server counts all clients, so waiting later could
+    // return with a rogue counted and a receiver still connecting, which then misses frame 0 (seen once in CI).
+    assert!(server.wait_for_clients(RECEIVERS, Duration::from_secs(10)));
     let stop = Arc::new(AtomicBool::new(false));
     let mut rogues = Vec::new();
     for g in 0..GARBAGE {
@@ -92,7 +95,6 @@ fn twenty_clients_some_misbehaving() {
             n
         }));
     }
-    assert!(server.wait_for_clients(RECEIVERS, Duration::from_secs(10)));
     let period = Duration::from_secs_f64(1.0 / FPS);
     let start = Instant::now();
     for i in 0..frames {

@@ -30,6 +30,9 @@ fn good_clients_receive_every_frame_while_others_misbehave() {
     let receivers: Vec<_> = (0..4)
         .map(|_| std::thread::spawn(move || receive_frames(addr, FRAMES)))
         .collect();
+    // The receivers are connected before the misbehaving clients start (the server counts every client: a later
+    // wait could return with one of them counted and a receiver still connecting, which would miss frame 0).
+    assert!(server.wait_for_clients(4, Duration::from_secs(10)));
     // Garbage: an HTTP request, then random-looking bytes.
     let garbage = std::thread::spawn(move || {
         let mut s = TcpStream::connect(addr).unwrap();
@@ -54,7 +57,6 @@ fn good_clients_receive_every_frame_while_others_misbehave() {
         let _ = s.write_all(&bytes);
         let _ = s.write_all(&[0u8; 1000]);
     });
-    assert!(server.wait_for_clients(4, Duration::from_secs(10)));
     for i in 0..FRAMES {
         server.publish(frame(i, 64, 48)).unwrap();
         std::thread::sleep(Duration::from_millis(5));
