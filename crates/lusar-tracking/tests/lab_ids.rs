@@ -5,20 +5,17 @@
 //! Seed 5's frame 1 once gave four inner corners of a dim 7x2 ids two squares off (a piece of the face's row taken
 //! as its end, before `lusar_vision::strip`'s `row::select` dropped pieces of longer rows).
 
+mod common;
+use common::grey;
 use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, RigRays};
 use lusar_tracking::detect::{DetectConfig, detect_marker};
 use lusar_tracking::{PoseConfig, PoseMethod, Side, estimate_pose};
-use lusar_vision::GreyImage;
 use rayon::prelude::*;
 
 /// A detected point farther than this from its true pixel has a wrong id (the squares are ~17 px long).
 const WRONG_ID_PX: f64 = 2.0;
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=5;
-
-fn grey(f: &lusar_sim::GreyFrame) -> GreyImage {
-    GreyImage::from_raw(f.width(), f.height(), f.data().to_vec()).unwrap()
-}
 
 #[test]
 fn narrow_rig_calibration_views_keep_their_ids_and_are_all_tracked() {

@@ -4,6 +4,8 @@
 //! The frame: the virtual lab's narrow rig (100 mm focus), reconstruction pose 12 of seed 4, where the top 7x2 face
 //! is seen at a grazing angle (squares ~5 px across) and the strip detector identifies it in neither image.
 
+mod common;
+use common::grey;
 use lusar_sim::apparatus::{Job, Kind};
 use lusar_sim::lab::{Lab, RigRays};
 use lusar_sim::truth::PointTruth;
@@ -22,10 +24,6 @@ const SEED: u64 = 4;
 const FRAME: usize = 12;
 /// The 7x2 face's outer corners (marker ids: `id_offset` 100 + local ids 0, 7, 23, 16), in order round it.
 const OUTLINE_IDS: [u32; 4] = [100, 107, 123, 116];
-
-fn grey(f: &lusar_sim::GreyFrame) -> GreyImage {
-    GreyImage::from_raw(f.width(), f.height(), f.data().to_vec()).unwrap()
-}
 
 /// Fills the convex quadrilateral through the truth pixels of `OUTLINE_IDS` (grown by `PAINT_GROWTH`) with the
 /// median grey of its outline: the 7x2 gone, the probe body's grey in its place.
